@@ -1,0 +1,5 @@
+import sys
+
+from eemc.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``python -m eemc`` verb (see :mod:`eemc.cli`)."""

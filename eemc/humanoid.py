@@ -1,0 +1,188 @@
+"""The DeepMimic ``humanoid3d`` character: joints, link offsets, limits and numpy FK.
+
+The character is pybullet_data's ``humanoid/humanoid.urdf`` loaded at
+``globalScaling=0.25`` (thesis §5.7.1, Listing 5.2).  Its geometry is read from
+that URDF file, never copied by hand, so the FK here and PyBullet always agree.
+
+Conventions (see :mod:`eemc.rotations`): metres, radians, Y up, quaternions
+(x, y, z, w).  The character faces +X, its right side is +Z.
+
+Links, in PyBullet link-index order (``URDF_MAINTAIN_LINK_ORDER``)::
+
+    0 root   1 chest   2 neck
+    3 right_hip  4 right_knee  5 right_ankle  6 right_shoulder  7 right_elbow  8 right_wrist
+    9 left_hip  10 left_knee  11 left_ankle  12 left_shoulder  13 left_elbow  14 left_wrist
+
+Link ``i`` is the child of joint ``i``; the URDF base link (``base``, index -1)
+coincides with ``root`` (joint 0 is fixed with zero offset).
+
+Joints that move, in DeepMimic motion-file order (Listing 5.2)::
+
+    chest(S) neck(S) right_hip(S) right_knee(H) right_ankle(S) right_shoulder(S)
+    right_elbow(H) left_hip(S) left_knee(H) left_ankle(S) left_shoulder(S) left_elbow(H)
+
+S = spherical (a quaternion), H = hinge about the link's local +Z (an angle).
+Knees bend with negative angles (limits [-3.14, 0]), elbows with positive
+angles ([0, 3.14]).
+"""
+from __future__ import annotations
+
+import functools
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+
+from eemc import rotations as rot
+
+SCALE = 0.25
+"""``globalScaling`` the character is always loaded with."""
+
+URDF_RELATIVE_PATH = os.path.join("humanoid", "humanoid.urdf")
+
+LINK_NAMES: tuple[str, ...] = (
+    "root", "chest", "neck",
+    "right_hip", "right_knee", "right_ankle", "right_shoulder", "right_elbow", "right_wrist",
+    "left_hip", "left_knee", "left_ankle", "left_shoulder", "left_elbow", "left_wrist",
+)
+LINK_INDEX = {name: i for i, name in enumerate(LINK_NAMES)}
+NUM_LINKS = len(LINK_NAMES)
+
+MOTION_JOINTS: tuple[str, ...] = (
+    "chest", "neck", "right_hip", "right_knee", "right_ankle", "right_shoulder", "right_elbow",
+    "left_hip", "left_knee", "left_ankle", "left_shoulder", "left_elbow",
+)
+"""Joints stored in a motion, in DeepMimic file order."""
+
+HINGE_JOINTS: tuple[str, ...] = ("right_knee", "right_elbow", "left_knee", "left_elbow")
+SPHERICAL_JOINTS: tuple[str, ...] = tuple(j for j in MOTION_JOINTS if j not in HINGE_JOINTS)
+SPHERICAL_INDEX = {name: i for i, name in enumerate(SPHERICAL_JOINTS)}
+HINGE_INDEX = {name: i for i, name in enumerate(HINGE_JOINTS)}
+NUM_SPHERICAL = len(SPHERICAL_JOINTS)
+NUM_HINGE = len(HINGE_JOINTS)
+
+FRAME_WIDTH = 1 + 3 + 4 + 4 * NUM_SPHERICAL + NUM_HINGE
+"""Numbers per frame in a DeepMimic motion file: duration, root pos, root rot, joints (44)."""
+
+HINGE_AXIS = np.array([0.0, 0.0, 1.0])
+
+
+def urdf_path() -> str:
+    """Absolute path of pybullet_data's humanoid.urdf."""
+    import pybullet_data
+
+    return os.path.join(pybullet_data.getDataPath(), URDF_RELATIVE_PATH)
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """Geometry of the scaled humanoid3d, read from its URDF.
+
+    Attributes:
+        parents: (NUM_LINKS,) parent link index, -1 for root.
+        offsets: (NUM_LINKS, 3) joint origin in the parent link frame, metres.
+        joint_types: per link, "fixed", "spherical" or "revolute".
+        lower_limits, upper_limits: (NUM_LINKS,) hinge limits in radians (nan if none).
+        masses: (NUM_LINKS,) kg, as in the URDF (masses do not scale with globalScaling).
+    """
+
+    parents: np.ndarray
+    offsets: np.ndarray
+    joint_types: tuple[str, ...]
+    lower_limits: np.ndarray
+    upper_limits: np.ndarray
+    masses: np.ndarray
+
+    def bone_length(self, link: str) -> float:
+        """Distance, metres, from ``link``'s parent joint to the joint of ``link``."""
+        return float(np.linalg.norm(self.offsets[LINK_INDEX[link]]))
+
+
+@functools.cache
+def skeleton() -> Skeleton:
+    """The humanoid3d skeleton at scale 0.25, parsed once from the URDF."""
+    with open(urdf_path(), "rb") as handle:
+        # The shipped file ends with a NUL byte, which XML parsers reject.
+        root = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    masses_by_link = {
+        link.get("name"): float(link.find("inertial/mass").get("value"))
+        for link in root.findall("link")
+    }
+    parents, offsets, types, lower, upper = [], [], [], [], []
+    for name in LINK_NAMES:
+        joint = joints[name]
+        parent = joint.find("parent").get("link")
+        parents.append(-1 if parent == "base" else LINK_INDEX[parent])
+        xyz = [float(v) for v in joint.find("origin").get("xyz").split()]
+        offsets.append(np.array(xyz) * SCALE)
+        types.append(joint.get("type"))
+        limit = joint.find("limit")
+        lower.append(float(limit.get("lower")) if limit is not None else np.nan)
+        upper.append(float(limit.get("upper")) if limit is not None else np.nan)
+        if joint.get("type") == "revolute":
+            axis = [float(v) for v in joint.find("axis").get("xyz").split()]
+            if not np.allclose(axis, HINGE_AXIS):
+                raise ValueError(f"{urdf_path()}: hinge {name} has axis {axis}, expected +Z")
+    return Skeleton(
+        parents=np.array(parents),
+        offsets=np.array(offsets),
+        joint_types=tuple(types),
+        lower_limits=np.array(lower),
+        upper_limits=np.array(upper),
+        masses=np.array([masses_by_link[n] for n in LINK_NAMES]),
+    )
+
+
+def local_rotations(joint_quaternions: np.ndarray, hinge_angles: np.ndarray) -> np.ndarray:
+    """Per-link local rotations (F, NUM_LINKS, 4) from a motion's joint values.
+
+    Args:
+        joint_quaternions: (F, NUM_SPHERICAL, 4) spherical joints, SPHERICAL_JOINTS order.
+        hinge_angles: (F, NUM_HINGE) radians, HINGE_JOINTS order.
+    Returns:
+        (F, NUM_LINKS, 4) quaternions; identity for fixed joints (root's own
+        rotation is applied separately by :func:`forward_kinematics`).
+    """
+    num_frames = joint_quaternions.shape[0]
+    local = np.tile(rot.IDENTITY_Q, (num_frames, NUM_LINKS, 1))
+    for name, i in SPHERICAL_INDEX.items():
+        local[:, LINK_INDEX[name]] = joint_quaternions[:, i]
+    for name, i in HINGE_INDEX.items():
+        local[:, LINK_INDEX[name]] = rot.from_axis_angle(HINGE_AXIS, hinge_angles[:, i])
+    return local
+
+
+def forward_kinematics(
+    root_positions: np.ndarray,
+    root_rotations: np.ndarray,
+    joint_quaternions: np.ndarray,
+    hinge_angles: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """World positions and orientations of every link frame.
+
+    Args:
+        root_positions: (F, 3) metres.
+        root_rotations: (F, 4) quaternions.
+        joint_quaternions: (F, NUM_SPHERICAL, 4).
+        hinge_angles: (F, NUM_HINGE) radians.
+    Returns:
+        positions (F, NUM_LINKS, 3) metres and orientations (F, NUM_LINKS, 4) of
+        the link frames (PyBullet's ``worldLinkFramePosition``/``Orientation``).
+    """
+    skel = skeleton()
+    local = local_rotations(np.asarray(joint_quaternions), np.asarray(hinge_angles))
+    num_frames = local.shape[0]
+    positions = np.empty((num_frames, NUM_LINKS, 3))
+    orientations = np.empty((num_frames, NUM_LINKS, 4))
+    for link in range(NUM_LINKS):
+        parent = skel.parents[link]
+        if parent < 0:
+            positions[:, link] = root_positions
+            orientations[:, link] = root_rotations
+            continue
+        positions[:, link] = positions[:, parent] + rot.rotate(
+            orientations[:, parent], skel.offsets[link])
+        orientations[:, link] = rot.multiply(orientations[:, parent], local[:, link])
+    return positions, orientations

@@ -1,0 +1,284 @@
+"""The one ``Motion`` type, and DeepMimic motion JSON I/O (thesis Listing 5.2).
+
+A ``Motion`` is a humanoid3d animation as arrays (F = number of frames):
+
+- ``frame_durations`` (F,) seconds; frame i lasts until frame i+1.  The last
+  frame's duration is kept as read (DeepMimic files usually end with 0) and is
+  not part of the motion's duration.
+- ``root_positions`` (F, 3) metres, world frame, Y up.
+- ``root_rotations`` (F, 4) unit quaternions (x, y, z, w), root link in world.
+- ``joint_quaternions`` (F, 8, 4) spherical joints in :data:`humanoid.SPHERICAL_JOINTS` order.
+- ``hinge_angles`` (F, 4) radians, :data:`humanoid.HINGE_JOINTS` order.
+- ``loop`` True for ``"Loop": "wrap"``, False for ``"none"``.
+
+Arrays are validated once here (shapes, finiteness, unit quaternions) and
+stored read-only; operations return new motions.  DeepMimic files store
+quaternions as (w, x, y, z): the conversion happens only in this module.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from eemc import humanoid as hum
+from eemc import rotations as rot
+from eemc.errors import InputError
+from eemc.files import atomic_write
+
+QUATERNION_TOLERANCE = 1e-3
+"""Largest accepted | |q| - 1 | for a stored quaternion (files keep ~6 decimals)."""
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """A humanoid3d motion; see the module docstring for fields, shapes and units."""
+
+    frame_durations: np.ndarray
+    root_positions: np.ndarray
+    root_rotations: np.ndarray
+    joint_quaternions: np.ndarray
+    hinge_angles: np.ndarray
+    loop: bool = False
+
+    def __post_init__(self) -> None:
+        durations = np.asarray(self.frame_durations, dtype=float)
+        if durations.ndim != 1 or durations.shape[0] < 1:
+            raise ValueError("a motion needs at least one frame (frame_durations of shape (F,))")
+        num_frames = durations.shape[0]
+        expected = {
+            "frame_durations": (num_frames,),
+            "root_positions": (num_frames, 3),
+            "root_rotations": (num_frames, 4),
+            "joint_quaternions": (num_frames, hum.NUM_SPHERICAL, 4),
+            "hinge_angles": (num_frames, hum.NUM_HINGE),
+        }
+        for name, shape in expected.items():
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != shape:
+                raise ValueError(f"{name} has shape {value.shape}, expected {shape}")
+            if not np.all(np.isfinite(value)):
+                frame = int(np.argwhere(~np.isfinite(value.reshape(num_frames, -1)))[0, 0])
+                raise ValueError(f"{name} has a NaN or infinite value at frame {frame}")
+        if np.any(durations < 0) or (num_frames > 1 and np.any(durations[:-1] <= 0)):
+            raise ValueError("frame durations must be positive (the last may be 0)")
+        for name in ("root_rotations", "joint_quaternions"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            norm_error = np.abs(np.linalg.norm(value, axis=-1) - 1.0)
+            if np.any(norm_error > QUATERNION_TOLERANCE):
+                frame = int(np.argwhere(norm_error.reshape(num_frames, -1) > QUATERNION_TOLERANCE)[0, 0])
+                raise ValueError(f"{name} has a non-unit quaternion at frame {frame}")
+            object.__setattr__(self, name, _readonly(rot.normalize(value)))
+        for name in ("frame_durations", "root_positions", "hinge_angles"):
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+        object.__setattr__(self, "loop", bool(self.loop))
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def num_frames(self) -> int:
+        return int(self.frame_durations.shape[0])
+
+    @functools.cached_property
+    def frame_times(self) -> np.ndarray:
+        """(F,) seconds from the first frame."""
+        times = np.concatenate([[0.0], np.cumsum(self.frame_durations[:-1])])
+        times.setflags(write=False)
+        return times
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first to the last frame."""
+        return float(self.frame_times[-1])
+
+    @property
+    def fps(self) -> float:
+        """Frames per second from the median frame duration (0 for one frame)."""
+        if self.num_frames < 2:
+            return 0.0
+        return float(1.0 / np.median(self.frame_durations[:-1]))
+
+    def replace(self, **changes) -> "Motion":
+        """A new, validated Motion with some fields replaced."""
+        return dataclasses.replace(self, **changes)
+
+    def slice(self, start: int, stop: int | None = None) -> "Motion":
+        """Frames [start, stop) as a new non-looping motion."""
+        index = slice(start, stop)
+        return Motion(self.frame_durations[index], self.root_positions[index],
+                      self.root_rotations[index], self.joint_quaternions[index],
+                      self.hinge_angles[index], loop=False)
+
+    # ------------------------------------------------------------ kinematics
+    @functools.cached_property
+    def link_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """FK: link positions (F, 15, 3) metres and orientations (F, 15, 4)."""
+        positions, orientations = hum.forward_kinematics(
+            self.root_positions, self.root_rotations, self.joint_quaternions, self.hinge_angles)
+        positions.setflags(write=False)
+        orientations.setflags(write=False)
+        return positions, orientations
+
+    @property
+    def link_positions(self) -> np.ndarray:
+        """(F, 15, 3) world positions, metres, of the link frames (humanoid.LINK_NAMES order)."""
+        return self.link_frames[0]
+
+    @property
+    def headings(self) -> np.ndarray:
+        """(F,) heading angle of the root, radians (see rotations.heading_angle)."""
+        return rot.heading_angle(self.root_rotations)
+
+    def root_speed(self) -> float:
+        """Mean horizontal root speed, m/s, over the whole motion (0 for one frame)."""
+        if self.duration <= 0:
+            return 0.0
+        steps = np.diff(self.root_positions[:, [0, 2]], axis=0)
+        return float(np.sum(np.linalg.norm(steps, axis=-1)) / self.duration)
+
+    # ---------------------------------------------------------- resampling
+    def sample(self, times: np.ndarray) -> "Motion":
+        """The pose at arbitrary times (seconds), interpolated (lerp/slerp).
+
+        Times outside [0, duration] wrap for looping motions (adding the
+        root displacement of each completed cycle) and clamp otherwise.
+        Returns a motion whose frame durations are the gaps between ``times``.
+        """
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        cycle_offset = np.zeros((times.shape[0], 3))
+        if self.loop and self.duration > 0:
+            cycles = np.floor(times / self.duration)
+            times = times - cycles * self.duration
+            shift = self.root_positions[-1] - self.root_positions[0]
+            shift[1] = 0.0
+            cycle_offset = cycles[:, None] * shift
+        times = np.clip(times, 0.0, self.duration)
+        index = np.clip(np.searchsorted(self.frame_times, times, side="right") - 1,
+                        0, max(self.num_frames - 2, 0))
+        nxt = np.minimum(index + 1, self.num_frames - 1)
+        span = np.where(nxt > index, self.frame_times[nxt] - self.frame_times[index], 1.0)
+        frac = np.clip((times - self.frame_times[index]) / span, 0.0, 1.0)
+        durations = np.append(np.diff(times), 0.0) if times.shape[0] > 1 else np.zeros(1)
+        if np.any(durations[:-1] <= 0):
+            raise ValueError("sample times must be strictly increasing")
+        return Motion(
+            frame_durations=durations,
+            root_positions=(1 - frac)[:, None] * self.root_positions[index]
+            + frac[:, None] * self.root_positions[nxt] + cycle_offset,
+            root_rotations=rot.slerp(self.root_rotations[index], self.root_rotations[nxt], frac),
+            joint_quaternions=rot.slerp(self.joint_quaternions[index], self.joint_quaternions[nxt],
+                                        frac[:, None]),
+            hinge_angles=(1 - frac)[:, None] * self.hinge_angles[index]
+            + frac[:, None] * self.hinge_angles[nxt],
+            loop=False,
+        )
+
+    def resample(self, fps: float) -> "Motion":
+        """The same motion at a constant frame rate ``fps`` (frames per second)."""
+        num = int(np.floor(self.duration * fps + 1e-9)) + 1
+        resampled = self.sample(np.arange(num) / fps)
+        return resampled.replace(loop=self.loop)
+
+    # ------------------------------------------------------- frame vectors
+    def to_frame_vectors(self) -> np.ndarray:
+        """(F, 44) rows in DeepMimic file layout (quaternions w, x, y, z)."""
+        columns = [self.frame_durations[:, None], self.root_positions,
+                   _xyzw_to_wxyz(self.root_rotations)]
+        for joint in hum.MOTION_JOINTS:
+            if joint in hum.HINGE_INDEX:
+                columns.append(self.hinge_angles[:, hum.HINGE_INDEX[joint], None])
+            else:
+                columns.append(_xyzw_to_wxyz(self.joint_quaternions[:, hum.SPHERICAL_INDEX[joint]]))
+        return np.concatenate(columns, axis=1)
+
+    @classmethod
+    def from_frame_vectors(cls, frames: np.ndarray, loop: bool) -> "Motion":
+        """Build from (F, 44) rows in DeepMimic file layout (quaternions w, x, y, z)."""
+        frames = np.asarray(frames, dtype=float)
+        if frames.ndim != 2 or frames.shape[1] != hum.FRAME_WIDTH:
+            width = frames.shape[1] if frames.ndim == 2 else frames.shape
+            raise ValueError(f"frames have width {width}, expected {hum.FRAME_WIDTH}")
+        column = 8
+        quats = np.empty((frames.shape[0], hum.NUM_SPHERICAL, 4))
+        hinges = np.empty((frames.shape[0], hum.NUM_HINGE))
+        for joint in hum.MOTION_JOINTS:
+            if joint in hum.HINGE_INDEX:
+                hinges[:, hum.HINGE_INDEX[joint]] = frames[:, column]
+                column += 1
+            else:
+                quats[:, hum.SPHERICAL_INDEX[joint]] = _wxyz_to_xyzw(frames[:, column:column + 4])
+                column += 4
+        return cls(frames[:, 0], frames[:, 1:4], _wxyz_to_xyzw(frames[:, 4:8]), quats, hinges, loop)
+
+
+def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    return np.concatenate([q[..., 3:4], q[..., :3]], axis=-1)
+
+
+def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    return np.concatenate([q[..., 1:4], q[..., 0:1]], axis=-1)
+
+
+# ------------------------------------------------------------------ file I/O
+def load_motion(path: str | os.PathLike) -> Motion:
+    """Read a DeepMimic motion JSON file (Listing 5.2).
+
+    Raises:
+        InputError: naming the file, for anything that is not a valid humanoid3d motion.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the file ({exc.__class__.__name__})", path) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON (line {exc.lineno}: {exc.msg})", path) from None
+    if not isinstance(data, dict) or "Frames" not in data:
+        raise InputError('not a DeepMimic motion file (no "Frames" list)', path)
+    loop = data.get("Loop", "none")
+    if loop not in ("wrap", "none"):
+        raise InputError(f'"Loop" is {loop!r}, expected "wrap" or "none"', path)
+    frames = data["Frames"]
+    if not isinstance(frames, list) or not frames:
+        raise InputError('"Frames" must be a non-empty list of frames', path)
+    for i, frame in enumerate(frames):
+        if not isinstance(frame, list) or len(frame) != hum.FRAME_WIDTH:
+            width = len(frame) if isinstance(frame, list) else type(frame).__name__
+            raise InputError(f"frame {i} has {width} values, expected {hum.FRAME_WIDTH} "
+                             "for the humanoid3d character", path)
+    try:
+        array = np.array(frames, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("frames contain values that are not numbers", path) from None
+    try:
+        return Motion.from_frame_vectors(array, loop=(loop == "wrap"))
+    except ValueError as exc:
+        raise InputError(str(exc), path) from None
+
+
+def motion_to_json(motion: Motion) -> str:
+    """The DeepMimic JSON text of a motion (one frame per line, 6+ decimals)."""
+    rows = ",\n".join(
+        "[" + ", ".join(f"{v:.8g}" for v in row) + "]" for row in motion.to_frame_vectors())
+    loop = "wrap" if motion.loop else "none"
+    return f'{{\n"Loop": "{loop}",\n"Frames":\n[\n{rows}\n]\n}}\n'
+
+
+def save_motion(motion: Motion, path: str | os.PathLike) -> None:
+    """Write a DeepMimic motion JSON file atomically."""
+    with atomic_write(path) as handle:
+        handle.write(motion_to_json(motion))

@@ -1,0 +1,152 @@
+"""Vectorised rotation helpers: the project's one place for rotation conventions.
+
+Glossary (used across the whole package)
+-----------------------------------------
+- ``Q``  quaternion, **scalar-last (x, y, z, w)** as in PyBullet and SciPy, unit norm.
+  DeepMimic motion files store (w, x, y, z); conversion happens only in
+  :mod:`eemc.motion` when reading or writing those files.
+- ``R``  rotation matrix (..., 3, 3), column vectors: ``v_world = R @ v_local``.
+- ``E``  exponential map / axis-angle vector (..., 3), radians.
+- ``p``  position (..., 3) in metres.
+- World frame: **Y up**, ground plane y = 0.  The humanoid3d character faces
+  its local +X axis (``heading_vec = [1, 0, 0]`` of Spacetime Bounds).
+- Heading frame: the world frame rotated about +Y by the character's heading
+  angle, so that its +X is the character's forward direction projected on the
+  ground, +Y is up and +Z is the character's right side.
+
+All functions broadcast over leading dimensions and never modify inputs.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+UP = np.array([0.0, 1.0, 0.0])
+FORWARD = np.array([1.0, 0.0, 0.0])
+
+IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) with a non-negative w (a canonical sign)."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:4] < 0.0, -q, q)
+
+
+def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` of quaternions (..., 4): apply b first, then a."""
+    ax, ay, az, aw = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
+    bx, by, bz, bw = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    """Inverse of unit quaternions (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    return np.concatenate([-q[..., :3], q[..., 3:4]], axis=-1)
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    u = q[..., :3]
+    w = q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
+    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=-2)
+
+
+def from_matrix(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation matrices (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    m = np.asarray(m, dtype=float)
+    flat = Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat()
+    return normalize(flat.reshape(m.shape[:-2] + (4,)))
+
+
+def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) rotating by ``angle`` radians (...) about unit ``axis`` (..., 3)."""
+    axis = np.asarray(axis, dtype=float)
+    half = 0.5 * np.asarray(angle, dtype=float)[..., None]
+    return np.concatenate([axis * np.sin(half), np.cos(half)], axis=-1)
+
+
+def to_exp_map(q: np.ndarray) -> np.ndarray:
+    """Exponential maps (..., 3), radians, of unit quaternions (..., 4); angle in [0, pi]."""
+    q = normalize(q)
+    sin_half = np.linalg.norm(q[..., :3], axis=-1)
+    angle = 2.0 * np.arctan2(sin_half, q[..., 3])
+    scale = np.where(sin_half > 1e-12, angle / np.maximum(sin_half, 1e-12), 2.0)
+    return q[..., :3] * scale[..., None]
+
+
+def from_exp_map(e: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of exponential maps (..., 3) in radians."""
+    e = np.asarray(e, dtype=float)
+    angle = np.linalg.norm(e, axis=-1)
+    half = 0.5 * angle
+    # sin(x/2)/x -> 1/2 as x -> 0
+    scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-12), 0.5)
+    return np.concatenate([e * scale[..., None], np.cos(half)[..., None]], axis=-1)
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle (...), radians in [0, pi], taking quaternion a to b."""
+    dot = np.abs(np.sum(normalize(a) * normalize(b), axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))
+
+
+def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical interpolation between unit quaternions a, b (..., 4) at fractions t (...)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    t = np.asarray(t, dtype=float)[..., None]
+    dot = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(dot < 0.0, -b, b)
+    dot = np.abs(dot)
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-6
+    safe = np.where(near, 1.0, sin_theta)
+    wa = np.where(near, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(near, t, np.sin(t * theta) / safe)
+    return normalize(wa * a + wb * b)
+
+
+def heading_angle(q: np.ndarray) -> np.ndarray:
+    """Heading (...), radians: yaw about +Y of the character's forward (+X) axis."""
+    fwd = rotate(q, FORWARD)
+    return np.arctan2(-fwd[..., 2], fwd[..., 0])
+
+
+def heading_quaternion(q: np.ndarray) -> np.ndarray:
+    """Pure-yaw quaternions (..., 4) of the heading of orientations q (..., 4)."""
+    return from_axis_angle(UP, heading_angle(q))
+
+
+def to_heading_frame(points: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """Express world points (..., N, 3) in heading frames.
+
+    ``origin`` (..., 3) is the frame origin in world metres (its height is kept, so
+    y stays the height above the ground), ``heading`` (...) the heading angle in radians.
+    """
+    offset = np.asarray(points, dtype=float) - np.asarray(origin, dtype=float)[..., None, :]
+    offset[..., 1] = np.asarray(points, dtype=float)[..., 1]
+    inv = from_axis_angle(UP, -np.asarray(heading, dtype=float))
+    return rotate(inv[..., None, :], offset)
