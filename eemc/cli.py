@@ -19,6 +19,10 @@ VERBS: dict[str, str] = {
     "info": "eemc.commands.info",
     "render": "eemc.commands.render",
     "play": "eemc.commands.play",
+    "train": "eemc.commands.train",
+    "classify": "eemc.commands.classify",
+    "extract": "eemc.commands.extract",
+    "dataset": "eemc.commands.dataset",
 }
 """Verb name -> module implementing it."""
 

@@ -135,6 +135,26 @@ def skeleton() -> Skeleton:
     )
 
 
+@functools.cache
+def collision_box(link: str) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (3,) in the link frame and full size (3,), metres, of ``link``'s box collision shape.
+
+    Only the feet (``right_ankle``, ``left_ankle``) are boxes in humanoid3d;
+    read from the URDF at :data:`SCALE` like :func:`skeleton`.
+    """
+    with open(urdf_path(), "rb") as handle:
+        root = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    for element in root.findall("link"):
+        if element.get("name") == link:
+            box = element.find("collision/geometry/box")
+            if box is None:
+                break
+            centre = [float(v) for v in element.find("collision/origin").get("xyz").split()]
+            size = [float(v) for v in box.get("size").split()]
+            return np.array(centre) * SCALE, np.array(size) * SCALE
+    raise ValueError(f"{urdf_path()}: link {link!r} has no box collision shape")
+
+
 def local_rotations(joint_quaternions: np.ndarray, hinge_angles: np.ndarray) -> np.ndarray:
     """Per-link local rotations (F, NUM_LINKS, 4) from a motion's joint values.
 
@@ -186,3 +206,46 @@ def forward_kinematics(
             orientations[:, parent], skel.offsets[link])
         orientations[:, link] = rot.multiply(orientations[:, parent], local[:, link])
     return positions, orientations
+
+
+@functools.cache
+def link_mass_centres() -> np.ndarray:
+    """(NUM_LINKS, 3) centre of mass of each link in its own link frame, metres.
+
+    The URDF ``<inertial><origin>`` of each link times :data:`SCALE`; PyBullet's
+    ``getLinkState(...)[0]`` (linkWorldPosition) is the link frame moved by this
+    offset.  Read-only.
+    """
+    with open(urdf_path(), "rb") as handle:
+        root = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    origins = {
+        link.get("name"): [float(v) for v in link.find("inertial/origin").get("xyz").split()]
+        for link in root.findall("link")
+    }
+    centres = np.array([origins[name] for name in LINK_NAMES]) * SCALE
+    centres.setflags(write=False)
+    return centres
+
+
+def joint_values_from_link_orientations(orientations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Invert the rotation part of :func:`forward_kinematics`.
+
+    Args:
+        orientations: (F, NUM_LINKS, 4) world orientations of the link frames.
+    Returns:
+        joint_quaternions (F, NUM_SPHERICAL, 4) and hinge_angles (F, NUM_HINGE)
+        radians, such that FK of them (with the root's orientation
+        ``orientations[:, 0]``) gives back ``orientations``.  A hinge's local
+        rotation is assumed to be about its +Z axis; any other part is dropped.
+    """
+    orientations = np.asarray(orientations, dtype=float)
+    skel = skeleton()
+    parents = np.maximum(skel.parents, 0)
+    local = rot.multiply(rot.conjugate(orientations[:, parents]), orientations)
+    joint_quaternions = np.stack(
+        [local[:, LINK_INDEX[name]] for name in SPHERICAL_JOINTS], axis=1)
+    hinge_local = np.stack([local[:, LINK_INDEX[name]] for name in HINGE_JOINTS], axis=1)
+    hinge_angles = 2.0 * np.arctan2(hinge_local[..., 2], hinge_local[..., 3])
+    # Keep hinge angles in (-pi, pi]: q and -q are the same rotation.
+    hinge_angles = (hinge_angles + np.pi) % (2.0 * np.pi) - np.pi
+    return rot.normalize(joint_quaternions), hinge_angles

@@ -155,6 +155,9 @@ class Motion:
         Returns a motion whose frame durations are the gaps between ``times``.
         """
         times = np.atleast_1d(np.asarray(times, dtype=float))
+        durations = np.append(np.diff(times), 0.0)
+        if np.any(durations[:-1] <= 0):
+            raise ValueError("sample times must be strictly increasing")
         cycle_offset = np.zeros((times.shape[0], 3))
         if self.loop and self.duration > 0:
             cycles = np.floor(times / self.duration)
@@ -168,9 +171,6 @@ class Motion:
         nxt = np.minimum(index + 1, self.num_frames - 1)
         span = np.where(nxt > index, self.frame_times[nxt] - self.frame_times[index], 1.0)
         frac = np.clip((times - self.frame_times[index]) / span, 0.0, 1.0)
-        durations = np.append(np.diff(times), 0.0) if times.shape[0] > 1 else np.zeros(1)
-        if np.any(durations[:-1] <= 0):
-            raise ValueError("sample times must be strictly increasing")
         return Motion(
             frame_durations=durations,
             root_positions=(1 - frac)[:, None] * self.root_positions[index]

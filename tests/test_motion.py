@@ -117,3 +117,12 @@ def test_bad_loop_and_not_json(tmp_path):
         load_motion(tmp_path / "b.json")
     with pytest.raises(InputError, match="not found"):
         load_motion(tmp_path / "missing.json")
+
+
+def test_sample_across_several_cycles(deepmimic_walk):
+    times = np.arange(0.0, 3.5 * deepmimic_walk.duration, 1 / 30)
+    played = deepmimic_walk.sample(times)
+    assert played.num_frames == times.shape[0]
+    assert np.allclose(played.frame_durations[:-1], 1 / 30)
+    # The root keeps advancing: no jump back at cycle boundaries.
+    assert np.all(np.diff(played.root_positions[:, 0]) > -1e-3)

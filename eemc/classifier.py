@@ -1,0 +1,715 @@
+"""LMA -> PAD emotion classifier: the trained regressors and the runtime loop (thesis §4.2.2).
+
+Notation used throughout (and in :mod:`eemc.classifier_training`):
+
+- ``F`` = number of LMA features per feature set (25, :data:`eemc.lma.FEATURE_NAMES` order).
+- ``features`` (N, F) -- N LMA feature sets, one per extraction window, raw (unscaled) units
+  of :mod:`eemc.lma` (metres, m/s, m/s^2, m^2, m^3).
+- ``pad`` (3,) or (N, 3) -- Pleasure, Arousal, Dominance in that order, each in [-1, 1]
+  (:data:`PAD_NAMES`).
+
+Pieces:
+
+- :class:`Standardizer` -- per-feature mean / scale, fit on training data only, saved as JSON.
+- :class:`PadRegressor` -- the scaler plus three XGBoost boosters, one per coordinate
+  (thesis Fig. 4.2); saved and loaded through :mod:`eemc.artifacts`, never pickled.
+- :func:`final_pad_prediction` / :class:`PadAccumulator` -- Algorithm 4.2's final prediction.
+- :class:`EmotionClassifier` -- Algorithm 4.1's runtime loop: feature sets are buffered into
+  batches (10 by default), each full batch is predicted on a worker thread, the batch result
+  is the mean of its predictions, and :meth:`EmotionClassifier.finish` gives the final one.
+- :func:`classify_feature_sets`, :func:`classify_motion` -- offline use of the same loop
+  (the ``classify`` CLI verb).
+
+Training (random search, data-preparation experiments, figures) lives in
+:mod:`eemc.classifier_training` so that the runtime does not import scikit-learn,
+imbalanced-learn or matplotlib.
+"""
+from __future__ import annotations
+
+import collections
+import os
+import queue
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from eemc import artifacts
+from eemc.errors import InputError
+
+PAD_NAMES: tuple[str, str, str] = ("pleasure", "arousal", "dominance")
+"""Output coordinates, in order; also the payload names of the three boosters."""
+
+MODEL_KIND = "lma_to_pad_regressors"
+"""``kind`` in the classifier's manifest (see :mod:`eemc.artifacts`)."""
+
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "classifier"
+"""The shipped, trained classifier (``python -m eemc train classifier`` rewrites it)."""
+
+DEFAULT_BATCH_SIZE = 10
+"""Feature sets per prediction batch (thesis §4.2.2: "Each batch ended up consisting of ten")."""
+
+FINAL_MEAN_WEIGHT = 0.75
+FINAL_LARGEST_WEIGHT = 0.25
+"""Algorithm 4.2: final = 0.75 * mean + 0.25 * largest when the largest agrees with the majority."""
+
+SCALER_FILE = "scaler.json"
+
+
+# ---------------------------------------------------------------------------
+# Standardisation
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Standardizer:
+    """z = (x - mean) / scale per feature; ``mean``, ``scale`` (F,) in the features' units.
+
+    Fit on training rows only.  A constant feature gets scale 1 (as scikit-learn's
+    ``StandardScaler`` does) so it maps to 0 instead of dividing by zero.
+    """
+
+    mean: np.ndarray
+    scale: np.ndarray
+
+    def __post_init__(self) -> None:
+        mean = np.array(self.mean, dtype=float)
+        scale = np.array(self.scale, dtype=float)
+        if mean.ndim != 1 or mean.shape != scale.shape:
+            raise ValueError(f"mean {mean.shape} and scale {scale.shape} must be equal 1-D shapes")
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(scale)) and np.all(scale > 0)):
+            raise ValueError("scaler mean must be finite and scale finite and positive")
+        mean.setflags(write=False)
+        scale.setflags(write=False)
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "scale", scale)
+
+    @classmethod
+    def fit(cls, features: np.ndarray) -> "Standardizer":
+        """Fit on training features (N, F)."""
+        features = np.asarray(features, dtype=float)
+        if features.ndim != 2 or features.shape[0] < 1:
+            raise ValueError(f"features must have shape (N, F) with N >= 1, got {features.shape}")
+        scale = features.std(axis=0)
+        scale = np.where(scale > 1e-12, scale, 1.0)
+        return cls(mean=features.mean(axis=0), scale=scale)
+
+    @property
+    def num_features(self) -> int:
+        return int(self.mean.shape[0])
+
+    def transform(self, features: np.ndarray) -> np.ndarray:
+        """Standardised copy of ``features`` (N, F)."""
+        return (np.asarray(features, dtype=float) - self.mean) / self.scale
+
+    def to_json(self) -> dict:
+        return {"mean": self.mean.tolist(), "scale": self.scale.tolist()}
+
+    @classmethod
+    def from_json(cls, obj: Mapping, source: str | os.PathLike | None = None) -> "Standardizer":
+        try:
+            return cls(mean=np.asarray(obj["mean"], dtype=float), scale=np.asarray(obj["scale"], dtype=float))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"not a valid scaler ({exc})", source) from None
+
+
+# ---------------------------------------------------------------------------
+# The three regressors
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class PadRegressor:
+    """Three XGBoost regressors on standardised LMA features (thesis Fig. 4.2).
+
+    ``feature_indices[c]`` are the columns (of the F standardised features) that
+    coordinate ``c``'s booster reads: all F normally, a subset when trained with the
+    per-coordinate feature-subset preparation (thesis §5.3).
+    """
+
+    feature_names: tuple[str, ...]
+    scaler: Standardizer
+    boosters: tuple  # three xgboost.Booster, PAD_NAMES order
+    feature_indices: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]
+    manifest: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        num_features = len(self.feature_names)
+        if self.scaler.num_features != num_features:
+            raise ValueError(f"scaler has {self.scaler.num_features} features, expected {num_features}")
+        if len(self.boosters) != 3 or len(self.feature_indices) != 3:
+            raise ValueError("a PadRegressor needs one booster and one feature list per PAD coordinate")
+        for indices in self.feature_indices:
+            if not indices or min(indices) < 0 or max(indices) >= num_features:
+                raise ValueError(f"feature indices {indices} out of range for {num_features} features")
+
+    @property
+    def num_features(self) -> int:
+        return len(self.feature_names)
+
+    def predict(self, features: np.ndarray) -> np.ndarray:
+        """PAD (N, 3) in [-1, 1] for raw LMA feature sets (N, F) (or one set, (F,))."""
+        features = np.asarray(features, dtype=float)
+        if features.ndim == 1:
+            features = features[None, :]
+        if features.ndim != 2 or features.shape[1] != self.num_features:
+            got = features.shape[-1] if features.ndim >= 1 else 0
+            raise InputError(f"expected {self.num_features} LMA features per feature set, got {got}")
+        if not np.all(np.isfinite(features)):
+            raise InputError("LMA features contain a NaN or infinite value")
+        if features.shape[0] == 0:
+            return np.zeros((0, 3))
+        standardised = self.scaler.transform(features).astype(np.float32)
+        pad = np.empty((features.shape[0], 3))
+        for coordinate, (booster, indices) in enumerate(zip(self.boosters, self.feature_indices)):
+            columns = standardised if len(indices) == self.num_features else standardised[:, list(indices)]
+            pad[:, coordinate] = booster.inplace_predict(np.ascontiguousarray(columns))
+        # PAD is defined on [-1, 1] (thesis §4.2); trees can overshoot by a hair.
+        return np.clip(pad, -1.0, 1.0)
+
+
+def save_pad_regressor(regressor: PadRegressor, folder: str | os.PathLike, *, config: Mapping,
+                       metrics: Mapping, data: Mapping | None = None,
+                       extra: Mapping | None = None) -> dict:
+    """Write ``regressor`` as a model folder (boosters ``.ubj``, scaler JSON, manifest).
+
+    ``extra`` should carry the LMA extraction config (``extra["lma_config"]``) so the
+    runtime extracts features the way the training data was extracted.
+    Returns the manifest written.
+    """
+    with artifacts.ArtifactWriter(folder) as writer:
+        for name, booster in zip(PAD_NAMES, regressor.boosters):
+            writer.save_xgboost(f"{name}.ubj", booster)
+        writer.save_json(SCALER_FILE, regressor.scaler.to_json())
+        labels = {
+            "outputs": list(PAD_NAMES),
+            "meaning": "Pleasure, Arousal, Dominance emotional coordinates (PAD model, thesis §2.6)",
+            "range": [-1.0, 1.0],
+            "models": {name: f"{name}.ubj" for name in PAD_NAMES},
+            "feature_indices": {name: list(indices)
+                                for name, indices in zip(PAD_NAMES, regressor.feature_indices)},
+            "input": "raw LMA feature sets in feature_names order; standardised with scaler.json",
+        }
+        return writer.write_manifest(
+            kind=MODEL_KIND, feature_names=regressor.feature_names, labels=labels, config=config,
+            data=data if data is not None else artifacts.BANDAI_NAMCO_DATA_SOURCE,
+            metrics=metrics, extra=extra)
+
+
+def load_pad_regressor(folder: str | os.PathLike = DEFAULT_MODEL_DIR, *,
+                       feature_names: Sequence[str] | None = None,
+                       nthread: int = 1) -> PadRegressor:
+    """Load and verify a classifier folder.
+
+    Args:
+        folder: written by :func:`save_pad_regressor` (default: the shipped model).
+        feature_names: expected ordered feature names; defaults to :data:`eemc.lma.FEATURE_NAMES`.
+        nthread: XGBoost threads for prediction (batches of 10 gain nothing from more).
+
+    Raises:
+        InputError: missing, mismatching or corrupted model files (see :func:`eemc.artifacts.load_artifact`).
+    """
+    if feature_names is None:
+        from eemc.lma import FEATURE_NAMES as feature_names
+    artifact = artifacts.load_artifact(folder, kind=MODEL_KIND, feature_names=feature_names)
+    labels = artifact.manifest["labels"]
+    manifest_path = artifact.folder / artifacts.MANIFEST_NAME
+    try:
+        booster_files = [labels["models"][name] for name in PAD_NAMES]
+        indices = tuple(tuple(int(i) for i in labels["feature_indices"][name]) for name in PAD_NAMES)
+    except (KeyError, TypeError, ValueError):
+        raise InputError("corrupted manifest: labels must name one model and feature list per "
+                         "PAD coordinate", manifest_path) from None
+    scaler = Standardizer.from_json(artifact.load_json(SCALER_FILE), artifact.path(SCALER_FILE))
+    boosters = tuple(artifact.load_xgboost(name, nthread=nthread) for name in booster_files)
+    for name, booster, columns in zip(booster_files, boosters, indices):
+        if booster.num_features() != len(columns):
+            raise InputError(f"model reads {booster.num_features()} features but the manifest "
+                             f"lists {len(columns)}", artifact.folder / name)
+    try:
+        return PadRegressor(feature_names=artifact.feature_names, scaler=scaler, boosters=boosters,
+                            feature_indices=indices, manifest=artifact.manifest)
+    except ValueError as exc:
+        raise InputError(f"inconsistent model folder ({exc})", artifact.folder) from None
+
+
+# ---------------------------------------------------------------------------
+# Algorithm 4.2: final prediction
+# ---------------------------------------------------------------------------
+
+def _final_from_statistics(mean: float, largest: float, num_positive: int, num_negative: int) -> float:
+    """Algorithm 4.2 for one coordinate, from the statistics it needs.
+
+    ``largest`` is the prediction with the largest absolute value (keeping its sign).
+    When its sign agrees with the majority of the predictions' signs the result is
+    0.75 * mean + 0.25 * largest; otherwise (including a tie between positive and
+    negative counts, where there is no majority) it is the plain mean.  The thesis's
+    pseudo-code would also weight on a tie; we follow its prose ("the majority of
+    predictions is also positive, or vice versa"), which a tie does not satisfy.
+    """
+    agrees = (largest > 0 and num_positive > num_negative) or (largest < 0 and num_negative > num_positive)
+    if agrees:
+        return FINAL_MEAN_WEIGHT * mean + FINAL_LARGEST_WEIGHT * largest
+    return mean
+
+
+def final_pad_prediction(predictions: np.ndarray) -> np.ndarray:
+    """Algorithm 4.2's final PAD (3,) from every feature set's prediction (N, 3), N >= 1."""
+    predictions = np.asarray(predictions, dtype=float)
+    if predictions.ndim != 2 or predictions.shape[1] != 3 or predictions.shape[0] == 0:
+        raise ValueError(f"predictions must have shape (N, 3) with N >= 1, got {predictions.shape}")
+    final = np.empty(3)
+    for coordinate in range(3):
+        values = predictions[:, coordinate]
+        largest = values[int(np.argmax(np.abs(values)))]
+        final[coordinate] = _final_from_statistics(values.mean(), largest, int(np.sum(values > 0)),
+                                                   int(np.sum(values < 0)))
+    return final
+
+
+class PadAccumulator:
+    """Running form of :func:`final_pad_prediction`: constant memory however long the motion.
+
+    Keeps per coordinate the sum, the count, the value with the largest magnitude
+    (the first one on a tie, like ``argmax``) and the numbers of positive and negative
+    predictions.  Not thread-safe by itself; :class:`EmotionClassifier` guards it.
+    """
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.num_predictions = 0
+        self._sum = np.zeros(3)
+        self._largest = np.zeros(3)
+        self._num_positive = np.zeros(3, dtype=int)
+        self._num_negative = np.zeros(3, dtype=int)
+
+    def add(self, predictions: np.ndarray) -> None:
+        """Add per-feature-set predictions (N, 3)."""
+        predictions = np.asarray(predictions, dtype=float).reshape(-1, 3)
+        if predictions.shape[0] == 0:
+            return
+        self.num_predictions += predictions.shape[0]
+        self._sum += predictions.sum(axis=0)
+        self._num_positive += np.sum(predictions > 0, axis=0)
+        self._num_negative += np.sum(predictions < 0, axis=0)
+        for coordinate in range(3):
+            values = predictions[:, coordinate]
+            candidate = values[int(np.argmax(np.abs(values)))]
+            if abs(candidate) > abs(self._largest[coordinate]):
+                self._largest[coordinate] = candidate
+
+    def final(self) -> np.ndarray:
+        """Final PAD (3,); raises ValueError if nothing was added."""
+        if self.num_predictions == 0:
+            raise ValueError("no predictions yet: the motion produced no LMA feature sets")
+        mean = self._sum / self.num_predictions
+        return np.array([_final_from_statistics(mean[c], self._largest[c], int(self._num_positive[c]),
+                                                int(self._num_negative[c])) for c in range(3)])
+
+
+# ---------------------------------------------------------------------------
+# Results
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PadPrediction:
+    """A PAD prediction with its closest preset emotion (thesis §5.7.2)."""
+
+    pad: tuple[float, float, float]
+    emotion: str
+    distance: float
+    """Sum of squared errors between ``pad`` and the emotion's PAD."""
+    colour: str
+    """"green" (distance < 0.03), "yellow" (< 0.05) or "red"."""
+    num_feature_sets: int
+
+    @classmethod
+    def from_pad(cls, pad: np.ndarray, num_feature_sets: int, **extra):
+        """The prediction for ``pad`` (3,) with its closest emotion; ``extra`` fills subclass fields."""
+        from eemc import emotions
+
+        pad = tuple(float(value) for value in np.asarray(pad, dtype=float))
+        closest = emotions.closest_emotion(pad)
+        return cls(pad=pad, emotion=closest.name, distance=float(closest.distance),
+                   colour=closest.colour, num_feature_sets=int(num_feature_sets), **extra)
+
+
+@dataclass(frozen=True)
+class BatchPrediction(PadPrediction):
+    """One batch's result: the mean of its feature sets' predictions (Algorithm 4.2, first function)."""
+
+    index: int = 0
+    """0-based batch number since the classifier started or was last reset."""
+
+
+@dataclass(frozen=True)
+class Classification:
+    """Offline result for one motion or feature file: the batch timeline and the final prediction."""
+
+    batches: tuple[BatchPrediction, ...]
+    final: PadPrediction
+
+    def to_json(self) -> dict:
+        return {"pleasure": self.final.pad[0], "arousal": self.final.pad[1],
+                "dominance": self.final.pad[2], "emotion": self.final.emotion,
+                "distance": self.final.distance, "colour": self.final.colour,
+                "num_feature_sets": self.final.num_feature_sets,
+                "batches": [list(batch.pad) for batch in self.batches]}
+
+
+# ---------------------------------------------------------------------------
+# Algorithm 4.1: the runtime loop
+# ---------------------------------------------------------------------------
+
+_STOP = object()
+
+
+class EmotionClassifier:
+    """Buffers LMA feature sets into batches and predicts each full batch on a worker thread.
+
+    Thread-safe: any thread may call :meth:`add`; batch results arrive through
+    ``on_batch`` (called on the worker thread: a GUI should only post the immutable
+    :class:`BatchPrediction` to its own queue there) and :attr:`latest` / :attr:`batches`.
+
+    Memory stays bounded: the final prediction keeps running statistics
+    (:class:`PadAccumulator`), the timeline keeps the last ``max_history`` batches,
+    and at most ``max_pending`` batches wait for the worker.  If the worker falls that
+    far behind, :meth:`add` waits for it (a batch of 10 takes about a millisecond, so
+    in practice it never does).  :meth:`reset` starts a new motion: batches still
+    queued for the old one are dropped, never mixed into the new one's result.
+
+    Args:
+        regressor: the trained models.
+        batch_size: feature sets per batch (10 in the thesis).
+        on_batch: optional callback for each finished batch.
+        max_pending: batches allowed to wait for the worker.
+        max_history: batch results kept for :attr:`batches`.
+    """
+
+    def __init__(self, regressor: PadRegressor, batch_size: int = DEFAULT_BATCH_SIZE,
+                 on_batch: Callable[[BatchPrediction], None] | None = None,
+                 max_pending: int = 64, max_history: int = 10_000):
+        if batch_size < 1 or max_pending < 1 or max_history < 1:
+            raise ValueError("batch_size, max_pending and max_history must be at least 1")
+        self.regressor = regressor
+        self.batch_size = int(batch_size)
+        self._on_batch = on_batch
+        self._lock = threading.Lock()
+        # Held from taking a batch until it is queued, so batches reach the worker in index
+        # order even with several feeding threads; the worker never takes it (no deadlock
+        # when a full queue makes put() wait).
+        self._submit_lock = threading.Lock()
+        self._idle = threading.Condition(self._lock)
+        self._queue: queue.Queue = queue.Queue(maxsize=max_pending)
+        self._buffer: list[np.ndarray] = []
+        self._history: collections.deque[BatchPrediction] = collections.deque(maxlen=max_history)
+        self._accumulator = PadAccumulator()
+        self._generation = 0
+        self._num_submitted = 0
+        self._num_outstanding = 0
+        self._error: BaseException | None = None
+        self._closed = False
+        self._worker: threading.Thread | None = None
+
+    # -- feeding --------------------------------------------------------------
+    def add(self, feature_set: np.ndarray) -> None:
+        """Buffer one LMA feature set (F,); a full buffer is sent to the worker."""
+        feature_set = np.array(feature_set, dtype=float).reshape(-1)
+        if feature_set.shape[0] != self.regressor.num_features:
+            raise InputError(f"expected {self.regressor.num_features} LMA features per feature set, "
+                             f"got {feature_set.shape[0]}")
+        if not np.all(np.isfinite(feature_set)):
+            raise InputError("LMA features contain a NaN or infinite value")
+        with self._submit_lock:
+            with self._lock:
+                self._check_open()
+                self._buffer.append(feature_set)
+                batch = self._take_buffer_locked() if len(self._buffer) >= self.batch_size else None
+            if batch is not None:
+                self._submit(*batch)
+
+    def add_many(self, feature_sets: np.ndarray) -> None:
+        """Buffer several feature sets (N, F) in order."""
+        for feature_set in np.asarray(feature_sets, dtype=float).reshape(-1, self.regressor.num_features):
+            self.add(feature_set)
+
+    def flush(self) -> None:
+        """Send a partly filled buffer to the worker (Algorithm 4.1, when the animation ends)."""
+        with self._submit_lock:
+            with self._lock:
+                self._check_open()
+                batch = self._take_buffer_locked() if self._buffer else None
+            if batch is not None:
+                self._submit(*batch)
+
+    def _take_buffer_locked(self) -> tuple[int, int, np.ndarray]:
+        batch = np.stack(self._buffer)
+        self._buffer = []
+        index = self._num_submitted
+        self._num_submitted += 1
+        self._num_outstanding += 1
+        return self._generation, index, batch
+
+    def _submit(self, generation: int, index: int, batch: np.ndarray) -> None:
+        self._ensure_worker()
+        self._queue.put((generation, index, batch))
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("the EmotionClassifier is closed")
+
+    # -- worker ---------------------------------------------------------------
+    def _ensure_worker(self) -> None:
+        with self._lock:
+            if self._worker is None:
+                self._worker = threading.Thread(target=self._work, name="eemc-emotion-classifier",
+                                                daemon=True)
+                self._worker.start()
+
+    def _work(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is _STOP:
+                return
+            generation, index, batch = item
+            with self._lock:
+                stale = generation != self._generation
+            if stale:  # queued before reset(): superseded by the new motion
+                continue
+            result = None
+            try:
+                predictions = self.regressor.predict(batch)
+                result = BatchPrediction.from_pad(predictions.mean(axis=0), batch.shape[0], index=index)
+            except BaseException as exc:  # reported to the caller by wait()/finish()
+                with self._lock:
+                    if generation == self._generation and self._error is None:
+                        self._error = exc
+            with self._lock:
+                current = generation == self._generation
+                if current and result is not None:
+                    self._accumulator.add(predictions)
+                    self._history.append(result)
+                if current:
+                    self._num_outstanding -= 1
+                    self._idle.notify_all()
+            if current and result is not None and self._on_batch is not None:
+                self._on_batch(result)
+
+    # -- results --------------------------------------------------------------
+    @property
+    def latest(self) -> BatchPrediction | None:
+        """The most recent batch result, or None."""
+        with self._lock:
+            return self._history[-1] if self._history else None
+
+    @property
+    def batches(self) -> tuple[BatchPrediction, ...]:
+        """Batch results so far, oldest first (at most ``max_history``)."""
+        with self._lock:
+            return tuple(self._history)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until every submitted batch is predicted; False on timeout.  Re-raises worker errors."""
+        with self._lock:
+            done = self._idle.wait_for(lambda: self._num_outstanding == 0, timeout=timeout)
+            error, self._error = self._error, None
+        if error is not None:
+            raise error
+        return done
+
+    def finish(self, timeout: float | None = None) -> PadPrediction:
+        """Flush, wait for the worker, and return Algorithm 4.2's final prediction.
+
+        Raises:
+            InputError: no feature set was ever added (the motion is too short).
+            TimeoutError: the worker did not finish within ``timeout`` seconds.
+        """
+        self.flush()
+        if not self.wait(timeout):
+            raise TimeoutError("the emotion classifier's worker did not finish in time")
+        with self._lock:
+            if self._accumulator.num_predictions == 0:
+                raise InputError("no LMA feature sets to classify (the motion is shorter than "
+                                 "one extraction window)")
+            return PadPrediction.from_pad(self._accumulator.final(), self._accumulator.num_predictions)
+
+    def reset(self) -> None:
+        """Forget everything: a new motion starts (queued batches of the old one are dropped)."""
+        with self._lock:
+            self._generation += 1
+            self._buffer = []
+            self._history.clear()
+            self._accumulator.reset()
+            self._num_submitted = 0
+            self._num_outstanding = 0
+            self._error = None
+            self._idle.notify_all()
+
+    def close(self, timeout: float | None = 5.0) -> None:
+        """Stop the worker thread (pending batches are still predicted first)."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            worker = self._worker
+        if worker is not None:
+            self._queue.put(_STOP)
+            worker.join(timeout)
+
+    def __enter__(self) -> "EmotionClassifier":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+
+# ---------------------------------------------------------------------------
+# Offline use
+# ---------------------------------------------------------------------------
+
+def classify_feature_sets(regressor: PadRegressor, feature_sets: np.ndarray,
+                          batch_size: int = DEFAULT_BATCH_SIZE) -> Classification:
+    """Run the runtime loop over a whole motion's feature sets (N, F), N >= 1."""
+    feature_sets = np.asarray(feature_sets, dtype=float)
+    if feature_sets.ndim != 2 or feature_sets.shape[1] != regressor.num_features:
+        got = feature_sets.shape[-1] if feature_sets.ndim else 0
+        raise InputError(f"expected {regressor.num_features} LMA features per feature set, got {got}")
+    with EmotionClassifier(regressor, batch_size=batch_size) as classifier:
+        classifier.add_many(feature_sets)
+        final = classifier.finish()
+        return Classification(batches=classifier.batches, final=final)
+
+
+def lma_config_of(regressor: PadRegressor):
+    """The :class:`eemc.lma.LMAConfig` the regressor's training data was extracted with."""
+    from eemc.lma import LMAConfig
+
+    stored = regressor.manifest.get("extra", {}).get("lma_config")
+    if not stored:
+        return LMAConfig()
+    try:
+        return LMAConfig.from_dict(stored)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"the model's LMA config does not fit this EEMC version ({exc})") from None
+
+
+def classify_motion(regressor: PadRegressor, motion, batch_size: int = DEFAULT_BATCH_SIZE,
+                    lma_config=None) -> Classification:
+    """Extract a motion's LMA feature sets (with the training data's LMA config) and classify them."""
+    from eemc.lma import extract_lma_features
+
+    config = lma_config if lma_config is not None else lma_config_of(regressor)
+    features = np.asarray(extract_lma_features(motion, config), dtype=float)
+    if features.ndim != 2 or features.shape[0] == 0:
+        raise InputError("the motion is too short for one LMA feature set")
+    return classify_feature_sets(regressor, features, batch_size=batch_size)
+
+
+# ---------------------------------------------------------------------------
+# Files: motions or Listing 5.1 feature files
+# ---------------------------------------------------------------------------
+
+FEATURE_FILE_SUFFIXES = (".jsonl",)
+"""Suffixes that are always feature files; ``.json``/``.txt`` are told apart by content."""
+
+
+def read_feature_file(path: str | os.PathLike, num_features: int) -> np.ndarray:
+    """LMA feature sets (N, num_features) from a Listing 5.1 file.
+
+    Accepted: one record ``{"frame_counter": .., "label": .., "lma_features": [...]}``,
+    a JSON list of records (:func:`eemc.lma.save_records`), or JSON lines (one record
+    a line, as the streaming extractor's ``append_to_outfile`` writes).
+
+    Raises:
+        InputError: unreadable JSON, a record without ``lma_features``, a feature set of
+            the wrong length, a non-numeric or non-finite value, or no records.
+    """
+    path = Path(path)
+    records = _feature_records(path)
+    if not records:
+        raise InputError("feature file holds no feature sets", path)
+    rows = []
+    for number, record in enumerate(records):
+        if not isinstance(record, dict) or "lma_features" not in record:
+            raise InputError(f"record {number} has no \"lma_features\" (thesis Listing 5.1)", path)
+        values = record["lma_features"]
+        if not isinstance(values, list) or len(values) != num_features:
+            got = len(values) if isinstance(values, list) else "no list of"
+            raise InputError(f"feature set {number} has {got} LMA features, expected {num_features}", path)
+        try:
+            row = np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"feature set {number} has a non-numeric value", path) from None
+        if not np.all(np.isfinite(row)):
+            raise InputError(f"feature set {number} has a NaN or infinite value", path)
+        rows.append(row)
+    return np.stack(rows)
+
+
+def _feature_records(path: Path) -> list:
+    import json
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the file ({exc})", path) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError:
+        try:
+            return [json.loads(line) for line in text.splitlines() if line.strip()]
+        except json.JSONDecodeError as exc:
+            raise InputError(f"not valid JSON or JSON lines ({exc})", path) from None
+    return data if isinstance(data, list) else [data]
+
+
+def _is_feature_file(path: Path) -> bool:
+    """True for Listing 5.1 content, False for a DeepMimic motion; by suffix, then by content."""
+    import json
+
+    suffix = path.suffix.lower()
+    if suffix in FEATURE_FILE_SUFFIXES:
+        return True
+    if suffix not in (".json", ".txt"):
+        return False
+    if not path.is_file():
+        raise InputError("file not found", path)
+    text = path.read_text(encoding="utf-8", errors="replace")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError:
+        return '"lma_features"' in text  # JSON lines; the feature reader reports bad lines
+    # A DeepMimic motion is one JSON object with "Frames"; a list is always feature records.
+    return isinstance(data, list) or (isinstance(data, dict) and "lma_features" in data)
+
+
+def classify_file(regressor: PadRegressor, path: str | os.PathLike,
+                  batch_size: int = DEFAULT_BATCH_SIZE) -> Classification:
+    """Classify a motion (DeepMimic JSON/.txt or BVH) or a Listing 5.1 feature file.
+
+    Raises:
+        InputError: unknown file type, unreadable file, features of the wrong length,
+            a motion too short for one feature set.
+    """
+    from eemc.loading import BVH_SUFFIXES, MOTION_SUFFIXES, load_any_motion
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (*MOTION_SUFFIXES, *BVH_SUFFIXES, *FEATURE_FILE_SUFFIXES):
+        raise InputError(f"unknown file type {suffix or '(none)'}; expected a DeepMimic motion "
+                         "(.json, .txt), a BVH file (.bvh) or an LMA feature file (.json, .jsonl)",
+                         path)
+    if _is_feature_file(path):
+        features = read_feature_file(path, regressor.num_features)
+        return classify_feature_sets(regressor, features, batch_size=batch_size)
+    motion = load_any_motion(path)
+    try:
+        return classify_motion(regressor, motion, batch_size=batch_size)
+    except InputError as exc:
+        if exc.path is None:
+            raise InputError(str(exc), path) from None
+        raise

@@ -1,0 +1,56 @@
+"""``python -m eemc classify FILE... [--json]``: the emotion of motions or LMA feature files.
+
+Each FILE is a DeepMimic motion (.json/.txt), a BVH file, or LMA feature sets in
+thesis Listing 5.1 format (.json list or .jsonl lines).  The runtime classifier
+(:class:`eemc.classifier.EmotionClassifier`) predicts batches of feature sets and
+a final PAD by Algorithm 4.2, with the closest of the ten preset emotions.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from eemc.classifier import DEFAULT_BATCH_SIZE, DEFAULT_MODEL_DIR
+
+HELP = "Read the emotion (PAD and closest preset) of motions or LMA feature files."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("files", nargs="+", type=Path, metavar="FILE",
+                        help="motion (.json/.txt DeepMimic, .bvh) or LMA feature file (.json/.jsonl)")
+    parser.add_argument("--json", action="store_true",
+                        help="one JSON object per input file and line, in input order")
+    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL_DIR,
+                        help=f"classifier model folder (default {DEFAULT_MODEL_DIR})")
+    parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE,
+                        help=f"feature sets per prediction batch (default {DEFAULT_BATCH_SIZE})")
+
+
+def _format_pad(pad) -> str:
+    return "  ".join(f"{name} {value:+.3f}" for name, value in zip("PAD", pad))
+
+
+def run(args: argparse.Namespace) -> int:
+    from eemc.classifier import classify_file, load_pad_regressor
+    from eemc.errors import InputError
+
+    if args.batch_size < 1:
+        raise InputError(f"--batch-size must be at least 1, not {args.batch_size}")
+    regressor = load_pad_regressor(args.model)
+    for path in args.files:
+        result = classify_file(regressor, path, batch_size=args.batch_size)
+        if args.json:
+            print(json.dumps({"file": str(path), **result.to_json()}), flush=True)
+            continue
+        print(f"{path}")
+        start = 0
+        for batch in result.batches:
+            end = start + batch.num_feature_sets
+            print(f"  batch {batch.index + 1:3d}  sets {start + 1:4d}-{end:<4d}  {_format_pad(batch.pad)}"
+                  f"  {batch.emotion} ({batch.distance:.3f}, {batch.colour})")
+            start = end
+        final = result.final
+        print(f"  final      {final.num_feature_sets:4d} sets  {_format_pad(final.pad)}"
+              f"  -> {final.emotion} (SSE {final.distance:.3f}, {final.colour})", flush=True)
+    return 0

@@ -1,0 +1,332 @@
+"""Bandai BVH -> humanoid3d retargeting: the "BVH To Deepmimic" converter (thesis §5.7.1).
+
+Why not copy local rotations, as the thesis's adaptation of Bvh2Deepmimic did:
+the Bandai rig's joint axes have nothing in common with humanoid3d's (the
+spine's bones lie along the Bandai joints' +X, the pelvis's left side along its
+-Y, the spine's left along +Z), so a copied rotation turns the wrong bone.  We
+retarget through **world-space bone directions** instead, vectorised over frames:
+
+1. FK of the Bandai skeleton gives world joint positions (converted to metres)
+   and orientations (:func:`bandai_pose`).
+2. Every humanoid3d link gets a target world frame from two Bandai world
+   directions (:func:`frame_from_axes`): a *primary* bone direction, from joint
+   positions, that the humanoid bone follows exactly, and a *secondary*
+   direction that fixes the twist about it: the hip line (pelvis), the
+   shoulder line (chest), the lateral axis of a Bandai joint (head, foot), or
+   the plane of a bent limb (thighs, upper arms).
+3. Knees and elbows are hinges about their link's +Z.  The thigh / upper-arm
+   frame is chosen so that +Z is the limb's bend axis, and the hinge angle is
+   the angle between the two bones measured about it (knees flex negative,
+   elbows positive, as in DeepMimic).  When a limb is nearly straight its
+   bend plane is undefined, so the twist comes from the Bandai joint's own
+   lateral axis, blended smoothly with the bend plane as the limb bends.
+4. Local joint rotations are ``parent_world^-1 @ child_world``.
+5. The root follows the actor's hip centre scaled by the leg-length ratio
+   (humanoid hip-to-ankle / Bandai hip-to-ankle), so speeds scale with the body
+   and a 1.1 m/s walk stays 1.1 m/s x ratio; frame times are copied unchanged.
+   The whole clip is then shifted vertically so that its lowest ankle sits at
+   the height humanoid3d's ankle has with the foot flat on the floor.
+
+Frames: the BVH world frame is kept (Y up; Bandai clips are centimetres and
+become metres).  Every humanoid3d link frame has +X forward, +Y up and +Z to
+the character's right in the rest pose, so the pelvis frame's +Z is the
+actor's right hip minus left hip: left stays left, and the character faces
+where the actor faces.
+
+Bandai joint axes used (identical in every clip of both Bandai datasets):
+the limb joints (UpperArm, UpperLeg, Foot) have +Y towards the actor's left
+(their flexion axis); the Head has +X up and +Z towards the actor's left.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from eemc import humanoid as hum
+from eemc import rotations as rot
+from eemc.bvh import Bvh, read_bvh
+from eemc.errors import InputError
+from eemc.motion import Motion
+
+BANDAI_UNITS_TO_METRES = 0.01
+"""The Bandai clips are in centimetres."""
+
+BANDAI_JOINTS: tuple[str, ...] = (
+    "Hips", "Spine", "Chest", "Neck", "Head",
+    "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",
+    "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",
+    "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L",
+    "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R",
+)
+"""Bandai joints the retargeting reads; a BVH missing any of them is refused."""
+
+X_AXIS, Y_AXIS, Z_AXIS = np.eye(3)
+
+
+@dataclass(frozen=True)
+class RetargetConfig:
+    """Parameters of the retargeting (defaults measured on the Bandai data)."""
+
+    straight_limb_degrees: float = 10.0
+    """Below this bend a limb's twist comes only from the Bandai joint's lateral axis."""
+    bent_limb_degrees: float = 25.0
+    """Above this bend a limb's twist comes only from the plane of its two bones."""
+    foot_pitch_at_flat_degrees: float = 39.6
+    """Angle below the horizontal of Bandai's Foot->Toes bone when the sole is flat
+    (ankle joint 11.74 cm, toe joint 4.25 cm above the floor in stance, both datasets)."""
+    head_centre_above_head_joint: float = 0.10
+    """Metres from Bandai's Head joint (top of the neck) to the head's centre, along
+    the Head's up axis; the humanoid's neck link points at that centre."""
+
+
+class BandaiPose(NamedTuple):
+    """World pose of a Bandai clip: positions (F, J, 3) metres, orientations (F, J, 4)."""
+
+    positions: np.ndarray
+    orientations: np.ndarray
+    index: dict[str, int]
+
+    def position(self, joint: str) -> np.ndarray:
+        """(F, 3) world position of ``joint``, metres."""
+        return self.positions[:, self.index[joint]]
+
+    def axis(self, joint: str, local_axis: np.ndarray) -> np.ndarray:
+        """(F, 3) world direction of ``joint``'s local axis ``local_axis`` (3,)."""
+        return rot.rotate(self.orientations[:, self.index[joint]], local_axis)
+
+    def hip_centre(self) -> np.ndarray:
+        """(F, 3) midpoint of the two hip joints, metres."""
+        return 0.5 * (self.position("UpperLeg_L") + self.position("UpperLeg_R"))
+
+    def head_centre(self, config: RetargetConfig) -> np.ndarray:
+        """(F, 3) estimated centre of the head, metres (see RetargetConfig)."""
+        return self.position("Head") + config.head_centre_above_head_joint * self.axis("Head", X_AXIS)
+
+
+# --------------------------------------------------------------- helpers
+def unit(vectors: np.ndarray) -> np.ndarray:
+    """Vectors (..., 3) scaled to unit length (zero vectors stay zero)."""
+    norm = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    return vectors / np.maximum(norm, 1e-12)
+
+
+def frame_from_axes(primary: np.ndarray, primary_axis: int,
+                    secondary: np.ndarray, secondary_axis: int) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) whose local axis ``primary_axis`` points along ``primary``.
+
+    ``primary``, ``secondary``: (..., 3) world directions (any length).  The
+    local axis ``secondary_axis`` points along the part of ``secondary``
+    perpendicular to ``primary``; the third axis completes a right-handed frame.
+    """
+    first = unit(primary)
+    second = unit(secondary - np.sum(secondary * first, axis=-1, keepdims=True) * first)
+    third_axis = 3 - primary_axis - secondary_axis
+    cyclic = (secondary_axis - primary_axis) % 3 == 1
+    third = np.cross(first, second) if cyclic else np.cross(second, first)
+    columns = [None, None, None]
+    columns[primary_axis], columns[secondary_axis], columns[third_axis] = first, second, third
+    return np.stack(columns, axis=-1)
+
+
+def rotate_about(vectors: np.ndarray, axes: np.ndarray, angle: float) -> np.ndarray:
+    """Vectors (..., 3) rotated by ``angle`` radians about unit ``axes`` (..., 3) (Rodrigues)."""
+    cos, sin = np.cos(angle), np.sin(angle)
+    along = np.sum(axes * vectors, axis=-1, keepdims=True) * axes
+    return vectors * cos + np.cross(axes, vectors) * sin + along * (1.0 - cos)
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+# --------------------------------------------------------------- skeleton
+def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>") -> BandaiPose:
+    """World positions (metres) and orientations of a Bandai-skeleton BVH.
+
+    Raises:
+        InputError: naming ``source``, when joints the retargeting needs are missing.
+    """
+    missing = [name for name in BANDAI_JOINTS if name not in bvh.joint_names]
+    if missing:
+        raise InputError(f"not a Bandai-skeleton BVH: joints {', '.join(missing)} are missing "
+                         f"(the converter maps {', '.join(BANDAI_JOINTS)})", source)
+    positions, orientations = bvh.global_transforms()
+    index = {name: i for i, name in enumerate(bvh.joint_names)}
+    return BandaiPose(positions * BANDAI_UNITS_TO_METRES, orientations, index)
+
+
+def humanoid_leg_length() -> float:
+    """Hip-to-ankle length of humanoid3d's leg, metres (thigh + shin)."""
+    skel = hum.skeleton()
+    return skel.bone_length("right_knee") + skel.bone_length("right_ankle")
+
+
+def bandai_leg_length(pose: BandaiPose) -> float:
+    """Mean hip-to-ankle length, metres, of both Bandai legs over the clip."""
+    lengths = [
+        np.linalg.norm(pose.position(f"LowerLeg_{s}") - pose.position(f"UpperLeg_{s}"), axis=-1)
+        + np.linalg.norm(pose.position(f"Foot_{s}") - pose.position(f"LowerLeg_{s}"), axis=-1)
+        for s in ("L", "R")
+    ]
+    return float(np.mean(lengths))
+
+
+def leg_length_ratio(pose: BandaiPose) -> float:
+    """humanoid3d leg length / Bandai leg length (about 1.04 for the Bandai actors)."""
+    return humanoid_leg_length() / bandai_leg_length(pose)
+
+
+def flat_foot_ankle_height() -> float:
+    """Height, metres, of humanoid3d's ankle joint when its foot box lies flat on y = 0."""
+    centre, size = hum.collision_box("right_ankle")
+    return float(0.5 * size[1] - centre[1])
+
+
+# --------------------------------------------------------------- solving
+class _Limb(NamedTuple):
+    """World frame (F, 3, 3) of an upper limb link and its hinge angle (F,), radians."""
+
+    frame: np.ndarray
+    hinge: np.ndarray
+
+
+def _solve_limb(pose: BandaiPose, upper: str, lower: str, end: str, flexion_sign: float,
+                config: RetargetConfig) -> _Limb:
+    """Thigh or upper-arm frame with the hinge axis (+Z) across the limb's bend.
+
+    The humanoid bone runs along the link's -Y.  A hinge angle θ about +Z turns
+    the lower bone to (sin θ, -cos θ, 0) in this frame: knees (θ < 0) bend it to
+    -X (backwards), elbows (θ > 0) to +X; ``flexion_sign`` is -1 for knees, +1
+    for elbows.
+    """
+    upper_bone = unit(pose.position(lower) - pose.position(upper))
+    lower_bone = unit(pose.position(end) - pose.position(lower))
+    # -(Bandai +Y) is the limb's lateral axis pointing to the actor's right.
+    lateral = -pose.axis(upper, Y_AXIS)
+    lateral = unit(lateral - np.sum(lateral * upper_bone, -1, keepdims=True) * upper_bone)
+    bend_axis = flexion_sign * unit(np.cross(upper_bone, lower_bone))
+    bend = np.degrees(np.arccos(np.clip(np.sum(upper_bone * lower_bone, -1), -1.0, 1.0)))
+    weight = _smoothstep((bend - config.straight_limb_degrees)
+                         / (config.bent_limb_degrees - config.straight_limb_degrees))
+    # A limb bent against its joint (hyperextension) keeps the joint's own axis.
+    weight = np.where(np.sum(bend_axis * lateral, -1) > 0.0, weight, 0.0)[:, None]
+    frame = frame_from_axes(-upper_bone, 1, weight * bend_axis + (1.0 - weight) * lateral, 2)
+    along_x = np.einsum("fi,fi->f", lower_bone, frame[:, :, 0])
+    along_minus_y = -np.einsum("fi,fi->f", lower_bone, frame[:, :, 1])
+    hinge = np.arctan2(along_x, along_minus_y)
+    hinge = np.clip(hinge, -np.pi, 0.0) if flexion_sign < 0 else np.clip(hinge, 0.0, np.pi)
+    return _Limb(frame, hinge)
+
+
+def _chest_up(pelvis_up: np.ndarray, to_neck: np.ndarray) -> np.ndarray:
+    """(F, 3) chest bone direction putting humanoid3d's neck joint on the actor's neck direction.
+
+    humanoid3d's neck joint is ``a * pelvis_up + b * chest_up`` from the root
+    (a, b = its two spine bone lengths); we solve for the unit ``chest_up``
+    making that sum parallel to ``to_neck`` (root to the actor's Neck joint).
+    """
+    skel = hum.skeleton()
+    a, b = skel.bone_length("chest"), skel.bone_length("neck")
+    direction = unit(to_neck)
+    cos = np.sum(direction * pelvis_up, -1, keepdims=True)
+    # |t d - a u| = b  ->  t^2 - 2 a cos t + a^2 - b^2 = 0, largest root.
+    t = a * cos + np.sqrt(np.maximum(a * a * cos * cos - a * a + b * b, 0.0))
+    return unit(t * direction - a * pelvis_up)
+
+
+def _hinge_matrix(angle: np.ndarray) -> np.ndarray:
+    """(F, 3, 3) rotation about +Z by ``angle`` (F,) radians."""
+    cos, sin = np.cos(angle), np.sin(angle)
+    zero, one = np.zeros_like(angle), np.ones_like(angle)
+    return np.stack([np.stack([cos, -sin, zero], -1), np.stack([sin, cos, zero], -1),
+                     np.stack([zero, zero, one], -1)], -2)
+
+
+def retarget_pose(pose: BandaiPose, frame_time: float,
+                  config: RetargetConfig = RetargetConfig()) -> Motion:
+    """humanoid3d Motion (frame duration ``frame_time`` seconds) of a Bandai world pose."""
+    hip_centre = pose.hip_centre()
+    right = pose.position("UpperLeg_R") - pose.position("UpperLeg_L")
+    root = frame_from_axes(pose.position("Spine") - hip_centre, 1, right, 2)
+    chest_up = _chest_up(root[:, :, 1], pose.position("Neck") - hip_centre)
+    chest = frame_from_axes(chest_up, 1, pose.position("Shoulder_R") - pose.position("Shoulder_L"), 2)
+    neck = frame_from_axes(pose.head_centre(config) - pose.position("Neck"), 1,
+                           -pose.axis("Head", Z_AXIS), 2)
+    world = {"chest": chest, "neck": neck}
+    hinges = {}
+    for side, bandai in (("right", "R"), ("left", "L")):
+        thigh = _solve_limb(pose, f"UpperLeg_{bandai}", f"LowerLeg_{bandai}", f"Foot_{bandai}",
+                            -1.0, config)
+        arm = _solve_limb(pose, f"UpperArm_{bandai}", f"LowerArm_{bandai}", f"Hand_{bandai}",
+                          +1.0, config)
+        foot_right = -pose.axis(f"Foot_{bandai}", Y_AXIS)
+        toes = unit(pose.position(f"Toes_{bandai}") - pose.position(f"Foot_{bandai}"))
+        forward = rotate_about(toes, unit(foot_right), np.radians(config.foot_pitch_at_flat_degrees))
+        world[f"{side}_hip"] = thigh.frame
+        world[f"{side}_shoulder"] = arm.frame
+        world[f"{side}_knee"] = thigh.frame @ _hinge_matrix(thigh.hinge)
+        world[f"{side}_ankle"] = frame_from_axes(forward, 0, foot_right, 2)
+        hinges[f"{side}_knee"], hinges[f"{side}_elbow"] = thigh.hinge, arm.hinge
+    parent_of = {"chest": root, "neck": chest, "right_hip": root, "left_hip": root,
+                 "right_shoulder": chest, "left_shoulder": chest,
+                 "right_ankle": world["right_knee"], "left_ankle": world["left_knee"]}
+    local = np.stack([
+        rot.from_matrix(np.swapaxes(parent_of[joint], -1, -2) @ world[joint])
+        for joint in hum.SPHERICAL_JOINTS], axis=1)
+    ratio = leg_length_ratio(pose)
+    num_frames = hip_centre.shape[0]
+    durations = np.full(num_frames, float(frame_time))
+    durations[-1] = 0.0
+    motion = Motion(
+        frame_durations=durations,
+        root_positions=hip_centre * ratio,
+        root_rotations=rot.from_matrix(root),
+        joint_quaternions=local,
+        hinge_angles=np.stack([hinges[joint] for joint in hum.HINGE_JOINTS], axis=1),
+    )
+    return place_on_ground(motion)
+
+
+def place_on_ground(motion: Motion) -> Motion:
+    """Shift a motion vertically so its lowest ankle is at the flat-foot ankle height."""
+    ankles = [hum.LINK_INDEX["right_ankle"], hum.LINK_INDEX["left_ankle"]]
+    lowest = float(motion.link_positions[:, ankles, 1].min())
+    shifted = np.array(motion.root_positions)
+    shifted[:, 1] += flat_foot_ankle_height() - lowest
+    return motion.replace(root_positions=shifted)
+
+
+def bvh_to_motion(bvh: Bvh, source: str | os.PathLike = "<bvh>",
+                  config: RetargetConfig = RetargetConfig()) -> Motion:
+    """Retarget a parsed Bandai-skeleton BVH onto humanoid3d (see the module docstring).
+
+    Raises:
+        InputError: naming ``source``, for a skeleton without the Bandai joints or a
+            clip that yields no valid motion.
+    """
+    pose = bandai_pose(bvh, source)
+    try:
+        return retarget_pose(pose, bvh.frame_time, config)
+    except ValueError as exc:
+        raise InputError(f"cannot convert this clip: {exc}", source) from None
+
+
+def bvh_file_to_motion(path: str | os.PathLike) -> Motion:
+    """Read a Bandai BVH file and retarget it onto humanoid3d.
+
+    A BVH with the humanoid3d skeleton (what ``python -m eemc export`` writes)
+    is read back directly instead (:func:`eemc.export.humanoid_bvh_to_motion`).
+
+    Raises:
+        InputError: naming the file, for a missing, malformed or unmappable BVH.
+    """
+    from eemc.export import humanoid_bvh_to_motion, is_humanoid_bvh
+
+    bvh = read_bvh(path)
+    if is_humanoid_bvh(bvh):
+        return humanoid_bvh_to_motion(bvh, path)
+    return bvh_to_motion(bvh, path)

@@ -1,0 +1,676 @@
+"""Inverse kinematics for the humanoid3d in a second, headless PyBullet instance
+(thesis §4.3.3, §5.6).
+
+PyBullet's IK solver does not handle spherical joints, so the solver runs on
+a copy of the humanoid in which every spherical joint is three revolute
+joints about the joint frame's Z (yaw), Y (pitch) and X (roll) axes, in this
+order from parent to child, joined by massless links (thesis §5.6).  The copy
+is generated from pybullet_data's ``humanoid.urdf`` by :func:`build_ik_urdf`;
+no hand-edited file exists.  A spherical joint's quaternion and its three
+angles are related by ``q = qz(z) * qy(y) * qx(x)``: the intrinsic Z-Y'-X''
+(Tait-Bryan) angles of :func:`quaternion_to_euler_zyx`, which is exactly the
+rotation the three revolute joints compose.  The conversion happens only at
+the boundary of this module; poses come in and go out as humanoid3d motions.
+
+Conventions (see :mod:`eemc.rotations`): metres, radians, quaternions
+(x, y, z, w), Y up; the character faces +X and its right side is +Z.  In a
+joint's own frame Z is therefore the sideways axis (flexion and extension),
+Y the bone's long axis for limbs (twist) and X the forward axis (abduction,
+side bending).
+
+Glossary: ``q`` is the IK body's joint-angle vector (``num_dofs``,) radians,
+one entry per revolute joint in PyBullet's joint order.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from eemc import humanoid as hum
+from eemc import rotations as rot
+from eemc.files import atomic_write
+from eemc.motion import Motion
+
+# --------------------------------------------------------------- Euler angles
+EULER_AXES: tuple[str, ...] = ("z", "y", "x")
+"""Axis of each revolute joint replacing a spherical joint, parent to child (thesis §5.6)."""
+
+_AXIS_VECTORS = {"z": "0 0 1", "y": "0 1 0", "x": "1 0 0"}
+
+_GIMBAL_COS = 1e-9
+"""Below this |cos(pitch)| the Z and X axes align and only z - x is defined; x is set to 0."""
+
+
+def quaternion_to_euler_zyx(q: np.ndarray) -> np.ndarray:
+    """Intrinsic Z-Y'-X'' angles (..., 3), radians, ordered (z, y, x), of quaternions (..., 4).
+
+    ``q = qz(z) * qy(y) * qx(x)`` with y in [-pi/2, pi/2] and z, x in (-pi, pi]:
+    the joint angles of the Z, Y, X revolute chain that reproduces ``q``.
+    """
+    x, y, z, w = np.moveaxis(rot.normalize(q), -1, 0)
+    r00 = 1.0 - 2.0 * (y * y + z * z)
+    r10 = 2.0 * (x * y + z * w)
+    r20 = 2.0 * (x * z - y * w)
+    r21 = 2.0 * (y * z + x * w)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    r01 = 2.0 * (x * y - z * w)
+    r11 = 1.0 - 2.0 * (x * x + z * z)
+    pitch = np.arcsin(np.clip(-r20, -1.0, 1.0))
+    cos_pitch = np.sqrt(r00 * r00 + r10 * r10)
+    gimbal = cos_pitch < _GIMBAL_COS
+    yaw = np.where(gimbal, np.arctan2(-r01, r11), np.arctan2(r10, r00))
+    roll = np.where(gimbal, 0.0, np.arctan2(r21, r22))
+    return np.stack([yaw, pitch, roll], axis=-1)
+
+
+def euler_zyx_to_quaternion(angles: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) ``qz(z) * qy(y) * qx(x)`` of angles (..., 3) ordered (z, y, x), radians."""
+    angles = np.asarray(angles, dtype=float)
+    half = 0.5 * angles
+    cz, cy, cx = np.cos(half[..., 0]), np.cos(half[..., 1]), np.cos(half[..., 2])
+    sz, sy, sx = np.sin(half[..., 0]), np.sin(half[..., 1]), np.sin(half[..., 2])
+    return np.stack([
+        cz * cy * sx - sz * sy * cx,
+        cz * sy * cx + sz * cy * sx,
+        sz * cy * cx - cz * sy * sx,
+        cz * cy * cx + sz * sy * sx,
+    ], axis=-1)
+
+
+# ---------------------------------------------------------------- joint limits
+SPHERICAL_LIMITS_DEG: dict[str, tuple[tuple[float, float], ...]] = {
+    # joint:          (z range)       (y range)     (x range), degrees
+    "chest":          ((-70.0, 35.0), (-40.0, 40.0), (-40.0, 40.0)),
+    "neck":           ((-60.0, 50.0), (-80.0, 80.0), (-45.0, 45.0)),
+    "right_hip":      ((-30.0, 140.0), (-60.0, 60.0), (-60.0, 30.0)),
+    "left_hip":       ((-30.0, 140.0), (-60.0, 60.0), (-30.0, 60.0)),
+    "right_ankle":    ((-55.0, 45.0), (-55.0, 55.0), (-50.0, 50.0)),
+    "left_ankle":     ((-55.0, 45.0), (-55.0, 55.0), (-50.0, 50.0)),
+    "right_shoulder": ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0)),
+    "left_shoulder":  ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0)),
+}
+"""Range of each Euler angle (z, y, x) of the spherical joints, degrees, in the joint's frame.
+
+Generous anatomical ranges; every frame of pybullet_data's humanoid3d clips
+that load (walk, run, crawl, dance_a/b, getup_faceup, spinkick) lies inside
+them.  Signs: Z > 0 swings a limb forward (hip flexion) and tilts the chest
+or head back, so forward bending is Z < 0; X > 0 moves the right leg towards
+the body (adduction) and the left leg away from it.  Shoulders are not
+limited: their range is a cone that box limits on Euler angles cannot
+express (a raised arm's ZYX angles wrap around +-180 degrees), so only
+damping keeps them near the baseline.  Hinges keep the URDF's limits
+(knees [-3.14, 0], elbows [0, 3.14] radians).
+"""
+
+
+# ------------------------------------------------------------- the IK URDF
+CENTRE_LINKS: dict[str, str] = {"chest": "chest_centre", "neck": "neck_centre"}
+"""Massless links the IK URDF adds at the centres of mass of the chest and neck links.
+
+These are the body points :mod:`eemc.lma` calls ``chest`` and ``neck`` (the
+middle of the chest and the centre of the head): the chest and neck joints
+themselves never move relative to the pelvis and chest, so they cannot be
+IK targets."""
+
+
+def _euler_link_name(joint: str, axis: str) -> str:
+    return f"{joint}_{axis}_link"
+
+
+def _euler_joint_name(joint: str, axis: str) -> str:
+    return f"{joint}_{axis}"
+
+
+def _massless_link(name: str) -> ET.Element:
+    link = ET.Element("link", {"name": name})
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "origin", {"rpy": "0 0 0", "xyz": "0 0 0"})
+    ET.SubElement(inertial, "mass", {"value": "0"})
+    ET.SubElement(inertial, "inertia", {key: "0" for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")})
+    return link
+
+
+def _joint(name: str, kind: str, parent: str, child: str, xyz: str,
+           axis: str | None = None, limits: tuple[float, float] | None = None) -> ET.Element:
+    joint = ET.Element("joint", {"name": name, "type": kind})
+    ET.SubElement(joint, "parent", {"link": parent})
+    ET.SubElement(joint, "child", {"link": child})
+    ET.SubElement(joint, "origin", {"rpy": "0 0 0", "xyz": xyz})
+    if axis is not None:
+        ET.SubElement(joint, "axis", {"xyz": axis})
+    if limits is not None:
+        ET.SubElement(joint, "limit", {"effort": "1000.0", "velocity": "0.5",
+                                       "lower": repr(limits[0]), "upper": repr(limits[1])})
+    return joint
+
+
+def build_ik_urdf() -> str:
+    """The URDF text of the IK character, generated from pybullet_data's humanoid.urdf.
+
+    Each spherical joint ``J`` (parent ``P``, child ``C``, origin ``o``) becomes
+    ``P -J_z-> J_z_link -J_y-> J_y_link -J_x-> C``: revolute joints about Z, Y and
+    X, the first at ``o``, the others at the same point, joined by massless
+    links, with the limits of :data:`SPHERICAL_LIMITS_DEG`.  Hinges and fixed
+    joints are copied unchanged.  Links keep the source file's order, each
+    massless link placed just before the link it leads to, and the two
+    :data:`CENTRE_LINKS` are appended.  Distances are those of the unscaled
+    file: load it with ``globalScaling=humanoid.SCALE``.
+    """
+    source_path = hum.urdf_path()
+    with open(source_path, "rb") as handle:
+        # The shipped file ends with a NUL byte, which XML parsers reject.
+        source = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    joints = {joint.find("child").get("link"): joint for joint in source.findall("joint")}
+    robot = ET.Element("robot", {"name": "humanoid3d_ik"})
+    for element in source:
+        if element.tag == "joint" and element.get("type") == "spherical":
+            continue  # replaced where its child link is written
+        if element.tag == "link":
+            joint = joints.get(element.get("name"))
+            if joint is not None and joint.get("type") == "spherical":
+                _append_euler_chain(robot, joint)
+        robot.append(element)
+    links = {link.get("name"): link for link in source.findall("link")}
+    for body_link, centre_link in CENTRE_LINKS.items():
+        centre = links[body_link].find("inertial/origin").get("xyz")
+        robot.append(_massless_link(centre_link))
+        robot.append(_joint(centre_link, "fixed", body_link, centre_link, centre))
+    ET.indent(robot)
+    return ('<?xml version="1.0"?>\n<!-- Generated by eemc.synthesis.ik.build_ik_urdf from '
+            'pybullet_data/humanoid/humanoid.urdf; do not edit. -->\n'
+            + ET.tostring(robot, encoding="unicode") + "\n")
+
+
+def _append_euler_chain(robot: ET.Element, joint: ET.Element) -> None:
+    """Append the Z, Y, X revolute joints (and massless links) replacing spherical ``joint``."""
+    name = joint.get("name")
+    if name not in SPHERICAL_LIMITS_DEG:
+        raise ValueError(f"{hum.urdf_path()}: spherical joint {name!r} has no IK limits")
+    parent = joint.find("parent").get("link")
+    origin = joint.find("origin")
+    if any(abs(float(v)) > 0.0 for v in origin.get("rpy", "0 0 0").split()):
+        raise ValueError(f"{hum.urdf_path()}: spherical joint {name!r} has a rotated origin")
+    for axis, (lower, upper) in zip(EULER_AXES, SPHERICAL_LIMITS_DEG[name]):
+        child = joint.find("child").get("link") if axis == EULER_AXES[-1] else _euler_link_name(name, axis)
+        if axis != EULER_AXES[-1]:
+            robot.append(_massless_link(child))
+        xyz = origin.get("xyz") if axis == EULER_AXES[0] else "0 0 0"
+        robot.append(_joint(_euler_joint_name(name, axis), "revolute", parent, child, xyz,
+                            _AXIS_VECTORS[axis], (math.radians(lower), math.radians(upper))))
+        parent = child
+
+
+@functools.cache
+def ik_urdf_path() -> Path:
+    """A file holding :func:`build_ik_urdf`'s text, for PyBullet to load.
+
+    Cached in the system's temporary folder under a name carrying the text's
+    hash, written atomically, so processes never see a half-written or stale file.
+    """
+    text = build_ik_urdf()
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    path = Path(tempfile.gettempdir()) / "eemc" / f"humanoid3d_ik_{digest}.urdf"
+    if not path.exists() or path.read_text() != text:
+        with atomic_write(path) as handle:
+            handle.write(text)
+    return path
+
+
+# --------------------------------------------------------------- IK targets
+TARGET_NAMES: tuple[str, ...] = (
+    "pelvis", "chest", "neck", "left_hand", "right_hand", "left_elbow", "right_elbow",
+    "left_foot", "right_foot",
+)
+"""Body points the solver can place, named as in :mod:`eemc.lma`: pelvis = root,
+hands = wrists, feet = ankles (link frame origins, i.e. the joints), chest and
+neck = the centres of the chest and head (see :data:`CENTRE_LINKS`)."""
+
+TARGET_ALIASES: dict[str, str] = {
+    "root": "pelvis", "left_wrist": "left_hand", "right_wrist": "right_hand",
+    "left_ankle": "left_foot", "right_ankle": "right_foot",
+}
+"""Humanoid link names accepted for the same targets."""
+
+_TARGET_IK_LINKS: dict[str, str] = {
+    "pelvis": "root", "chest": CENTRE_LINKS["chest"], "neck": CENTRE_LINKS["neck"],
+    "left_hand": "left_wrist", "right_hand": "right_wrist",
+    "left_elbow": "left_elbow", "right_elbow": "right_elbow",
+    "left_foot": "left_ankle", "right_foot": "right_ankle",
+}
+_TARGET_HUMANOID_LINKS = {name: ("chest" if name == "chest" else "neck" if name == "neck" else link)
+                          for name, link in _TARGET_IK_LINKS.items()}
+
+_CHAINS: dict[str, tuple[str, ...]] = {
+    # joints an IK target may move (thesis §5.6: "core joints"); the pelvis is moved directly
+    "chest": ("chest",),
+    "neck": ("neck",),
+    "left_hand": ("left_shoulder", "left_elbow"),
+    "right_hand": ("right_shoulder", "right_elbow"),
+    "left_elbow": ("left_shoulder",),
+    "right_elbow": ("right_shoulder",),
+    "left_foot": ("left_hip", "left_knee"),
+    "right_foot": ("right_hip", "right_knee"),
+}
+
+FEET: dict[str, str] = {"left_foot": "left_ankle", "right_foot": "right_ankle"}
+
+
+def target_points(motion) -> np.ndarray:
+    """(F, len(TARGET_NAMES), 3) world positions, metres, of the IK target points of a motion."""
+    positions, orientations = motion.link_frames
+    centres = hum.link_mass_centres()
+    points = []
+    for name in TARGET_NAMES:
+        link = hum.LINK_INDEX[_TARGET_HUMANOID_LINKS[name]]
+        point = positions[:, link]
+        if name in CENTRE_LINKS:
+            point = point + rot.rotate(orientations[:, link], centres[link])
+        points.append(point)
+    return np.stack(points, axis=1)
+
+
+def _canonical_targets(targets, num_frames: int) -> dict[str, np.ndarray]:
+    """Validate targets: {name or alias: (num_frames, 3) metres} -> {name: array}."""
+    canonical: dict[str, np.ndarray] = {}
+    for key, value in targets.items():
+        name = TARGET_ALIASES.get(key, key)
+        if name not in TARGET_NAMES:
+            raise ValueError(f"unknown IK target {key!r}; expected one of {', '.join(TARGET_NAMES)}")
+        if name in canonical:
+            raise ValueError(f"IK target {name!r} given twice (as {key!r})")
+        array = np.asarray(value, dtype=float)
+        if array.shape != (num_frames, 3):
+            raise ValueError(f"IK target {key!r} has shape {array.shape}, expected ({num_frames}, 3)")
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"IK target {key!r} has a NaN or infinite value")
+        canonical[name] = array
+    return canonical
+
+
+# ------------------------------------------------------------------- solver
+@dataclass(frozen=True)
+class IKConfig:
+    """Settings of :class:`IKSolver`."""
+
+    max_iterations: int = 10
+    """Damped-least-squares steps per keyframe at most (each one PyBullet IK iteration)."""
+    residual_threshold: float = 1e-5
+    """PyBullet stops iterating below this residual, metres (``residualThreshold``)."""
+    active_damping: float = 3e-3
+    """Damped-least-squares damping of the joints a solve may move (``jointDamping``).
+
+    Added to the diagonal of J^T J, whose entries are about 0.01-0.1 m^2 for
+    this character: small enough that reachable targets are met to about a
+    millimetre in 10 steps, large enough that steps stay tame near straight
+    limbs, where J^T J is singular (targets out of reach)."""
+    locked_damping: float = 1e3
+    """Damping of every other joint; so large that they do not move (and their
+    angles are restored exactly afterwards)."""
+    convergence_angle: float = 1e-6
+    """Iterations stop once no joint angle changes by more than this, radians."""
+    foot_contact_height: float = 0.02
+    """A foot whose lowest sole corner is at most this high, metres, is planted."""
+    max_leg_extension: float = 0.995
+    """Largest hip-ankle distance as a fraction of the leg length, for planted feet:
+    the pelvis is moved only as far as planted feet can still reach the ground."""
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1:
+            raise ValueError("IKConfig.max_iterations must be at least 1")
+        for name in ("residual_threshold", "active_damping", "locked_damping", "convergence_angle",
+                     "foot_contact_height", "max_leg_extension"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"IKConfig.{name} must be positive")
+        if self.max_leg_extension > 1.0:
+            raise ValueError("IKConfig.max_leg_extension must be at most 1")
+
+
+@functools.cache
+def _foot_corners() -> np.ndarray:
+    """(8, 3) corners, metres, of the foot's collision box in the ankle link frame (scaled)."""
+    with open(hum.urdf_path(), "rb") as handle:
+        source = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    link = next(link for link in source.findall("link") if link.get("name") == "right_ankle")
+    collision = link.find("collision")
+    centre = np.array([float(v) for v in collision.find("origin").get("xyz").split()])
+    size = np.array([float(v) for v in collision.find("geometry/box").get("size").split()])
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners = (centre + 0.5 * signs * size) * hum.SCALE
+    corners.setflags(write=False)
+    return corners
+
+
+def lowest_sole_heights(foot_positions: np.ndarray, foot_orientations: np.ndarray) -> np.ndarray:
+    """Height (...), metres above y = 0, of the lowest corner of each foot's box.
+
+    Args:
+        foot_positions: (..., 3) ankle link frame positions, metres.
+        foot_orientations: (..., 4) ankle link frame orientations.
+    """
+    corners = rot.rotate(np.asarray(foot_orientations)[..., None, :], _foot_corners())
+    return np.asarray(foot_positions)[..., 1] + corners[..., 1].min(axis=-1)
+
+
+class IKSolver:
+    """Moves humanoid3d body points to world targets with PyBullet's IK (thesis §5.6).
+
+    The solver owns a headless PyBullet instance (``DIRECT``, never the
+    display's) holding the IK character of :func:`build_ik_urdf` with a fixed
+    base.  For each pose it
+
+    1. moves the root to the ``pelvis`` target (the pelvis is placed directly,
+       not by IK), as far as planted feet can still reach the ground;
+    2. puts the IK character in the pose, converting each spherical joint's
+       quaternion to its Z, Y, X angles, so the solution starts from, and stays
+       close to, the baseline;
+    3. makes the feet targets of their own: a foot without a target keeps its
+       baseline world position; a planted foot never goes below its baseline
+       height and no foot goes below the floor;
+    4. solves every target at once with ``calculateInverseKinematics2``
+       (damped least squares over all end effectors together), one step at a
+       time.  Only the joints of the chains that lead to a target may move
+       (:data:`_CHAINS`); the others are held by a very large per-joint
+       damping and restored exactly;
+    5. after each step clamps the moved joints to their limits
+       (:data:`SPHERICAL_LIMITS_DEG`, the URDF's hinge limits, widened to
+       include the baseline angle so that the solver never pushes a joint
+       further out than the baseline had it); a step that hit a limit is
+       taken again with those joints held;
+    6. turns each moved foot back to its baseline world orientation (the
+       ankle joint absorbs the change of the shin's direction), so a planted
+       sole stays flat where it was;
+    7. converts the angles back to quaternions.
+
+    Not thread-safe: use one solver per thread.  Close it (or use it as a
+    context manager) to end its PyBullet instance.
+    """
+
+    def __init__(self, config: IKConfig = IKConfig()):
+        from eemc.sim import scene
+
+        self.config = config
+        self._pb = pb = scene.import_pybullet()
+        with scene.native_stdout_silenced():
+            self._client = pb.connect(pb.DIRECT)
+            self._body = pb.loadURDF(str(ik_urdf_path()), [0.0, 0.0, 0.0], useFixedBase=True,
+                                     globalScaling=hum.SCALE, flags=pb.URDF_MAINTAIN_LINK_ORDER,
+                                     physicsClientId=self._client)
+        infos = [pb.getJointInfo(self._body, j, physicsClientId=self._client)
+                 for j in range(pb.getNumJoints(self._body, physicsClientId=self._client))]
+        link_index = {info[12].decode(): j for j, info in enumerate(infos)}
+        movable = [j for j, info in enumerate(infos) if info[2] != pb.JOINT_FIXED]
+        dof_of = {infos[j][1].decode(): k for k, j in enumerate(movable)}
+        self._joints = movable
+        self.num_dofs = len(movable)
+        lower = np.array([infos[j][8] for j in movable])
+        upper = np.array([infos[j][9] for j in movable])
+        # A full-circle range is no limit at all: leave such angles free to wrap.
+        full = upper - lower >= 2.0 * math.pi - 1e-3
+        self._lower = np.where(full, -np.inf, lower)
+        self._upper = np.where(full, np.inf, upper)
+        self._spherical_dofs = np.array(
+            [[dof_of[_euler_joint_name(j, a)] for a in EULER_AXES] for j in hum.SPHERICAL_JOINTS])
+        self._hinge_dofs = np.array([dof_of[j] for j in hum.HINGE_JOINTS])
+        self._joint_dofs = {j: list(self._spherical_dofs[i]) for j, i in hum.SPHERICAL_INDEX.items()}
+        self._joint_dofs.update({j: [self._hinge_dofs[i]] for j, i in hum.HINGE_INDEX.items()})
+        self._target_links = {name: link_index[link] for name, link in _TARGET_IK_LINKS.items()}
+        self._humanoid_links = {name: link_index[name] for name in hum.LINK_NAMES}
+        skel = hum.skeleton()
+        self._leg_length = skel.bone_length("right_knee") + skel.bone_length("right_ankle")
+
+    # ----------------------------------------------------------- lifecycle
+    def close(self) -> None:
+        """End the solver's PyBullet instance (idempotent)."""
+        if self._client is not None:
+            self._pb.disconnect(physicsClientId=self._client)
+            self._client = None
+
+    def __enter__(self) -> "IKSolver":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    # ----------------------------------------------------------- public API
+    def solve(self, pose: Motion, targets: Mapping[str, np.ndarray]) -> Motion:
+        """The one-frame pose ``pose`` with body points moved to ``targets``.
+
+        Args:
+            pose: a one-frame :class:`~eemc.motion.Motion` (e.g. ``motion.slice(f, f + 1)``).
+            targets: {target name (:data:`TARGET_NAMES` or an alias): (3,) world
+                position, metres}.  Missing targets keep their baseline.
+        Returns:
+            A one-frame motion: the new pose.
+        Raises:
+            ValueError: a pose with more than one frame, an unknown target name,
+                a target of the wrong shape or not finite.
+        """
+        if pose.num_frames != 1:
+            raise ValueError(f"solve takes a one-frame pose, got {pose.num_frames} frames; "
+                             "use solve_motion")
+        per_frame = {name: np.asarray(value, dtype=float)[None] for name, value in targets.items()}
+        return self.solve_motion(pose, per_frame, [0])
+
+    def solve_motion(self, motion: Motion, targets: Mapping[str, np.ndarray],
+                     frames: Sequence[int] | np.ndarray | None = None) -> Motion:
+        """``motion`` with the poses of some frames (keyframes) solved for targets.
+
+        Args:
+            motion: the baseline.
+            targets: {target name or alias: (K, 3) world positions, metres, one
+                per keyframe}.  Targets are world positions: when the pelvis
+                moves, targets meant to move with the body must include the
+                pelvis displacement.
+            frames: (K,) indices of the keyframes; every frame when None.
+        Returns:
+            A new motion; frames not in ``frames`` are unchanged.
+        """
+        frames = np.arange(motion.num_frames) if frames is None else np.asarray(frames)
+        if (frames.ndim != 1 or frames.shape[0] == 0 or not np.issubdtype(frames.dtype, np.integer)
+                or np.any(frames < 0) or np.any(frames >= motion.num_frames)):
+            raise ValueError(f"frames must be a non-empty 1-D list of frame indices in "
+                             f"[0, {motion.num_frames})")
+        if np.unique(frames).shape[0] != frames.shape[0]:
+            raise ValueError("frames must not repeat")
+        targets = _canonical_targets(targets, frames.shape[0])
+        if self._client is None:
+            raise RuntimeError("the IK solver is closed")
+
+        root_positions = motion.root_positions[frames]
+        root_rotations = motion.root_rotations[frames]
+        q0 = self._pose_to_q(motion.joint_quaternions[frames], motion.hinge_angles[frames])
+        effector_targets = {name: value for name, value in targets.items() if name != "pelvis"}
+        feet = [foot for foot in FEET if foot in effector_targets or "pelvis" in targets]
+        new_roots = targets.get("pelvis", root_positions)
+        foot_orientations = {}
+        if feet:
+            new_roots, foot_orientations = self._place_feet(
+                effector_targets, feet, root_positions, root_rotations, q0, new_roots)
+        solved = self._solve_joints(motion.joint_quaternions[frames], motion.hinge_angles[frames],
+                                    q0, new_roots, root_rotations, effector_targets,
+                                    foot_orientations)
+
+        all_roots = np.array(motion.root_positions)
+        all_quats = np.array(motion.joint_quaternions)
+        all_hinges = np.array(motion.hinge_angles)
+        all_roots[frames] = new_roots
+        all_quats[frames], all_hinges[frames] = solved
+        return motion.replace(root_positions=all_roots, joint_quaternions=all_quats,
+                              hinge_angles=all_hinges)
+
+    def link_frames(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+        """FK by the IK character: link positions (F, 15, 3) metres and orientations (F, 15, 4).
+
+        The motion's spherical joints go through :func:`quaternion_to_euler_zyx`
+        onto the Z, Y, X revolute joints, so this equals the humanoid's own FK
+        (:attr:`Motion.link_frames`) exactly when the conversion is right.
+        Links in :data:`humanoid.LINK_NAMES` order.
+        """
+        if self._client is None:
+            raise RuntimeError("the IK solver is closed")
+        q = self._pose_to_q(motion.joint_quaternions, motion.hinge_angles)
+        return self._link_frames(motion.root_positions, motion.root_rotations, q, hum.LINK_NAMES)
+
+    # ------------------------------------------------------------ internals
+    def _pose_to_q(self, joint_quaternions: np.ndarray, hinge_angles: np.ndarray) -> np.ndarray:
+        """(K, num_dofs) IK joint angles, radians, of (K, 8, 4) quaternions and (K, 4) hinges."""
+        q = np.empty((joint_quaternions.shape[0], self.num_dofs))
+        q[:, self._spherical_dofs] = quaternion_to_euler_zyx(joint_quaternions)
+        q[:, self._hinge_dofs] = hinge_angles
+        return q
+
+    def _set_state(self, root_position, root_rotation, q) -> None:
+        """Put the IK body in a pose: root (3,) metres, (4,) quaternion, joint angles (num_dofs,)."""
+        self._pb.resetBasePositionAndOrientation(self._body, root_position.tolist(),
+                                                 root_rotation.tolist(), physicsClientId=self._client)
+        self._pb.resetJointStatesMultiDof(self._body, self._joints, q[:, None].tolist(),
+                                          physicsClientId=self._client)
+
+    def _link_frames(self, root_positions, root_rotations, q, links):
+        """World positions (K, L, 3) and orientations (K, L, 4) of humanoid ``links``, by PyBullet FK."""
+        pb = self._pb
+        indices = [self._humanoid_links[name] for name in links]
+        positions = np.empty((q.shape[0], len(links), 3))
+        orientations = np.empty((q.shape[0], len(links), 4))
+        for k in range(q.shape[0]):
+            self._set_state(root_positions[k], root_rotations[k], q[k])
+            states = pb.getLinkStates(self._body, indices, computeForwardKinematics=True,
+                                      physicsClientId=self._client)
+            positions[k] = [state[4] for state in states]
+            orientations[k] = [state[5] for state in states]
+        return positions, orientations
+
+    def _place_feet(self, effector_targets, feet, root_positions, root_rotations, q0, new_roots):
+        """Fill in and bound the feet targets (edits ``effector_targets``).
+
+        Per keyframe the root moves by a fraction of its requested displacement:
+        the largest, up to all of it, at which every planted foot's hip stays
+        within ``max_leg_extension`` leg lengths of the foot's target.
+        Returns the (K, 3) root positions and {foot: (K, 4) baseline world
+        orientation of the foot}.
+        """
+        config = self.config
+        ankles = [FEET[foot] for foot in feet]
+        hips = [ankle.replace("ankle", "hip") for ankle in ankles]
+        positions, orientations = self._link_frames(root_positions, root_rotations, q0, ankles + hips)
+        displacement = new_roots - root_positions
+        fraction = np.ones(root_positions.shape[0])
+        foot_orientations = {}
+        for i, foot in enumerate(feet):
+            baseline = positions[:, i]
+            target = np.array(effector_targets.get(foot, baseline), dtype=float)
+            lowest = lowest_sole_heights(baseline, orientations[:, i])
+            planted = lowest <= config.foot_contact_height
+            # A planted sole stays at least as high as it was; a lifted one stays above the floor.
+            target[:, 1] = np.maximum(target[:, 1],
+                                      np.where(planted, baseline[:, 1], baseline[:, 1] - lowest))
+            effector_targets[foot] = target
+            foot_orientations[foot] = orientations[:, i]
+            reach = _reachable_fraction(positions[:, len(feet) + i] - target, displacement,
+                                        config.max_leg_extension * self._leg_length)
+            fraction = np.where(planted, np.minimum(fraction, reach), fraction)
+        return root_positions + fraction[:, None] * displacement, foot_orientations
+
+    def _solve_joints(self, joint_quaternions, hinge_angles, q0, roots, root_rotations,
+                      effector_targets, foot_orientations):
+        """New (K, 8, 4) quaternions and (K, 4) hinge angles; see the class docstring."""
+        quats = np.array(joint_quaternions)
+        hinges = np.array(hinge_angles)
+        if not effector_targets:
+            return quats, hinges
+        config = self.config
+        moved_joints = sorted({joint for name in effector_targets for joint in _CHAINS[name]})
+        active = np.zeros(self.num_dofs, dtype=bool)
+        for joint in moved_joints:
+            active[self._joint_dofs[joint]] = True
+        links = [self._target_links[name] for name in effector_targets]
+        points = np.stack(list(effector_targets.values()), axis=1)  # (K, E, 3)
+        lower = np.minimum(self._lower, q0)
+        upper = np.maximum(self._upper, q0)
+        q = np.array(q0)
+        for k in range(q0.shape[0]):
+            q[k] = self._solve_keyframe(roots[k], root_rotations[k], q0[k], lower[k], upper[k],
+                                        active, links, points[k].tolist())
+        for joint in moved_joints:
+            if joint in hum.SPHERICAL_INDEX:
+                i = hum.SPHERICAL_INDEX[joint]
+                quats[:, i] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[i]])
+            else:
+                i = hum.HINGE_INDEX[joint]
+                hinges[:, i] = q[:, self._hinge_dofs[i]]
+        for foot, orientation in foot_orientations.items():
+            self._keep_foot_orientation(foot, root_rotations, quats, hinges, orientation,
+                                        lower, upper)
+        return quats, hinges
+
+    def _solve_keyframe(self, root, root_rotation, q0, lower, upper, active, links, points):
+        """(num_dofs,) joint angles placing ``links`` at ``points`` [[x, y, z], ...], metres.
+
+        Projected damped least squares: PyBullet takes one DLS step at a time
+        (it knows nothing of joint limits), and after each step the moved
+        joints are clamped to their limits.  A step that pushed joints past a
+        limit is taken again with those joints held, so that the other joints
+        make up for them (an active set that is rebuilt at every step).
+        """
+        config = self.config
+        free = np.where(active, config.active_damping, config.locked_damping)
+        q = q0
+        for _ in range(config.max_iterations):
+            start, damping = q, free
+            self._set_state(root, root_rotation, start)
+            for _ in range(2):
+                step = self._pb.calculateInverseKinematics2(
+                    self._body, links, points, jointDamping=damping.tolist(), maxNumIterations=1,
+                    residualThreshold=config.residual_threshold, physicsClientId=self._client)
+                unclamped = np.where(active, step, start)
+                new = np.clip(unclamped, lower, upper)
+                clamped = active & (new != unclamped)
+                if not np.any(clamped) or damping is not free:
+                    break
+                # Put the clamped joints at their limits, hold them there and step again.
+                start = np.where(clamped, new, q)
+                damping = np.where(clamped, config.locked_damping, free)
+                self._set_state(root, root_rotation, start)
+            if not np.all(np.isfinite(new)):
+                break  # PyBullet's step broke down: keep the last finite angles
+            change = np.max(np.abs(new - q))
+            q = new
+            if change < config.convergence_angle:
+                break
+        return q
+
+    def _keep_foot_orientation(self, foot, root_rotations, quats, hinges, foot_orientation,
+                               lower, upper) -> None:
+        """Set the ankle joints so the foot keeps its baseline world orientation (edits ``quats``)."""
+        side = foot.split("_")[0]
+        hip = quats[:, hum.SPHERICAL_INDEX[f"{side}_hip"]]
+        knee = rot.from_axis_angle(hum.HINGE_AXIS, hinges[:, hum.HINGE_INDEX[f"{side}_knee"]])
+        shin = rot.multiply(root_rotations, rot.multiply(hip, knee))
+        ankle = hum.SPHERICAL_INDEX[FEET[foot]]
+        local = rot.multiply(rot.conjugate(shin), foot_orientation)
+        dofs = self._spherical_dofs[ankle]
+        angles = np.clip(quaternion_to_euler_zyx(local), lower[:, dofs], upper[:, dofs])
+        quats[:, ankle] = euler_zyx_to_quaternion(angles)
+
+
+def _reachable_fraction(offset: np.ndarray, displacement: np.ndarray, reach: float) -> np.ndarray:
+    """Largest a (K,) in [0, 1] with |offset + a * displacement| <= max(reach, |offset|).
+
+    ``offset`` (K, 3) is hip minus foot target, metres; ``displacement`` (K, 3)
+    the root's requested move.  A leg already longer than ``reach`` may not get longer.
+    """
+    reach = np.maximum(reach, np.linalg.norm(offset, axis=-1))
+    a = np.sum(displacement * displacement, axis=-1)
+    b = np.sum(offset * displacement, axis=-1)
+    c = np.sum(offset * offset, axis=-1) - reach * reach
+    safe_a = np.where(a > 0.0, a, 1.0)
+    root = (-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / safe_a
+    return np.where(a > 0.0, np.clip(root, 0.0, 1.0), 1.0)
