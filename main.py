@@ -13,7 +13,6 @@ from pathlib import Path
 
 DEFAULT_MOCAP = Path(__file__).resolve().parent / "data" / "motions" / "bandai_walk_neutral.json"
 EXIT_BAD_INPUT = 2
-VIEWER_HINT = "playing in the PyBullet viewer; press Escape in its window or Ctrl-C to stop"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,22 +30,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _announce_viewer() -> None:
-    print(VIEWER_HINT, file=sys.stderr, flush=True)
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from eemc.errors import InputError
     from eemc.loading import load_any_motion
-    from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available, play
+    from eemc.sim.playback import NO_DISPLAY_MESSAGE, announce_viewer, display_available, play
 
     try:
         if not args.headless and not display_available():
             raise InputError(NO_DISPLAY_MESSAGE)
         motion = load_any_motion(args.mocap)
         summary = play(motion, gui=not args.headless, seconds=args.seconds,
-                       on_start=None if args.headless else _announce_viewer).summary
+                       on_start=None if args.headless else announce_viewer).summary
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

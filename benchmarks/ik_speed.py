@@ -31,6 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from eemc import humanoid as hum  # noqa: E402
 from eemc import rotations as rot  # noqa: E402
 from eemc.motion import Motion, load_motion  # noqa: E402
 from eemc.synthesis import ik  # noqa: E402
@@ -66,12 +67,12 @@ def reachable_targets(motion: Motion, frames: np.ndarray, seed: int = 0) -> dict
     rng = np.random.default_rng(seed)
     quats = np.array(motion.joint_quaternions)
     for joint in ("chest", "neck", "left_shoulder", "right_shoulder"):
-        i = ik.hum.SPHERICAL_INDEX[joint]
+        i = hum.SPHERICAL_INDEX[joint]
         turn = rot.from_exp_map(rng.normal(0.0, 0.15, (motion.num_frames, 3)))
         quats[:, i] = rot.multiply(quats[:, i], turn)
     hinges = np.array(motion.hinge_angles)
     for joint in ("left_elbow", "right_elbow"):
-        i = ik.hum.HINGE_INDEX[joint]
+        i = hum.HINGE_INDEX[joint]
         hinges[:, i] = np.clip(hinges[:, i] + rng.normal(0.0, 0.15, motion.num_frames), 0.0, 3.14)
     moved = motion.replace(root_positions=motion.root_positions + PELVIS_DROP,
                            joint_quaternions=quats, hinge_angles=hinges)
@@ -110,7 +111,7 @@ def feet_drift(baseline: Motion, result: Motion, frames: np.ndarray) -> float:
     positions, orientations = baseline.link_frames
     worst = 0.0
     for ankle in ik.FEET.values():
-        link = ik.hum.LINK_INDEX[ankle]
+        link = hum.LINK_INDEX[ankle]
         planted = ik.lowest_sole_heights(positions[frames, link], orientations[frames, link]) <= 0.02
         moved = np.linalg.norm(result.link_positions[frames, link] - positions[frames, link], axis=-1)
         worst = max(worst, float(moved[planted].max(initial=0.0)))

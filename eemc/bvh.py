@@ -239,6 +239,7 @@ def parse_bvh(text: str, path: str | os.PathLike = "<text>") -> Bvh:
             a bad hierarchy, missing or truncated frames, non-numbers, NaN.
     """
     path = str(path)
+    text = text.removeprefix("\ufeff")  # a byte-order mark some editors write
     if not text.strip():
         raise InputError("not a BVH file (the file is empty)", path)
     match = _MOTION_LINE.search(text)

@@ -164,8 +164,10 @@ class ClassifierTrainingConfig:
     """Trees per regressor (not in Table 5.3; XGBoost's scikit-learn default)."""
     max_bin: int = 256
     """Histogram bins of XGBoost's ``hist`` tree method."""
-    nthread: int = 2
-    """XGBoost threads for training."""
+    nthread: int = 1
+    """XGBoost threads per fit.  One by default: on a busy 2-core machine XGBoost's OpenMP
+    threads wait on each other at every tree level and two threads ran 5x slower than one
+    (measured while other jobs were running); raise it on an idle multi-core machine."""
     zscore_threshold: float = 3.0
     subset_min_correlation: float = 0.1
     min_subset_features: int = 5

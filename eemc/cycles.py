@@ -99,8 +99,8 @@ def make_loop(motion: Motion, cut: LoopCut) -> Motion:
     def corrected(q: np.ndarray, frac: np.ndarray) -> np.ndarray:
         # q: (F, ..., 4); the correction takes the last frame onto the first.
         correction = rot.multiply(q[0], rot.conjugate(q[-1]))
-        partial = rot.slerp(np.broadcast_to(rot.IDENTITY_Q, q.shape), np.broadcast_to(correction, q.shape),
-                            frac)
+        partial = rot.slerp(np.broadcast_to(rot.IDENTITY_Q, q.shape),
+                            np.broadcast_to(correction, q.shape), frac)
         return rot.normalize(rot.multiply(partial, q))
 
     joint_frac = np.broadcast_to(fraction[:, None], clip.joint_quaternions.shape[:2])

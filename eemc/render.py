@@ -69,7 +69,8 @@ class RenderConfig:
     def validate(self) -> None:
         """Raise InputError for a setting a user could have typed wrong."""
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
-            raise InputError(f"frame size {self.width}x{self.height} must be 16 to 4096 pixels a side")
+            raise InputError(f"frame size {self.width}x{self.height} must be 16 to 4096 "
+                             "pixels a side")
         if not 0 < self.fps <= 240:
             raise InputError(f"fps must be in (0, 240], got {self.fps}")
         if self.seconds is not None and not self.seconds >= 0:
@@ -176,8 +177,8 @@ def iter_frames(motion: Motion, times: np.ndarray, config: RenderConfig = Render
             view = pb.computeViewMatrix(camera.eye.tolist(), camera.target.tolist(),
                                         rot.UP.tolist())
             # The EGL plugin printf()s from inside getCameraImage; TinyRenderer is quiet.
-            quiet = scene.native_stdout_silenced() if config.renderer == "egl" else contextlib.nullcontext()
-            with quiet:
+            quiet = config.renderer == "egl"
+            with scene.native_stdout_silenced() if quiet else contextlib.nullcontext():
                 image = pb.getCameraImage(config.width, config.height, view, projection,
                                           renderer=renderer, flags=pb.ER_NO_SEGMENTATION_MASK,
                                           physicsClientId=client)[2]

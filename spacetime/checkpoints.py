@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
 import shutil
 import tempfile
 import time
@@ -70,6 +71,7 @@ def write_checkpoint(folder: Path, learner, config, state, metadata: dict) -> No
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{folder.name}-", dir=folder.parent))
     try:
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private; a checkpoint is an ordinary folder
         learner.actor.save(tmp / "actor.keras")
         learner.critic.save(tmp / "critic.keras")
         arrays: dict[str, np.ndarray] = {

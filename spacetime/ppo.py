@@ -727,9 +727,11 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
                 is_eval = config.eval_every > 0 and state.iteration % config.eval_every == 0
                 improved = False
                 if is_eval:
-                    eval_returns, eval_lengths = evaluate(
-                        vec_env, learner, config, seed=10**6 + state.iteration * vec_env.num_envs,
-                        max_steps=eval_max_steps)
+                    with single_threaded_blas():
+                        eval_returns, eval_lengths = evaluate(
+                            vec_env, learner, config,
+                            seed=10**6 + state.iteration * vec_env.num_envs,
+                            max_steps=eval_max_steps)
                     metrics["eval/return"] = float(eval_returns.mean())
                     metrics["eval/length"] = float(eval_lengths.mean())
                     metrics["eval/min_length"] = float(eval_lengths.min())

@@ -37,7 +37,8 @@ def test_debug_visualizer_angles_look_from_eye_to_target():
     camera.update(np.zeros((1, 3)), yaw(1.1), 0.0)
     gui_yaw, pitch = camera.debug_visualizer_angles()
     look = camera.target - camera.eye
-    # PyBullet's Y-up GUI (checked against getDebugVisualizerCamera): yaw 0 looks along +Z, 90 along +X
+    # PyBullet's Y-up GUI (checked against getDebugVisualizerCamera):
+    # yaw 0 looks along +Z, yaw 90 along +X.
     horizontal = np.array([math.sin(math.radians(gui_yaw)), math.cos(math.radians(gui_yaw))])
     np.testing.assert_allclose(horizontal, look[[0, 2]] / np.linalg.norm(look[[0, 2]]), atol=1e-12)
     assert pitch == pytest.approx(-10.0)

@@ -70,7 +70,8 @@ def test_convert_with_loop_marks_wrap(run_cli, tmp_path):
     assert load_motion(out).duration >= 1.0
 
 
-@pytest.mark.parametrize("case", ["truncated", "not_bandai", "missing", "not_bvh_text", "too_short_loop"])
+@pytest.mark.parametrize("case", ["truncated", "not_bandai", "missing", "not_bvh_text",
+                                  "too_short_loop"])
 def test_bad_input_exits_2_and_writes_nothing(run_cli, tmp_path, truncated, case):
     source = {"truncated": truncated, "not_bandai": FIXTURES / "tiny.bvh",
               "missing": tmp_path / "missing.bvh", "not_bvh_text": tmp_path / "notes.bvh",

@@ -1,12 +1,17 @@
 """The IK solver (eemc.synthesis.ik, thesis §5.6) on pybullet_data's humanoid3d walk."""
+import glob
+import os
 import xml.etree.ElementTree as ET
 
 import numpy as np
+import pybullet_data
 import pytest
 from scipy.spatial.transform import Rotation
 
 from eemc import humanoid as hum
 from eemc import rotations as rot
+from eemc.errors import InputError
+from eemc.motion import load_motion
 from eemc.synthesis import ik
 
 
@@ -50,10 +55,9 @@ def test_generated_urdf_replaces_each_spherical_joint_by_z_y_x_revolute_joints()
 
 
 def test_generated_urdf_loads_in_pybullet_with_three_dofs_per_spherical_joint(solver):
-    pb = solver._pb
-    names = [pb.getJointInfo(solver._body, j, physicsClientId=solver._client)[1].decode()
-             for j in solver._joints]
-    assert solver.num_dofs == 3 * hum.NUM_SPHERICAL + hum.NUM_HINGE
+    names = list(solver.dof_names)
+    assert solver.num_dofs == len(names) == 3 * hum.NUM_SPHERICAL + hum.NUM_HINGE
+    assert set(hum.HINGE_JOINTS) <= set(names)
     for name in hum.SPHERICAL_JOINTS:
         z, y, x = (names.index(f"{name}_{axis}") for axis in ("z", "y", "x"))
         assert z + 1 == y and y + 1 == x  # consecutive, Z first (nearest the parent)
@@ -63,6 +67,23 @@ def test_ik_urdf_file_is_cached_and_holds_the_generated_text():
     path = ik.ik_urdf_path()
     assert path.read_text() == ik.build_ik_urdf()
     assert ik.ik_urdf_path() == path
+
+
+def test_joint_limits_hold_every_pybullet_data_clip_that_loads():
+    paths = sorted(glob.glob(os.path.join(pybullet_data.getDataPath(), "data", "motions",
+                                          "humanoid3d_*.txt")))
+    checked = 0
+    for path in paths:
+        try:
+            motion = load_motion(path)
+        except InputError:
+            continue  # some shipped clips have non-unit quaternions
+        checked += 1
+        angles = np.degrees(ik.quaternion_to_euler_zyx(motion.joint_quaternions))
+        for name, i in hum.SPHERICAL_INDEX.items():
+            lower, upper = np.array(ik.SPHERICAL_LIMITS_DEG[name]).T
+            assert np.all((angles[:, i] >= lower) & (angles[:, i] <= upper)), (path, name)
+    assert checked >= 5
 
 
 # ---------------------------------------------------------------- Euler angles
@@ -157,7 +178,8 @@ def test_lowered_pelvis_keeps_planted_feet(solver, deepmimic_walk):
         assert planted.any()
         assert np.all(new_positions[planted, link, 1] >= positions[planted, link, 1] - 1e-4)
         # the sole keeps its world orientation, so it stays flat where it was
-        assert np.degrees(rot.angle_between(new_orientations[:, link], orientations[:, link])).max() < 0.5
+        turned = rot.angle_between(new_orientations[:, link], orientations[:, link])
+        assert np.degrees(turned).max() < 0.5
     knees = [hum.HINGE_INDEX["left_knee"], hum.HINGE_INDEX["right_knee"]]
     assert np.all(result.hinge_angles[:, knees] <= deepmimic_walk.hinge_angles[:, knees] + 1e-9)
 
@@ -183,7 +205,8 @@ def test_joint_limits_are_respected(solver, deepmimic_walk):
         shoulder = pose.link_positions[0, hum.LINK_INDEX["right_shoulder"]]
         hand = points[frame, ik.TARGET_NAMES.index("right_hand")]
         # beyond the arm's reach and the leg's: straightening would overshoot past the limits
-        reach_out = shoulder + 0.5 * (hand - shoulder) / np.linalg.norm(hand - shoulder) + [0.1, 0.0, 0.3]
+        outwards = (hand - shoulder) / np.linalg.norm(hand - shoulder)
+        reach_out = shoulder + 0.5 * outwards + [0.1, 0.0, 0.3]
         kick = points[frame, ik.TARGET_NAMES.index("right_foot")] + [0.6, -0.3, 0.0]
         result = solver.solve(pose, {"right_hand": reach_out, "left_hand": reach_out - [0, 0, 0.6],
                                      "right_foot": kick, "neck": _point(pose, "neck") + [0.3, -0.3, 0]})

@@ -92,7 +92,8 @@ def test_text_of_a_converted_bvh_names_the_source_skeleton():
             "source": {"format": "bvh", "num_joints": 3, "joints": ["Hips", "Spine", "Head"],
                        "frames": 40, "fps": 120.0}}
     text = format_text(info)
-    assert "humanoid3d (12 joints), converted from a BVH skeleton of 3 joints: Hips, Spine, Head" in text
+    assert ("humanoid3d (12 joints), converted from a BVH skeleton of 3 joints: "
+            "Hips, Spine, Head") in text
     assert "source frames 40 at 120.00 fps" in text
 
 

@@ -95,7 +95,8 @@ def test_scene_poses_characters_and_stands_reference_to_the_left(deepmimic_walk)
         scene.import_pybullet().disconnect(client)
     np.testing.assert_allclose(main_links, pose.link_positions[0], atol=1e-5)
     # The walk faces +X, so its left is -Z; same motion, same start: only 1 m sideways.
-    np.testing.assert_allclose(reference_links - main_links, np.tile([0, 0, -1.0], (15, 1)), atol=0.02)
+    np.testing.assert_allclose(reference_links - main_links, np.tile([0, 0, -1.0], (15, 1)),
+                               atol=0.02)
     np.testing.assert_allclose(roots[1] - roots[0], [0, 0, -1.0], atol=0.02)
 
 

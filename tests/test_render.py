@@ -82,7 +82,8 @@ def test_contact_sheet_tiles_row_by_row():
 
 
 def test_compare_shows_green_main_left_and_orange_reference_right(deepmimic_walk):
-    """Thesis §5.7.2 (Figure 5.10): main character green on the left, reference orange on the right."""
+    """Thesis §5.7.2 (Figure 5.10): the main character green on the left, the reference
+    orange on the right."""
     config = RenderConfig(width=160, height=120)
     (image,) = iter_frames(deepmimic_walk, np.array([0.0]), config, reference=deepmimic_walk)
     green, orange = green_mask(image), orange_mask(image)
@@ -115,7 +116,8 @@ def test_wrong_output_suffix_is_one_line_error(tmp_path, deepmimic_walk_path, mo
     assert not out.exists()
 
 
-@pytest.mark.parametrize("content", [None, "{not json", '{"Loop": "wrap", "Frames": [[0.1, 0, 0]]}'])
+@pytest.mark.parametrize("content",
+                         [None, "{not json", '{"Loop": "wrap", "Frames": [[0.1, 0, 0]]}'])
 def test_bad_input_file_is_one_line_error_and_writes_nothing(tmp_path, monkeypatch, capsys,
                                                              content):
     source = tmp_path / "motion.json"

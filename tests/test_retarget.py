@@ -30,7 +30,8 @@ def converted():
 
 
 def test_fixtures_present():
-    assert {"dataset-1_walk_normal_001", "dataset-1_run_normal_001", "dataset-1_walk_sad_001"} <= set(CLIPS)
+    expected = {"dataset-1_walk_normal_001", "dataset-1_run_normal_001", "dataset-1_walk_sad_001"}
+    assert expected <= set(CLIPS)
 
 
 @pytest.mark.parametrize("name", CLIPS)

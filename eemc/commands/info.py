@@ -1,4 +1,4 @@
-"""``info FILE [--json]``: frames, duration, frame rate, loop flag, root speed and skeleton of a motion."""
+"""``info FILE [--json]``: frames, duration, frame rate, loop, root speed, skeleton of a motion."""
 from __future__ import annotations
 
 import argparse
@@ -6,7 +6,7 @@ import json
 import os
 from pathlib import Path
 
-HELP = "describe a motion file (DeepMimic JSON or BVH): frames, duration, fps, loop, speed, skeleton"
+HELP = "describe a motion (DeepMimic JSON or BVH): frames, duration, fps, loop, speed, skeleton"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -19,11 +19,11 @@ RECORD_SUFFIXES = (".json", ".txt")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("input", metavar="IN",
-                        help="DeepMimic motion (.json/.txt), BVH (.bvh), or a policy run file (.json)")
+                        help="DeepMimic motion (.json/.txt), BVH (.bvh) or policy run file (.json)")
     parser.add_argument("--headless", action="store_true",
                         help="no window: run the playback loop as fast as possible and report")
     parser.add_argument("--seconds", type=float, default=None,
-                        help="playback time; default: until the window closes, or one pass headless")
+                        help="playback time (default: until the window closes; one pass headless)")
     parser.add_argument("--compare", metavar="OTHER",
                         help="a reference motion shown in orange beside the main (green) character")
     parser.add_argument("--seed", type=int, default=0,
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         return play_run_file(args)
     from eemc.loading import load_any_motion
     from eemc.motion import save_motion
-    from eemc.sim.playback import play
+    from eemc.sim.playback import announce_viewer, play
 
     if args.record and Path(args.record).suffix.lower() not in RECORD_SUFFIXES:
         raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     motion = load_any_motion(args.input)
     reference = load_any_motion(args.compare) if args.compare else None
     result = play(motion, gui=not args.headless, seconds=args.seconds, reference=reference,
-                  record=bool(args.record))
+                  record=bool(args.record), on_start=None if args.headless else announce_viewer)
     if args.record:
         save_motion(result.recording, args.record)
     summary = result.summary

@@ -1,4 +1,4 @@
-"""``render IN -o OUT.gif|mp4|png [--compare OTHER]``: a motion to a GIF, an MP4 or a contact sheet."""
+"""``render IN -o OUT.gif|mp4|png [--compare OTHER]``: a motion to a GIF, MP4 or contact sheet."""
 from __future__ import annotations
 
 import argparse
@@ -20,11 +20,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     defaults = RenderConfig()
     parser.add_argument("input", metavar="IN", help="motion file: DeepMimic .json/.txt or .bvh")
     parser.add_argument("-o", "--output", required=True, metavar="OUT",
-                        help="output file; its suffix picks the format: .gif, .mp4 or .png (contact sheet)")
+                        help="output file; its suffix picks the format: .gif, .mp4 or "
+                             ".png (a contact sheet)")
     parser.add_argument("--compare", metavar="OTHER",
                         help="a reference motion drawn in orange beside the main (green) character")
     parser.add_argument("--size", type=_size, default=(defaults.width, defaults.height),
-                        metavar="WxH", help=f"frame size in pixels (default {defaults.width}x{defaults.height})")
+                        metavar="WxH",
+                        help=f"frame size in pixels (default {defaults.width}x{defaults.height})")
     parser.add_argument("--fps", type=float, default=defaults.fps,
                         help=f"frames per second of a GIF or MP4 (default {defaults.fps:g})")
     parser.add_argument("--seconds", type=float, default=None,

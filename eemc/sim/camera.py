@@ -99,7 +99,8 @@ class FollowCamera:
 
     def _distance_to_fit(self, roots: np.ndarray) -> float:
         """Metres at which the horizontal span of ``roots`` (K, 3), plus margins, fits the width."""
-        span = float(np.max(np.linalg.norm(roots[:, None, [0, 2]] - roots[None, :, [0, 2]], axis=-1)))
+        ground = roots[:, [0, 2]]
+        span = float(np.max(np.linalg.norm(ground[:, None] - ground[None, :], axis=-1)))
         half_width = math.tan(math.radians(self.config.fov) / 2.0) * self.aspect
         needed = (span / 2.0 + self.config.margin) / half_width
         return max(self.config.distance, needed)

@@ -33,6 +33,8 @@ from eemc.sim.camera import CameraConfig, FollowCamera, left_of
 NO_DISPLAY_MESSAGE = ("no display to open the PyBullet window on; pass --headless, "
                       "or set DISPLAY to a running X server (e.g. under xvfb-run)")
 
+VIEWER_HINT = "playing in the PyBullet viewer; press Escape in its window or Ctrl-C to stop"
+
 REFERENCE_SPACING = 1.0
 """Metres between the main and the reference character, sideways."""
 
@@ -60,6 +62,11 @@ def display_available() -> bool:
         return False
     xlib.XCloseDisplay(handle)
     return True
+
+
+def announce_viewer() -> None:
+    """Tell the user (on stderr, so stdout stays machine-readable) how to stop the viewer."""
+    print(VIEWER_HINT, file=sys.stderr, flush=True)
 
 
 class KinematicController:

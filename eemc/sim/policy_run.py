@@ -23,7 +23,10 @@ Fields
                        ``"deepmimic_tf_checkpoint"`` a DeepMimic TensorFlow checkpoint
                        prefix (read once with TensorFlow, then cached as .npz), or
                        ``"deepmimic_npz"`` a folder written by
-                       :func:`eemc.sim.deepmimic_policy.save_actor` (no TensorFlow).
+                       :func:`eemc.sim.deepmimic_policy.save_actor` (no TensorFlow), or
+                       ``"spacetime_ppo"`` a checkpoint folder of the Spacetime Bounds
+                       trainer (:mod:`spacetime.checkpoints`), played by
+                       :func:`spacetime.runner.play_policy_run`.
     ``ckpt``           the policy.
 
 Relative paths are looked up, in order, beside the run file, in the
@@ -42,7 +45,7 @@ from pathlib import Path
 from eemc import humanoid as hum
 from eemc.errors import InputError
 
-POLICY_FORMATS: tuple[str, ...] = ("deepmimic_tf_checkpoint", "deepmimic_npz")
+POLICY_FORMATS: tuple[str, ...] = ("deepmimic_tf_checkpoint", "deepmimic_npz", "spacetime_ppo")
 DEFAULT_SECONDS = 20.0
 """Episode length of a headless run without --seconds (DeepMimic's episode limit)."""
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -182,30 +185,31 @@ def load_policy(run: RunFile):
     return dmp.DeepMimicPolicy(actor, reference.duration), reference
 
 
-def play_run_file(args) -> int:
-    """``python -m eemc play RUN.json``: run a policy episode, headless or in a window.
+def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None = None,
+                seed: int = 0):
+    """Run one episode of a run file's policy; return the :class:`EpisodeResult`.
 
-    ``args`` has ``input`` (the run file), ``headless``, ``seconds`` (None: 20 s
-    headless, until the window closes otherwise), ``seed``, ``record`` (a
-    DeepMimic motion file to write, 30 Hz) and ``json`` (print one JSON object).
+    ``seconds`` None means :data:`DEFAULT_SECONDS` headless and until the
+    window closes (or the character falls) in a window, where the orange
+    kinematic reference walks beside the green policy character.  This is
+    what ``python -m eemc play RUN.json`` and the application call.
+
+    Raises:
+        InputError: a bad run file, a missing policy or motion, or ``gui`` without a display.
     """
-    from eemc.motion import save_motion
     from eemc.sim import policy_character as pchar
     from eemc.sim import scene
     from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available
 
-    run = load_run_file(args.input)
-    record = getattr(args, "record", None)
-    if record and Path(record).suffix.lower() not in (".json", ".txt"):
-        raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
-                         record)
-    gui = not getattr(args, "headless", False)
+    run = load_run_file(run_file)
     if gui and not display_available():
         raise InputError(NO_DISPLAY_MESSAGE)
-    seconds = getattr(args, "seconds", None)
-    seed = getattr(args, "seed", None)
-    seed = 0 if seed is None else int(seed)
+    if run.policy_format == "spacetime_ppo":
+        from spacetime.runner import play_policy_run
+
+        return play_policy_run(run, gui=gui, seconds=seconds, seed=seed)
     policy, reference = load_policy(run)
+    limit = seconds if seconds is not None else (DEFAULT_SECONDS if not gui else 1e9)
     pb = scene.import_pybullet()
     with scene.native_stdout_silenced():
         # PyBullet's GUI printf()s while it runs: keep stdout clean for --json.
@@ -216,12 +220,31 @@ def play_run_file(args) -> int:
                                               self_collision=run.self_collision,
                                               fall_contact_links=run.fall_contact_links)
             reference_body = scene.load_character(client, scene.ORANGE) if gui else None
-            limit = seconds if seconds is not None else (DEFAULT_SECONDS if not gui else 1e9)
-            result = pchar.run_episode(character, seconds=limit, seed=seed, gui=gui,
-                                       reference_body=reference_body)
+            return pchar.run_episode(character, seconds=limit, seed=seed, gui=gui,
+                                     reference_body=reference_body)
         finally:
             if pb.isConnected(client):
                 pb.disconnect(client)
+
+
+def play_run_file(args) -> int:
+    """``python -m eemc play RUN.json``: :func:`play_policy`, then record and report.
+
+    ``args`` has ``input`` (the run file), ``headless``, ``seconds``, ``seed``,
+    ``record`` (a DeepMimic motion file to write: the simulated character at
+    30 Hz) and ``json`` (print one JSON object on stdout).
+    """
+    from eemc.motion import save_motion
+
+    record = getattr(args, "record", None)
+    if record and Path(record).suffix.lower() not in (".json", ".txt"):
+        raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
+                         record)
+    seed = getattr(args, "seed", None)
+    seed = 0 if seed is None else int(seed)
+    run = load_run_file(args.input)
+    result = play_policy(args.input, gui=not getattr(args, "headless", False),
+                         seconds=getattr(args, "seconds", None), seed=seed)
     if record:
         save_motion(result.motion, record)
     summary = result.summary

@@ -18,8 +18,17 @@ joint's own frame Z is therefore the sideways axis (flexion and extension),
 Y the bone's long axis for limbs (twist) and X the forward axis (abduction,
 side bending).
 
+A pose is a one-frame :class:`~eemc.motion.Motion`; targets are world
+positions of the body points in :data:`TARGET_NAMES`::
+
+    with IKSolver() as solver:
+        lowered = solver.solve_motion(walk, {"pelvis": walk.root_positions[keys] - [0, 0.04, 0]},
+                                      keys)
+        pose = solver.solve(walk.slice(f, f + 1), {"left_hand": hand_target})
+
 Glossary: ``q`` is the IK body's joint-angle vector (``num_dofs``,) radians,
-one entry per revolute joint in PyBullet's joint order.
+one entry per revolute joint in PyBullet's joint order; K is the number of
+keyframes being solved.
 """
 from __future__ import annotations
 
@@ -38,6 +47,7 @@ from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.files import atomic_write
 from eemc.motion import Motion
+from eemc.sim import scene
 
 # --------------------------------------------------------------- Euler angles
 EULER_AXES: tuple[str, ...] = ("z", "y", "x")
@@ -92,22 +102,23 @@ SPHERICAL_LIMITS_DEG: dict[str, tuple[tuple[float, float], ...]] = {
     "neck":           ((-60.0, 50.0), (-80.0, 80.0), (-45.0, 45.0)),
     "right_hip":      ((-30.0, 140.0), (-60.0, 60.0), (-60.0, 30.0)),
     "left_hip":       ((-30.0, 140.0), (-60.0, 60.0), (-30.0, 60.0)),
-    "right_ankle":    ((-55.0, 45.0), (-55.0, 55.0), (-50.0, 50.0)),
-    "left_ankle":     ((-55.0, 45.0), (-55.0, 55.0), (-50.0, 50.0)),
+    "right_ankle":    ((-55.0, 45.0), (-55.0, 55.0), (-55.0, 55.0)),
+    "left_ankle":     ((-55.0, 45.0), (-55.0, 55.0), (-55.0, 55.0)),
     "right_shoulder": ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0)),
     "left_shoulder":  ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0)),
 }
 """Range of each Euler angle (z, y, x) of the spherical joints, degrees, in the joint's frame.
 
-Generous anatomical ranges; every frame of pybullet_data's humanoid3d clips
+Generous anatomical ranges; every frame of the pybullet_data humanoid3d clips
 that load (walk, run, crawl, dance_a/b, getup_faceup, spinkick) lies inside
-them.  Signs: Z > 0 swings a limb forward (hip flexion) and tilts the chest
-or head back, so forward bending is Z < 0; X > 0 moves the right leg towards
-the body (adduction) and the left leg away from it.  Shoulders are not
-limited: their range is a cone that box limits on Euler angles cannot
-express (a raised arm's ZYX angles wrap around +-180 degrees), so only
-damping keeps them near the baseline.  Hinges keep the URDF's limits
-(knees [-3.14, 0], elbows [0, 3.14] radians).
+them (tests/test_ik.py checks this).  Signs: Z > 0 swings a limb forward (hip
+flexion) and tilts the chest or head back, so bending forward is Z < 0; X > 0
+moves the right leg towards the body (adduction) and the left leg away from
+it.  Shoulders are limited only by the Euler angles' own ranges: a shoulder's
+range is a cone that box limits on Euler angles cannot express (a raised
+arm's Z and X angles wrap around +-180 degrees), so there the solver relies
+on starting from the baseline and taking small, damped steps.  Hinges keep the
+URDF's limits (knees [-3.14, 0], elbows [0, 3.14] radians).
 """
 
 
@@ -134,7 +145,8 @@ def _massless_link(name: str) -> ET.Element:
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", {"rpy": "0 0 0", "xyz": "0 0 0"})
     ET.SubElement(inertial, "mass", {"value": "0"})
-    ET.SubElement(inertial, "inertia", {key: "0" for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")})
+    ET.SubElement(inertial, "inertia",
+                  {key: "0" for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")})
     return link
 
 
@@ -199,8 +211,9 @@ def _append_euler_chain(robot: ET.Element, joint: ET.Element) -> None:
     if any(abs(float(v)) > 0.0 for v in origin.get("rpy", "0 0 0").split()):
         raise ValueError(f"{hum.urdf_path()}: spherical joint {name!r} has a rotated origin")
     for axis, (lower, upper) in zip(EULER_AXES, SPHERICAL_LIMITS_DEG[name]):
-        child = joint.find("child").get("link") if axis == EULER_AXES[-1] else _euler_link_name(name, axis)
-        if axis != EULER_AXES[-1]:
+        last = axis == EULER_AXES[-1]
+        child = joint.find("child").get("link") if last else _euler_link_name(name, axis)
+        if not last:
             robot.append(_massless_link(child))
         xyz = origin.get("xyz") if axis == EULER_AXES[0] else "0 0 0"
         robot.append(_joint(_euler_joint_name(name, axis), "revolute", parent, child, xyz,
@@ -239,14 +252,14 @@ TARGET_ALIASES: dict[str, str] = {
 }
 """Humanoid link names accepted for the same targets."""
 
-_TARGET_IK_LINKS: dict[str, str] = {
-    "pelvis": "root", "chest": CENTRE_LINKS["chest"], "neck": CENTRE_LINKS["neck"],
+_TARGET_LINKS: dict[str, str] = {
+    "pelvis": "root", "chest": "chest", "neck": "neck",
     "left_hand": "left_wrist", "right_hand": "right_wrist",
     "left_elbow": "left_elbow", "right_elbow": "right_elbow",
     "left_foot": "left_ankle", "right_foot": "right_ankle",
 }
-_TARGET_HUMANOID_LINKS = {name: ("chest" if name == "chest" else "neck" if name == "neck" else link)
-                          for name, link in _TARGET_IK_LINKS.items()}
+"""The humanoid link that carries each target point."""
+_TARGET_IK_LINKS = {name: CENTRE_LINKS.get(name, link) for name, link in _TARGET_LINKS.items()}
 
 _CHAINS: dict[str, tuple[str, ...]] = {
     # joints an IK target may move (thesis §5.6: "core joints"); the pelvis is moved directly
@@ -263,13 +276,13 @@ _CHAINS: dict[str, tuple[str, ...]] = {
 FEET: dict[str, str] = {"left_foot": "left_ankle", "right_foot": "right_ankle"}
 
 
-def target_points(motion) -> np.ndarray:
+def target_points(motion: Motion) -> np.ndarray:
     """(F, len(TARGET_NAMES), 3) world positions, metres, of the IK target points of a motion."""
     positions, orientations = motion.link_frames
     centres = hum.link_mass_centres()
     points = []
     for name in TARGET_NAMES:
-        link = hum.LINK_INDEX[_TARGET_HUMANOID_LINKS[name]]
+        link = hum.LINK_INDEX[_TARGET_LINKS[name]]
         point = positions[:, link]
         if name in CENTRE_LINKS:
             point = point + rot.rotate(orientations[:, link], centres[link])
@@ -302,8 +315,6 @@ class IKConfig:
 
     max_iterations: int = 10
     """Damped-least-squares steps per keyframe at most (each one PyBullet IK iteration)."""
-    residual_threshold: float = 1e-5
-    """PyBullet stops iterating below this residual, metres (``residualThreshold``)."""
     active_damping: float = 3e-3
     """Damped-least-squares damping of the joints a solve may move (``jointDamping``).
 
@@ -314,8 +325,9 @@ class IKConfig:
     locked_damping: float = 1e3
     """Damping of every other joint; so large that they do not move (and their
     angles are restored exactly afterwards)."""
-    convergence_angle: float = 1e-6
-    """Iterations stop once no joint angle changes by more than this, radians."""
+    convergence_angle: float = 1e-4
+    """Steps stop once no joint angle changes by more than this, radians (a limb
+    tip then moves less than about 0.05 mm a step)."""
     foot_contact_height: float = 0.02
     """A foot whose lowest sole corner is at most this high, metres, is planted."""
     max_leg_extension: float = 0.995
@@ -325,7 +337,7 @@ class IKConfig:
     def __post_init__(self) -> None:
         if self.max_iterations < 1:
             raise ValueError("IKConfig.max_iterations must be at least 1")
-        for name in ("residual_threshold", "active_damping", "locked_damping", "convergence_angle",
+        for name in ("active_damping", "locked_damping", "convergence_angle",
                      "foot_contact_height", "max_leg_extension"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"IKConfig.{name} must be positive")
@@ -394,8 +406,6 @@ class IKSolver:
     """
 
     def __init__(self, config: IKConfig = IKConfig()):
-        from eemc.sim import scene
-
         self.config = config
         self._pb = pb = scene.import_pybullet()
         with scene.native_stdout_silenced():
@@ -409,6 +419,8 @@ class IKSolver:
         movable = [j for j, info in enumerate(infos) if info[2] != pb.JOINT_FIXED]
         dof_of = {infos[j][1].decode(): k for k, j in enumerate(movable)}
         self._joints = movable
+        self.dof_names: tuple[str, ...] = tuple(infos[j][1].decode() for j in movable)
+        """The IK body's revolute joints, in PyBullet's order (the order of ``q``)."""
         self.num_dofs = len(movable)
         lower = np.array([infos[j][8] for j in movable])
         upper = np.array([infos[j][9] for j in movable])
@@ -531,11 +543,14 @@ class IKSolver:
         """Put the IK body in a pose: root (3,) metres, (4,) quaternion, joint angles (num_dofs,)."""
         self._pb.resetBasePositionAndOrientation(self._body, root_position.tolist(),
                                                  root_rotation.tolist(), physicsClientId=self._client)
+        self._set_joints(q)
+
+    def _set_joints(self, q: np.ndarray) -> None:
         self._pb.resetJointStatesMultiDof(self._body, self._joints, q[:, None].tolist(),
                                           physicsClientId=self._client)
 
     def _link_frames(self, root_positions, root_rotations, q, links):
-        """World positions (K, L, 3) and orientations (K, L, 4) of humanoid ``links``, by PyBullet FK."""
+        """World positions (K, L, 3) and orientations (K, L, 4) of humanoid ``links`` (PyBullet FK)."""
         pb = self._pb
         indices = [self._humanoid_links[name] for name in links]
         positions = np.empty((q.shape[0], len(links), 3))
@@ -622,26 +637,29 @@ class IKSolver:
         """
         config = self.config
         free = np.where(active, config.active_damping, config.locked_damping)
+        free_list = free.tolist()
+        self._set_state(root, root_rotation, q0)
         q = q0
-        for _ in range(config.max_iterations):
-            start, damping = q, free
-            self._set_state(root, root_rotation, start)
-            for _ in range(2):
+        for step_number in range(config.max_iterations):
+            start, damping = q, free_list
+            if step_number:
+                self._set_joints(start)
+            for attempt in range(2):
                 step = self._pb.calculateInverseKinematics2(
-                    self._body, links, points, jointDamping=damping.tolist(), maxNumIterations=1,
-                    residualThreshold=config.residual_threshold, physicsClientId=self._client)
+                    self._body, links, points, jointDamping=damping, maxNumIterations=1,
+                    physicsClientId=self._client)
                 unclamped = np.where(active, step, start)
                 new = np.clip(unclamped, lower, upper)
                 clamped = active & (new != unclamped)
-                if not np.any(clamped) or damping is not free:
+                if attempt or not clamped.any():
                     break
                 # Put the clamped joints at their limits, hold them there and step again.
                 start = np.where(clamped, new, q)
-                damping = np.where(clamped, config.locked_damping, free)
-                self._set_state(root, root_rotation, start)
-            if not np.all(np.isfinite(new)):
+                damping = np.where(clamped, config.locked_damping, free).tolist()
+                self._set_joints(start)
+            if not np.isfinite(new).all():
                 break  # PyBullet's step broke down: keep the last finite angles
-            change = np.max(np.abs(new - q))
+            change = np.abs(new - q).max()
             q = new
             if change < config.convergence_angle:
                 break
