@@ -9,7 +9,9 @@ For each, an episode of ``--seconds`` runs in
 - ``ours``: our scene with the run file's settings (no self-collision),
 - ``ours_self_collision``: our scene with self-collision on, as in the port,
 - ``port``: pybullet's port driven like its ``testrl.py`` (self-collision on;
-  a decision when ``need_new_action`` says so: 8 or 9 substeps, see docs/policies.md).
+  a decision when ``need_new_action`` says so: 8 or 9 substeps, see docs/policies.md),
+- ``port_no_self_collision``: the same with the character's link pairs filtered
+  out of collision detection (``setCollisionFilterPair``).
 
 and the survived seconds are printed (a fall is a contact of a link other
 than the feet with the ground).  This documents the self-collision choice of
@@ -55,13 +57,15 @@ def survival_ours(policy, reference, start_times, seconds: float, self_collision
         pb.disconnect(client)
 
 
-def survival_port(actor, start_times, seconds: float):
+def survival_port(actor, start_times, seconds: float, self_collision: bool = True):
     from deepmimic_port import PortEpisode
 
     survived = []
     for start_time in start_times:
         port = PortEpisode()  # a fresh world per episode, as after the port's reset
         try:
+            if not self_collision:
+                port.disable_self_collision()
             port.reset(start_time)
             survived.append(port.run_like_testrl(actor.act, int(round(seconds * pc.SIM_HZ)))
                             / pc.SIM_HZ)
@@ -84,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
             "ours_self_collision": survival_ours(policy, reference, start_times, args.seconds,
                                                  True),
             "port": survival_port(policy.actor, start_times, args.seconds),
+            "port_no_self_collision": survival_port(policy.actor, start_times, args.seconds,
+                                                    self_collision=False),
         }
     report = {"seconds": args.seconds, "start_times": start_times.tolist(), "survived": survived,
               "fraction_without_fall": {name: float(np.mean(np.array(s) >= args.seconds - 1e-9))

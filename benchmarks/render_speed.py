@@ -58,7 +58,8 @@ def main() -> int:
     parser.add_argument("--egl", action="store_true", help="also measure the EGL renderer")
     args = parser.parse_args()
     walk = load_motion(walk_path())
-    print(f"CPU cores: {os.cpu_count()}; medians of {args.repeats} runs")
+    load = ", ".join(f"{value:.1f}" for value in os.getloadavg())
+    print(f"CPU cores: {os.cpu_count()}, load average {load}; medians of {args.repeats} runs")
     renderers = ["tiny"] + (["egl"] if args.egl else [])
     if args.egl and not egl_available():
         print("EGL: not available here")

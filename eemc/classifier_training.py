@@ -16,10 +16,12 @@ What happens, in order (:func:`train_classifier`):
    and 15- instead of 5-frame windows, each scored by clip-grouped K-fold CV on the
    training clips with Table 5.3's default hyper-parameters.  Every step is fit on
    the training folds only and applied to training rows only (validation rows are
-   only standardised).  The best pipeline is the one with the lowest mean CV MAE.
+   only standardised).  The best pipeline is the one with the lowest mean clip-level
+   CV MAE (:func:`best_experiment` says why clip level).
 3. **Random search** (thesis: "Random Search 10-Fold Cross Validation") over
    :data:`TABLE_5_3_GRID` with clip-grouped folds; each coordinate gets the draw
-   with its lowest CV MAE.
+   with its lowest CV MAE per feature set (the thesis's criterion; within one window
+   length it is a steadier estimate than the fewer clip-level errors).
 4. **Final fit** of the three regressors on all training clips with the chosen
    pipeline and hyper-parameters, evaluated on the held-out clips per row and per
    clip (a clip's prediction is Algorithm 4.2's final prediction over its windows),
@@ -537,6 +539,12 @@ def evaluate_predictions(predictions: np.ndarray, targets: np.ndarray, clip_ids:
             "clips": regression_metrics(clip_final, clip_labels)}
 
 
+def per_emotion_metrics(predictions: np.ndarray, targets: np.ndarray, emotion_names: np.ndarray) -> dict:
+    """:func:`regression_metrics` of each emotion's rows (here: clips), keyed by emotion name."""
+    return {str(name): regression_metrics(predictions[emotion_names == name], targets[emotion_names == name])
+            for name in np.unique(emotion_names)}
+
+
 def confusion_matrix(true_names: np.ndarray, predicted_names: np.ndarray) -> dict:
     """Counts[true][predicted] over the ten presets, in preset order."""
     from eemc import emotions
@@ -641,8 +649,14 @@ def run_experiments(datasets: Mapping[int, LmaDataset], folds: Mapping[str, int]
 
 
 def best_experiment(rows: Sequence[Mapping]) -> Preparation:
-    """The pipeline with the lowest CV row MAE averaged over P, A, D."""
-    best = min(rows, key=lambda row: row["cv_rows"]["mae_mean"])
+    """The pipeline with the lowest CV clip-level MAE averaged over P, A, D.
+
+    Clip level, not row level: a 15-frame row averages three times as many frames as a
+    5-frame row, so row errors of the two window lengths measure different things, while
+    every pipeline predicts the same validation clips.  It is also what the classifier
+    finally reports (Algorithm 4.2 per motion).
+    """
+    best = min(rows, key=lambda row: row["cv_clips"]["mae_mean"])
     return Preparation(**best["preparation"])
 
 
@@ -856,8 +870,11 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
     timings["final_fit_seconds"] = round(time.perf_counter() - start, 1)
     test_predictions = regressor.predict(test.features)
     clip_split = evaluate_predictions(test_predictions, test.targets, test.clip_ids)
-    _, clip_final, clip_labels = clip_predictions(test_predictions, test.targets, test.clip_ids)
+    clip_names, clip_final, clip_labels = clip_predictions(test_predictions, test.targets, test.clip_ids)
+    emotion_of_clip = dict(zip(test.clip_ids.tolist(), test.emotions.tolist()))
+    clip_emotions = np.array([emotion_of_clip[name] for name in clip_names.tolist()])
     confusion_clips = confusion_matrix(nearest_presets(clip_labels), nearest_presets(clip_final))
+    per_emotion = per_emotion_metrics(clip_final, clip_labels, clip_emotions)
     confusion_rows = confusion_matrix(nearest_presets(test.targets), nearest_presets(test_predictions))
 
     log("thesis row split (random 80/20 rows, leaks windows of a clip across the split)")
@@ -869,7 +886,8 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
     metrics = {
         "clip_split": {"test_rows": clip_split["rows"], "test_clips": clip_split["clips"],
                        "num_train_clips": int(train_clips.size), "num_test_clips": int(test_clips.size),
-                       "num_train_rows": train.num_rows, "num_test_rows": test.num_rows},
+                       "num_train_rows": train.num_rows, "num_test_rows": test.num_rows,
+                       "test_clips_per_emotion": per_emotion},
         "row_split": row_split,
         "search_cv_mae": {name: search["best"][name]["cv_mae"] for name in PAD_NAMES},
     }
@@ -976,6 +994,14 @@ def results_markdown(report: Mapping) -> str:
             lines.append(f"| {row['name']}{mark} | {triple(row['cv_rows'], 'mae')} | {row['cv_rows']['mae_mean']:.4f} | "
                          f"{triple(row['cv_clips'], 'mae')} | {row['cv_clips']['nearest_emotion_accuracy']:.1%} | "
                          f"{row['seconds']} |")
+        lines.append("")
+    per_emotion = metrics["clip_split"].get("test_clips_per_emotion", {})
+    if per_emotion:
+        lines += ["## Held-out clips per emotion (Algorithm 4.2 per clip)", "",
+                  "| emotion | clips | MAE P / A / D | nearest-emotion accuracy |", "| --- | --- | --- | --- |"]
+        for name, values in per_emotion.items():
+            lines.append(f"| {name} | {values['num']} | {triple(values, 'mae')} | "
+                         f"{values['nearest_emotion_accuracy']:.0%} |")
         lines.append("")
     best = report["search"]["best"]
     lines += ["## Random search (Table 5.3 grid)", "",

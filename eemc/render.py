@@ -125,6 +125,16 @@ def frame_times(motion: Motion, config: RenderConfig, kind: str,
     return times
 
 
+def egl_plugin_path() -> str:
+    """File of PyBullet's EGL renderer plugin (shipped in the pybullet wheel)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("eglRenderer")
+    if spec is None or spec.origin is None:
+        raise InputError("this pybullet build has no EGL plugin; use the tiny renderer")
+    return spec.origin
+
+
 @functools.cache
 def egl_available() -> bool:
     """Whether PyBullet's EGL plugin renders here.
@@ -132,13 +142,17 @@ def egl_available() -> bool:
     Probed in a child process: when EGL cannot start, the plugin may end the
     whole process rather than report an error.
     """
-    probe = ("import pybullet as p, pkgutil;"
-             "c = p.connect(p.DIRECT);"
-             "assert p.loadPlugin(pkgutil.get_loader('eglRenderer').get_filename(),"
-             " '_eglRendererPlugin') >= 0;"
-             "p.getCameraImage(8, 8, renderer=p.ER_BULLET_HARDWARE_OPENGL)")
+    probe = ("import sys, pybullet as p;"
+             "p.connect(p.DIRECT);"
+             "sys.exit(p.loadPlugin(sys.argv[1], '_eglRendererPlugin') < 0 or"
+             " p.getCameraImage(8, 8, renderer=p.ER_BULLET_HARDWARE_OPENGL)[0] != 8)")
     try:
-        result = subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=120)
+        plugin = egl_plugin_path()
+    except InputError:
+        return False
+    try:
+        result = subprocess.run([sys.executable, "-c", probe, plugin], capture_output=True,
+                                timeout=120)
     except (OSError, subprocess.TimeoutExpired):
         return False
     return result.returncode == 0
@@ -148,20 +162,23 @@ def iter_frames(motion: Motion, times: np.ndarray, config: RenderConfig = Render
                 reference: Motion | None = None) -> Iterator[np.ndarray]:
     """Images (height, width, 3) uint8 of the motion at ``times`` (N,) seconds, in order.
 
-    One DIRECT PyBullet client lives as long as the iterator.
+    Settings are checked at once (InputError); one DIRECT PyBullet client then
+    lives as long as the iterator.
     """
     config.validate()
     if config.renderer == "egl" and not egl_available():
         raise InputError("EGL rendering is not available on this machine; use the tiny renderer")
+    return _frames(motion, np.asarray(times, dtype=float), config, reference)
+
+
+def _frames(motion: Motion, times: np.ndarray, config: RenderConfig,
+            reference: Motion | None) -> Iterator[np.ndarray]:
     pb = scene.import_pybullet()
     with scene.native_stdout_silenced():
         client = scene.connect(gui=False)
         if config.renderer == "egl":
-            import pkgutil
-
             # The plugin must load before any body so that it sees every shape.
-            pb.loadPlugin(pkgutil.get_loader("eglRenderer").get_filename(), "_eglRendererPlugin",
-                          physicsClientId=client)
+            pb.loadPlugin(egl_plugin_path(), "_eglRendererPlugin", physicsClientId=client)
         kinematic = KinematicScene(client, motion, reference, config.spacing)
     renderer = pb.ER_BULLET_HARDWARE_OPENGL if config.renderer == "egl" else pb.ER_TINY_RENDERER
     projection = pb.computeProjectionMatrixFOV(config.camera.fov, config.width / config.height,
@@ -169,7 +186,7 @@ def iter_frames(motion: Motion, times: np.ndarray, config: RenderConfig = Render
     camera = FollowCamera(config.camera, aspect=config.width / config.height)
     try:
         previous = None
-        for now in np.asarray(times, dtype=float):
+        for now in times:
             pose, roots = kinematic.show(float(now))
             camera.update(roots, pose.root_rotations[0],
                           0.0 if previous is None else float(now) - previous)

@@ -173,3 +173,46 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
                  milestone_seconds=SURVIVAL_MILESTONES if spacetime else (),
                  eval_max_steps=100_000 if spacetime else 1000, progress=progress,
                  metadata=metadata)
+
+
+def progress_summary(run_dir: str | os.PathLike) -> dict:
+    """Where a run stands: iterations, samples, wall time, best evaluation, survival milestones.
+
+    Read from ``log.csv`` (every iteration) and the latest checkpoint's manifest.
+    """
+    import csv
+
+    from spacetime import checkpoints
+
+    run_dir = Path(run_dir)
+    log = run_dir / "log.csv"
+    if not log.is_file():
+        raise InputError("no log.csv: not a training run folder", run_dir)
+    with open(log, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows:
+        raise InputError("log.csv has no iterations yet", run_dir)
+    last = rows[-1]
+    evals = [(int(r["iteration"]), float(r["eval/seconds"])) for r in rows if r.get("eval/seconds")]
+    milestones: dict = {}
+    for seconds in SURVIVAL_MILESTONES:
+        first = next((r for r in rows if r.get("eval/seconds") and float(r["eval/seconds"]) >= seconds), None)
+        if first is not None:
+            milestones[f"{seconds:g}"] = {"iteration": int(first["iteration"]),
+                                          "samples": int(float(first["charts/total_samples"])),
+                                          "wall_hours": round(float(first["charts/wall_seconds"]) / 3600, 3)}
+    summary = {
+        "iteration": int(last["iteration"]),
+        "samples": int(float(last["charts/total_samples"])),
+        "wall_hours": round(float(last["charts/wall_seconds"]) / 3600, 3),
+        "train_episode_seconds": round(float(last.get("charts/episode_length") or 0) / 30.0, 3),
+        "samples_per_second_last": round(float(last["perf/samples_per_second"]), 1),
+        "best_eval_seconds": max((s for _, s in evals), default=None),
+        "last_eval": evals[-1] if evals else None,
+        "milestones": milestones,
+    }
+    try:
+        summary["latest_checkpoint"] = str(checkpoints.resolve(run_dir))
+    except InputError:
+        summary["latest_checkpoint"] = None
+    return summary

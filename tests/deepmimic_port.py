@@ -56,6 +56,12 @@ class PortEpisode:
         self.pb = self.env._pybullet_client
         self.body = self.humanoid._sim_model
 
+    def disable_self_collision(self) -> None:
+        """Stop the simulated character's links colliding with each other (EEMC's default)."""
+        for link_a in range(-1, self.pb.getNumJoints(self.body)):
+            for link_b in range(link_a + 1, self.pb.getNumJoints(self.body)):
+                self.pb.setCollisionFilterPair(self.body, self.body, link_a, link_b, 0)
+
     def reset(self, start_time: float) -> None:
         """The port's RSI at ``start_time`` (what ``reset`` does with a random time)."""
         env, humanoid = self.env, self.humanoid

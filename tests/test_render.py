@@ -170,3 +170,22 @@ def test_cli_render_writes_gif_and_reports(tmp_path, deepmimic_walk_path, monkey
     assert code == 0
     assert out.exists()
     assert "6 frames, 64x48 px" in capsys.readouterr().out
+
+
+def test_egl_renderer_draws_the_character_where_available(deepmimic_walk):
+    from eemc.render import egl_available
+
+    if not egl_available():
+        pytest.skip("PyBullet's EGL plugin cannot start on this machine")
+    config = RenderConfig(width=160, height=120, renderer="egl")
+    (image,) = iter_frames(deepmimic_walk, np.array([0.0]), config, reference=deepmimic_walk)
+    assert image.shape == (120, 160, 3)
+    assert green_mask(image).sum() > 100 and orange_mask(image).sum() > 100
+
+
+def test_unavailable_egl_is_one_clear_error(deepmimic_walk, monkeypatch):
+    import eemc.render as render
+
+    monkeypatch.setattr(render, "egl_available", lambda: False)
+    with pytest.raises(InputError, match="EGL rendering is not available"):
+        iter_frames(deepmimic_walk, np.array([0.0]), RenderConfig(renderer="egl"))

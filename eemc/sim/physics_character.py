@@ -107,6 +107,7 @@ FALL_CONTACT_LINKS: frozenset[int] = frozenset(
 
 MOVING_LINKS: tuple[int, ...] = tuple(hum.LINK_INDEX[name] for name in hum.MOTION_JOINTS)
 """PyBullet joint indices of the moving joints, in DeepMimic motion-file order."""
+_MOVING_LINK_LIST = list(MOVING_LINKS)
 
 
 def configure_world(client: int, ground: int) -> None:
@@ -249,8 +250,15 @@ class PhysicsCharacter:
         self.client = client
         self.body = scene.load_character(client, color, fixed_base=False, collisions=True,
                                          self_collision=self_collision)
-        self._gains = [gains[name] for name in hum.MOTION_JOINTS]
-        self._dofs = [1 if name in hum.HINGE_INDEX else 3 for name in hum.MOTION_JOINTS]
+        joint_gains = [gains[name] for name in hum.MOTION_JOINTS]
+        dofs = [1 if name in hum.HINGE_INDEX else 3 for name in hum.MOTION_JOINTS]
+        # Constant arguments of the PD command, built once (it is issued 240 times a second).
+        self._pd_arguments = {
+            "targetVelocities": [[0.0] * n for n in dofs],
+            "forces": [[gain.max_force] * n for gain, n in zip(joint_gains, dofs)],
+            "positionGains": [gain.kp for gain in joint_gains],
+            "velocityGains": [gain.kd for gain in joint_gains],
+        }
         for link in range(-1, hum.NUM_LINKS):
             pb.changeDynamics(self.body, link, lateralFriction=FRICTION, physicsClientId=client)
         pb.changeDynamics(self.body, -1, linearDamping=0.0, angularDamping=0.0,
@@ -368,20 +376,16 @@ class PhysicsCharacter:
     def _apply_pd(self) -> None:
         pb = scene.import_pybullet()
         pb.setJointMotorControlMultiDofArray(
-            self.body, list(MOVING_LINKS), pb.STABLE_PD_CONTROL,
-            targetPositions=self._targets,
-            targetVelocities=[[0.0] * dofs for dofs in self._dofs],
-            forces=[[gain.max_force] * dofs for gain, dofs in zip(self._gains, self._dofs)],
-            positionGains=[gain.kp for gain in self._gains],
-            velocityGains=[gain.kd for gain in self._gains],
-            physicsClientId=self.client)
+            self.body, _MOVING_LINK_LIST, pb.STABLE_PD_CONTROL, targetPositions=self._targets,
+            physicsClientId=self.client, **self._pd_arguments)
 
     def step(self, num_steps: int = 1) -> None:
         """Advance the world ``num_steps`` simulation steps of :data:`SIM_TIME_STEP` seconds.
 
-        The PD targets are re-issued before each step, as pybullet's port does
-        (the stable-PD torques depend on the state at each step).  Without
-        targets the joints are passive.
+        PyBullet's ``STABLE_PD_CONTROL`` acts for one simulation step only
+        (issuing it once per control step instead moves the root by metres
+        within 3 s), so the targets are re-issued before each step, as
+        pybullet's port does.  Without targets the joints are passive.
         """
         pb = scene.import_pybullet()
         for _ in range(num_steps):

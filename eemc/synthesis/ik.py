@@ -502,13 +502,13 @@ class IKSolver:
         effector_targets = {name: value for name, value in targets.items() if name != "pelvis"}
         feet = [foot for foot in FEET if foot in effector_targets or "pelvis" in targets]
         new_roots = targets.get("pelvis", root_positions)
-        foot_orientations = {}
+        foot_orientations = None
         if feet:
             new_roots, foot_orientations = self._place_feet(
                 effector_targets, feet, root_positions, root_rotations, q0, new_roots)
         solved = self._solve_joints(motion.joint_quaternions[frames], motion.hinge_angles[frames],
                                     q0, new_roots, root_rotations, effector_targets,
-                                    foot_orientations)
+                                    feet, foot_orientations)
 
         all_roots = np.array(motion.root_positions)
         all_quats = np.array(motion.joint_quaternions)
@@ -569,8 +569,8 @@ class IKSolver:
         Per keyframe the root moves by a fraction of its requested displacement:
         the largest, up to all of it, at which every planted foot's hip stays
         within ``max_leg_extension`` leg lengths of the foot's target.
-        Returns the (K, 3) root positions and {foot: (K, 4) baseline world
-        orientation of the foot}.
+        Returns the (K, 3) root positions and the (K, len(feet), 4) baseline
+        world orientations of the feet.
         """
         config = self.config
         ankles = [FEET[foot] for foot in feet]
@@ -578,24 +578,23 @@ class IKSolver:
         positions, orientations = self._link_frames(root_positions, root_rotations, q0, ankles + hips)
         displacement = new_roots - root_positions
         fraction = np.ones(root_positions.shape[0])
-        foot_orientations = {}
+        lowest_soles = lowest_sole_heights(positions[:, :len(feet)], orientations[:, :len(feet)])
         for i, foot in enumerate(feet):
             baseline = positions[:, i]
             target = np.array(effector_targets.get(foot, baseline), dtype=float)
-            lowest = lowest_sole_heights(baseline, orientations[:, i])
+            lowest = lowest_soles[:, i]
             planted = lowest <= config.foot_contact_height
             # A planted sole stays at least as high as it was; a lifted one stays above the floor.
             target[:, 1] = np.maximum(target[:, 1],
                                       np.where(planted, baseline[:, 1], baseline[:, 1] - lowest))
             effector_targets[foot] = target
-            foot_orientations[foot] = orientations[:, i]
             reach = _reachable_fraction(positions[:, len(feet) + i] - target, displacement,
                                         config.max_leg_extension * self._leg_length)
             fraction = np.where(planted, np.minimum(fraction, reach), fraction)
-        return root_positions + fraction[:, None] * displacement, foot_orientations
+        return root_positions + fraction[:, None] * displacement, orientations[:, :len(feet)]
 
     def _solve_joints(self, joint_quaternions, hinge_angles, q0, roots, root_rotations,
-                      effector_targets, foot_orientations):
+                      effector_targets, feet, foot_orientations):
         """New (K, 8, 4) quaternions and (K, 4) hinge angles; see the class docstring."""
         quats = np.array(joint_quaternions)
         hinges = np.array(hinge_angles)
@@ -614,16 +613,13 @@ class IKSolver:
         for k in range(q0.shape[0]):
             q[k] = self._solve_keyframe(roots[k], root_rotations[k], q0[k], lower[k], upper[k],
                                         active, links, points[k].tolist())
-        for joint in moved_joints:
-            if joint in hum.SPHERICAL_INDEX:
-                i = hum.SPHERICAL_INDEX[joint]
-                quats[:, i] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[i]])
-            else:
-                i = hum.HINGE_INDEX[joint]
-                hinges[:, i] = q[:, self._hinge_dofs[i]]
-        for foot, orientation in foot_orientations.items():
-            self._keep_foot_orientation(foot, root_rotations, quats, hinges, orientation,
-                                        lower, upper)
+        spherical = [hum.SPHERICAL_INDEX[j] for j in moved_joints if j in hum.SPHERICAL_INDEX]
+        hinge = [hum.HINGE_INDEX[j] for j in moved_joints if j in hum.HINGE_INDEX]
+        quats[:, spherical] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[spherical]])
+        hinges[:, hinge] = q[:, self._hinge_dofs[hinge]]
+        if feet:
+            self._keep_foot_orientations(feet, root_rotations, quats, hinges, foot_orientations,
+                                         lower, upper)
         return quats, hinges
 
     def _solve_keyframe(self, root, root_rotation, q0, lower, upper, active, links, points):
@@ -665,18 +661,23 @@ class IKSolver:
                 break
         return q
 
-    def _keep_foot_orientation(self, foot, root_rotations, quats, hinges, foot_orientation,
-                               lower, upper) -> None:
-        """Set the ankle joints so the foot keeps its baseline world orientation (edits ``quats``)."""
-        side = foot.split("_")[0]
-        hip = quats[:, hum.SPHERICAL_INDEX[f"{side}_hip"]]
-        knee = rot.from_axis_angle(hum.HINGE_AXIS, hinges[:, hum.HINGE_INDEX[f"{side}_knee"]])
-        shin = rot.multiply(root_rotations, rot.multiply(hip, knee))
-        ankle = hum.SPHERICAL_INDEX[FEET[foot]]
-        local = rot.multiply(rot.conjugate(shin), foot_orientation)
-        dofs = self._spherical_dofs[ankle]
+    def _keep_foot_orientations(self, feet, root_rotations, quats, hinges, foot_orientations,
+                                lower, upper) -> None:
+        """Set the ankle joints so the feet keep their world orientations (edits ``quats``).
+
+        ``foot_orientations`` (K, len(feet), 4) are the baseline world
+        orientations; the hips and knees in ``quats``/``hinges`` are the solved ones.
+        """
+        sides = [foot.split("_")[0] for foot in feet]
+        hips = [hum.SPHERICAL_INDEX[f"{side}_hip"] for side in sides]
+        knees = [hum.HINGE_INDEX[f"{side}_knee"] for side in sides]
+        ankles = [hum.SPHERICAL_INDEX[FEET[foot]] for foot in feet]
+        knee_rotations = rot.from_axis_angle(hum.HINGE_AXIS, hinges[:, knees])
+        shins = rot.multiply(root_rotations[:, None], rot.multiply(quats[:, hips], knee_rotations))
+        local = rot.multiply(rot.conjugate(shins), foot_orientations)
+        dofs = self._spherical_dofs[ankles]
         angles = np.clip(quaternion_to_euler_zyx(local), lower[:, dofs], upper[:, dofs])
-        quats[:, ankle] = euler_zyx_to_quaternion(angles)
+        quats[:, ankles] = euler_zyx_to_quaternion(angles)
 
 
 def _reachable_fraction(offset: np.ndarray, displacement: np.ndarray, reach: float) -> np.ndarray:

@@ -1,0 +1,114 @@
+"""Arguments files (Table 5.5, Listing 5.3), training a spacetime run end to end, and playing it."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from eemc.errors import InputError
+from spacetime import launch
+
+REPO = Path(__file__).resolve().parents[2]
+
+LISTING_5_3 = {  # verbatim keys and values of thesis Listing 5.3 (its trailing comma removed)
+    "env_name": "spacetime",
+    "env_args": {"task": "run", "model": "humanoid3d", "engine": "pybullet", "contact": "walk",
+                 "self_collision": True, "enable_draw": False, "record_contact": False,
+                 "record_torques": False, "use_global_root_ori": True, "heading_vec": [1, 0, 0],
+                 "use_spacetime_bounds": True, "bound": "data/bounds/default.txt",
+                 "rel_root_pos": False, "rel_root_ori": False, "rel_endeffector": True},
+    "model_args": {"noise": 0.1, "with_ffc": True},
+    "train_args": {"iter_num": 6000, "gamma": 0.95, "use_importance_sampling": True,
+                   "num_segments": 10},
+}
+
+
+def _write(tmp_path, data, name="args.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_listing_5_3_is_accepted(tmp_path):
+    args = launch.read_arguments(_write(tmp_path, LISTING_5_3))
+    config = launch.ppo_config(args)
+    assert config.num_iterations == 6000 and config.gamma == 0.95
+    assert config.use_importance_sampling and config.num_segments == 10
+    assert config.action_noise == 0.1 and not config.learn_action_noise
+    assert config.value_range == pytest.approx((0.0, 20.0))  # survival reward: [0, 1/(1-gamma)]
+    assert config.normalizer_skip == (0,) and config.eval_mode == "test"
+    launch.check_environment(args)  # every env_arg is understood (the run reference exists)
+
+
+def test_shipped_walk_arguments():
+    args = launch.read_arguments(REPO / "data" / "train_args" / "walk.json")
+    config = launch.ppo_config(args)
+    assert args.env_args["task"] == "walk" and config.hidden_sizes == (512, 256)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"extra": 1}, "unknown top-level"),
+    ({"model_args": {"dropout": 0.5}}, "unknown model_args"),
+    ({"train_args": {"use_state_evolution": True}}, "not implemented"),
+    ({"train_args": {"learning_rate": 1}}, "unknown PPO settings"),
+    ({"train_args": {"gamma": 1.5}}, "gamma"),
+])
+def test_bad_arguments_files(tmp_path, change, message):
+    data = {**LISTING_5_3, **change}
+    with pytest.raises(InputError, match=message):
+        launch.ppo_config(launch.read_arguments(_write(tmp_path, data)))
+
+
+def test_bad_env_args(tmp_path):
+    data = {**LISTING_5_3, "env_args": {**LISTING_5_3["env_args"], "gravity": 3}}
+    with pytest.raises(InputError, match="bad env_args"):
+        launch.check_environment(launch.read_arguments(_write(tmp_path, data)))
+
+
+TINY = {**LISTING_5_3,
+        "env_args": {**LISTING_5_3["env_args"], "task": "walk"},
+        "model_args": {"noise": 0.1, "with_ffc": True, "hidden_sizes": [8, 8]},
+        "train_args": {"iter_num": 1, "gamma": 0.95, "use_importance_sampling": True,
+                       "num_segments": 10, "samples_per_iteration": 64, "envs_per_worker": 1,
+                       "num_epochs": 1, "minibatch_size": 32, "eval_every": 1}}
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("runs")
+    args_file = _write(folder, TINY)
+    result = launch.run_training(args_file, run_id="tiny", workers=0, out=folder, progress=False)
+    return folder / "tiny", result
+
+
+def test_training_a_spacetime_run(tiny_run):
+    run_dir, result = tiny_run
+    assert result["iteration"] == 1 and result["total_samples"] == 64
+    assert "eval/seconds" in result
+    manifest = json.loads((run_dir / "checkpoints" / "iter_000001" / "manifest.json").read_text())
+    assert manifest["metadata"]["env_args"]["task"] == "walk"
+    assert json.loads((run_dir / "arguments.json").read_text())["env_name"] == "spacetime"
+    with pytest.raises(InputError, match="already has checkpoints"):
+        launch.run_training(run_dir.parent / "args.json", run_id="tiny", workers=0,
+                            out=run_dir.parent, progress=False)
+
+
+def test_play_command_on_a_run_file(tiny_run, tmp_path):
+    run_dir, _ = tiny_run
+    run_file = _write(tmp_path, {"env_name": "spacetime", "env_args": {"task": "walk"},
+                                 "policy_format": "spacetime_ppo",
+                                 "ckpt": str(run_dir / "checkpoints" / "best")}, "walk_run.json")
+    record = tmp_path / "played.json"
+    completed = subprocess.run(
+        [sys.executable, "-m", "eemc", "play", str(run_file), "--headless", "--seconds", "1",
+         "--seed", "1", "--json", "--record", str(record)],
+        cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert completed.returncode == 0, completed.stderr
+    summary = json.loads(completed.stdout)
+    assert {"survived_seconds", "fell", "mean_joint_error_rad"} <= set(summary)
+    assert 0 < summary["survived_seconds"] <= 1.0 and summary["seed"] == 1
+    from eemc.motion import load_motion
+
+    played = load_motion(record)
+    assert played.num_frames == summary["control_steps"] + 1
