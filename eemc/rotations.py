@@ -150,3 +150,16 @@ def to_heading_frame(points: np.ndarray, origin: np.ndarray, heading: np.ndarray
     offset[..., 1] = np.asarray(points, dtype=float)[..., 1]
     inv = from_axis_angle(UP, -np.asarray(heading, dtype=float))
     return rotate(inv[..., None, :], offset)
+
+
+def from_heading_frame(local: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`to_heading_frame`: heading-frame points (..., N, 3) back to world metres.
+
+    ``origin`` (..., 3) and ``heading`` (...) radians as there; y is the height above
+    the ground in both frames.
+    """
+    world = rotate(from_axis_angle(UP, np.asarray(heading, dtype=float))[..., None, :],
+                   np.asarray(local, dtype=float))
+    world = world + np.asarray(origin, dtype=float)[..., None, :]
+    world[..., 1] = np.asarray(local, dtype=float)[..., 1]
+    return world

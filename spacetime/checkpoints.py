@@ -227,6 +227,10 @@ def load_into(path: str | Path, learner, config):
                              f"{len(optimizer.variables)}", folder)
         for key, variable in zip(saved, optimizer.variables):
             variable.assign(arrays[key])
+    # Adam's variables include its learning rate: the run's configuration decides it, so a
+    # resumed run may change it (with an unchanged configuration nothing changes).
+    learner.actor_optimizer.learning_rate.assign(config.actor_learning_rate)
+    learner.critic_optimizer.learning_rate.assign(config.critic_learning_rate)
     learner.refresh_inference_weights()
     trainer = manifest["trainer"]
     return TrainerState(**{f.name: trainer[f.name] for f in dataclasses.fields(TrainerState)

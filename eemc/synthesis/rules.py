@@ -1,0 +1,411 @@
+"""The six heuristic rules g1-g6 of motion synthesis (thesis §4.3.2, §5.5, Tables 4.2 and 5.4).
+
+Each rule takes body points of a pose and a coefficient (fitted by
+:mod:`eemc.synthesis.coefficients`) and says where one core joint should go.
+A coefficient compares the LMA features the rule affects: above 1 the target
+emotion wants those features larger than the baseline has them, below 1
+smaller, and 1 changes nothing.  Every rule is written so that c > 1 makes its
+features larger (see "Where we differ from Table 5.4" in ``docs/synthesis.md``).
+
+Glossary
+--------
+- *heading frame* (:mod:`eemc.rotations`): origin under the pelvis, +x the
+  character's forward direction on the ground, +y up (y is the height above
+  the floor), +z the character's right side.  All rules work in it, never on
+  world axes, so a walk facing another way is edited the same way.  The
+  heading used is smoothed over about a gait cycle (:func:`smoothed_headings`)
+  so that the pelvis's yaw wobble during a stride does not swing the frame.
+- ``points`` (K, P, 3) metres: the :data:`RULE_POINTS` of K poses (keyframes)
+  in their heading frames (:func:`rule_points` makes them from link frames).
+- ``c1`` ... ``c6``: the thesis's coefficient names; ``c3.1`` and ``c3.2`` are
+  the hands' two coefficients.  In Python they are the fields of
+  :class:`RuleCoefficients` (``c3_1``, ``c3_2``).
+
+Feature subsets
+---------------
+:data:`RULE_FEATURES` names, for each coefficient, the LMA features (by their
+:data:`eemc.lma.FEATURE_NAMES`) that Eq. 4.1 fits it on.  They are Table 5.4's
+subsets, whose f-numbers follow Table 4.1 (Table 4.2 of the thesis numbers the
+same features from 0, one lower), plus the hand speeds and accelerations for
+``c3.1``: scaling the hands' forward and sideways offsets scales the arm swing,
+and with it the hands' speed and acceleration relative to the body.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from eemc import humanoid as hum
+from eemc import rotations as rot
+
+# ------------------------------------------------------------ coefficients
+COEFFICIENT_NAMES: tuple[str, ...] = ("c1", "c2", "c3.1", "c3.2", "c4", "c5", "c6")
+"""Thesis names of the rule coefficients, in rule order."""
+
+RULE_FEATURES: dict[str, tuple[str, ...]] = {
+    # g1, hip height: Table 5.4 c1 = f9, f11, f12, f15.
+    "c1": ("average_chest_pelvis_distance", "average_total_body_volume",
+           "average_lower_body_volume", "triangle_area_between_feet_and_root"),
+    # g2, chest: c2 = f9, f11, f13.
+    "c2": ("average_chest_pelvis_distance", "average_total_body_volume",
+           "average_upper_body_volume"),
+    # g3, hands away from / towards the body: c3.1 = f1, f2, f3, f11, f13, f14,
+    # plus the hand speeds and accelerations the arm-swing amplitude changes.
+    "c3.1": ("max_hand_distance", "average_l_hand_hip_distance", "average_r_hand_hip_distance",
+             "average_total_body_volume", "average_upper_body_volume",
+             "triangle_area_between_hands_and_neck", "l_hand_speed", "r_hand_speed",
+             "l_hand_acceleration_magnitude", "r_hand_acceleration_magnitude"),
+    # g3, hands raised towards / lowered from the chest: c3.2 = f1, f5, f6, f11, f13, f14.
+    "c3.2": ("max_hand_distance", "average_l_hand_chest_distance",
+             "average_r_hand_chest_distance", "average_total_body_volume",
+             "average_upper_body_volume", "triangle_area_between_hands_and_neck"),
+    # g4, elbows: c4 = f7, f8, f11, f13.
+    "c4": ("average_l_elbow_hip_distance", "average_r_elbow_hip_distance",
+           "average_total_body_volume", "average_upper_body_volume"),
+    # g5, feet: c5 = f4, f11, f12, f15.
+    "c5": ("max_stride_length", "average_total_body_volume", "average_lower_body_volume",
+           "triangle_area_between_feet_and_root"),
+    # g6, neck tilt: c6 = f10, f11, f13.
+    "c6": ("average_neck_chest_distance", "average_total_body_volume",
+           "average_upper_body_volume"),
+}
+"""Coefficient -> the LMA features (names) its Eq. 4.1 objective is summed over."""
+
+
+@dataclass(frozen=True)
+class RuleCoefficients:
+    """One coefficient per rule (dimensionless; 1.0 = leave the joint as it is)."""
+
+    c1: float = 1.0
+    """g1, hip height."""
+    c2: float = 1.0
+    """g2, chest: above 1 straighter and higher, below 1 slumped forward."""
+    c3_1: float = 1.0
+    """g3, hands' forward and sideways distance from the pelvis (arm swing, arms out)."""
+    c3_2: float = 1.0
+    """g3, hands' distance from the chest (below 1 raises them towards it)."""
+    c4: float = 1.0
+    """g4, elbows' distance from the pelvis."""
+    c5: float = 1.0
+    """g5, sideways distance between the feet."""
+    c6: float = 1.0
+    """g6, neck tilt: above 1 the head tilts back, below 1 forward."""
+
+    def __post_init__(self) -> None:
+        for value in self.as_array():
+            if not math.isfinite(value):
+                raise ValueError(f"rule coefficients must be finite, not {self}")
+
+    def as_array(self) -> np.ndarray:
+        """(7,) in :data:`COEFFICIENT_NAMES` order."""
+        return np.array([getattr(self, f.name) for f in dataclasses.fields(self)], dtype=float)
+
+    @classmethod
+    def from_array(cls, values) -> "RuleCoefficients":
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if values.shape != (len(COEFFICIENT_NAMES),):
+            raise ValueError(f"expected {len(COEFFICIENT_NAMES)} coefficients, got {values.shape}")
+        return cls(*(float(v) for v in values))
+
+    def to_dict(self) -> dict[str, float]:
+        """{thesis name: value}, e.g. {"c1": 0.93, ..., "c3.1": 1.1, ...}."""
+        return dict(zip(COEFFICIENT_NAMES, (float(v) for v in self.as_array())))
+
+    @classmethod
+    def from_dict(cls, data) -> "RuleCoefficients":
+        unknown = set(data) - set(COEFFICIENT_NAMES)
+        if unknown:
+            raise ValueError(f"unknown coefficients {sorted(unknown)}")
+        return cls.from_array([float(data.get(name, 1.0)) for name in COEFFICIENT_NAMES])
+
+    def lerp(self, other: "RuleCoefficients", fraction: float) -> "RuleCoefficients":
+        """The coefficients ``fraction`` (0..1) of the way from ``self`` to ``other``."""
+        return RuleCoefficients.from_array(
+            self.as_array() + (other.as_array() - self.as_array()) * float(fraction))
+
+
+# --------------------------------------------------------------- rule gains
+@dataclass(frozen=True)
+class RuleConfig:
+    """How far each rule moves its joint per unit of (c - 1), and the limits it respects."""
+
+    hip_height_gain: float = 0.08
+    """g1: metres the pelvis rises per unit of (c1 - 1) (Table 5.4: 0.08)."""
+    chest_raise_gain: float = 0.025
+    """g2, c2 > 1: metres the chest centre moves back and up per unit (Table 5.4: 0.025)."""
+    chest_slump_gain: float = 0.1
+    """g2, c2 < 1: metres the chest centre moves forward and down per unit (Table 5.4: 0.1)."""
+    feet_gain: float = 0.2
+    """g5: metres each foot moves sideways, away from the other, per unit (Table 5.4: 0.2)."""
+    min_foot_separation: float = 0.06
+    """g5: the feet's mean sideways distance (ankle to ankle) never drops below this,
+    metres, so that narrowing the gait never crosses the feet."""
+    neck_tilt_gain: float = 1.5
+    """g6: radians the head tilts back per unit of (c6 - 1) (Table 5.4: 1.5)."""
+    max_leg_extension: float = 0.995
+    """g1: the pelvis rises only as far as every planted foot's hip stays within this
+    fraction of the leg length from the foot (as :class:`eemc.synthesis.ik.IKConfig`)."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"RuleConfig.{f.name} must be a finite number >= 0, not {value}")
+        if not 0.0 < self.max_leg_extension <= 1.0:
+            raise ValueError("RuleConfig.max_leg_extension must be in (0, 1]")
+
+
+# ----------------------------------------------------------------- points
+RULE_POINTS: tuple[str, ...] = (
+    "pelvis", "chest", "chest_joint", "neck_joint", "neck",
+    "left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_hand", "right_hand",
+    "left_hip", "right_hip", "left_foot", "right_foot",
+)
+"""Points the rules read, named as in :mod:`eemc.lma` (``chest`` and ``neck`` are the
+centres of the chest link and of the head; ``chest_joint`` and ``neck_joint`` the
+joints those links turn about; hands = wrists, feet = ankles)."""
+POINT = {name: i for i, name in enumerate(RULE_POINTS)}
+SIDES = ("left", "right")
+
+_LINK_OF = {"pelvis": "root", "chest": "chest", "chest_joint": "chest", "neck_joint": "neck",
+            "neck": "neck", "left_hand": "left_wrist", "right_hand": "right_wrist",
+            "left_foot": "left_ankle", "right_foot": "right_ankle"}
+_POINT_LINKS = np.array([hum.LINK_INDEX[_LINK_OF.get(name, name)] for name in RULE_POINTS])
+_CENTRES = np.array([POINT["chest"], POINT["neck"]])
+
+
+def rule_points(link_positions: np.ndarray, link_orientations: np.ndarray) -> np.ndarray:
+    """World positions (F, P, 3), metres, of :data:`RULE_POINTS` from link frames (F, 15, 3/4)."""
+    points = np.array(link_positions[:, _POINT_LINKS], dtype=float)
+    links = _POINT_LINKS[_CENTRES]
+    points[:, _CENTRES] += rot.rotate(link_orientations[:, links], hum.link_mass_centres()[links])
+    return points
+
+
+def smoothed_headings(root_rotations: np.ndarray, frame_times: np.ndarray, window_seconds: float,
+                      loop: bool = False) -> np.ndarray:
+    """Heading angles (F,), radians, averaged over ``window_seconds`` centred on each frame.
+
+    The root's heading (:func:`eemc.rotations.heading_angle`) wobbles by up to
+    ten degrees each way within a stride; the mean of its unit direction over
+    about one gait cycle is the direction the character travels towards.  A
+    looping motion wraps around its ends; others use the frames they have.
+    """
+    headings = rot.heading_angle(root_rotations)
+    if window_seconds <= 0 or headings.shape[0] < 2:
+        return headings
+    directions = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+    times = np.asarray(frame_times, dtype=float)
+    half = 0.5 * window_seconds
+    num_frames = headings.shape[0]
+    if loop:
+        period = times[-1] - times[0]
+        # Last frame = first frame of the next cycle: use frames [0, F-1) repeated.
+        base = directions[:-1] if num_frames > 2 else directions
+        base_times = times[:-1] if num_frames > 2 else times
+        copies = int(math.ceil(half / max(period, 1e-9))) + 1
+        shifts = np.arange(-copies, copies + 1)
+        all_times = (base_times[None, :] + shifts[:, None] * period).reshape(-1)
+        all_dirs = np.tile(base, (len(shifts), 1))
+    else:
+        all_times, all_dirs = times, directions
+    cumulative = np.concatenate([[[0.0, 0.0]], np.cumsum(all_dirs, axis=0)])
+    lo = np.searchsorted(all_times, times - half, side="left")
+    hi = np.searchsorted(all_times, times + half, side="right")
+    mean = cumulative[hi] - cumulative[lo]
+    degenerate = np.linalg.norm(mean, axis=-1) < 1e-9
+    mean = np.where(degenerate[:, None], directions, mean)
+    return np.arctan2(mean[:, 1], mean[:, 0])
+
+
+# ------------------------------------------------------------------ helpers
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Shortest-arc quaternions (..., 4) turning the directions of a (..., 3) into those of b."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    cross = np.cross(a, b)
+    dot = np.sum(a * b, axis=-1, keepdims=True)
+    q = np.concatenate([cross, 1.0 + dot], axis=-1)
+    # Opposite directions: a half turn about any axis perpendicular to a.
+    opposite = q[..., 3] < 1e-9
+    if np.any(opposite):
+        helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        axis = np.cross(a, helper)
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        q = np.where(opposite[..., None], np.concatenate([axis, np.zeros_like(dot)], -1), q)
+    return rot.normalize(q)
+
+
+def _on_sphere(centre: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
+    """``point`` moved along the ray from ``centre`` to lie ``radius`` metres from it."""
+    offset = point - centre
+    norm = np.linalg.norm(offset, axis=-1, keepdims=True)
+    return centre + offset * (radius / np.maximum(norm, 1e-9))
+
+
+def _rotate_about(quaternion: np.ndarray, pivot: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """points (K, N, 3) turned by quaternions (K, 4) about pivots (K, 3)."""
+    return pivot[:, None] + rot.rotate(quaternion[:, None], points - pivot[:, None])
+
+
+# -------------------------------------------------------------- the rules
+def g1_hip_height(pelvis: np.ndarray, c1: float, config: RuleConfig = RuleConfig()) -> np.ndarray:
+    """g1: the pelvis (K, 3) raised by (c1 - 1) * gain metres (Table 5.4)."""
+    target = np.array(pelvis, dtype=float)
+    target[:, 1] += (c1 - 1.0) * config.hip_height_gain
+    return target
+
+
+def g2_chest_rotation(chest: np.ndarray, chest_joint: np.ndarray, c2: float,
+                      config: RuleConfig = RuleConfig()) -> np.ndarray:
+    """g2: quaternions (K, 4), heading frame, that turn the chest about its joint.
+
+    Table 5.4 moves the chest centre by (c2 - 1) * w back and (c2 - 1) * w up,
+    w = 0.025 m for c2 > 1 and 0.1 m below (so c2 < 1 slumps it forward and
+    down).  The centre cannot leave its sphere about the chest joint, so the
+    rule turns the chest to point at that place; the head and arms turn with it.
+    """
+    weight = config.chest_raise_gain if c2 > 1.0 else config.chest_slump_gain
+    shift = (c2 - 1.0) * weight
+    wanted = np.array(chest, dtype=float) + np.array([-shift, shift, 0.0])
+    return rotation_between(chest - chest_joint, wanted - chest_joint)
+
+
+def g3_hands(hands: np.ndarray, pelvis: np.ndarray, chest: np.ndarray, c3_1: float,
+             c3_2: float) -> np.ndarray:
+    """g3: hands (K, 2, 3) with their forward and sideways offsets from the pelvis scaled
+    by c3.1 (arms out and a wider arm swing, or in), then their offsets from the chest
+    centre scaled by c3.2 (below 1 raises them towards the chest, bending the elbows)."""
+    moved = np.array(hands, dtype=float)
+    horizontal = [0, 2]
+    moved[..., horizontal] = (pelvis[:, None, horizontal]
+                              + (moved[..., horizontal] - pelvis[:, None, horizontal]) * c3_1)
+    return chest[:, None] + (moved - chest[:, None]) * c3_2
+
+
+def g4_elbows(elbows: np.ndarray, pelvis: np.ndarray, c4: float) -> np.ndarray:
+    """g4: elbows (K, 2, 3) with their offsets from the pelvis scaled by c4 (out or in)."""
+    return pelvis[:, None] + (np.asarray(elbows, dtype=float) - pelvis[:, None]) * c4
+
+
+def g5_feet_offsets(c5: float, foot_separation: float,
+                    config: RuleConfig = RuleConfig()) -> np.ndarray:
+    """g5: sideways offsets (2, 3), heading frame, of the left and right foot, metres.
+
+    Each foot moves (c5 - 1) * gain metres away from the other (Table 5.4 moves
+    them along the line between the feet), but the feet's mean distance
+    ``foot_separation`` (metres, ankle to ankle, sideways) never drops below
+    ``min_foot_separation``.  The offset is the same in every frame, so a
+    planted foot lands beside its old footprint and stays there: no sliding.
+    The forward stride is left alone: with the root path, the timing and the
+    footprints all kept, a longer stride is not possible.
+    """
+    shift = (c5 - 1.0) * config.feet_gain
+    shift = max(shift, 0.5 * (min(config.min_foot_separation, foot_separation) - foot_separation))
+    return np.array([[0.0, 0.0, -shift], [0.0, 0.0, shift]])
+
+
+def g6_neck_tilt(c6: float, config: RuleConfig = RuleConfig()) -> float:
+    """g6: radians the head turns about the heading frame's sideways axis (> 0 tilts it back)."""
+    return (c6 - 1.0) * config.neck_tilt_gain
+
+
+def max_pelvis_raise(hips: np.ndarray, feet: np.ndarray, leg_length: float,
+                     extension: float) -> np.ndarray:
+    """Largest upward move (..., ) metres of hips (..., 3) that keeps each within
+    ``extension * leg_length`` of its foot (..., 3); a leg already longer may not lengthen."""
+    offset = hips - feet
+    reach = np.maximum(extension * leg_length, np.linalg.norm(offset, axis=-1))
+    horizontal = offset[..., 0] ** 2 + offset[..., 2] ** 2
+    return np.sqrt(np.maximum(reach ** 2 - horizontal, 0.0)) - offset[..., 1]
+
+
+# --------------------------------------------------------------- all rules
+class RuleTargets(NamedTuple):
+    """What the rules ask for, for K poses, in their heading frames."""
+
+    pelvis: np.ndarray
+    """(K, 3) metres."""
+    chest: np.ndarray
+    """(K, 3) centre of the chest link."""
+    elbows: np.ndarray
+    """(K, 2, 3) left, right."""
+    hands: np.ndarray
+    """(K, 2, 3) left, right."""
+    feet: np.ndarray
+    """(K, 2, 3) left, right ankles."""
+    neck_tilt: float
+    """Radians about the sideways axis, applied to the neck after IK (> 0 tilts back)."""
+
+
+def bone_lengths() -> tuple[float, float, float]:
+    """Upper arm, forearm and whole leg lengths, metres, of the humanoid3d."""
+    skel = hum.skeleton()
+    return (skel.bone_length("left_elbow"), skel.bone_length("left_wrist"),
+            skel.bone_length("left_knee") + skel.bone_length("left_ankle"))
+
+
+def apply_rules(points: np.ndarray, coefficients: RuleCoefficients, planted: np.ndarray,
+                foot_separation: float, config: RuleConfig = RuleConfig()) -> RuleTargets:
+    """Run g1-g6 on K poses and make their targets consistent with each other.
+
+    Args:
+        points: (K, P, 3) :data:`RULE_POINTS`, metres, in each pose's heading frame.
+        coefficients: the fitted coefficients.
+        planted: (K, 2) bool, left and right foot on the floor in the baseline.
+        foot_separation: the baseline's mean sideways distance between the feet, metres.
+    Returns:
+        The targets.  The rules edit the arms relative to the body first (g4,
+        then g3 with the hands carried along by their elbows), then the chest
+        turn (g2) carries the head and arms, then the pelvis move (g1, only as
+        high as planted feet still reach the floor) carries everything above
+        the legs.  Elbow targets are put on the sphere their shoulder can reach
+        and hand targets at forearm length from their elbow targets, so a pose
+        meeting every target exists (up to the elbow hinge's range).
+    """
+    c = coefficients
+    upper_arm, forearm, leg = bone_lengths()
+    p = {name: points[:, i] for name, i in POINT.items()}
+    pelvis, chest, chest_joint = p["pelvis"], p["chest"], p["chest_joint"]
+    elbows = np.stack([p["left_elbow"], p["right_elbow"]], axis=1)
+    hands = np.stack([p["left_hand"], p["right_hand"]], axis=1)
+    shoulders = np.stack([p["left_shoulder"], p["right_shoulder"]], axis=1)
+    hips = np.stack([p["left_hip"], p["right_hip"]], axis=1)
+    feet = np.stack([p["left_foot"], p["right_foot"]], axis=1)
+
+    # Arms relative to the body (g4, g3).
+    new_elbows = g4_elbows(elbows, pelvis, c.c4)
+    new_hands = g3_hands(hands + (new_elbows - elbows), pelvis, chest, c.c3_1, c.c3_2)
+
+    # The chest turn (g2) carries the chest centre, shoulders and arms.
+    turn = g2_chest_rotation(chest, chest_joint, c.c2, config)
+    new_chest = _rotate_about(turn, chest_joint, chest[:, None])[:, 0]
+    shoulders = _rotate_about(turn, chest_joint, shoulders)
+    new_elbows = _rotate_about(turn, chest_joint, new_elbows)
+    new_hands = _rotate_about(turn, chest_joint, new_hands)
+
+    # Feet (g5), then the pelvis (g1) as high as planted feet allow; it carries the body.
+    new_feet = feet + g5_feet_offsets(c.c5, foot_separation, config)[None]
+    new_pelvis = g1_hip_height(pelvis, c.c1, config)
+    rise = new_pelvis[:, 1] - pelvis[:, 1]
+    limit = max_pelvis_raise(hips, new_feet, leg, config.max_leg_extension)
+    limit = np.where(planted, limit, np.inf).min(axis=1)
+    rise = np.minimum(rise, np.maximum(limit, 0.0))
+    new_pelvis[:, 1] = pelvis[:, 1] + rise
+    lift = np.stack([np.zeros_like(rise), rise, np.zeros_like(rise)], axis=-1)
+    new_chest = new_chest + lift
+    shoulders = shoulders + lift[:, None]
+    new_elbows = new_elbows + lift[:, None]
+    new_hands = new_hands + lift[:, None]
+
+    # Reachable, mutually consistent arm targets.
+    new_elbows = _on_sphere(shoulders, new_elbows, upper_arm)
+    new_hands = _on_sphere(new_elbows, new_hands, forearm)
+    return RuleTargets(pelvis=new_pelvis, chest=new_chest, elbows=new_elbows, hands=new_hands,
+                       feet=new_feet, neck_tilt=g6_neck_tilt(c.c6, config))
