@@ -139,6 +139,7 @@ class Preparation:
 
 
 EXPERIMENT_PLANS = ("one-at-a-time", "all", "none")
+OBJECTIVES = ("reg:squarederror", "reg:absoluteerror", "reg:pseudohubererror")
 
 
 @dataclass(frozen=True)
@@ -164,6 +165,9 @@ class ClassifierTrainingConfig:
     """Used when ``experiments == "none"``; otherwise replaced by the experiments' winner."""
     num_boost_rounds: int = 100
     """Trees per regressor (not in Table 5.3; XGBoost's scikit-learn default)."""
+    objective: str = "reg:squarederror"
+    """XGBoost loss (not in Table 5.3; thesis §2.3 names MSE and MAE): "reg:squarederror"
+    or "reg:absoluteerror"."""
     max_bin: int = 256
     """Histogram bins of XGBoost's ``hist`` tree method."""
     nthread: int = 1
@@ -185,6 +189,8 @@ class ClassifierTrainingConfig:
             raise ValueError("num_draws must be at least 1")
         if self.experiments not in EXPERIMENT_PLANS:
             raise ValueError(f"experiments must be one of {EXPERIMENT_PLANS}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}")
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -454,7 +460,7 @@ def _correlated_features(features: np.ndarray, target: np.ndarray,
 # ---------------------------------------------------------------------------
 
 def _xgboost_params(hyperparameters: Mapping, config: ClassifierTrainingConfig, seed: int) -> dict:
-    params = {"objective": "reg:squarederror", "tree_method": "hist", "max_bin": config.max_bin,
+    params = {"objective": config.objective, "tree_method": "hist", "max_bin": config.max_bin,
               "nthread": config.nthread, "seed": seed, "verbosity": 0}
     params.update(hyperparameters)
     params["max_depth"] = int(params["max_depth"])

@@ -23,18 +23,27 @@ VERBS: dict[str, str] = {
     "classify": "eemc.commands.classify",
     "extract": "eemc.commands.extract",
     "dataset": "eemc.commands.dataset",
+    "synthesize": "eemc.commands.synthesize",
 }
 """Verb name -> module implementing it."""
 
 EXIT_BAD_INPUT = 2
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; with ``selected``, only that verb's module is imported.
+
+    Verb modules can be heavy (TensorFlow, XGBoost); importing only the verb
+    being run keeps every other verb fast and independent of them.
+    """
     parser = argparse.ArgumentParser(
         prog="python -m eemc",
         description="EEMC, the Emotionally Expressive Motion Controller.")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for verb, module_name in VERBS.items():
+        if selected is not None and verb != selected:
+            verbs.add_parser(verb, help=f"see `python -m eemc {verb} --help`")
+            continue
         module = importlib.import_module(module_name)
         sub = verbs.add_parser(verb, help=module.HELP, description=module.HELP)
         module.add_arguments(sub)
@@ -42,8 +51,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _selected_verb(argv: list[str]) -> str | None:
+    """The verb named on the command line (the first non-option word), if it is one of ours."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in VERBS else None
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_selected_verb(argv))
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)

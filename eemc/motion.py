@@ -32,7 +32,16 @@ from eemc.errors import InputError
 from eemc.files import atomic_write
 
 QUATERNION_TOLERANCE = 1e-3
-"""Largest accepted | |q| - 1 | for a stored quaternion (files keep ~6 decimals)."""
+"""Largest accepted | |q| - 1 | for a Motion's quaternions (files keep ~6 decimals)."""
+
+FILE_QUATERNION_NORMS = (0.5, 1.5)
+"""Quaternion norms a DeepMimic file may hold; they are normalised on load.
+
+DeepMimic normalises every quaternion it reads, and several hand-keyed files
+in pybullet_data rely on it (humanoid3d_kick.txt has a norm of 0.58).  A norm
+outside this band (a zero quaternion, a doubled one) is not a rotation and is
+rejected as bad input.
+"""
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -264,10 +273,39 @@ def load_motion(path: str | os.PathLike) -> Motion:
         array = np.array(frames, dtype=float)
     except (TypeError, ValueError):
         raise InputError("frames contain values that are not numbers", path) from None
+    array = _normalise_file_quaternions(array, path)
     try:
         return Motion.from_frame_vectors(array, loop=(loop == "wrap"))
     except ValueError as exc:
         raise InputError(str(exc), path) from None
+
+
+def _quaternion_columns() -> list[int]:
+    """Columns (of the 44) where a file's (w, x, y, z) quaternions start."""
+    columns, column = [4], 8
+    for joint in hum.MOTION_JOINTS:
+        if joint in hum.HINGE_INDEX:
+            column += 1
+        else:
+            columns.append(column)
+            column += 4
+    return columns
+
+
+def _normalise_file_quaternions(frames: np.ndarray, path: Path) -> np.ndarray:
+    """Frames (F, 44) with every quaternion scaled to unit norm (see FILE_QUATERNION_NORMS)."""
+    frames = frames.copy()
+    low, high = FILE_QUATERNION_NORMS
+    for column in _quaternion_columns():
+        norms = np.linalg.norm(frames[:, column:column + 4], axis=1)
+        bad = ~((norms >= low) & (norms <= high))  # also catches NaN
+        if np.any(bad & np.isfinite(norms)):
+            frame = int(np.argmax(bad & np.isfinite(norms)))
+            raise InputError(f"non-unit quaternion at frame {frame}, column {column} "
+                             f"(norm {norms[frame]:.3g})", path)
+        safe = np.where(bad, 1.0, norms)
+        frames[:, column:column + 4] /= safe[:, None]
+    return frames
 
 
 def motion_to_json(motion: Motion) -> str:

@@ -207,11 +207,11 @@ def state_difference(sim: BoundedPose, ref: BoundedPose, rel_root_pos: bool,
     if rel_root_ori:
         sim_local = rot.multiply(_yaw(-heading_of(sim.root_rotation)), sim.root_rotation)
         ref_local = rot.multiply(_yaw(-heading_of(ref.root_rotation)), ref.root_rotation)
-        diff[3] = rot.angle_between(sim_local, ref_local)
+        diff[3] = _unit_angle(sim_local, ref_local)
     else:
-        diff[3] = rot.angle_between(sim.root_rotation, ref.root_rotation)
+        diff[3] = _unit_angle(sim.root_rotation, ref.root_rotation)
     joint_angles = np.zeros(hum.NUM_LINKS)
-    joint_angles[_SPHERICAL_LINKS] = rot.angle_between(sim.joint_quaternions, ref.joint_quaternions)
+    joint_angles[_SPHERICAL_LINKS] = _unit_angle(sim.joint_quaternions, ref.joint_quaternions)
     for link, i in _HINGE_LINKS.items():
         joint_angles[link] = abs(sim.hinge_angles[i] - ref.hinge_angles[i])
     diff[4:4 + hum.NUM_LINKS - 1] = joint_angles[1:]
@@ -222,6 +222,12 @@ def state_difference(sim: BoundedPose, ref: BoundedPose, rel_root_pos: bool,
         sim_ee, ref_ee = sim.end_effectors, ref.end_effectors
     diff[4 + hum.NUM_LINKS - 1:] = np.linalg.norm(sim_ee - ref_ee, axis=-1)
     return diff
+
+
+def _unit_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle (...) between unit quaternions (..., 4) (``rotations.angle_between`` without renormalising)."""
+    dot = np.abs(np.sum(a * b, axis=-1))
+    return 2.0 * np.arccos(np.minimum(dot, 1.0))
 
 
 def violated_channels(difference: np.ndarray, bound: np.ndarray) -> np.ndarray:

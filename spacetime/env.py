@@ -47,9 +47,9 @@ Spacetime Bounds tests.  Both modes truncate after ``max_episode_seconds``
 
 Reset: reference state initialisation (pose and velocities of the reference at
 the start phase; lifted clear of the ground if a foot would penetrate it).
-The start phase is uniform, or drawn per segment from the weights given to
-:meth:`SpacetimeEnv.set_start_phase_weights` (importance sampling), or set with
-``reset(options={"phase": p})``.  ``reset(options={"mode": "test"})`` switches
+The start phase is uniform, or in training mode drawn per segment from the
+weights given to :meth:`SpacetimeEnv.set_start_phase_weights` (importance
+sampling), or set with ``reset(options={"phase": p})``.  ``reset(options={"mode": "test"})`` switches
 the mode (it stays until changed).
 """
 from __future__ import annotations
@@ -265,18 +265,30 @@ def _sign_continuous(quaternions: np.ndarray) -> np.ndarray:
     return out
 
 
+_SPHERICAL_LINKS = np.array([hum.LINK_INDEX[name] for name in hum.SPHERICAL_JOINTS])
+_HINGE_LINKS = np.array([hum.LINK_INDEX[name] for name in hum.HINGE_JOINTS])
+_JOINT_LINKS = np.concatenate([_SPHERICAL_LINKS, _HINGE_LINKS])
+
+
 def simulated_bounded_pose(links: pc.LinkStates) -> stb.BoundedPose:
     """The bounded quantities of the simulated character, from its link states alone.
 
     Link inertial frames have no rotation in humanoid.urdf, so the link
-    orientations PyBullet reports are the link-frame orientations, and the
-    joint values follow from them (one call less per step than reading joint states).
+    orientations PyBullet reports are the link-frame orientations; local joint
+    rotations are parent⁻¹ · child (hinges: the angle about +Z), which saves
+    reading joint states every step.
     """
-    frames = links.com_positions - np.einsum("lij,lj->li", rot.to_matrix(links.com_rotations),
-                                             hum.link_mass_centres())
-    quaternions, hinges = hum.joint_values_from_link_orientations(links.com_rotations[None])
-    return stb.BoundedPose(links.base_position, links.base_rotation, quaternions[0], hinges[0],
-                           stb.centre_of_mass(links.com_positions), frames[stb.END_EFFECTOR_LINKS])
+    parents = hum.skeleton().parents[_JOINT_LINKS]
+    local = rot.multiply(rot.conjugate(links.com_rotations[parents]),
+                         links.com_rotations[_JOINT_LINKS])
+    quaternions = local[:hum.NUM_SPHERICAL]
+    hinge = local[hum.NUM_SPHERICAL:]
+    hinges = 2.0 * np.arctan2(hinge[:, 2], hinge[:, 3])
+    hinges = (hinges + np.pi) % (2.0 * np.pi) - np.pi
+    ee = stb.END_EFFECTOR_LINKS
+    frames = links.com_positions[ee] - rot.rotate(links.com_rotations[ee], hum.link_mass_centres()[ee])
+    return stb.BoundedPose(links.base_position, links.base_rotation, quaternions, hinges,
+                           stb.centre_of_mass(links.com_positions), frames)
 
 
 class SpacetimeEnv(gymnasium.Env):
@@ -375,7 +387,8 @@ class SpacetimeEnv(gymnasium.Env):
         return self.start_time + self.elapsed
 
     def _sample_start_phase(self) -> float:
-        if self._phase_weights is None:
+        # Importance sampling shapes training only: tests start uniformly.
+        if self._phase_weights is None or self.mode == "test":
             return float(self.np_random.random())
         segments = len(self._phase_weights)
         segment = int(self.np_random.choice(segments, p=self._phase_weights))

@@ -569,8 +569,7 @@ def batch_from_rollout(learner: PPOLearner, storage: RolloutStorage,
     if config.advantage_clip is not None:
         b_adv = np.clip(b_adv, -config.advantage_clip, config.advantage_clip)
     return {"obs": flat(storage.obs), "actions": flat(storage.actions), "logp": flat(storage.logp),
-            "advantages": b_adv, "returns": flat(returns), "starts": flat(storage.episode_starts),
-            "raw_returns": flat(returns)}
+            "advantages": b_adv, "returns": flat(returns), "starts": flat(storage.episode_starts)}
 
 
 def evaluate(vec_env, learner: PPOLearner, config: PPOConfig, seed: int,
@@ -700,7 +699,7 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
                 # ---- importance sampling of start phases
                 if sampler is not None and batch["starts"].any():
                     starts = batch["starts"]
-                    sampler.record(batch["obs"][starts, config.phase_index], batch["raw_returns"][starts])
+                    sampler.record(batch["obs"][starts, config.phase_index], batch["returns"][starts])
                     vec_env.call("set_start_phase_weights", sampler.probabilities())
                 # ---- improve
                 update_started = time.perf_counter()

@@ -449,3 +449,28 @@ def test_train_cli_bad_data_exits_2(tmp_path, monkeypatch, capsys):
     assert _run_cli(monkeypatch, "train", "classifier", "--data", tmp_path / "none.csv.gz",
                     "--out", tmp_path / "m", "--docs", "none") == 2
     assert "file not found" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------
+# The shipped model
+# ---------------------------------------------------------------------------
+
+BANDAI_FIXTURES = Path(__file__).parent / "fixtures" / "bandai"
+
+
+def test_shipped_model_reads_fixture_clips_sensibly():
+    """models/classifier loads (manifest and sha256 verified) and orders emotions sensibly.
+
+    The fixtures are short excerpts of Bandai-1 walks; the shipped model's own held-out
+    results are in docs/classifier.md.  Here: the neutral walk reads as Neutral, the sad
+    walk has lower pleasure and arousal than the angry one, and the angry walk more
+    dominance than the sad one.
+    """
+    regressor = clf.load_pad_regressor()
+    assert regressor.feature_names == FEATURE_NAMES
+    read = {name: clf.classify_file(regressor, BANDAI_FIXTURES / f"dataset-1_walk_{name}_001.bvh").final
+            for name in ("normal", "sad", "angry")}
+    assert read["normal"].emotion == "Neutral"
+    assert read["sad"].pad[0] < read["normal"].pad[0]
+    assert read["sad"].pad[1] < read["angry"].pad[1]
+    assert read["sad"].pad[2] < read["angry"].pad[2]

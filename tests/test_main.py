@@ -55,6 +55,8 @@ def xvfb_display():
     The number is random and high: other test runs on the machine may share
     /tmp (X lock files and sockets) without sharing process ids, so Xvfb's
     own choice (-displayfd, lowest free number) can take over another's display.
+    Like ``xvfb-run``'s server it resets whenever its last client leaves,
+    which :func:`eemc.sim.playback.display_available` must cope with.
     """
     if shutil.which("Xvfb") is None:
         pytest.skip("Xvfb is not installed (apt-get install xvfb)")

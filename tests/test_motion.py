@@ -126,3 +126,18 @@ def test_sample_across_several_cycles(deepmimic_walk):
     assert np.allclose(played.frame_durations[:-1], 1 / 30)
     # The root keeps advancing: no jump back at cycle boundaries.
     assert np.all(np.diff(played.root_positions[:, 0]) > -1e-3)
+
+
+def test_every_pybullet_humanoid3d_motion_loads(deepmimic_walk_path):
+    # Hand-keyed pybullet_data files hold slightly non-unit quaternions (DeepMimic normalises them).
+    for path in sorted(deepmimic_walk_path.parent.glob("humanoid3d_*.txt")):
+        motion = load_motion(path)
+        assert np.allclose(np.linalg.norm(motion.joint_quaternions, axis=-1), 1.0)
+
+
+def test_zero_quaternion_in_file_is_rejected(tmp_path, deepmimic_walk_path):
+    frames = json.loads(deepmimic_walk_path.read_text())["Frames"]
+    frames[3][8:12] = [0.0, 0.0, 0.0, 0.0]
+    bad = _write_frames(tmp_path / "zero.json", frames)
+    with pytest.raises(InputError, match="non-unit quaternion at frame 3"):
+        load_motion(bad)

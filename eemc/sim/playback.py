@@ -1,15 +1,16 @@
 """Kinematic playback: a character driven by a motion, live in a window or headless.
 
-The kinematic character controller (thesis §4.4.1, §5.7.2) poses the
+The kinematic character controller (thesis §4.4.1, §4.4.2, §5.7.2) poses the
 humanoid3d at any playback time with :meth:`eemc.motion.Motion.sample`:
 looping motions wrap, each completed cycle adding the root's displacement,
 and non-looping motions stop on their last frame.  An optional reference
 character (orange) plays its own motion beside the main one (green).
 
 :func:`play` runs one loop for both modes: in a PyBullet GUI window it is
-paced by the wall clock at ``rate_hz`` with the camera following the main
-character; headless it runs the same loop in a DIRECT client on a simulated
-clock, as fast as it can, and returns the same :class:`PlaybackSummary`.
+paced by the wall clock at ``rate_hz``, the camera following the characters
+(:mod:`eemc.sim.camera`); headless it runs the same loop in a DIRECT client
+on a simulated clock, as fast as it can, and returns the same
+:class:`PlaybackSummary`.
 
 Units: seconds, metres, Hz.
 """
@@ -39,28 +40,36 @@ REFERENCE_SPACING = 1.0
 """Metres between the main and the reference character, sideways."""
 
 
+_DISPLAY_PROBES: dict[str, int] = {}
+"""X display name -> the probe connection kept open (see :func:`display_available`)."""
+
+
 def display_available() -> bool:
     """Whether a PyBullet GUI window can open.
 
     On Linux PyBullet calls ``exit(1)`` when it cannot reach the X server, so
-    we try ``XOpenDisplay`` ourselves first.  Other platforms use native windows.
+    we try ``XOpenDisplay`` ourselves first.  The probe connection stays open:
+    an X server with no clients left resets itself (Xvfb under ``xvfb-run``
+    does), and PyBullet connecting during that reset would be refused.
+    Other platforms use native windows.
     """
     if not sys.platform.startswith("linux"):
         return True
     display = os.environ.get("DISPLAY")
     if not display:
         return False
+    if display in _DISPLAY_PROBES:
+        return True
     try:
         xlib = ctypes.CDLL("libX11.so.6")
     except OSError:
         return False
     xlib.XOpenDisplay.restype = ctypes.c_void_p
     xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
-    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
     handle = xlib.XOpenDisplay(display.encode())
     if not handle:
         return False
-    xlib.XCloseDisplay(handle)
+    _DISPLAY_PROBES[display] = handle
     return True
 
 

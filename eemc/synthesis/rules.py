@@ -144,6 +144,8 @@ class RuleConfig:
     min_foot_separation: float = 0.06
     """g5: the feet's mean sideways distance (ankle to ankle) never drops below this,
     metres, so that narrowing the gait never crosses the feet."""
+    elbow_flexion_gain: float = 1.5
+    """g3 (c3.2): radians the elbows bend per unit of (1 - c3.2) (see :func:`g3_elbow_flexion`)."""
     neck_tilt_gain: float = 1.5
     """g6: radians the head tilts back per unit of (c6 - 1) (Table 5.4: 1.5)."""
     max_leg_extension: float = 0.995
@@ -242,13 +244,6 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return rot.normalize(q)
 
 
-def _on_sphere(centre: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
-    """``point`` moved along the ray from ``centre`` to lie ``radius`` metres from it."""
-    offset = point - centre
-    norm = np.linalg.norm(offset, axis=-1, keepdims=True)
-    return centre + offset * (radius / np.maximum(norm, 1e-9))
-
-
 def _rotate_about(quaternion: np.ndarray, pivot: np.ndarray, points: np.ndarray) -> np.ndarray:
     """points (K, N, 3) turned by quaternions (K, 4) about pivots (K, 3)."""
     return pivot[:, None] + rot.rotate(quaternion[:, None], points - pivot[:, None])
@@ -277,21 +272,60 @@ def g2_chest_rotation(chest: np.ndarray, chest_joint: np.ndarray, c2: float,
     return rotation_between(chest - chest_joint, wanted - chest_joint)
 
 
-def g3_hands(hands: np.ndarray, pelvis: np.ndarray, chest: np.ndarray, c3_1: float,
-             c3_2: float) -> np.ndarray:
-    """g3: hands (K, 2, 3) with their forward and sideways offsets from the pelvis scaled
-    by c3.1 (arms out and a wider arm swing, or in), then their offsets from the chest
-    centre scaled by c3.2 (below 1 raises them towards the chest, bending the elbows)."""
-    moved = np.array(hands, dtype=float)
-    horizontal = [0, 2]
-    moved[..., horizontal] = (pelvis[:, None, horizontal]
-                              + (moved[..., horizontal] - pelvis[:, None, horizontal]) * c3_1)
-    return chest[:, None] + (moved - chest[:, None]) * c3_2
+def _turn(points: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """points (..., 3) turned by ``angle`` (...) radians about unit ``axis`` (..., 3) through ``pivot``."""
+    return pivot + rot.rotate(rot.from_axis_angle(axis, angle), points - pivot)
 
 
-def g4_elbows(elbows: np.ndarray, pelvis: np.ndarray, c4: float) -> np.ndarray:
-    """g4: elbows (K, 2, 3) with their offsets from the pelvis scaled by c4 (out or in)."""
-    return pelvis[:, None] + (np.asarray(elbows, dtype=float) - pelvis[:, None]) * c4
+def swing_angles(hands: np.ndarray, shoulders: np.ndarray) -> np.ndarray:
+    """Forward swing angles (...), radians, of the shoulder-to-hand lines (..., 3), heading
+    frame: 0 hanging straight down, > 0 with the hand in front of the shoulder."""
+    offset = hands - shoulders
+    return np.arctan2(offset[..., 0], -offset[..., 1])
+
+
+def g4_elbows(shoulders: np.ndarray, elbows: np.ndarray, pelvis: np.ndarray, c4: float) -> np.ndarray:
+    """g4: angles (K, 2), radians, to turn each whole arm outwards about the forward axis
+    through its shoulder (arms away from the body; < 0 towards it).
+
+    The angle puts the elbow's sideways offset from the pelvis at c4 times the
+    baseline's (as far as the upper arm reaches), so the elbow-pelvis distances
+    of f7 and f8 follow c4; the hand is carried along.
+    """
+    outward = np.array([-1.0, 1.0])       # the left arm is at -z, the right arm at +z
+    offset = elbows - shoulders
+    lateral = offset[..., 2] * outward     # elbow's outward offset from its shoulder
+    radius = np.maximum(np.hypot(offset[..., 1], offset[..., 2]), 1e-6)   # in the y-z plane
+    current = np.arctan2(lateral, -offset[..., 1])
+    from_pelvis = (elbows[..., 2] - pelvis[:, None, 2]) * outward
+    wanted = np.arcsin(np.clip((from_pelvis * c4 - (from_pelvis - lateral)) / radius, -0.99, 0.99))
+    return wanted - current
+
+
+def g3_swing(swing: np.ndarray, swing_centres: np.ndarray, c3_1: float) -> np.ndarray:
+    """g3 (c3.1): angles (K, 2), radians, to turn each arm forward about the sideways axis
+    through its shoulder, so that its swing about its mean angle ``swing_centres`` (2,) is
+    c3.1 times the baseline's: a wider arm swing (hands further in front of and behind
+    the body, faster) or a smaller one."""
+    return (swing - swing_centres) * (c3_1 - 1.0)
+
+
+def g3_elbow_flexion(angles: np.ndarray, c3_2: float, config: "RuleConfig" = None) -> np.ndarray:
+    """g3 (c3.2): elbow flexion changes (K, 2), radians, from the baseline hinge angles
+    ``angles`` (K, 2): (1 - c3.2) * gain, so c3.2 < 1 bends the elbows and raises the
+    hands towards the chest and c3.2 > 1 straightens them, within the hinge's range
+    [0, pi - 0.2] (or the baseline's angle, where that is outside it).
+
+    Table 5.4 moves the hand along its line to the chest instead; for a hand
+    that swings behind the body that line points up and back, which a hinge can
+    only follow by straightening, so frames of one stride got opposite bends.  A
+    bend of the same size in every frame keeps the forearm's motion smooth.
+    """
+    config = config or RuleConfig()
+    wanted = angles + (1.0 - c3_2) * config.elbow_flexion_gain
+    low = np.minimum(angles, 0.0)
+    high = np.maximum(angles, math.pi - 0.2)
+    return np.clip(wanted, low, high) - angles
 
 
 def g5_feet_offsets(c5: float, foot_separation: float,
@@ -327,6 +361,50 @@ def max_pelvis_raise(hips: np.ndarray, feet: np.ndarray, leg_length: float,
 
 
 # --------------------------------------------------------------- all rules
+class RulePose(NamedTuple):
+    """What the rules read of K poses, in their heading frames."""
+
+    points: np.ndarray
+    """(K, P, 3) :data:`RULE_POINTS`, metres."""
+    elbow_axes: np.ndarray
+    """(K, 2, 3) unit hinge axes of the left and right elbow."""
+    elbow_angles: np.ndarray
+    """(K, 2) hinge angles of the left and right elbow, radians."""
+
+
+class BodyStats(NamedTuple):
+    """Per-clip numbers of the baseline that some rules scale about."""
+
+    foot_separation: float
+    """Mean sideways distance between the ankles, metres (g5)."""
+    swing_centres: np.ndarray
+    """(2,) mean swing angle of the left and right arm, radians (g3, :func:`swing_angles`)."""
+
+
+_ELBOW_LINKS = np.array([hum.LINK_INDEX[f"{side}_elbow"] for side in SIDES])
+_ELBOW_HINGES = np.array([hum.HINGE_INDEX[f"{side}_elbow"] for side in SIDES])
+
+
+def rule_pose(link_positions: np.ndarray, link_orientations: np.ndarray,
+              hinge_angles: np.ndarray, origins: np.ndarray, headings: np.ndarray) -> RulePose:
+    """:class:`RulePose` of F poses from their link frames (F, 15, 3/4), hinge angles (F, 4),
+    heading-frame origins (F, 3) (the root positions) and heading angles (F,)."""
+    points = rot.to_heading_frame(rule_points(link_positions, link_orientations), origins,
+                                  headings)
+    axes = rot.rotate(link_orientations[:, _ELBOW_LINKS], hum.HINGE_AXIS)
+    axes = rot.rotate(rot.from_axis_angle(rot.UP, -np.asarray(headings))[:, None], axes)
+    return RulePose(points, axes, np.asarray(hinge_angles)[:, _ELBOW_HINGES])
+
+
+def body_stats(pose: RulePose) -> BodyStats:
+    """:class:`BodyStats` of a whole baseline clip."""
+    p = pose.points
+    separation = float(np.mean(p[:, POINT["right_foot"], 2] - p[:, POINT["left_foot"], 2]))
+    hands = p[:, [POINT["left_hand"], POINT["right_hand"]]]
+    shoulders = p[:, [POINT["left_shoulder"], POINT["right_shoulder"]]]
+    return BodyStats(separation, swing_angles(hands, shoulders).mean(axis=0))
+
+
 class RuleTargets(NamedTuple):
     """What the rules ask for, for K poses, in their heading frames."""
 
@@ -344,68 +422,66 @@ class RuleTargets(NamedTuple):
     """Radians about the sideways axis, applied to the neck after IK (> 0 tilts back)."""
 
 
-def bone_lengths() -> tuple[float, float, float]:
-    """Upper arm, forearm and whole leg lengths, metres, of the humanoid3d."""
+def leg_length() -> float:
+    """Hip to ankle with a straight knee, metres, of the humanoid3d."""
     skel = hum.skeleton()
-    return (skel.bone_length("left_elbow"), skel.bone_length("left_wrist"),
-            skel.bone_length("left_knee") + skel.bone_length("left_ankle"))
+    return skel.bone_length("left_knee") + skel.bone_length("left_ankle")
 
 
-def apply_rules(points: np.ndarray, coefficients: RuleCoefficients, planted: np.ndarray,
-                foot_separation: float, config: RuleConfig = RuleConfig()) -> RuleTargets:
-    """Run g1-g6 on K poses and make their targets consistent with each other.
+def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndarray,
+                stats: BodyStats, config: RuleConfig = RuleConfig()) -> RuleTargets:
+    """Run g1-g6 on K poses and combine their edits into one consistent set of targets.
 
     Args:
-        points: (K, P, 3) :data:`RULE_POINTS`, metres, in each pose's heading frame.
+        pose: the K baseline poses, heading frames.
         coefficients: the fitted coefficients.
         planted: (K, 2) bool, left and right foot on the floor in the baseline.
-        foot_separation: the baseline's mean sideways distance between the feet, metres.
+        stats: per-clip numbers of the baseline (:func:`body_stats`).
     Returns:
-        The targets.  The rules edit the arms relative to the body first (g4,
-        then g3 with the hands carried along by their elbows), then the chest
-        turn (g2) carries the head and arms, then the pelvis move (g1, only as
-        high as planted feet still reach the floor) carries everything above
-        the legs.  Elbow targets are put on the sphere their shoulder can reach
-        and hand targets at forearm length from their elbow targets, so a pose
-        meeting every target exists (up to the elbow hinge's range).
+        The targets.  The arms are edited as rigid turns about the shoulder (g4
+        outwards or inwards, then g3's swing) and a turn of the forearm about the
+        elbow hinge (g3's flexion), so hands and elbows keep their bone lengths
+        and one pose meets all arm targets exactly.  The chest turn (g2) then
+        carries the arms, and the pelvis move (g1, only as high as planted feet
+        still reach the floor) carries everything above the legs.
     """
     c = coefficients
-    upper_arm, forearm, leg = bone_lengths()
-    p = {name: points[:, i] for name, i in POINT.items()}
+    p = {name: pose.points[:, i] for name, i in POINT.items()}
+    pair = lambda name: np.stack([p[f"left_{name}"], p[f"right_{name}"]], axis=1)
     pelvis, chest, chest_joint = p["pelvis"], p["chest"], p["chest_joint"]
-    elbows = np.stack([p["left_elbow"], p["right_elbow"]], axis=1)
-    hands = np.stack([p["left_hand"], p["right_hand"]], axis=1)
-    shoulders = np.stack([p["left_shoulder"], p["right_shoulder"]], axis=1)
-    hips = np.stack([p["left_hip"], p["right_hip"]], axis=1)
-    feet = np.stack([p["left_foot"], p["right_foot"]], axis=1)
+    shoulders, elbows, hands = pair("shoulder"), pair("elbow"), pair("hand")
+    hips, feet = pair("hip"), pair("foot")
+    axes = pose.elbow_axes
+    forward = np.broadcast_to([1.0, 0.0, 0.0], shoulders.shape)
+    sideways = np.broadcast_to([0.0, 0.0, 1.0], shoulders.shape)
 
-    # Arms relative to the body (g4, g3).
-    new_elbows = g4_elbows(elbows, pelvis, c.c4)
-    new_hands = g3_hands(hands + (new_elbows - elbows), pelvis, chest, c.c3_1, c.c3_2)
+    # g4: whole arms out or in about the forward axis (left and right mirror each other).
+    abduction = g4_elbows(shoulders, elbows, pelvis, c.c4) * np.array([1.0, -1.0])
+    elbows, hands = (_turn(x, shoulders, forward, abduction) for x in (elbows, hands))
+    axes = rot.rotate(rot.from_axis_angle(forward, abduction), axes)
+    # g3, c3.1: the arm swing about its mean: a turn about the sideways axis (> 0 forward).
+    swing = g3_swing(swing_angles(hands, shoulders), stats.swing_centres, c.c3_1)
+    elbows, hands = (_turn(x, shoulders, sideways, swing) for x in (elbows, hands))
+    axes = rot.rotate(rot.from_axis_angle(sideways, swing), axes)
+    # g3, c3.2: the forearm about the elbow hinge.
+    flexion = g3_elbow_flexion(pose.elbow_angles, c.c3_2, config)
+    hands = _turn(hands, elbows, axes, flexion)
 
-    # The chest turn (g2) carries the chest centre, shoulders and arms.
+    # g2: the chest turn carries the chest centre and the arms.
     turn = g2_chest_rotation(chest, chest_joint, c.c2, config)
     new_chest = _rotate_about(turn, chest_joint, chest[:, None])[:, 0]
-    shoulders = _rotate_about(turn, chest_joint, shoulders)
-    new_elbows = _rotate_about(turn, chest_joint, new_elbows)
-    new_hands = _rotate_about(turn, chest_joint, new_hands)
+    elbows = _rotate_about(turn, chest_joint, elbows)
+    hands = _rotate_about(turn, chest_joint, hands)
 
-    # Feet (g5), then the pelvis (g1) as high as planted feet allow; it carries the body.
-    new_feet = feet + g5_feet_offsets(c.c5, foot_separation, config)[None]
+    # g5 feet, then g1 the pelvis, as high as planted feet allow; it carries the body.
+    new_feet = feet + g5_feet_offsets(c.c5, stats.foot_separation, config)[None]
     new_pelvis = g1_hip_height(pelvis, c.c1, config)
     rise = new_pelvis[:, 1] - pelvis[:, 1]
-    limit = max_pelvis_raise(hips, new_feet, leg, config.max_leg_extension)
+    limit = max_pelvis_raise(hips, new_feet, leg_length(), config.max_leg_extension)
     limit = np.where(planted, limit, np.inf).min(axis=1)
     rise = np.minimum(rise, np.maximum(limit, 0.0))
     new_pelvis[:, 1] = pelvis[:, 1] + rise
     lift = np.stack([np.zeros_like(rise), rise, np.zeros_like(rise)], axis=-1)
-    new_chest = new_chest + lift
-    shoulders = shoulders + lift[:, None]
-    new_elbows = new_elbows + lift[:, None]
-    new_hands = new_hands + lift[:, None]
-
-    # Reachable, mutually consistent arm targets.
-    new_elbows = _on_sphere(shoulders, new_elbows, upper_arm)
-    new_hands = _on_sphere(new_elbows, new_hands, forearm)
-    return RuleTargets(pelvis=new_pelvis, chest=new_chest, elbows=new_elbows, hands=new_hands,
-                       feet=new_feet, neck_tilt=g6_neck_tilt(c.c6, config))
+    return RuleTargets(pelvis=new_pelvis, chest=new_chest + lift, elbows=elbows + lift[:, None],
+                       hands=hands + lift[:, None], feet=new_feet,
+                       neck_tilt=g6_neck_tilt(c.c6, config))

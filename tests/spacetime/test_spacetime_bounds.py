@@ -93,7 +93,7 @@ def test_joint_and_root_angles():
     assert diff[ROOT] == pytest.approx(0.5)
     # rel_root_ori compares orientations in each one's heading frame: a pure yaw vanishes
     rel = stb.state_difference(_pose(root_rotation=yawed), _pose(), False, True, False)
-    assert rel[ROOT] == pytest.approx(0.0, abs=1e-9)
+    assert rel[ROOT] == pytest.approx(0.0, abs=1e-6)  # arccos near 1 keeps ~1e-8 rad
 
 
 def test_end_effectors_relative_to_the_root():

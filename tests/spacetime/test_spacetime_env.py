@@ -96,9 +96,12 @@ def test_importance_sampling_weights_choose_the_segment(env):
     weights = np.zeros(10)
     weights[7] = 1.0
     env.set_start_phase_weights(weights)
-    phases = [env.reset()[1]["start_phase"] for _ in range(5)]
+    phases = [env.reset(options={"mode": "train"})[1]["start_phase"] for _ in range(5)]
+    tests = [env.reset(options={"mode": "test"})[1]["start_phase"] for _ in range(10)]
     env.set_start_phase_weights(None)
+    env.set_mode("train")
     assert all(0.7 <= p < 0.8 for p in phases)
+    assert not all(0.7 <= p < 0.8 for p in tests)  # evaluation starts stay uniform
 
 
 def test_heading_frame_observation_is_yaw_invariant():

@@ -1,0 +1,148 @@
+"""``python -m eemc synthesize IN (--pad P A D | --emotion NAME) -o OUT``: perform a motion
+with an emotion (thesis §4.3, §5.5-5.6).
+
+Loads the baseline (DeepMimic JSON/.txt or BVH), edits it with
+:class:`eemc.synthesis.synthesizer.Synthesizer`, writes the edited motion
+(.json DeepMimic or .bvh), its record ``NAME.synthesis.json`` (target,
+coefficients, timings, the :class:`SynthesisConfig`), and optionally a
+side-by-side render (edited green, baseline orange).  The project's classifier
+then reads the edited motion's emotion back.  Every input is checked before
+anything is written.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+HELP = "perform a motion with an emotion (PAD or a preset name): rules, coefficients, IK"
+
+MOTION_OUTPUTS = (".json", ".txt", ".bvh")
+
+
+def _float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from eemc.classifier import DEFAULT_MODEL_DIR
+    from eemc.emotions import PRESET_NAMES
+    from eemc.synthesis.synthesizer import METHODS, SynthesisConfig
+
+    defaults = SynthesisConfig()
+    parser.add_argument("input", metavar="IN", help="baseline motion: DeepMimic .json/.txt or .bvh")
+    target = parser.add_mutually_exclusive_group(required=True)
+    target.add_argument("--pad", nargs=3, type=_float, metavar=("P", "A", "D"),
+                        help="target Pleasure, Arousal, Dominance, each in [-1, 1]")
+    target.add_argument("--emotion", metavar="NAME",
+                        help=f"a preset emotion (any case): {', '.join(PRESET_NAMES)}")
+    parser.add_argument("--method", choices=METHODS, default="ae",
+                        help="PAD -> LMA generator: ae (autoencoder, default) or direct")
+    parser.add_argument("--intensity", type=_float, default=1.0,
+                        help="0 = the baseline, 1 = the full edit (default 1)")
+    parser.add_argument("-o", "--output", required=True, metavar="OUT",
+                        help="edited motion to write: .json (DeepMimic) or .bvh")
+    parser.add_argument("--render", metavar="OUT.gif",
+                        help="also render edited (green) beside baseline (orange): .gif, .mp4 or .png")
+    parser.add_argument("--json", action="store_true", help="print one JSON object with the results")
+    parser.add_argument("--keyframe-step", type=int, default=defaults.keyframe_step,
+                        help=f"frames between IK keyframes (default {defaults.keyframe_step})")
+    parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR,
+                        help=f"classifier model folder for predicted_pad (default {DEFAULT_MODEL_DIR})")
+
+
+def target_pad(args: argparse.Namespace) -> tuple[tuple[float, float, float], str | None]:
+    """The target PAD and the preset's canonical name (None for --pad)."""
+    from eemc.emotions import PRESETS
+    from eemc.errors import InputError
+
+    if args.emotion is not None:
+        names = {name.lower(): name for name in PRESETS}
+        name = names.get(args.emotion.strip().lower())
+        if name is None:
+            raise InputError(f"unknown emotion {args.emotion!r}; expected one of "
+                             f"{', '.join(PRESETS)}")
+        return PRESETS[name], name
+    pad = tuple(float(v) for v in args.pad)
+    if not all(math.isfinite(v) and -1.0 <= v <= 1.0 for v in pad):
+        raise InputError(f"--pad values must be numbers in [-1, 1], not {' '.join(map(str, args.pad))}")
+    return pad, None
+
+
+def run(args: argparse.Namespace) -> int:
+    from eemc.classifier import classify_motion, load_pad_regressor
+    from eemc.errors import InputError
+    from eemc.loading import load_any_motion
+    from eemc.render import RenderConfig, output_kind, render_motion
+    from eemc.synthesis.synthesizer import (SynthesisConfig, Synthesizer, check_intensity,
+                                            save_synthesis_record, synthesis_record_path)
+
+    # Check everything before anything is written.
+    pad, emotion = target_pad(args)
+    intensity = check_intensity(args.intensity)
+    output = Path(args.output)
+    if output.suffix.lower() not in MOTION_OUTPUTS:
+        raise InputError(f"unknown output type {output.suffix or '(none)'}; expected .json "
+                         "(DeepMimic) or .bvh", output)
+    if args.render:
+        output_kind(args.render)
+    try:
+        config = SynthesisConfig(keyframe_step=args.keyframe_step)
+    except ValueError as exc:
+        raise InputError(f"bad option: {exc}") from None
+    motion = load_any_motion(args.input)
+    regressor = load_pad_regressor(args.classifier)
+
+    with Synthesizer(config) as synthesizer:
+        synthesizer.warm_up(args.method)
+        result = synthesizer.synthesize(motion, pad, args.method, intensity)
+
+    if output.suffix.lower() == ".bvh":
+        from eemc.export import export_motion_bvh
+
+        export_motion_bvh(result.motion, output)
+    else:
+        from eemc.motion import save_motion
+
+        save_motion(result.motion, output)
+    classification = classify_motion(regressor, result.motion).final
+    predicted = [float(v) for v in classification.pad]
+    pad_error = float(math.dist(predicted, pad))
+    record = synthesis_record_path(output)
+    save_synthesis_record(result, record, extra={
+        "input": str(args.input), "output": str(output), "emotion": emotion,
+        "predicted_pad": predicted, "predicted_emotion": classification.emotion})
+    rendered = None
+    if args.render:
+        rendered = render_motion(result.motion, args.render, RenderConfig(), reference=motion).path
+
+    if args.json:
+        print(json.dumps({
+            "output": str(output), "record": str(record), "render": rendered,
+            "input": str(args.input), "emotion": emotion, "target_pad": list(pad),
+            "method": result.method, "intensity": result.intensity,
+            "coefficients": result.coefficients.to_dict(),
+            "synthesis_seconds": result.synthesis_seconds, "timings": result.timings,
+            "predicted_pad": predicted, "predicted_emotion": classification.emotion,
+            "pad_error": pad_error, "num_frames": result.motion.num_frames,
+            "num_keyframes": int(result.keyframes.shape[0])}), flush=True)
+        return 0
+    coefficients = "  ".join(f"{k} {v:.3f}" for k, v in result.coefficients.to_dict().items())
+    print(f"wrote {output} ({result.motion.num_frames} frames, {result.keyframes.shape[0]} "
+          f"keyframes) and {record}")
+    print(f"  target     {emotion or 'PAD'} ({', '.join(f'{v:+.2f}' for v in pad)}), "
+          f"method {result.method}, intensity {result.intensity:g}")
+    print(f"  coefficients {coefficients}")
+    print(f"  edit took {result.synthesis_seconds * 1000:.0f} ms")
+    print(f"  classifier {', '.join(f'{v:+.2f}' for v in predicted)} -> {classification.emotion} "
+          f"(PAD error {pad_error:.2f})")
+    if rendered:
+        print(f"  rendered   {rendered}")
+    sys.stdout.flush()
+    return 0

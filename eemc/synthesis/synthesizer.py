@@ -1,0 +1,689 @@
+"""The motion synthesizer: a baseline motion and a target emotion in, the same motion
+performed with that emotion out (thesis §4.3.2-4.3.3, §5.5-5.6, Fig. 4.5).
+
+Pipeline of one request (:meth:`Synthesizer.synthesize`, kinematic batch mode)::
+
+    baseline LMA feature sets (recorded once per baseline, eemc.lma)
+    target PAD --generator--> 25 LMA features                    (thesis §4.3.1)
+    Eq. 4.1 by Powell -> rule coefficients c1 ... c6              (coefficients.py)
+    rules g1-g6 on every keyframe, in its heading frame           (rules.py)
+    PyBullet IK of all keyframes as one batch, then neck tilt     (ik.py)
+    edit offsets interpolated (slerp) to the frames in between    (thesis §4.3.2)
+    intensity: offsets scaled towards the baseline                (thesis §7.2)
+    feet: each ankle put on its rule target in every frame        (feet.py)
+
+In-between frames get the *offsets* of their neighbouring keyframes (the
+rotation taking the baseline joint to the edited one, and the root's move),
+not the keyframes' absolute poses, so they keep the baseline's own detail.
+
+Per-frame mode (:class:`FrameSynthesizer`) runs the same rules and IK on one
+pose at a time, for characters whose poses come from a policy, and
+cross-fades between targets.  :func:`crossfade` does the same between two
+edited clips of one baseline in kinematic mode.
+
+Glossary: F frames, K keyframes; heading frame as in :mod:`eemc.rotations`;
+``pad`` (3,) Pleasure, Arousal, Dominance in [-1, 1]; ``intensity`` in [0, 1]
+(0 = the baseline, 1 = the full edit).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+from eemc import humanoid as hum
+from eemc import rotations as rot
+from eemc.errors import InputError
+from eemc.files import atomic_write
+from eemc.lma import LMAConfig, NUM_FEATURES, extract_lma_features, validate_pad
+from eemc.motion import Motion
+from eemc.synthesis import feet as feet_ik
+from eemc.synthesis.coefficients import DEFAULT_BOUNDS, fit_coefficients
+from eemc.synthesis.ik import IKConfig, IKSolver, lowest_sole_heights
+from eemc.synthesis.rules import (BodyStats, RuleCoefficients, RuleConfig, RulePose,
+                                  apply_rules, body_stats, g5_feet_offsets, leg_length,
+                                  max_pelvis_raise, rule_pose, smoothed_headings)
+
+METHODS: tuple[str, ...] = ("ae", "direct")
+"""PAD -> LMA generators (thesis §4.3.1): the autoencoder approach and the direct regressors."""
+
+Generator = Callable[[tuple[float, float, float], str], np.ndarray]
+"""``generator(pad, method) -> (25,)`` LMA features for a PAD target."""
+
+
+# ------------------------------------------------------------------ config
+@dataclass(frozen=True)
+class SynthesisConfig:
+    """Settings of the synthesizer; saved as JSON next to what it produces."""
+
+    keyframe_step: int = 5
+    """Frames between edited keyframes (the Bandai keyframe interval at 30 fps); the
+    last frame is always a keyframe too."""
+    coefficient_bounds: tuple[float, float] = DEFAULT_BOUNDS
+    """Bounds of every rule coefficient in the Powell fit (see coefficients.py)."""
+    heading_window_seconds: float = 1.0
+    """Time the heading frame is averaged over (about one gait cycle of a walk)."""
+    crossfade_seconds: float = 0.5
+    """Time a change of target (or intensity) takes to blend in."""
+    foot_follow_speed: float = 0.5
+    """m/s: how fast a lifted foot may move to a new sideways offset (a planted one holds)."""
+    rules: RuleConfig = field(default_factory=RuleConfig)
+    """Gains and limits of the six rules."""
+    ik: IKConfig = field(default_factory=IKConfig)
+    """The PyBullet IK solver's settings (its ``foot_contact_height`` also says which
+    feet are planted for the rules and the foot lock)."""
+
+    def __post_init__(self) -> None:
+        if int(self.keyframe_step) != self.keyframe_step or self.keyframe_step < 1:
+            raise ValueError(f"keyframe_step must be a whole number >= 1, not {self.keyframe_step}")
+        low, high = (float(v) for v in self.coefficient_bounds)
+        if not (math.isfinite(low) and math.isfinite(high) and 0.0 < low <= 1.0 <= high):
+            raise ValueError(f"coefficient_bounds must satisfy 0 < low <= 1 <= high, "
+                             f"not {self.coefficient_bounds}")
+        object.__setattr__(self, "coefficient_bounds", (low, high))
+        for name in ("heading_window_seconds", "crossfade_seconds", "foot_follow_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"SynthesisConfig.{name} must be a finite number >= 0")
+
+    def to_dict(self) -> dict:
+        data = dataclasses.asdict(self)
+        data["coefficient_bounds"] = list(self.coefficient_bounds)
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "SynthesisConfig":
+        data = dict(data)
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown SynthesisConfig fields: {sorted(unknown)}")
+        if "rules" in data:
+            data["rules"] = RuleConfig(**data["rules"])
+        if "ik" in data:
+            data["ik"] = IKConfig(**data["ik"])
+        if "coefficient_bounds" in data:
+            data["coefficient_bounds"] = tuple(data["coefficient_bounds"])
+        return cls(**data)
+
+
+# ----------------------------------------------------------------- inputs
+def check_method(method: str) -> str:
+    if method not in METHODS:
+        raise InputError(f"unknown generator method {method!r}; expected one of "
+                         f"{', '.join(METHODS)}")
+    return method
+
+
+def check_intensity(intensity) -> float:
+    try:
+        value = float(intensity)
+    except (TypeError, ValueError):
+        raise InputError(f"intensity must be a number in [0, 1], not {intensity!r}") from None
+    if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+        raise InputError(f"intensity must be in [0, 1], not {intensity!r}")
+    return value
+
+
+def default_generator(pad: tuple[float, float, float], method: str) -> np.ndarray:
+    """The shipped PAD -> LMA generator (:mod:`eemc.generators`)."""
+    from eemc import generators
+
+    return np.asarray(generators.generate(pad, method), dtype=float)
+
+
+# --------------------------------------------------------------- baseline
+@dataclass(frozen=True, eq=False)
+class Baseline:
+    """What the synthesizer needs of a baseline motion, computed once (thesis §5.5:
+    the animation is recorded during its first playback)."""
+
+    motion: Motion
+    features: np.ndarray
+    """(N, 25) recorded LMA feature sets, default :class:`eemc.lma.LMAConfig`."""
+    headings: np.ndarray
+    """(F,) smoothed heading angles, radians (:func:`rules.smoothed_headings`)."""
+    pose: RulePose
+    """What the rules read of every frame, in its heading frame."""
+    planted: np.ndarray
+    """(F, 2) bool, left and right foot planted."""
+    foot_positions: np.ndarray
+    """(F, 2, 3) ankle positions, world metres."""
+    foot_orientations: np.ndarray
+    """(F, 2, 4) ankle link world orientations."""
+    stats: BodyStats
+    """Per-clip numbers the rules scale about (feet's sideways distance, arms' mean swing)."""
+
+
+def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()) -> Baseline:
+    """Features, heading frames, body points and contacts of a baseline motion.
+
+    Raises:
+        InputError: a motion too short for one LMA feature window.
+    """
+    features = extract_lma_features(motion, LMAConfig())
+    if features.shape[0] == 0:
+        raise InputError(f"the motion ({motion.num_frames} frames) is too short for one LMA "
+                         f"feature window ({LMAConfig().window_frames(motion.frame_durations[0])} "
+                         "frames)")
+    positions, orientations = motion.link_frames
+    headings = smoothed_headings(motion.root_rotations, motion.frame_times,
+                                 config.heading_window_seconds, motion.loop)
+    pose = rule_pose(positions, orientations, motion.hinge_angles, motion.root_positions, headings)
+    foot_positions, foot_orientations = feet_ik.foot_frames(motion)
+    planted = lowest_sole_heights(foot_positions, foot_orientations) <= config.ik.foot_contact_height
+    return Baseline(motion=motion, features=features, headings=headings, pose=pose,
+                    planted=planted, foot_positions=np.array(foot_positions),
+                    foot_orientations=np.array(foot_orientations), stats=body_stats(pose))
+
+
+def keyframe_indices(num_frames: int, step: int) -> np.ndarray:
+    """Every ``step``-th frame from 0, and the last frame."""
+    keys = np.arange(0, num_frames, step)
+    if keys[-1] != num_frames - 1:
+        keys = np.append(keys, num_frames - 1)
+    return keys
+
+
+# ----------------------------------------------------------------- result
+@dataclass(frozen=True, eq=False)
+class SynthesisResult:
+    """An edited motion and how it was made."""
+
+    motion: Motion
+    """The edited motion: same frames, durations and root path (x, z) as the baseline."""
+    target_pad: tuple[float, float, float]
+    method: str
+    intensity: float
+    coefficients: RuleCoefficients
+    generated_features: np.ndarray
+    """(25,) the generator's features for ``target_pad``."""
+    baseline_features: np.ndarray
+    """(N, 25) the baseline's recorded feature sets."""
+    keyframes: np.ndarray
+    """(K,) indices of the frames solved by IK."""
+    timings: dict[str, float]
+    """Seconds per stage ("baseline", "generate", "coefficients", "rules", "ik",
+    "interpolate", "feet") and their "total"."""
+    config: SynthesisConfig
+
+    @property
+    def synthesis_seconds(self) -> float:
+        return self.timings["total"]
+
+    def to_json(self) -> dict:
+        """A JSON-ready record (what the CLI saves as ``NAME.synthesis.json``)."""
+        return {
+            "target_pad": list(self.target_pad),
+            "method": self.method,
+            "intensity": self.intensity,
+            "coefficients": self.coefficients.to_dict(),
+            "generated_features": [float(v) for v in self.generated_features],
+            "num_baseline_feature_sets": int(self.baseline_features.shape[0]),
+            "keyframes": [int(k) for k in self.keyframes],
+            "timings": dict(self.timings),
+            "config": self.config.to_dict(),
+        }
+
+
+def synthesis_record_path(output: str | os.PathLike) -> Path:
+    """Where a result's record is saved: ``NAME.synthesis.json`` beside the output."""
+    output = Path(output)
+    return output.with_name(output.name.split(".")[0] + ".synthesis.json")
+
+
+def save_synthesis_record(result: SynthesisResult, path: str | os.PathLike,
+                          extra: Mapping | None = None) -> None:
+    with atomic_write(path) as handle:
+        json.dump({**result.to_json(), **(extra or {})}, handle, indent=2)
+        handle.write("\n")
+
+
+# ----------------------------------------------------------- edit offsets
+def _offsets(baseline: Motion, edited: Motion, frames) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Root moves (K, 3), joint rotations (K, 8, 4) taking baseline to edited joints
+    (in the parent frame: edited = offset * baseline) and hinge changes (K, 4), at ``frames``."""
+    root = edited.root_positions[frames] - baseline.root_positions[frames]
+    joints = rot.multiply(edited.joint_quaternions[frames],
+                          rot.conjugate(baseline.joint_quaternions[frames]))
+    hinges = edited.hinge_angles[frames] - baseline.hinge_angles[frames]
+    return root, rot.normalize(joints), hinges
+
+
+def _interpolate_offsets(key_times: np.ndarray, times: np.ndarray, root, joints, hinges):
+    """Offsets at ``times`` (F,) from offsets at ``key_times`` (K,).
+
+    The offsets are small rotations, so they are interpolated as rotation
+    vectors (exponential maps: the tangent space slerp moves along) with a cubic
+    spline through the keyframes, together with the root moves and hinge
+    changes.  Piecewise slerp (linear in that space) would give every hand a
+    kink in velocity at each keyframe -- acceleration spikes the LMA features
+    f21-f25 read as an agitated emotion (they doubled the hands' acceleration
+    of every edit of the neutral walk, sad ones included); a cubic spline keeps
+    velocities continuous.  With fewer than three keyframes it is a plain slerp.
+    """
+    count = key_times.shape[0]
+    if count == 1:
+        return (np.repeat(root, times.shape[0], 0), np.repeat(joints, times.shape[0], 0),
+                np.repeat(hinges, times.shape[0], 0))
+    vectors = rot.to_exp_map(joints).reshape(count, -1)
+    stacked = np.concatenate([root, vectors, hinges], axis=1)
+    if count == 2:
+        fraction = np.clip((times - key_times[0]) / (key_times[1] - key_times[0]), 0.0, 1.0)
+        values = stacked[0] + (stacked[1] - stacked[0]) * fraction[:, None]
+    else:
+        from scipy.interpolate import CubicSpline
+
+        values = CubicSpline(key_times, stacked, axis=0, bc_type="not-a-knot")(
+            np.clip(times, key_times[0], key_times[-1]))
+    num_joints = joints.shape[1]
+    joint_offsets = rot.from_exp_map(values[:, 3:3 + 3 * num_joints].reshape(-1, num_joints, 3))
+    return values[:, :3], rot.normalize(joint_offsets), values[:, 3 + 3 * num_joints:]
+
+
+def _scale_offsets(root, joints, hinges, intensity: float):
+    """Offsets scaled by ``intensity`` (0: none, 1: all); rotations as slerp from identity."""
+    if intensity == 1.0:
+        return root, joints, hinges
+    joints = rot.from_exp_map(rot.to_exp_map(joints) * intensity)
+    return root * intensity, joints, hinges * intensity
+
+
+def _apply_offsets(baseline: Motion, root, joints, hinges) -> Motion:
+    return baseline.replace(
+        root_positions=baseline.root_positions + root,
+        joint_quaternions=rot.normalize(rot.multiply(joints, baseline.joint_quaternions)),
+        hinge_angles=baseline.hinge_angles + hinges)
+
+
+def _tilt_neck(motion: Motion, frames: np.ndarray, headings: np.ndarray, angle: float) -> Motion:
+    """Turn the head by ``angle`` radians about each frame's sideways (heading z) axis (g6)."""
+    if angle == 0.0:
+        return motion
+    neck, chest = hum.SPHERICAL_INDEX["neck"], hum.SPHERICAL_INDEX["chest"]
+    quats = np.array(motion.joint_quaternions)
+    sideways = rot.rotate(rot.from_axis_angle(rot.UP, headings), np.array([0.0, 0.0, 1.0]))
+    tilt = rot.from_axis_angle(sideways, np.full(headings.shape, angle))
+    chest_world = rot.multiply(motion.root_rotations[frames], quats[frames, chest])
+    # neck' = chest^-1 * tilt * chest * neck: the tilt applied in the world, about the neck joint.
+    quats[frames, neck] = rot.multiply(rot.conjugate(chest_world),
+                                       rot.multiply(tilt, rot.multiply(chest_world, quats[frames, neck])))
+    return motion.replace(joint_quaternions=rot.normalize(quats))
+
+
+def hold_planted(offsets: np.ndarray, planted: np.ndarray, durations: np.ndarray,
+                 max_speed: float) -> np.ndarray:
+    """Per-frame foot offsets (F, 2, 3) world metres, made safe for planted feet.
+
+    A foot planted in this frame and the one before keeps the previous frame's
+    offset (so it cannot slide); otherwise it moves towards the wanted offset at
+    most ``max_speed`` m/s.  Frame 0 takes its wanted offset.
+    """
+    held = np.array(offsets, dtype=float)
+    steps = max_speed * np.asarray(durations, dtype=float)
+    for f in range(1, held.shape[0]):
+        for foot in range(held.shape[1]):
+            if planted[f, foot] and planted[f - 1, foot]:
+                held[f, foot] = held[f - 1, foot]
+                continue
+            change = offsets[f, foot] - held[f - 1, foot]
+            norm = math.sqrt(float(change @ change))
+            limit = steps[f - 1]
+            if norm > limit:
+                change = change * (limit / norm)
+            held[f, foot] = held[f - 1, foot] + change
+    return held
+
+
+def _foot_offsets(baseline: Baseline, coefficients: RuleCoefficients, config: SynthesisConfig,
+                  intensity: float) -> np.ndarray:
+    """(F, 2, 3) world sideways offsets of the feet (g5) for every frame, scaled by intensity."""
+    local = g5_feet_offsets(coefficients.c5, baseline.stats.foot_separation,
+                            config.rules) * intensity
+    turn = rot.from_axis_angle(rot.UP, baseline.headings)
+    offsets = rot.rotate(turn[:, None], np.broadcast_to(local, (turn.shape[0], 2, 3)))
+    return hold_planted(offsets, baseline.planted, baseline.motion.frame_durations,
+                        config.foot_follow_speed)
+
+
+def _finish_feet(baseline: Baseline, motion: Motion, foot_offsets: np.ndarray,
+                 config: SynthesisConfig) -> Motion:
+    """Limit the pelvis rise to what planted feet reach, then lock every ankle on its target."""
+    targets = baseline.foot_positions + foot_offsets
+    base_positions, _ = baseline.motion.link_frames
+    hips = np.stack([base_positions[:, hum.LINK_INDEX[f"{side}_hip"]] for side in feet_ik.SIDES], 1)
+    allowed = max_pelvis_raise(hips, targets, leg_length(), config.rules.max_leg_extension)
+    allowed = np.where(baseline.planted, allowed, np.inf).min(axis=1)
+    rise = motion.root_positions[:, 1] - baseline.motion.root_positions[:, 1]
+    roots = np.array(motion.root_positions)
+    roots[:, 1] = baseline.motion.root_positions[:, 1] + np.minimum(rise, np.maximum(allowed, 0.0))
+    motion = motion.replace(root_positions=roots)
+    return feet_ik.lock_feet(motion, targets, baseline.foot_orientations)
+
+
+# ------------------------------------------------------------ synthesizer
+class Synthesizer:
+    """Kinematic batch synthesis with one IK solver (thesis §4.3.2: "for all keyframes as
+    a batch when the controller is Kinematic").
+
+    Not thread-safe (it owns a PyBullet instance): use one per worker thread and
+    close it, or use it as a context manager.  Baselines are analysed once and
+    kept for the next request on the same motion.
+    """
+
+    def __init__(self, config: SynthesisConfig = SynthesisConfig(),
+                 generator: Generator | None = None, solver: IKSolver | None = None):
+        self.config = config
+        self.generator = generator or default_generator
+        self._solver = solver
+        self._owns_solver = solver is None
+        self._baseline: Baseline | None = None
+
+    @property
+    def solver(self) -> IKSolver:
+        if self._solver is None:
+            self._solver = IKSolver(self.config.ik)
+        return self._solver
+
+    def close(self) -> None:
+        if self._owns_solver and self._solver is not None:
+            self._solver.close()
+            self._solver = None
+
+    def __enter__(self) -> "Synthesizer":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def warm_up(self, method: str = "ae") -> None:
+        """Start the IK solver and let the generator load its models (start-up costs that
+        :attr:`SynthesisResult.timings` should not count)."""
+        self.solver
+        self.generator(validate_pad((0.0, 0.0, 0.0)), check_method(method))
+
+    def baseline(self, motion: Motion) -> Baseline:
+        """The analysed baseline (cached for the last motion object given)."""
+        if self._baseline is None or self._baseline.motion is not motion:
+            self._baseline = analyse_baseline(motion, self.config)
+        return self._baseline
+
+    def synthesize(self, motion: Motion, target_pad, method: str = "ae",
+                   intensity: float = 1.0) -> SynthesisResult:
+        """The baseline ``motion`` performed with the emotion ``target_pad``.
+
+        Raises:
+            InputError: PAD outside [-1, 1], intensity outside [0, 1], an unknown
+                method, or a motion too short for one LMA feature window.
+        """
+        pad = validate_pad(target_pad)
+        method = check_method(method)
+        intensity = check_intensity(intensity)
+        config = self.config
+        self.solver  # start-up, not part of the edit's time
+        timings: dict[str, float] = {}
+        start = clock = time.perf_counter()
+
+        def lap(name: str) -> None:
+            nonlocal clock
+            now = time.perf_counter()
+            timings[name] = now - clock
+            clock = now
+
+        baseline = self.baseline(motion)
+        lap("baseline")
+        generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
+        if generated.shape != (NUM_FEATURES,) or not np.all(np.isfinite(generated)):
+            raise ValueError(f"the generator returned {generated.shape} features, expected "
+                             f"{NUM_FEATURES} finite values")
+        lap("generate")
+        coefficients = fit_coefficients(generated, baseline.features, config.coefficient_bounds)
+        lap("coefficients")
+        keys = keyframe_indices(motion.num_frames, config.keyframe_step)
+        if intensity == 0.0:
+            edited = motion
+            for name in ("rules", "ik", "interpolate", "feet"):
+                timings[name] = 0.0
+        else:
+            edited = self._edit(baseline, coefficients, keys, intensity, lap)
+        timings["total"] = time.perf_counter() - start
+        return SynthesisResult(motion=edited, target_pad=pad, method=method, intensity=intensity,
+                               coefficients=coefficients, generated_features=generated,
+                               baseline_features=baseline.features, keyframes=keys,
+                               timings=timings, config=config)
+
+    def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, keys: np.ndarray,
+              intensity: float, lap) -> Motion:
+        motion, config = baseline.motion, self.config
+        pose = RulePose(*(values[keys] for values in baseline.pose))
+        targets = apply_rules(pose, coefficients, baseline.planted[keys], baseline.stats,
+                              config.rules)
+        origin, headings = motion.root_positions[keys], baseline.headings[keys]
+        world = lambda local: rot.from_heading_frame(local.reshape(len(keys), -1, 3), origin,
+                                                     headings)
+        ik_targets = {"pelvis": world(targets.pelvis)[:, 0], "chest": world(targets.chest)[:, 0]}
+        for name, group in (("elbow", targets.elbows), ("hand", targets.hands),
+                            ("foot", targets.feet)):
+            placed = world(group)
+            ik_targets[f"left_{name}"], ik_targets[f"right_{name}"] = placed[:, 0], placed[:, 1]
+        lap("rules")
+        solved = self.solver.solve_motion(motion, ik_targets, keys)
+        solved = _tilt_neck(solved, keys, headings, targets.neck_tilt)
+        lap("ik")
+        offsets = _interpolate_offsets(motion.frame_times[keys], motion.frame_times,
+                                       *_offsets(motion, solved, keys))
+        edited = _apply_offsets(motion, *_scale_offsets(*offsets, intensity))
+        lap("interpolate")
+        edited = _finish_feet(baseline, edited,
+                              _foot_offsets(baseline, coefficients, config, intensity), config)
+        lap("feet")
+        return edited
+
+
+def synthesize(motion: Motion, target_pad, method: str = "ae", intensity: float = 1.0,
+               config: SynthesisConfig = SynthesisConfig(),
+               generator: Generator | None = None) -> SynthesisResult:
+    """One-off :meth:`Synthesizer.synthesize` (starts and closes its own IK solver)."""
+    with Synthesizer(config, generator) as synthesizer:
+        return synthesizer.synthesize(motion, target_pad, method, intensity)
+
+
+# ------------------------------------------------------------- cross-fade
+def smoothstep(fraction):
+    """3x^2 - 2x^3 of ``fraction`` clipped to [0, 1]: a blend weight with zero slope at both ends."""
+    x = np.clip(fraction, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
+              config: SynthesisConfig = SynthesisConfig()) -> Motion:
+    """Kinematic mode: ``old`` until ``start_time`` seconds, then blended into ``new`` over
+    ``config.crossfade_seconds`` (smoothstep weights), ``new`` after.
+
+    ``old`` and ``new`` are edits of ``baseline`` (same frames).  Their offsets
+    from the baseline are blended, not their poses, and the feet are put on the
+    blended targets with planted feet held, so nothing pops or slides.
+    """
+    for other in (old, new):
+        if other.num_frames != baseline.num_frames:
+            raise ValueError("cross-faded motions must be edits of the same baseline (same frames)")
+    frames = np.arange(baseline.num_frames)
+    seconds = max(config.crossfade_seconds, 1e-9)
+    weight = smoothstep((baseline.frame_times - start_time) / seconds)
+    old_root, old_joints, old_hinges = _offsets(baseline, old, frames)
+    new_root, new_joints, new_hinges = _offsets(baseline, new, frames)
+    blended = _apply_offsets(
+        baseline, old_root + (new_root - old_root) * weight[:, None],
+        rot.slerp(old_joints, new_joints, np.repeat(weight[:, None], old_joints.shape[1], 1)),
+        old_hinges + (new_hinges - old_hinges) * weight[:, None])
+    analysed = analyse_baseline(baseline, config)
+    old_feet = feet_ik.foot_frames(old)[0] - analysed.foot_positions
+    new_feet = feet_ik.foot_frames(new)[0] - analysed.foot_positions
+    wanted = old_feet + (new_feet - old_feet) * weight[:, None, None]
+    held = hold_planted(wanted, analysed.planted, baseline.frame_durations, config.foot_follow_speed)
+    return _finish_feet(analysed, blended, held, config)
+
+
+# --------------------------------------------------------- per-frame mode
+class FrameSynthesizer:
+    """Per-frame synthesis for characters whose poses come one at a time (thesis §4.3.2:
+    "synthesized at each frame when the character controller is Policy-Based").
+
+    Built from the baseline recorded during the character's first playback
+    (thesis §5.5: "the animation has to have looped at least once"): its LMA
+    feature sets (for the coefficients) and its feet's sideways distance.
+    Each :meth:`edit` runs the rules on the pose in its heading frame (smoothed
+    over time), one IK solve, the neck tilt, the intensity blend and the foot lock.
+
+    A new target or intensity does not pop: coefficients and intensity move
+    from their current values to the new ones over ``config.crossfade_seconds``
+    (smoothstep), and a planted foot keeps its place until it lifts.
+
+    Not thread-safe; one per character and thread.
+    """
+
+    def __init__(self, baseline: Motion, config: SynthesisConfig = SynthesisConfig(),
+                 generator: Generator | None = None, solver: IKSolver | None = None):
+        self.config = config
+        self.generator = generator or default_generator
+        self._solver = solver if solver is not None else IKSolver(config.ik)
+        self._owns_solver = solver is None
+        analysed = analyse_baseline(baseline, config)
+        self.baseline_features = analysed.features
+        self.stats = analysed.stats
+        self._from = (RuleCoefficients(), 0.0)
+        self._to = (RuleCoefficients(), 0.0)
+        self._fade_start = 0.0
+        self._target: tuple[tuple[float, float, float], str] | None = None
+        self.reset()
+
+    # ---------------------------------------------------------- lifecycle
+    def close(self) -> None:
+        if self._owns_solver and self._solver is not None:
+            self._solver.close()
+            self._solver = None
+
+    def __enter__(self) -> "FrameSynthesizer":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def reset(self) -> None:
+        """Forget the per-stream state (smoothed heading, held feet): the motion restarts."""
+        self._last_time: float | None = None
+        self._heading: np.ndarray | None = None
+        self._feet: np.ndarray | None = None        # (2, 3) world offsets of the feet
+        self._planted: np.ndarray | None = None
+
+    # ------------------------------------------------------------ targets
+    def state(self, now: float) -> tuple[RuleCoefficients, float]:
+        """Coefficients and intensity in effect at stream time ``now`` seconds."""
+        seconds = self.config.crossfade_seconds
+        weight = 1.0 if seconds <= 0 else float(smoothstep((now - self._fade_start) / seconds))
+        (c_from, i_from), (c_to, i_to) = self._from, self._to
+        return c_from.lerp(c_to, weight), i_from + (i_to - i_from) * weight
+
+    def set_target(self, target_pad, method: str = "ae", intensity: float = 1.0,
+                   now: float | None = None) -> RuleCoefficients:
+        """Aim at a new emotion from stream time ``now`` (default: the last edited frame's).
+
+        Returns the new coefficients.  Raises InputError for a bad PAD, method or intensity.
+        """
+        pad = validate_pad(target_pad)
+        method = check_method(method)
+        intensity = check_intensity(intensity)
+        generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
+        coefficients = fit_coefficients(generated, self.baseline_features,
+                                        self.config.coefficient_bounds)
+        self._start_fade((coefficients, intensity), now)
+        self._target = (pad, method)
+        return coefficients
+
+    def set_intensity(self, intensity: float, now: float | None = None) -> None:
+        """Change the intensity only (cross-faded like a new target)."""
+        intensity = check_intensity(intensity)
+        self._start_fade((self._to[0], intensity), now)
+
+    def _start_fade(self, goal, now: float | None) -> None:
+        now = self._last_time if now is None and self._last_time is not None else (now or 0.0)
+        self._from = self.state(now)
+        self._to = goal
+        self._fade_start = now
+
+    # --------------------------------------------------------------- edit
+    def edit(self, pose: Motion, now: float) -> Motion:
+        """The edited version of a one-frame ``pose`` shown at stream time ``now`` seconds."""
+        if pose.num_frames != 1:
+            raise ValueError(f"edit takes a one-frame pose, got {pose.num_frames} frames")
+        config = self.config
+        dt = 0.0 if self._last_time is None or now < self._last_time else now - self._last_time
+        if self._last_time is not None and now < self._last_time:
+            self.reset()
+        self._last_time = now
+        coefficients, intensity = self.state(now)
+        heading = self._smoothed_heading(pose, dt)
+
+        positions, orientations = pose.link_frames
+        foot_positions = positions[:, feet_ik._ANKLE_LINKS]
+        foot_orientations = orientations[:, feet_ik._ANKLE_LINKS]
+        planted = (lowest_sole_heights(foot_positions, foot_orientations)
+                   <= config.ik.foot_contact_height)[0]
+        feet = self._follow_feet(coefficients, intensity, heading, planted, dt)
+        if intensity == 0.0:
+            return pose
+
+        local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
+                          heading[None])
+        targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules)
+        world = lambda points: rot.from_heading_frame(points.reshape(1, -1, 3),
+                                                      pose.root_positions, heading[None])[0]
+        ik_targets = {"pelvis": world(targets.pelvis)[0], "chest": world(targets.chest)[0]}
+        for name, group in (("elbow", targets.elbows), ("hand", targets.hands),
+                            ("foot", targets.feet)):
+            placed = world(group)
+            ik_targets[f"left_{name}"], ik_targets[f"right_{name}"] = placed[0], placed[1]
+        solved = self._solver.solve(pose, ik_targets)
+        solved = _tilt_neck(solved, np.array([0]), heading[None], targets.neck_tilt)
+        edited = _apply_offsets(pose, *_scale_offsets(*_offsets(pose, solved, [0]), intensity))
+        baseline = Baseline(motion=pose, features=self.baseline_features, headings=heading[None],
+                            pose=local, planted=planted[None],
+                            foot_positions=np.array(foot_positions),
+                            foot_orientations=np.array(foot_orientations), stats=self.stats)
+        return _finish_feet(baseline, edited, feet[None], config)
+
+    def _smoothed_heading(self, pose: Motion, dt: float) -> np.ndarray:
+        """Exponentially smoothed heading angle (scalar array), time constant half the window."""
+        angle = float(rot.heading_angle(pose.root_rotations[0]))
+        direction = np.array([math.cos(angle), math.sin(angle)])
+        tau = 0.5 * self.config.heading_window_seconds
+        if self._heading is None or tau <= 0:
+            self._heading = direction
+        else:
+            keep = math.exp(-dt / tau)
+            mixed = keep * self._heading + (1.0 - keep) * direction
+            norm = float(np.linalg.norm(mixed))
+            self._heading = mixed / norm if norm > 1e-9 else direction
+        return np.array(math.atan2(self._heading[1], self._heading[0]))
+
+    def _follow_feet(self, coefficients, intensity, heading, planted, dt) -> np.ndarray:
+        """(2, 3) world sideways offsets of the feet, planted feet held (see :func:`hold_planted`)."""
+        local = g5_feet_offsets(coefficients.c5, self.stats.foot_separation,
+                                self.config.rules) * intensity
+        wanted = rot.rotate(rot.from_axis_angle(rot.UP, heading)[None], local)
+        if self._feet is None:
+            self._feet = wanted
+        else:
+            stacked = hold_planted(np.stack([self._feet, wanted]),
+                                   np.stack([self._planted, planted]), np.array([dt, 0.0]),
+                                   self.config.foot_follow_speed)
+            self._feet = stacked[1]
+        self._planted = planted
+        return self._feet

@@ -1,0 +1,412 @@
+"""Motion synthesis (eemc.synthesis: rules, coefficients, synthesizer, feet; thesis §4.3, §5.5).
+
+The PAD -> LMA generator is replaced by stubs whose answer is known (scaled
+copies of the baseline's own features), and the classifier, where the CLI needs
+one, by a tiny XGBoost model trained here in a second; so the tests do not
+depend on the trained models and stay quick.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eemc import humanoid as hum
+from eemc import rotations as rot
+from eemc.cli import main
+from eemc.errors import InputError
+from eemc.lma import FEATURE_INDEX, FEATURE_NAMES, NUM_FEATURES, extract_lma_features
+from eemc.motion import Motion, load_motion
+from eemc.synthesis import coefficients as coef
+from eemc.synthesis import rules
+from eemc.synthesis import synthesizer as synth
+from eemc.synthesis.evaluation import evaluate_edit, foot_report
+from eemc.synthesis.feet import foot_frames, lock_feet
+from eemc.synthesis.ik import IKSolver, lowest_sole_heights
+
+WALK = Path(__file__).parent / "fixtures" / "bandai" / "converted" / "dataset-1_walk_normal_001.json"
+
+
+# --------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def walk() -> Motion:
+    """Two seconds of a Bandai neutral walk (61 frames at 30 fps)."""
+    return load_motion(WALK).slice(0, 61)
+
+
+def scaled_generator(motion: Motion, factor: float):
+    """A generator whose features are the baseline's mean features times ``factor``:
+    every coefficient of Eq. 4.1 is then ``factor`` (inside the bounds)."""
+    mean = extract_lma_features(motion).mean(axis=0)
+    return lambda pad, method: mean * factor
+
+
+def mixed_generator(motion: Motion):
+    """Features of a sad-looking target for negative pleasure, an expansive one otherwise."""
+    mean = extract_lma_features(motion).mean(axis=0)
+    return lambda pad, method: mean * (0.75 if pad[0] < 0 else 1.25)
+
+
+@pytest.fixture(scope="module")
+def solver():
+    with IKSolver() as instance:
+        yield instance
+
+
+@pytest.fixture(scope="module")
+def sad_result(walk, solver):
+    """An edit that lowers the hips, slumps the chest, narrows the arms and feet, tilts the head."""
+    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    return synthesizer.synthesize(walk, (-0.6, -0.4, -0.3))
+
+
+@pytest.fixture(scope="module")
+def proud_result(walk, solver):
+    """An edit that raises the hips (as far as the legs reach) and widens arms and feet."""
+    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 1.3), solver=solver)
+    return synthesizer.synthesize(walk, (0.4, 0.2, 0.35))
+
+
+@pytest.fixture(scope="module")
+def tiny_classifier(tmp_path_factory) -> Path:
+    """A 3-booster PAD regressor trained on random features in well under a second."""
+    import xgboost
+
+    from eemc.classifier import PadRegressor, Standardizer, save_pad_regressor
+
+    rng = np.random.default_rng(0)
+    features = rng.uniform(0.1, 2.0, (200, NUM_FEATURES))
+    pad = np.tanh(features[:, :3] - 1.0)
+    scaler = Standardizer.fit(features)
+    boosters = tuple(
+        xgboost.train({"max_depth": 2, "nthread": 1}, xgboost.DMatrix(scaler.transform(features),
+                                                                      label=pad[:, c]), 5)
+        for c in range(3))
+    regressor = PadRegressor(feature_names=FEATURE_NAMES, scaler=scaler, boosters=boosters,
+                             feature_indices=(tuple(range(NUM_FEATURES)),) * 3)
+    folder = tmp_path_factory.mktemp("classifier") / "model"
+    save_pad_regressor(regressor, folder, config={}, metrics={})
+    return folder
+
+
+# ----------------------------------------------------------------- coefficients
+def test_eq_4_1_fit_recovers_a_known_scale():
+    """Generated features = 1.23 x every baseline set: Eq. 4.1 is 0 at c = 1.23 for every rule."""
+    rng = np.random.default_rng(1)
+    row = rng.uniform(0.05, 3.0, NUM_FEATURES)
+    baseline = np.tile(row, (12, 1))
+    fitted = coef.fit_coefficients(1.23 * row, baseline)
+    np.testing.assert_allclose(fitted.as_array(), 1.23, atol=1e-5)
+
+
+def test_powell_agrees_with_the_closed_form_and_respects_the_bounds():
+    rng = np.random.default_rng(2)
+    baseline = rng.uniform(0.05, 3.0, (20, NUM_FEATURES))
+    generated = baseline.mean(axis=0) * rng.uniform(0.7, 1.3, NUM_FEATURES)
+    powell = coef.fit_coefficients(generated, baseline).as_array()
+    exact = coef.closed_form_coefficients(generated, baseline).as_array()
+    np.testing.assert_allclose(powell, exact, atol=1e-5)
+    # The objective at Powell's answer is no worse than at nearby values.
+    scales = coef.feature_scales(baseline)
+    subset = np.array([FEATURE_INDEX[n] for n in rules.RULE_FEATURES["c1"]])
+    best = coef.eq_4_1(powell[0], generated, baseline, subset, scales)
+    for c in (powell[0] - 1e-3, powell[0] + 1e-3):
+        assert coef.eq_4_1(c, generated, baseline, subset, scales) >= best - 1e-12
+    # Far-off targets stop at the bounds.
+    np.testing.assert_allclose(coef.fit_coefficients(baseline.mean(0) * 5, baseline).as_array(),
+                               1.5, atol=1e-5)
+    np.testing.assert_allclose(coef.fit_coefficients(baseline.mean(0) * 0.1, baseline).as_array(),
+                               0.5, atol=1e-5)
+
+
+def test_coefficients_use_only_their_own_features():
+    """Changing a feature outside c6's subset does not move c6."""
+    rng = np.random.default_rng(3)
+    baseline = rng.uniform(0.5, 1.5, (8, NUM_FEATURES))
+    generated = baseline.mean(axis=0)
+    changed = generated.copy()
+    changed[FEATURE_INDEX["l_foot_speed"]] *= 3.0
+    a = coef.fit_coefficients(generated, baseline)
+    b = coef.fit_coefficients(changed, baseline)
+    assert a.c6 == pytest.approx(b.c6, abs=1e-6)
+    for names in rules.RULE_FEATURES.values():
+        assert set(names) <= set(FEATURE_NAMES)
+
+
+# ------------------------------------------------------------------------ rules
+def _rule_inputs(motion: Motion):
+    analysed = synth.analyse_baseline(motion)
+    return analysed.pose, analysed.planted, analysed.stats
+
+
+def test_neutral_coefficients_ask_for_no_change(walk):
+    pose, planted, stats = _rule_inputs(walk)
+    targets = rules.apply_rules(pose, rules.RuleCoefficients(), planted, stats)
+    p = rules.POINT
+    np.testing.assert_allclose(targets.pelvis, pose.points[:, p["pelvis"]], atol=1e-12)
+    np.testing.assert_allclose(targets.chest, pose.points[:, p["chest"]], atol=1e-9)
+    np.testing.assert_allclose(targets.hands[:, 0], pose.points[:, p["left_hand"]], atol=1e-9)
+    np.testing.assert_allclose(targets.elbows[:, 1], pose.points[:, p["right_elbow"]], atol=1e-9)
+    np.testing.assert_allclose(targets.feet[:, 1], pose.points[:, p["right_foot"]], atol=1e-12)
+    assert targets.neck_tilt == 0.0
+
+
+def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
+    """c > 1 makes the rule's features larger; c < 1 smaller (heading frame)."""
+    pose, planted, stats = _rule_inputs(walk)
+    p = rules.POINT
+    one = rules.RuleCoefficients()
+
+    def targets(**changes):
+        return rules.apply_rules(pose, rules.RuleCoefficients(**changes), planted, stats)
+
+    lower = targets(c1=0.8)
+    assert np.allclose(lower.pelvis[:, 1] - pose.points[:, p["pelvis"], 1], -0.2 * 0.08)
+    # Slumped chest: its centre goes forward and down; the head bows (g6).
+    slump = targets(c2=0.7)
+    assert np.all(slump.chest[:, 0] > pose.points[:, p["chest"], 0])
+    assert np.all(slump.chest[:, 1] < pose.points[:, p["chest"], 1])
+    assert rules.g6_neck_tilt(0.8) < 0 < rules.g6_neck_tilt(1.2)
+    # Elbows out: further from the pelvis sideways.
+    side = lambda t, name: np.abs(t[..., 2])
+    out = targets(c4=1.2)
+    base_elbows = pose.points[:, [p["left_elbow"], p["right_elbow"]]]
+    assert np.all(np.abs(out.elbows[..., 2]) > np.abs(base_elbows[..., 2]))
+    # Wider arm swing: the hands' forward spread grows.
+    swing = targets(c3_1=1.3)
+    base_hands = pose.points[:, [p["left_hand"], p["right_hand"]]]
+    assert np.ptp(swing.hands[:, 0, 0]) > 1.2 * np.ptp(base_hands[:, 0, 0])
+    # Hands raised towards the chest: closer to it.
+    raised = targets(c3_2=0.7)
+    chest = pose.points[:, None, p["chest"]]
+    assert np.all(np.linalg.norm(raised.hands - chest, axis=-1)
+                  < np.linalg.norm(base_hands - chest, axis=-1))
+    # Feet apart sideways; never crossed when narrowed a lot.
+    wide = targets(c5=1.2)
+    assert np.allclose(wide.feet[:, 1, 2] - wide.feet[:, 0, 2],
+                       pose.points[:, p["right_foot"], 2] - pose.points[:, p["left_foot"], 2] + 0.08)
+    narrow = rules.g5_feet_offsets(0.5, stats.foot_separation)
+    assert stats.foot_separation + narrow[1, 2] - narrow[0, 2] >= min(
+        rules.RuleConfig().min_foot_separation, stats.foot_separation) - 1e-12
+    # Arm targets keep the bones' lengths, so one pose meets them all.
+    upper_arm = hum.skeleton().bone_length("left_elbow")
+    forearm = hum.skeleton().bone_length("left_wrist")
+    for t in (out, swing, raised, targets(c2=0.7, c3_1=1.4, c4=0.6)):
+        chest_turn = t  # shoulders move only with the chest; c2 = 1 here except the last
+    t = targets(c3_1=1.4, c3_2=0.6, c4=0.6)
+    shoulders = pose.points[:, [p["left_shoulder"], p["right_shoulder"]]]
+    np.testing.assert_allclose(np.linalg.norm(t.elbows - shoulders, axis=-1), upper_arm, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(t.hands - t.elbows, axis=-1), forearm, atol=1e-9)
+    assert one.to_dict()["c3.1"] == 1.0
+
+
+def test_smoothed_heading_removes_the_stride_wobble(walk):
+    raw = rot.heading_angle(walk.root_rotations)
+    smooth = rules.smoothed_headings(walk.root_rotations, walk.frame_times, 1.0)
+    wobble = lambda a: np.ptp(np.unwrap(a))
+    assert wobble(smooth) < 0.5 * wobble(raw)
+    turned = rot.multiply(rot.from_axis_angle(rot.UP, np.array(1.0)), walk.root_rotations)
+    np.testing.assert_allclose(
+        np.unwrap(rules.smoothed_headings(turned, walk.frame_times, 1.0) - smooth), 1.0, atol=1e-9)
+
+
+# ------------------------------------------------------------------ synthesizer
+def test_intensity_zero_returns_the_baseline_exactly(walk, solver):
+    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    result = synthesizer.synthesize(walk, (-0.6, -0.4, -0.3), intensity=0.0)
+    for name in ("frame_durations", "root_positions", "root_rotations", "joint_quaternions",
+                 "hinge_angles"):
+        np.testing.assert_array_equal(getattr(result.motion, name), getattr(walk, name))
+    assert result.coefficients.c1 < 0.8             # the coefficients were still fitted
+
+
+def test_intensity_scales_the_edit(walk, solver, sad_result):
+    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    half = synthesizer.synthesize(walk, (-0.6, -0.4, -0.3), intensity=0.5).motion
+    full = sad_result.motion
+    full_move = evaluate_edit(walk, full, (0, 0, 0)).mean_joint_displacement
+    half_move = evaluate_edit(walk, half, (0, 0, 0)).mean_joint_displacement
+    assert 0.3 * full_move < half_move < 0.7 * full_move
+
+
+def test_edit_keeps_root_path_duration_and_is_visible(walk, sad_result, proud_result):
+    for result in (sad_result, proud_result):
+        edited = result.motion
+        assert edited.num_frames == walk.num_frames
+        np.testing.assert_array_equal(edited.frame_durations, walk.frame_durations)
+        np.testing.assert_array_equal(edited.root_positions[:, [0, 2]], walk.root_positions[:, [0, 2]])
+        np.testing.assert_array_equal(edited.root_rotations, walk.root_rotations)
+        report = evaluate_edit(walk, edited, result.target_pad)
+        assert report.root_path_error == 0.0 and report.duration_error == 0.0
+        assert report.mean_joint_displacement > 0.02      # visible: 2 cm on average
+    assert np.all(sad_result.motion.root_positions[:, 1] < walk.root_positions[:, 1])
+
+
+def test_planted_feet_stay_planted_and_above_the_floor(walk, sad_result, proud_result):
+    for result in (sad_result, proud_result):
+        feet = foot_report(walk, result.motion)
+        assert feet.new_penetration < 1e-6            # no sole goes lower than floor and baseline
+        assert feet.planted_slide < 1e-3              # planted ankles slide < 1 mm a frame more
+        assert feet.planted_lift < 2e-3               # and stay on the floor
+        assert feet.min_sole_height >= feet.baseline_min_sole_height - 1e-6
+
+
+def test_keyframes_meet_their_arm_targets(walk, sad_result):
+    """The IK puts the hands where the rules ask at the keyframes (the rules' targets are reachable)."""
+    analysed = synth.analyse_baseline(walk)
+    keys = sad_result.keyframes
+    pose = rules.RulePose(*(v[keys] for v in analysed.pose))
+    targets = rules.apply_rules(pose, sad_result.coefficients, analysed.planted[keys],
+                                analysed.stats)
+    positions, orientations = sad_result.motion.link_frames
+    local = rot.to_heading_frame(rules.rule_points(positions, orientations)[keys],
+                                 walk.root_positions[keys], analysed.headings[keys])
+    hands = local[:, [rules.POINT["left_hand"], rules.POINT["right_hand"]]]
+    assert np.median(np.linalg.norm(hands - targets.hands, axis=-1)) < 0.01
+
+
+def test_the_same_walk_turned_90_degrees_gets_the_same_edit(walk, solver, sad_result):
+    turn = rot.from_axis_angle(rot.UP, np.array(np.pi / 2))
+    turned = walk.replace(root_positions=rot.rotate(turn, walk.root_positions),
+                          root_rotations=rot.normalize(rot.multiply(turn, walk.root_rotations)))
+    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    result = synthesizer.synthesize(turned, (-0.6, -0.4, -0.3))
+    np.testing.assert_allclose(result.coefficients.as_array(), sad_result.coefficients.as_array(),
+                               atol=1e-9)
+    expected = rot.rotate(turn, sad_result.motion.link_positions)
+    assert np.abs(result.motion.link_positions - expected).max() < 2e-3
+
+
+def test_motion_too_short_for_one_window_is_an_input_error(walk, solver):
+    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 1.0), solver=solver)
+    with pytest.raises(InputError, match="too short"):
+        synthesizer.synthesize(walk.slice(0, 3), (0.0, 0.0, 0.0))
+    with pytest.raises(InputError):
+        synthesizer.synthesize(walk, (0.0, 1.5, 0.0))
+    with pytest.raises(InputError):
+        synthesizer.synthesize(walk, (0.0, 0.0, 0.0), intensity=1.2)
+    with pytest.raises(InputError):
+        synthesizer.synthesize(walk, (0.0, 0.0, 0.0), method="gan")
+
+
+def test_config_round_trips_through_json():
+    config = synth.SynthesisConfig(keyframe_step=3, coefficient_bounds=(0.6, 1.4))
+    again = synth.SynthesisConfig.from_dict(json.loads(json.dumps(config.to_dict())))
+    assert again == config
+    with pytest.raises(ValueError):
+        synth.SynthesisConfig(coefficient_bounds=(1.1, 1.5))
+
+
+def test_lock_feet_puts_ankles_on_reachable_targets(walk):
+    positions, orientations = foot_frames(walk)
+    targets = positions + np.array([0.0, 0.02, 0.03])        # up 2 cm, 3 cm to the side
+    locked = lock_feet(walk, targets, orientations)
+    new_positions, new_orientations = foot_frames(locked)
+    np.testing.assert_allclose(new_positions, targets, atol=1e-6)
+    assert np.max(rot.angle_between(new_orientations, orientations)) < 1e-6
+
+
+# ------------------------------------------------------------------- cross-fade
+def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result):
+    start = 0.6
+    config = synth.SynthesisConfig(crossfade_seconds=0.5)
+    faded = synth.crossfade(walk, sad_result.motion, proud_result.motion, start, config)
+    times = walk.frame_times
+    before, after = times < start, times > start + 0.5 + 1e-9
+    np.testing.assert_allclose(faded.link_positions[before], sad_result.motion.link_positions[before],
+                               atol=1e-6)
+    np.testing.assert_allclose(faded.link_positions[after], proud_result.motion.link_positions[after],
+                               atol=2e-3)
+    step = lambda m: np.abs(np.diff(m.link_positions, axis=0)).max()
+    assert step(faded) < 1.3 * max(step(sad_result.motion), step(proud_result.motion))
+    assert foot_report(walk, faded).planted_slide < 1e-3
+
+
+def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver):
+    config = synth.SynthesisConfig(crossfade_seconds=0.4)
+    with synth.FrameSynthesizer(walk, config, generator=mixed_generator(walk),
+                                solver=solver) as frames:
+        first = walk.slice(0, 1)
+        assert frames.edit(first, 0.0) is first        # no target yet: the pose as it came
+        sad = frames.set_target((-0.6, -0.4, -0.3), now=0.0)
+        assert sad.c1 < 0.8
+        edited = [frames.edit(walk.slice(f, f + 1), t) for f, t in
+                  zip(range(walk.num_frames), walk.frame_times)]
+        coefficients, intensity = frames.state(0.2)
+        assert sad.c1 < coefficients.c1 < 1.0 and 0.0 < intensity < 1.0     # halfway through
+        assert frames.state(0.4)[0].c1 == pytest.approx(sad.c1)
+        # A new target mid-stream starts from where the edit is: no jump.
+        proud = frames.set_target((0.4, 0.2, 0.35), now=1.0)
+        assert frames.state(1.0)[0].c1 == pytest.approx(sad.c1)
+        assert frames.state(1.4)[0].c1 == pytest.approx(proud.c1) and proud.c1 > 1.1
+    stacked = np.concatenate([m.link_positions for m in edited])
+    assert np.abs(np.diff(stacked, axis=0)).max() < 1.3 * np.abs(np.diff(walk.link_positions, axis=0)).max()
+    # Late frames carry the full sad edit: the pelvis is lower.
+    assert np.all(stacked[30:, 0, 1] < walk.link_positions[30:, 0, 1])
+    # The per-frame edit of a late frame is close to the batch edit of that frame.
+    batch = synth.Synthesizer(generator=mixed_generator(walk), solver=solver).synthesize(
+        walk, (-0.6, -0.4, -0.3)).motion
+    assert np.abs(stacked[40] - batch.link_positions[40]).max() < 0.03
+
+
+# ---------------------------------------------------------------------------- CLI
+@pytest.fixture
+def cli_env(monkeypatch, walk, tiny_classifier, tmp_path):
+    monkeypatch.setattr(synth, "default_generator", mixed_generator(walk))
+    source = tmp_path / "walk.json"
+    from eemc.motion import save_motion
+
+    save_motion(walk, source)
+    return source, tiny_classifier, tmp_path
+
+
+def test_cli_writes_motion_record_and_prints_json(cli_env, capsys):
+    source, classifier, folder = cli_env
+    out = folder / "sad.json"
+    code = main(["synthesize", str(source), "--emotion", "sAd", "-o", str(out), "--json",
+                 "--classifier", str(classifier)])
+    assert code == 0
+    printed = json.loads(capsys.readouterr().out)
+    for key in ("output", "target_pad", "method", "intensity", "coefficients",
+                "synthesis_seconds", "predicted_pad"):
+        assert key in printed
+    assert printed["target_pad"] == [-0.6, -0.4, -0.3] and printed["emotion"] == "Sad"
+    assert set(printed["coefficients"]) == set(rules.COEFFICIENT_NAMES)
+    edited = load_motion(out)
+    assert edited.num_frames == 61
+    record = json.loads((folder / "sad.synthesis.json").read_text())
+    assert synth.SynthesisConfig.from_dict(record["config"]) == synth.SynthesisConfig()
+    code = main(["synthesize", str(source), "--pad", "0.3", "0.3", "0.9", "--intensity", "0.5",
+                 "--method", "direct", "-o", str(folder / "c.bvh"), "--classifier", str(classifier)])
+    assert code == 0 and (folder / "c.bvh").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--emotion", "Bored"], "unknown emotion"),
+    (["--pad", "0", "1.2", "0"], "[-1, 1]"),
+    (["--emotion", "happy", "--intensity", "1.5"], "intensity"),
+    (["--emotion", "happy", "--intensity", "-0.1"], "intensity"),
+])
+def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(cli_env, capsys, args, message):
+    source, classifier, folder = cli_env
+    out = folder / "out.json"
+    code = main(["synthesize", str(source), *args, "-o", str(out), "--render",
+                 str(folder / "out.gif"), "--classifier", str(classifier)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err and err.count("\n") == 1
+    assert sorted(p.name for p in folder.iterdir()) == ["walk.json"]
+
+
+def test_cli_motion_too_short_is_exit_2(cli_env, capsys, walk):
+    source, classifier, folder = cli_env
+    from eemc.motion import save_motion
+
+    save_motion(walk.slice(0, 4), folder / "short.json")
+    code = main(["synthesize", str(folder / "short.json"), "--emotion", "Tired", "-o",
+                 str(folder / "out.json"), "--classifier", str(classifier)])
+    err = capsys.readouterr().err
+    assert code == 2 and "too short" in err and err.count("\n") == 1
+    assert not (folder / "out.json").exists()
