@@ -92,14 +92,14 @@ def _check_payload_name(name: str) -> str:
     return name
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """Plain JSON types from numpy scalars/arrays, tuples and Paths (for manifests and payloads)."""
     if isinstance(value, Mapping):
-        return {str(key): _jsonable(item) for key, item in value.items()}
+        return {str(key): jsonable(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(item) for item in value]
+        return [jsonable(item) for item in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, Path):
@@ -207,7 +207,7 @@ class ArtifactWriter:
         """A JSON payload (numpy values converted; NaN refused)."""
         if not name.endswith(".json"):
             raise ValueError(f"JSON payload {name!r} must end in .json")
-        text = json.dumps(_jsonable(obj), indent=1, allow_nan=False)
+        text = json.dumps(jsonable(obj), indent=1, allow_nan=False)
         self.path_for(name).write_text(text + "\n", encoding="utf-8")
         self.register(name)
 
@@ -234,12 +234,12 @@ class ArtifactWriter:
             "format_version": FORMAT_VERSION,
             "kind": str(kind),
             "feature_names": [str(name) for name in feature_names],
-            "labels": _jsonable(labels),
-            "config": _jsonable(config),
-            "data": _jsonable(data),
-            "metrics": _jsonable(metrics),
+            "labels": jsonable(labels),
+            "config": jsonable(config),
+            "data": jsonable(data),
+            "metrics": jsonable(metrics),
             "files": dict(sorted(self._files.items())),
-            "extra": _jsonable(extra or {}),
+            "extra": jsonable(extra or {}),
             "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
         }
         with atomic_write(self._staging / MANIFEST_NAME, encoding="utf-8") as handle:

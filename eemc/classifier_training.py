@@ -152,7 +152,7 @@ class ClassifierTrainingConfig:
     """Fraction of clips held out for the final test (thesis: 20%)."""
     num_folds: int = 10
     """Clip-grouped CV folds of the random search (thesis: 10)."""
-    num_draws: int = 20
+    num_draws: int = 30
     """Random-search draws from Table 5.3's grid (the first is XGBoost's defaults)."""
     experiment_folds: int = 5
     """Clip-grouped CV folds of each data-preparation experiment."""
@@ -433,9 +433,15 @@ def _balance(features: np.ndarray, targets: np.ndarray, emotions: np.ndarray, me
         rows = np.sort(sampler.sample_indices_)
         return features[rows], targets[rows], emotions[rows]
     _, counts = np.unique(emotions, return_counts=True)
-    sampler = SMOTE(random_state=seed, k_neighbors=int(min(5, counts.min() - 1)))
-    if counts.min() < 2:
-        raise InputError("SMOTE needs at least 2 rows of every emotion")
+    # SMOTE interpolates between neighbours of one emotion, so an emotion needs two rows
+    # (z-score outlier removal can leave an extreme style, e.g. Angry, with fewer); such an
+    # emotion is kept as it is.
+    target = int(counts.max())
+    strategy = {label: target for label, count in zip(labels.tolist(), counts.tolist()) if count >= 2}
+    if not strategy:
+        return features, targets, emotions
+    smallest = min(count for count in counts.tolist() if count >= 2)
+    sampler = SMOTE(sampling_strategy=strategy, random_state=seed, k_neighbors=int(min(5, smallest - 1)))
     resampled, resampled_emotions = sampler.fit_resample(features, emotions)
     resampled_targets = np.stack([pad_of_label[label] for label in resampled_emotions])
     return np.asarray(resampled), resampled_targets, np.asarray(resampled_emotions)
@@ -889,15 +895,22 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
     timings["row_split_seconds"] = round(time.perf_counter() - start, 1)
     timings["total_seconds"] = round(time.perf_counter() - started, 1)
 
+    # Diagnostic only (the classifier outputs Algorithm 4.2): how other per-clip
+    # aggregates of the same window predictions would score.
+    aggregates = {}
+    for name, aggregate in (("mean", np.mean), ("median", np.median)):
+        per_clip = np.stack([aggregate(test_predictions[test.clip_ids == clip], axis=0) for clip in clip_names])
+        aggregates[name] = regression_metrics(per_clip, clip_labels)
     metrics = {
         "clip_split": {"test_rows": clip_split["rows"], "test_clips": clip_split["clips"],
+                       "test_clips_other_aggregates": aggregates,
                        "num_train_clips": int(train_clips.size), "num_test_clips": int(test_clips.size),
                        "num_train_rows": train.num_rows, "num_test_rows": test.num_rows,
                        "test_clips_per_emotion": per_emotion},
         "row_split": row_split,
         "search_cv_mae": {name: search["best"][name]["cv_mae"] for name in PAD_NAMES},
     }
-    lma_config = _lma_config_json(dataset.source)
+    lma_config = _lma_config_json(chosen.source)  # the runtime must extract windows like the chosen data
     run_config = {"training": config.to_json(), "chosen_preparation": dataclasses.asdict(preparation),
                   "hyperparameters": dict(zip(PAD_NAMES, hyperparameters))}
     manifest = save_pad_regressor(
@@ -928,7 +941,7 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
                        f"Nearest emotion of {test_clips.size} held-out clips "
                        f"(accuracy {clip_split['clips']['nearest_emotion_accuracy']:.1%})")
         with atomic_write(docs_dir / REPORT_FILE, encoding="utf-8") as handle:
-            json.dump(artifacts._jsonable(report), handle, indent=1)
+            json.dump(artifacts.jsonable(report), handle, indent=1)
             handle.write("\n")
         with atomic_write(docs_dir / RESULTS_FILE, encoding="utf-8") as handle:
             handle.write(results_markdown(report))

@@ -9,6 +9,11 @@ A checkpoint is a folder::
     critic.keras    the value network
     state.npz       observation normaliser, action noise, action/value scaling, both
                     Adam optimisers' variables (loaded with allow_pickle=False)
+    policy.npz      what acting needs: the actor's weights (a copy of actor.keras's),
+                    normaliser and action scaling.  Playing a policy reads only this,
+                    without TensorFlow: TensorFlow and PyBullet's OpenGL window crash
+                    when loaded into one process (seen under Xvfb/Mesa), and the
+                    command starts seconds faster.
 
 A training run keeps ``checkpoints/iter_NNNNNN/`` folders (the last few),
 ``checkpoints/best/`` (best evaluation so far) and ``checkpoints/latest.json``
@@ -42,7 +47,9 @@ from spacetime.networks import RunningNormalizer, mlp_forward
 
 FORMAT = "eemc-ppo-checkpoint"
 VERSION = 1
-PAYLOADS = ("actor.keras", "critic.keras", "state.npz")
+PAYLOADS = ("actor.keras", "critic.keras", "state.npz", "policy.npz")
+REQUIRED_PAYLOADS = ("actor.keras", "critic.keras", "state.npz")
+"""Checkpoints written before policy.npz existed have only these; acting then loads actor.keras."""
 
 
 def _sha256(path: Path) -> str:
@@ -86,6 +93,11 @@ def write_checkpoint(folder: Path, learner, config, state, metadata: dict) -> No
                 arrays[f"{prefix}_{i:03d}"] = np.asarray(variable.numpy())
         with open(tmp / "state.npz", "wb") as handle:
             np.savez(handle, **arrays)
+        policy = {f"actor_{i:02d}": w for i, w in enumerate(learner.actor.get_weights())}
+        policy.update({key: value for key, value in arrays.items() if key.startswith("normalizer_")},
+                      action_centre=learner.action_centre, action_scale=learner.action_scale)
+        with open(tmp / "policy.npz", "wb") as handle:
+            np.savez(handle, **policy)
         manifest = {
             "format": FORMAT,
             "version": VERSION,
@@ -109,6 +121,12 @@ def _json_default(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     raise TypeError(f"cannot store {type(value).__name__} in a checkpoint manifest")
+
+
+def remove_leftovers(checkpoint_dir: Path) -> None:
+    """Delete temporary folders a killed writer left behind (call before a run starts writing)."""
+    for leftover in list(Path(checkpoint_dir).glob(".tmp-*")) + list(Path(checkpoint_dir).glob(".trash-*")):
+        shutil.rmtree(leftover, ignore_errors=True)
 
 
 def save_training(checkpoint_dir: Path, learner, config, state, metadata: dict, *,
@@ -162,22 +180,24 @@ def read_manifest(folder: Path) -> dict:
     if manifest.get("version") != VERSION:
         raise InputError(f"checkpoint format version {manifest.get('version')} is not supported "
                          f"(expected {VERSION})", manifest_path)
-    for name in PAYLOADS:
+    hashes = manifest.get("sha256", {})
+    for name in sorted(set(REQUIRED_PAYLOADS) | set(hashes)):
         payload = folder / name
+        if name not in PAYLOADS:
+            raise InputError(f"manifest lists an unknown payload {name!r}", folder)
         if not payload.is_file():
             raise InputError(f"checkpoint is missing {name}", folder)
-        expected = manifest.get("sha256", {}).get(name)
-        if expected != _sha256(payload):
+        if hashes.get(name) != _sha256(payload):
             raise InputError(f"{name} does not match the manifest's sha256 (corrupted or edited)", folder)
     return manifest
 
 
-def _load_state_npz(folder: Path) -> dict[str, np.ndarray]:
+def _load_npz(folder: Path, name: str = "state.npz") -> dict[str, np.ndarray]:
     try:
-        with np.load(folder / "state.npz", allow_pickle=False) as data:
+        with np.load(folder / name, allow_pickle=False) as data:
             return {key: data[key] for key in data.files}
     except (ValueError, OSError) as exc:
-        raise InputError(f"state.npz cannot be read ({exc})", folder) from None
+        raise InputError(f"{name} cannot be read ({exc})", folder) from None
 
 
 def _load_keras(path: Path):
@@ -214,7 +234,7 @@ def load_into(path: str | Path, learner, config):
     if saved_hidden != tuple(config.hidden_sizes):
         raise InputError(f"checkpoint has hidden layers {saved_hidden}, this run "
                          f"{tuple(config.hidden_sizes)}", folder)
-    arrays = _load_state_npz(folder)
+    arrays = _load_npz(folder)
     for network, name in ((learner.actor, "actor.keras"), (learner.critic, "critic.keras")):
         network.set_weights(_load_keras(folder / name).get_weights())
     learner.normalizer = _normalizer_from(arrays)
@@ -259,8 +279,13 @@ def load_policy(path: str | Path) -> PolicySnapshot:
     """Read a checkpoint's actor, normaliser and action scaling for acting."""
     folder = resolve(path)
     manifest = read_manifest(folder)
-    arrays = _load_state_npz(folder)
-    actor = _load_keras(folder / "actor.keras")
-    weights = tuple(np.asarray(w, dtype=np.float32) for w in actor.get_weights())
+    if "policy.npz" in manifest.get("sha256", {}):
+        arrays = _load_npz(folder, "policy.npz")
+        names = sorted(key for key in arrays if key.startswith("actor_"))
+        weights = tuple(np.asarray(arrays[key], dtype=np.float32) for key in names)
+    else:  # an older checkpoint: read the weights from the Keras file (imports TensorFlow)
+        arrays = _load_npz(folder)
+        actor = _load_keras(folder / "actor.keras")
+        weights = tuple(np.asarray(w, dtype=np.float32) for w in actor.get_weights())
     return PolicySnapshot(weights, _normalizer_from(arrays), arrays["action_centre"],
                           arrays["action_scale"], manifest, folder)

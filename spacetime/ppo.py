@@ -679,6 +679,7 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
         rollout_state = RolloutState(vec_env.reset(
             seeds=[reset_seed + i for i in range(vec_env.num_envs)], options=train_options))
         num_steps = math.ceil(config.samples_per_iteration / vec_env.num_envs)
+        checkpoints.remove_leftovers(run_dir / "checkpoints")
         logger = TrainingLogger(run_dir, resume=resume_from is not None)
         metrics: dict[str, float] = {}
         bar = None

@@ -330,7 +330,9 @@ def test_training_writes_model_report_and_figures(trained):
     manifest = json.loads((folder / "model" / "manifest.json").read_text())
     assert manifest["feature_names"] == list(FEATURE_NAMES)
     assert manifest["data"]["licence"] == "CC BY-NC 4.0"
-    assert manifest["extra"]["lma_config"]["pool_rate"] in (-1.0, -2.0)
+    # the runtime extracts windows of the length the chosen training data used
+    assert manifest["extra"]["lma_config"]["pool_rate"] == {5: -1.0, 15: -2.0}[
+        report["chosen_preparation"]["window_frames"]]
     assert set(manifest["files"]) == {"pleasure.ubj", "arousal.ubj", "dominance.ubj", "scaler.json"}
     # no test clip was trained on
     test_clips = set(manifest["extra"]["test_clips"])
@@ -360,7 +362,6 @@ def test_saved_model_round_trips(trained, synthetic_dataset):
 
 
 def _run_cli(monkeypatch, *argv) -> int:
-    monkeypatch.setattr(cli, "VERBS", {"classify": "eemc.commands.classify", "train": "eemc.commands.train"})
     return cli.main(list(map(str, argv)))
 
 
@@ -474,3 +475,13 @@ def test_shipped_model_reads_fixture_clips_sensibly():
     assert read["sad"].pad[0] < read["normal"].pad[0]
     assert read["sad"].pad[1] < read["angry"].pad[1]
     assert read["sad"].pad[2] < read["angry"].pad[2]
+
+
+def test_smote_keeps_an_emotion_with_a_single_row():
+    rng = np.random.default_rng(1)
+    emotion_names = np.array(["Neutral"] * 20 + ["Sad"] * 6 + ["Angry"])
+    targets = np.array([emotions.EMOTIONS[name] for name in emotion_names])
+    prepared = training.prepare_training_data(rng.normal(size=(27, 4)), targets, emotion_names,
+                                              training.Preparation(balancing="smote"),
+                                              training.ClassifierTrainingConfig(), seed=0)
+    assert prepared.features.shape[0] == 20 + 20 + 1

@@ -24,7 +24,7 @@ from eemc.synthesis import rules
 from eemc.synthesis import synthesizer as synth
 from eemc.synthesis.evaluation import evaluate_edit, foot_report
 from eemc.synthesis.feet import foot_frames, lock_feet
-from eemc.synthesis.ik import IKSolver, lowest_sole_heights
+from eemc.synthesis.ik import IKSolver
 
 WALK = Path(__file__).parent / "fixtures" / "bandai" / "converted" / "dataset-1_walk_normal_001.json"
 
@@ -157,7 +157,6 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     """c > 1 makes the rule's features larger; c < 1 smaller (heading frame)."""
     pose, planted, stats = _rule_inputs(walk)
     p = rules.POINT
-    one = rules.RuleCoefficients()
 
     def targets(**changes):
         return rules.apply_rules(pose, rules.RuleCoefficients(**changes), planted, stats)
@@ -170,7 +169,6 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     assert np.all(slump.chest[:, 1] < pose.points[:, p["chest"], 1])
     assert rules.g6_neck_tilt(0.8) < 0 < rules.g6_neck_tilt(1.2)
     # Elbows out: further from the pelvis sideways.
-    side = lambda t, name: np.abs(t[..., 2])
     out = targets(c4=1.2)
     base_elbows = pose.points[:, [p["left_elbow"], p["right_elbow"]]]
     assert np.all(np.abs(out.elbows[..., 2]) > np.abs(base_elbows[..., 2]))
@@ -193,13 +191,11 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     # Arm targets keep the bones' lengths, so one pose meets them all.
     upper_arm = hum.skeleton().bone_length("left_elbow")
     forearm = hum.skeleton().bone_length("left_wrist")
-    for t in (out, swing, raised, targets(c2=0.7, c3_1=1.4, c4=0.6)):
-        chest_turn = t  # shoulders move only with the chest; c2 = 1 here except the last
     t = targets(c3_1=1.4, c3_2=0.6, c4=0.6)
     shoulders = pose.points[:, [p["left_shoulder"], p["right_shoulder"]]]
     np.testing.assert_allclose(np.linalg.norm(t.elbows - shoulders, axis=-1), upper_arm, atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(t.hands - t.elbows, axis=-1), forearm, atol=1e-9)
-    assert one.to_dict()["c3.1"] == 1.0
+    assert rules.RuleCoefficients().to_dict()["c3.1"] == 1.0
 
 
 def test_smoothed_heading_removes_the_stride_wobble(walk):
@@ -314,10 +310,12 @@ def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result
     config = synth.SynthesisConfig(crossfade_seconds=0.5)
     faded = synth.crossfade(walk, sad_result.motion, proud_result.motion, start, config)
     times = walk.frame_times
-    before, after = times < start, times > start + 0.5 + 1e-9
-    np.testing.assert_allclose(faded.link_positions[before], sad_result.motion.link_positions[before],
-                               atol=1e-6)
-    np.testing.assert_allclose(faded.link_positions[after], proud_result.motion.link_positions[after],
+    np.testing.assert_allclose(faded.link_positions[times < start],
+                               sad_result.motion.link_positions[times < start], atol=1e-6)
+    # A foot planted when the fade ends keeps its place until it lifts, then catches up;
+    # in this clip both feet have lifted by 1.65 s.
+    late = times > 1.65
+    np.testing.assert_allclose(faded.link_positions[late], proud_result.motion.link_positions[late],
                                atol=2e-3)
     step = lambda m: np.abs(np.diff(m.link_positions, axis=0)).max()
     assert step(faded) < 1.3 * max(step(sad_result.motion), step(proud_result.motion))
@@ -410,3 +408,35 @@ def test_cli_motion_too_short_is_exit_2(cli_env, capsys, walk):
     err = capsys.readouterr().err
     assert code == 2 and "too short" in err and err.count("\n") == 1
     assert not (folder / "out.json").exists()
+
+
+# ------------------------------------------------------------------------ report
+def test_report_writes_tables_for_each_emotion(walk, tiny_classifier, tmp_path):
+    from eemc.classifier import load_pad_regressor
+    from eemc.motion import save_motion
+    from eemc.synthesis.report import ReportConfig, synthesis_report
+
+    save_motion(walk, tmp_path / "walk.json")
+    record = synthesis_report(tmp_path / "docs", load_pad_regressor(tiny_classifier),
+                              baselines={"walk": tmp_path / "walk.json"},
+                              config=ReportConfig(emotions=("Sad", "Happy")),
+                              generator=mixed_generator(walk), render=False, command="test",
+                              log=lambda line: None)
+    assert [row["emotion"] for row in record["rows"]] == ["Sad", "Happy"]
+    text = (tmp_path / "docs" / "synthesis_results.md").read_text()
+    assert "| Sad |" in text and "Nearest-emotion hits" in text
+    saved = json.loads((tmp_path / "docs" / "synthesis_results.json").read_text())
+    assert saved["rows"][0]["feet"]["new_penetration"] < 1e-6
+
+
+def test_fast_geometry_helpers_match_the_reference_ones(walk):
+    points = np.random.default_rng(4).normal(size=(5, 7, 3))
+    origins, headings = walk.root_positions[:5], walk.headings[:5]
+    local = rules.to_heading_frame(points, origins, headings)
+    np.testing.assert_allclose(local, rot.to_heading_frame(points, origins, headings), atol=1e-12)
+    np.testing.assert_allclose(rules.from_heading_frame(local, origins, headings), points, atol=1e-12)
+    np.testing.assert_allclose(rot.from_heading_frame(local, origins, headings), points, atol=1e-12)
+    positions, orientations = rules.forward_kinematics(
+        walk.root_positions, walk.root_rotations, walk.joint_quaternions, walk.hinge_angles)
+    np.testing.assert_allclose(positions, walk.link_positions, atol=1e-12)
+    assert rot.angle_between(orientations, walk.link_frames[1]).max() < 1e-6

@@ -1,5 +1,13 @@
-"""Emotionally expressive motion synthesis (thesis §4.3, §5.5-5.6).
+"""Emotionally expressive motion synthesis (thesis §4.3, §5.5-5.6); see docs/synthesis.md.
 
-Modules: :mod:`eemc.synthesis.ik` (the inverse kinematics solver, a headless
-PyBullet instance, thesis §4.3.3 and §5.6).
+Modules, in pipeline order:
+
+- :mod:`eemc.synthesis.coefficients` -- Eq. 4.1 fitted by Powell's method.
+- :mod:`eemc.synthesis.rules` -- the six heuristic rules g1-g6 (Table 5.4), heading frame.
+- :mod:`eemc.synthesis.ik` -- the inverse kinematics solver, a headless PyBullet
+  instance (thesis §4.3.3 and §5.6).
+- :mod:`eemc.synthesis.feet` -- analytic leg IK that keeps the feet on their targets.
+- :mod:`eemc.synthesis.synthesizer` -- the pipeline: kinematic batch mode,
+  per-frame mode, intensity, cross-fades.
+- :mod:`eemc.synthesis.evaluation`, :mod:`eemc.synthesis.report` -- how good an edit is.
 """

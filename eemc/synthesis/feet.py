@@ -20,16 +20,19 @@ from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.motion import Motion
 from eemc.synthesis.ik import lowest_sole_heights
-from eemc.synthesis.rules import rotation_between
+from eemc.synthesis.rules import multiply, rotate, rotation_between
 
 SIDES = ("left", "right")
-_ANKLE_LINKS = np.array([hum.LINK_INDEX[f"{side}_ankle"] for side in SIDES])
+ANKLE_LINKS = np.array([hum.LINK_INDEX[f"{side}_ankle"] for side in SIDES])
+"""Link indices of the left and right ankle (the feet)."""
+HIP_LINKS = np.array([hum.LINK_INDEX[f"{side}_hip"] for side in SIDES])
+"""Link indices of the left and right hip."""
 
 
 def foot_frames(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """Ankle link positions (F, 2, 3) metres and orientations (F, 2, 4), left then right."""
     positions, orientations = motion.link_frames
-    return positions[:, _ANKLE_LINKS], orientations[:, _ANKLE_LINKS]
+    return positions[:, ANKLE_LINKS], orientations[:, ANKLE_LINKS]
 
 
 def planted_feet(motion: Motion, contact_height: float = 0.02) -> np.ndarray:
@@ -51,31 +54,52 @@ def lock_feet(motion: Motion, ankle_targets: np.ndarray, foot_orientations: np.n
         max_extension: the leg is never straighter than this fraction of its length;
             a target further away is approached along the same line.
     """
+    quats, hinges = lock_leg_joints(motion.root_positions, motion.root_rotations,
+                                    motion.joint_quaternions, motion.hinge_angles,
+                                    ankle_targets, foot_orientations, max_extension)
+    return motion.replace(joint_quaternions=quats, hinge_angles=hinges)
+
+
+def lock_leg_joints(root_positions: np.ndarray, root_rotations: np.ndarray,
+                    joint_quaternions: np.ndarray, hinge_angles: np.ndarray,
+                    ankle_targets: np.ndarray, foot_orientations: np.ndarray,
+                    max_extension: float = 0.9999) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`lock_feet` on a pose's arrays (root (F, 3), (F, 4); joints (F, 8, 4), hinges
+    (F, 4)); returns the new joint quaternions and hinge angles."""
+    quats = np.array(joint_quaternions, dtype=float)
+    hinges = np.array(hinge_angles, dtype=float)
+    roots, turns = np.asarray(root_positions)[:, None], np.asarray(root_rotations)[:, None]
+    # Both legs at once: arrays (F, 2, ...), left then right.
+    hip = roots + rotate(turns, _HIP_OFFSETS)
+    distance = np.linalg.norm(ankle_targets - hip, axis=-1)
+    # Knee angle from the hip-target distance (law of cosines); knees bend negatively.
+    distance = np.clip(distance, abs(_THIGH - _SHIN) + 1e-6, max_extension * (_THIGH + _SHIN))
+    cos_knee = (distance ** 2 - _THIGH ** 2 - _SHIN ** 2) / (2.0 * _THIGH * _SHIN)
+    knee = -np.arccos(np.clip(cos_knee, -1.0, 1.0))
+    # Aim the leg: the smallest hip turn taking the new ankle onto the target line.
+    hip_world = multiply(turns, quats[:, _HIPS])
+    knee_rotation = rot.from_axis_angle(hum.HINGE_AXIS, knee)
+    ankle = hip + rotate(hip_world, _THIGH_OFFSETS + rotate(knee_rotation, _SHIN_OFFSETS))
+    hip_world = multiply(rotation_between(ankle - hip, ankle_targets - hip), hip_world)
+    quats[:, _HIPS] = multiply(rot.conjugate(turns), hip_world)
+    hinges[:, _KNEES] = knee
+    shin_world = multiply(hip_world, knee_rotation)
+    quats[:, _ANKLES] = multiply(rot.conjugate(shin_world), foot_orientations)
+    return rot.normalize(quats), hinges
+
+
+def _leg_geometry():
     skel = hum.skeleton()
-    quats = np.array(motion.joint_quaternions)
-    hinges = np.array(motion.hinge_angles)
-    root_positions, root_rotations = motion.root_positions, motion.root_rotations
-    for side_index, side in enumerate(SIDES):
-        hip_i, ankle_i = hum.SPHERICAL_INDEX[f"{side}_hip"], hum.SPHERICAL_INDEX[f"{side}_ankle"]
-        knee_i = hum.HINGE_INDEX[f"{side}_knee"]
-        thigh = skel.offsets[hum.LINK_INDEX[f"{side}_knee"]]
-        shin = skel.offsets[hum.LINK_INDEX[f"{side}_ankle"]]
-        upper, lower = np.linalg.norm(thigh), np.linalg.norm(shin)
-        hip = root_positions + rot.rotate(root_rotations, skel.offsets[hum.LINK_INDEX[f"{side}_hip"]])
-        target = ankle_targets[:, side_index]
-        # Knee angle from the hip-target distance (law of cosines); knees bend negatively.
-        distance = np.linalg.norm(target - hip, axis=-1)
-        distance = np.clip(distance, abs(upper - lower) + 1e-6, max_extension * (upper + lower))
-        cos_knee = (distance ** 2 - upper ** 2 - lower ** 2) / (2.0 * upper * lower)
-        knee = -np.arccos(np.clip(cos_knee, -1.0, 1.0))
-        # Aim the leg: the smallest hip turn taking the new ankle onto the target line.
-        hip_world = rot.multiply(root_rotations, quats[:, hip_i])
-        knee_rotation = rot.from_axis_angle(hum.HINGE_AXIS, knee)
-        ankle = hip + rot.rotate(hip_world, thigh + rot.rotate(knee_rotation, shin))
-        turn = rotation_between(ankle - hip, target - hip)
-        hip_world = rot.multiply(turn, hip_world)
-        quats[:, hip_i] = rot.multiply(rot.conjugate(root_rotations), hip_world)
-        hinges[:, knee_i] = knee
-        shin_world = rot.multiply(hip_world, knee_rotation)
-        quats[:, ankle_i] = rot.multiply(rot.conjugate(shin_world), foot_orientations[:, side_index])
-    return motion.replace(joint_quaternions=rot.normalize(quats), hinge_angles=hinges)
+    offsets = lambda joint: np.array([skel.offsets[hum.LINK_INDEX[f"{side}_{joint}"]]
+                                      for side in SIDES])
+    thigh, shin = offsets("knee"), offsets("ankle")
+    lengths = np.linalg.norm(thigh, axis=-1), np.linalg.norm(shin, axis=-1)
+    if not (np.allclose(lengths[0], lengths[0][0]) and np.allclose(lengths[1], lengths[1][0])):
+        raise ValueError("the humanoid's legs differ in length")
+    return offsets("hip"), thigh, shin, float(lengths[0][0]), float(lengths[1][0])
+
+
+_HIP_OFFSETS, _THIGH_OFFSETS, _SHIN_OFFSETS, _THIGH, _SHIN = _leg_geometry()
+_HIPS = np.array([hum.SPHERICAL_INDEX[f"{side}_hip"] for side in SIDES])
+_ANKLES = np.array([hum.SPHERICAL_INDEX[f"{side}_ankle"] for side in SIDES])
+_KNEES = np.array([hum.HINGE_INDEX[f"{side}_knee"] for side in SIDES])

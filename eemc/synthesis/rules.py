@@ -15,8 +15,9 @@ Glossary
   world axes, so a walk facing another way is edited the same way.  The
   heading used is smoothed over about a gait cycle (:func:`smoothed_headings`)
   so that the pelvis's yaw wobble during a stride does not swing the frame.
-- ``points`` (K, P, 3) metres: the :data:`RULE_POINTS` of K poses (keyframes)
-  in their heading frames (:func:`rule_points` makes them from link frames).
+- K poses (keyframes) as a :class:`RulePose`: the :data:`RULE_POINTS` (K, P, 3)
+  metres in their heading frames, with the elbows' hinge axes and angles
+  (:func:`rule_pose` makes one from link frames).
 - ``c1`` ... ``c6``: the thesis's coefficient names; ``c3.1`` and ``c3.2`` are
   the hands' two coefficients.  In Python they are the fields of
   :class:`RuleCoefficients` (``c3_1``, ``c3_2``).
@@ -184,7 +185,7 @@ def rule_points(link_positions: np.ndarray, link_orientations: np.ndarray) -> np
     """World positions (F, P, 3), metres, of :data:`RULE_POINTS` from link frames (F, 15, 3/4)."""
     points = np.array(link_positions[:, _POINT_LINKS], dtype=float)
     links = _POINT_LINKS[_CENTRES]
-    points[:, _CENTRES] += rot.rotate(link_orientations[:, links], hum.link_mass_centres()[links])
+    points[:, _CENTRES] += rotate(link_orientations[:, links], hum.link_mass_centres()[links])
     return points
 
 
@@ -225,20 +226,91 @@ def smoothed_headings(root_rotations: np.ndarray, frame_times: np.ndarray, windo
 
 
 # ------------------------------------------------------------------ helpers
+# The same formulas as eemc.rotations (and eemc.lma's private _rotate), written
+# out per component: np.cross and np.moveaxis cost more than the arithmetic on
+# the small arrays of one frame, and per-frame synthesis has a 5 ms budget.
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of vectors (..., 3)."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`eemc.rotations.rotate`: vectors v (..., 3) turned by unit quaternions q (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    u = q[..., :3]
+    t = 2.0 * cross(u, np.broadcast_to(v, np.broadcast_shapes(u.shape, v.shape)))
+    return v + q[..., 3:4] * t + cross(u, t)
+
+
+def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`eemc.rotations.multiply`: the Hamilton product a * b of quaternions (..., 4)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)
+
+
+def forward_kinematics(root_positions: np.ndarray, root_rotations: np.ndarray,
+                       joint_quaternions: np.ndarray, hinge_angles: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`eemc.humanoid.forward_kinematics` (same arguments, same poses) done with
+    rotation matrices, a few times faster for one frame: link positions (F, 15, 3) metres
+    and orientations (F, 15, 4) (w >= 0; a quaternion and its negative are the same turn)."""
+    skel = hum.skeleton()
+    local = rot.to_matrix(hum.local_rotations(np.asarray(joint_quaternions),
+                                              np.asarray(hinge_angles)))
+    num_frames = local.shape[0]
+    matrices = np.empty((num_frames, hum.NUM_LINKS, 3, 3))
+    positions = np.empty((num_frames, hum.NUM_LINKS, 3))
+    matrices[:, 0] = rot.to_matrix(root_rotations)
+    positions[:, 0] = root_positions
+    for link in range(1, hum.NUM_LINKS):
+        parent = skel.parents[link]
+        positions[:, link] = positions[:, parent] + matrices[:, parent] @ skel.offsets[link]
+        matrices[:, link] = matrices[:, parent] @ local[:, link]
+    return positions, rot.from_matrix(matrices)
+
+
+def to_heading_frame(points: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """:func:`eemc.rotations.to_heading_frame` with the fast :func:`rotate`."""
+    points = np.asarray(points, dtype=float)
+    offset = points - np.asarray(origin, dtype=float)[..., None, :]
+    offset[..., 1] = points[..., 1]
+    return rotate(rot.from_axis_angle(rot.UP, -np.asarray(heading, dtype=float))[..., None, :],
+                  offset)
+
+
+def from_heading_frame(local: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """:func:`eemc.rotations.from_heading_frame` with the fast :func:`rotate`."""
+    local = np.asarray(local, dtype=float)
+    world = rotate(rot.from_axis_angle(rot.UP, np.asarray(heading, dtype=float))[..., None, :], local)
+    world = world + np.asarray(origin, dtype=float)[..., None, :]
+    world[..., 1] = local[..., 1]
+    return world
+
+
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Shortest-arc quaternions (..., 4) turning the directions of a (..., 3) into those of b."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     a = a / np.linalg.norm(a, axis=-1, keepdims=True)
     b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    cross = np.cross(a, b)
     dot = np.sum(a * b, axis=-1, keepdims=True)
-    q = np.concatenate([cross, 1.0 + dot], axis=-1)
+    q = np.concatenate([cross(a, b), 1.0 + dot], axis=-1)
     # Opposite directions: a half turn about any axis perpendicular to a.
     opposite = q[..., 3] < 1e-9
     if np.any(opposite):
         helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-        axis = np.cross(a, helper)
+        axis = cross(a, helper)
         axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
         q = np.where(opposite[..., None], np.concatenate([axis, np.zeros_like(dot)], -1), q)
     return rot.normalize(q)
@@ -246,7 +318,7 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _rotate_about(quaternion: np.ndarray, pivot: np.ndarray, points: np.ndarray) -> np.ndarray:
     """points (K, N, 3) turned by quaternions (K, 4) about pivots (K, 3)."""
-    return pivot[:, None] + rot.rotate(quaternion[:, None], points - pivot[:, None])
+    return pivot[:, None] + rotate(quaternion[:, None], points - pivot[:, None])
 
 
 # -------------------------------------------------------------- the rules
@@ -274,7 +346,7 @@ def g2_chest_rotation(chest: np.ndarray, chest_joint: np.ndarray, c2: float,
 
 def _turn(points: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """points (..., 3) turned by ``angle`` (...) radians about unit ``axis`` (..., 3) through ``pivot``."""
-    return pivot + rot.rotate(rot.from_axis_angle(axis, angle), points - pivot)
+    return pivot + rotate(rot.from_axis_angle(axis, angle), points - pivot)
 
 
 def swing_angles(hands: np.ndarray, shoulders: np.ndarray) -> np.ndarray:
@@ -310,7 +382,8 @@ def g3_swing(swing: np.ndarray, swing_centres: np.ndarray, c3_1: float) -> np.nd
     return (swing - swing_centres) * (c3_1 - 1.0)
 
 
-def g3_elbow_flexion(angles: np.ndarray, c3_2: float, config: "RuleConfig" = None) -> np.ndarray:
+def g3_elbow_flexion(angles: np.ndarray, c3_2: float,
+                     config: RuleConfig = RuleConfig()) -> np.ndarray:
     """g3 (c3.2): elbow flexion changes (K, 2), radians, from the baseline hinge angles
     ``angles`` (K, 2): (1 - c3.2) * gain, so c3.2 < 1 bends the elbows and raises the
     hands towards the chest and c3.2 > 1 straightens them, within the hinge's range
@@ -321,7 +394,6 @@ def g3_elbow_flexion(angles: np.ndarray, c3_2: float, config: "RuleConfig" = Non
     only follow by straightening, so frames of one stride got opposite bends.  A
     bend of the same size in every frame keeps the forearm's motion smooth.
     """
-    config = config or RuleConfig()
     wanted = angles + (1.0 - c3_2) * config.elbow_flexion_gain
     low = np.minimum(angles, 0.0)
     high = np.maximum(angles, math.pi - 0.2)
@@ -350,12 +422,14 @@ def g6_neck_tilt(c6: float, config: RuleConfig = RuleConfig()) -> float:
     return (c6 - 1.0) * config.neck_tilt_gain
 
 
-def max_pelvis_raise(hips: np.ndarray, feet: np.ndarray, leg_length: float,
-                     extension: float) -> np.ndarray:
-    """Largest upward move (..., ) metres of hips (..., 3) that keeps each within
-    ``extension * leg_length`` of its foot (..., 3); a leg already longer may not lengthen."""
+def max_pelvis_raise(hips: np.ndarray, feet: np.ndarray, baseline_feet: np.ndarray,
+                     leg_length: float, extension: float) -> np.ndarray:
+    """Largest upward move (...) metres of hips (..., 3) that keeps each within
+    ``extension * leg_length`` of its foot target ``feet`` (..., 3); negative when the
+    pelvis must come down for the leg to reach.  A leg the baseline already stretched
+    further (to ``baseline_feet``, retargeted clips do) may stay that long."""
+    reach = np.maximum(extension * leg_length, np.linalg.norm(hips - baseline_feet, axis=-1))
     offset = hips - feet
-    reach = np.maximum(extension * leg_length, np.linalg.norm(offset, axis=-1))
     horizontal = offset[..., 0] ** 2 + offset[..., 2] ** 2
     return np.sqrt(np.maximum(reach ** 2 - horizontal, 0.0)) - offset[..., 1]
 
@@ -389,10 +463,9 @@ def rule_pose(link_positions: np.ndarray, link_orientations: np.ndarray,
               hinge_angles: np.ndarray, origins: np.ndarray, headings: np.ndarray) -> RulePose:
     """:class:`RulePose` of F poses from their link frames (F, 15, 3/4), hinge angles (F, 4),
     heading-frame origins (F, 3) (the root positions) and heading angles (F,)."""
-    points = rot.to_heading_frame(rule_points(link_positions, link_orientations), origins,
-                                  headings)
-    axes = rot.rotate(link_orientations[:, _ELBOW_LINKS], hum.HINGE_AXIS)
-    axes = rot.rotate(rot.from_axis_angle(rot.UP, -np.asarray(headings))[:, None], axes)
+    points = to_heading_frame(rule_points(link_positions, link_orientations), origins, headings)
+    axes = rotate(link_orientations[:, _ELBOW_LINKS], hum.HINGE_AXIS)
+    axes = rotate(rot.from_axis_angle(rot.UP, -np.asarray(headings))[:, None], axes)
     return RulePose(points, axes, np.asarray(hinge_angles)[:, _ELBOW_HINGES])
 
 
@@ -443,7 +516,8 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
         elbow hinge (g3's flexion), so hands and elbows keep their bone lengths
         and one pose meets all arm targets exactly.  The chest turn (g2) then
         carries the arms, and the pelvis move (g1, only as high as planted feet
-        still reach the floor) carries everything above the legs.
+        still reach the floor -- lower, if a wider stance needs it) carries
+        everything above the legs.
     """
     c = coefficients
     p = {name: pose.points[:, i] for name, i in POINT.items()}
@@ -458,11 +532,11 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
     # g4: whole arms out or in about the forward axis (left and right mirror each other).
     abduction = g4_elbows(shoulders, elbows, pelvis, c.c4) * np.array([1.0, -1.0])
     elbows, hands = (_turn(x, shoulders, forward, abduction) for x in (elbows, hands))
-    axes = rot.rotate(rot.from_axis_angle(forward, abduction), axes)
+    axes = rotate(rot.from_axis_angle(forward, abduction), axes)
     # g3, c3.1: the arm swing about its mean: a turn about the sideways axis (> 0 forward).
     swing = g3_swing(swing_angles(hands, shoulders), stats.swing_centres, c.c3_1)
     elbows, hands = (_turn(x, shoulders, sideways, swing) for x in (elbows, hands))
-    axes = rot.rotate(rot.from_axis_angle(sideways, swing), axes)
+    axes = rotate(rot.from_axis_angle(sideways, swing), axes)
     # g3, c3.2: the forearm about the elbow hinge.
     flexion = g3_elbow_flexion(pose.elbow_angles, c.c3_2, config)
     hands = _turn(hands, elbows, axes, flexion)
@@ -477,9 +551,11 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
     new_feet = feet + g5_feet_offsets(c.c5, stats.foot_separation, config)[None]
     new_pelvis = g1_hip_height(pelvis, c.c1, config)
     rise = new_pelvis[:, 1] - pelvis[:, 1]
-    limit = max_pelvis_raise(hips, new_feet, leg_length(), config.max_leg_extension)
+    limit = max_pelvis_raise(hips, new_feet, feet, leg_length(), config.max_leg_extension)
+    # Negative when a widened stance (g5) puts a planted foot out of reach: the pelvis
+    # then comes down as far as needed.
     limit = np.where(planted, limit, np.inf).min(axis=1)
-    rise = np.minimum(rise, np.maximum(limit, 0.0))
+    rise = np.minimum(rise, limit)
     new_pelvis[:, 1] = pelvis[:, 1] + rise
     lift = np.stack([np.zeros_like(rise), rise, np.zeros_like(rise)], axis=-1)
     return RuleTargets(pelvis=new_pelvis, chest=new_chest + lift, elbows=elbows + lift[:, None],

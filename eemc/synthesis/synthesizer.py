@@ -34,7 +34,7 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Mapping, NamedTuple
 
 import numpy as np
 
@@ -47,9 +47,11 @@ from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
 from eemc.synthesis.coefficients import DEFAULT_BOUNDS, fit_coefficients
 from eemc.synthesis.ik import IKConfig, IKSolver, lowest_sole_heights
-from eemc.synthesis.rules import (BodyStats, RuleCoefficients, RuleConfig, RulePose,
-                                  apply_rules, body_stats, g5_feet_offsets, leg_length,
-                                  max_pelvis_raise, rule_pose, smoothed_headings)
+from eemc.synthesis.rules import (BodyStats, RuleCoefficients, RuleConfig, RulePose, RuleTargets,
+                                  apply_rules, body_stats, forward_kinematics, g5_feet_offsets,
+                                  leg_length,
+                                  from_heading_frame, max_pelvis_raise, multiply, rotate,
+                                  rule_pose, smoothed_headings)
 
 METHODS: tuple[str, ...] = ("ae", "direct")
 """PAD -> LMA generators (thesis §4.3.1): the autoencoder approach and the direct regressors."""
@@ -158,6 +160,8 @@ class Baseline:
     """(F, 2, 3) ankle positions, world metres."""
     foot_orientations: np.ndarray
     """(F, 2, 4) ankle link world orientations."""
+    hip_positions: np.ndarray
+    """(F, 2, 3) hip joint positions, world metres."""
     stats: BodyStats
     """Per-clip numbers the rules scale about (feet's sideways distance, arms' mean swing)."""
 
@@ -181,7 +185,8 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
     planted = lowest_sole_heights(foot_positions, foot_orientations) <= config.ik.foot_contact_height
     return Baseline(motion=motion, features=features, headings=headings, pose=pose,
                     planted=planted, foot_positions=np.array(foot_positions),
-                    foot_orientations=np.array(foot_orientations), stats=body_stats(pose))
+                    foot_orientations=np.array(foot_orientations),
+                    hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]), stats=body_stats(pose))
 
 
 def keyframe_indices(num_frames: int, step: int) -> np.ndarray:
@@ -247,13 +252,36 @@ def save_synthesis_record(result: SynthesisResult, path: str | os.PathLike,
 
 
 # ----------------------------------------------------------- edit offsets
-def _offsets(baseline: Motion, edited: Motion, frames) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Root moves (K, 3), joint rotations (K, 8, 4) taking baseline to edited joints
-    (in the parent frame: edited = offset * baseline) and hinge changes (K, 4), at ``frames``."""
-    root = edited.root_positions[frames] - baseline.root_positions[frames]
-    joints = rot.multiply(edited.joint_quaternions[frames],
-                          rot.conjugate(baseline.joint_quaternions[frames]))
-    hinges = edited.hinge_angles[frames] - baseline.hinge_angles[frames]
+class PoseArrays(NamedTuple):
+    """The changing parts of F poses (a :class:`Motion` without durations and checks)."""
+
+    root_positions: np.ndarray
+    """(F, 3) metres."""
+    root_rotations: np.ndarray
+    """(F, 4)."""
+    joint_quaternions: np.ndarray
+    """(F, 8, 4)."""
+    hinge_angles: np.ndarray
+    """(F, 4) radians."""
+
+    @classmethod
+    def of(cls, motion: Motion, frames=slice(None)) -> "PoseArrays":
+        return cls(motion.root_positions[frames], motion.root_rotations[frames],
+                   motion.joint_quaternions[frames], motion.hinge_angles[frames])
+
+    def to_motion(self, like: Motion) -> Motion:
+        """A validated motion with ``like``'s frame durations and loop flag."""
+        return like.replace(root_positions=self.root_positions, root_rotations=self.root_rotations,
+                            joint_quaternions=self.joint_quaternions,
+                            hinge_angles=self.hinge_angles)
+
+
+def _offsets(baseline: PoseArrays, edited: PoseArrays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Root moves (F, 3), joint rotations (F, 8, 4) taking baseline to edited joints
+    (in the parent frame: edited = offset * baseline) and hinge changes (F, 4)."""
+    root = edited.root_positions - baseline.root_positions
+    joints = multiply(edited.joint_quaternions, rot.conjugate(baseline.joint_quaternions))
+    hinges = edited.hinge_angles - baseline.hinge_angles
     return root, rot.normalize(joints), hinges
 
 
@@ -267,7 +295,7 @@ def _interpolate_offsets(key_times: np.ndarray, times: np.ndarray, root, joints,
     kink in velocity at each keyframe -- acceleration spikes the LMA features
     f21-f25 read as an agitated emotion (they doubled the hands' acceleration
     of every edit of the neutral walk, sad ones included); a cubic spline keeps
-    velocities continuous.  With fewer than three keyframes it is a plain slerp.
+    velocities continuous.  With two keyframes it is a plain slerp.
     """
     count = key_times.shape[0]
     if count == 1:
@@ -296,26 +324,33 @@ def _scale_offsets(root, joints, hinges, intensity: float):
     return root * intensity, joints, hinges * intensity
 
 
-def _apply_offsets(baseline: Motion, root, joints, hinges) -> Motion:
-    return baseline.replace(
-        root_positions=baseline.root_positions + root,
-        joint_quaternions=rot.normalize(rot.multiply(joints, baseline.joint_quaternions)),
-        hinge_angles=baseline.hinge_angles + hinges)
+_HINGE_LOWER = hum.skeleton().lower_limits[[hum.LINK_INDEX[j] for j in hum.HINGE_JOINTS]]
+_HINGE_UPPER = hum.skeleton().upper_limits[[hum.LINK_INDEX[j] for j in hum.HINGE_JOINTS]]
 
 
-def _tilt_neck(motion: Motion, frames: np.ndarray, headings: np.ndarray, angle: float) -> Motion:
+def _apply_offsets(baseline: PoseArrays, root, joints, hinges) -> PoseArrays:
+    """The baseline moved by offsets; hinges kept in the URDF's range (or the baseline's, where
+    that is outside it), which a spline between keyframes could otherwise overshoot."""
+    angles = baseline.hinge_angles + hinges
+    angles = np.clip(angles, np.minimum(_HINGE_LOWER, baseline.hinge_angles),
+                     np.maximum(_HINGE_UPPER, baseline.hinge_angles))
+    return PoseArrays(baseline.root_positions + root, baseline.root_rotations,
+                      rot.normalize(multiply(joints, baseline.joint_quaternions)), angles)
+
+
+def _tilt_neck(pose: PoseArrays, headings: np.ndarray, angle: float) -> PoseArrays:
     """Turn the head by ``angle`` radians about each frame's sideways (heading z) axis (g6)."""
     if angle == 0.0:
-        return motion
+        return pose
     neck, chest = hum.SPHERICAL_INDEX["neck"], hum.SPHERICAL_INDEX["chest"]
-    quats = np.array(motion.joint_quaternions)
-    sideways = rot.rotate(rot.from_axis_angle(rot.UP, headings), np.array([0.0, 0.0, 1.0]))
+    quats = np.array(pose.joint_quaternions)
+    sideways = rotate(rot.from_axis_angle(rot.UP, headings), np.array([0.0, 0.0, 1.0]))
     tilt = rot.from_axis_angle(sideways, np.full(headings.shape, angle))
-    chest_world = rot.multiply(motion.root_rotations[frames], quats[frames, chest])
+    chest_world = multiply(pose.root_rotations, quats[:, chest])
     # neck' = chest^-1 * tilt * chest * neck: the tilt applied in the world, about the neck joint.
-    quats[frames, neck] = rot.multiply(rot.conjugate(chest_world),
-                                       rot.multiply(tilt, rot.multiply(chest_world, quats[frames, neck])))
-    return motion.replace(joint_quaternions=rot.normalize(quats))
+    quats[:, neck] = multiply(rot.conjugate(chest_world),
+                              multiply(tilt, multiply(chest_world, quats[:, neck])))
+    return pose._replace(joint_quaternions=rot.normalize(quats))
 
 
 def hold_planted(offsets: np.ndarray, planted: np.ndarray, durations: np.ndarray,
@@ -348,24 +383,38 @@ def _foot_offsets(baseline: Baseline, coefficients: RuleCoefficients, config: Sy
     local = g5_feet_offsets(coefficients.c5, baseline.stats.foot_separation,
                             config.rules) * intensity
     turn = rot.from_axis_angle(rot.UP, baseline.headings)
-    offsets = rot.rotate(turn[:, None], np.broadcast_to(local, (turn.shape[0], 2, 3)))
+    offsets = rotate(turn[:, None], np.broadcast_to(local, (turn.shape[0], 2, 3)))
     return hold_planted(offsets, baseline.planted, baseline.motion.frame_durations,
                         config.foot_follow_speed)
 
 
-def _finish_feet(baseline: Baseline, motion: Motion, foot_offsets: np.ndarray,
-                 config: SynthesisConfig) -> Motion:
-    """Limit the pelvis rise to what planted feet reach, then lock every ankle on its target."""
+def _finish_feet(baseline: Baseline, pose: PoseArrays, foot_offsets: np.ndarray,
+                 config: SynthesisConfig) -> PoseArrays:
+    """Keep the pelvis low enough for planted feet to reach their targets (:func:`max_pelvis_raise`;
+    below the baseline where a wider stance needs it), then lock every ankle on its target."""
     targets = baseline.foot_positions + foot_offsets
-    base_positions, _ = baseline.motion.link_frames
-    hips = np.stack([base_positions[:, hum.LINK_INDEX[f"{side}_hip"]] for side in feet_ik.SIDES], 1)
-    allowed = max_pelvis_raise(hips, targets, leg_length(), config.rules.max_leg_extension)
+    allowed = max_pelvis_raise(baseline.hip_positions, targets, baseline.foot_positions,
+                               leg_length(), config.rules.max_leg_extension)
     allowed = np.where(baseline.planted, allowed, np.inf).min(axis=1)
-    rise = motion.root_positions[:, 1] - baseline.motion.root_positions[:, 1]
-    roots = np.array(motion.root_positions)
-    roots[:, 1] = baseline.motion.root_positions[:, 1] + np.minimum(rise, np.maximum(allowed, 0.0))
-    motion = motion.replace(root_positions=roots)
-    return feet_ik.lock_feet(motion, targets, baseline.foot_orientations)
+    base_height = baseline.motion.root_positions[:, 1]
+    roots = np.array(pose.root_positions)
+    roots[:, 1] = base_height + np.minimum(roots[:, 1] - base_height, allowed)
+    quats, hinges = feet_ik.lock_leg_joints(roots, pose.root_rotations, pose.joint_quaternions,
+                                            pose.hinge_angles, targets, baseline.foot_orientations)
+    return PoseArrays(roots, pose.root_rotations, quats, hinges)
+
+
+def _ik_targets(targets: RuleTargets, origins: np.ndarray, headings: np.ndarray
+                ) -> dict[str, np.ndarray]:
+    """IK targets {name: (K, 3) world metres} of the rules' heading-frame targets."""
+    local = np.concatenate([targets.pelvis[:, None], targets.chest[:, None], targets.elbows,
+                            targets.hands, targets.feet], axis=1)
+    world = from_heading_frame(local, origins, headings)
+    return dict(zip(_IK_TARGET_ORDER, np.moveaxis(world, 1, 0)))
+
+
+_IK_TARGET_ORDER = ("pelvis", "chest", "left_elbow", "right_elbow", "left_hand", "right_hand",
+                    "left_foot", "right_foot")
 
 
 # ------------------------------------------------------------ synthesizer
@@ -465,26 +514,20 @@ class Synthesizer:
         pose = RulePose(*(values[keys] for values in baseline.pose))
         targets = apply_rules(pose, coefficients, baseline.planted[keys], baseline.stats,
                               config.rules)
-        origin, headings = motion.root_positions[keys], baseline.headings[keys]
-        world = lambda local: rot.from_heading_frame(local.reshape(len(keys), -1, 3), origin,
-                                                     headings)
-        ik_targets = {"pelvis": world(targets.pelvis)[:, 0], "chest": world(targets.chest)[:, 0]}
-        for name, group in (("elbow", targets.elbows), ("hand", targets.hands),
-                            ("foot", targets.feet)):
-            placed = world(group)
-            ik_targets[f"left_{name}"], ik_targets[f"right_{name}"] = placed[:, 0], placed[:, 1]
+        ik_targets = _ik_targets(targets, motion.root_positions[keys], baseline.headings[keys])
         lap("rules")
         solved = self.solver.solve_motion(motion, ik_targets, keys)
-        solved = _tilt_neck(solved, keys, headings, targets.neck_tilt)
+        solved = _tilt_neck(PoseArrays.of(solved, keys), baseline.headings[keys], targets.neck_tilt)
         lap("ik")
         offsets = _interpolate_offsets(motion.frame_times[keys], motion.frame_times,
-                                       *_offsets(motion, solved, keys))
-        edited = _apply_offsets(motion, *_scale_offsets(*offsets, intensity))
+                                       *_offsets(PoseArrays.of(motion, keys), solved))
+        edited = _apply_offsets(PoseArrays.of(motion), *_scale_offsets(*offsets, intensity))
         lap("interpolate")
         edited = _finish_feet(baseline, edited,
                               _foot_offsets(baseline, coefficients, config, intensity), config)
+        result = edited.to_motion(motion)
         lap("feet")
-        return edited
+        return result
 
 
 def synthesize(motion: Motion, target_pad, method: str = "ae", intensity: float = 1.0,
@@ -514,13 +557,13 @@ def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
     for other in (old, new):
         if other.num_frames != baseline.num_frames:
             raise ValueError("cross-faded motions must be edits of the same baseline (same frames)")
-    frames = np.arange(baseline.num_frames)
     seconds = max(config.crossfade_seconds, 1e-9)
     weight = smoothstep((baseline.frame_times - start_time) / seconds)
-    old_root, old_joints, old_hinges = _offsets(baseline, old, frames)
-    new_root, new_joints, new_hinges = _offsets(baseline, new, frames)
+    base = PoseArrays.of(baseline)
+    old_root, old_joints, old_hinges = _offsets(base, PoseArrays.of(old))
+    new_root, new_joints, new_hinges = _offsets(base, PoseArrays.of(new))
     blended = _apply_offsets(
-        baseline, old_root + (new_root - old_root) * weight[:, None],
+        base, old_root + (new_root - old_root) * weight[:, None],
         rot.slerp(old_joints, new_joints, np.repeat(weight[:, None], old_joints.shape[1], 1)),
         old_hinges + (new_hinges - old_hinges) * weight[:, None])
     analysed = analyse_baseline(baseline, config)
@@ -528,7 +571,7 @@ def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
     new_feet = feet_ik.foot_frames(new)[0] - analysed.foot_positions
     wanted = old_feet + (new_feet - old_feet) * weight[:, None, None]
     held = hold_planted(wanted, analysed.planted, baseline.frame_durations, config.foot_follow_speed)
-    return _finish_feet(analysed, blended, held, config)
+    return _finish_feet(analysed, blended, held, config).to_motion(baseline)
 
 
 # --------------------------------------------------------- per-frame mode
@@ -631,9 +674,10 @@ class FrameSynthesizer:
         coefficients, intensity = self.state(now)
         heading = self._smoothed_heading(pose, dt)
 
-        positions, orientations = pose.link_frames
-        foot_positions = positions[:, feet_ik._ANKLE_LINKS]
-        foot_orientations = orientations[:, feet_ik._ANKLE_LINKS]
+        positions, orientations = forward_kinematics(pose.root_positions, pose.root_rotations,
+                                                     pose.joint_quaternions, pose.hinge_angles)
+        foot_positions = positions[:, feet_ik.ANKLE_LINKS]
+        foot_orientations = orientations[:, feet_ik.ANKLE_LINKS]
         planted = (lowest_sole_heights(foot_positions, foot_orientations)
                    <= config.ik.foot_contact_height)[0]
         feet = self._follow_feet(coefficients, intensity, heading, planted, dt)
@@ -643,21 +687,17 @@ class FrameSynthesizer:
         local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
                           heading[None])
         targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules)
-        world = lambda points: rot.from_heading_frame(points.reshape(1, -1, 3),
-                                                      pose.root_positions, heading[None])[0]
-        ik_targets = {"pelvis": world(targets.pelvis)[0], "chest": world(targets.chest)[0]}
-        for name, group in (("elbow", targets.elbows), ("hand", targets.hands),
-                            ("foot", targets.feet)):
-            placed = world(group)
-            ik_targets[f"left_{name}"], ik_targets[f"right_{name}"] = placed[0], placed[1]
-        solved = self._solver.solve(pose, ik_targets)
-        solved = _tilt_neck(solved, np.array([0]), heading[None], targets.neck_tilt)
-        edited = _apply_offsets(pose, *_scale_offsets(*_offsets(pose, solved, [0]), intensity))
+        ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
+        solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()})
+        solved = _tilt_neck(PoseArrays.of(solved), heading[None], targets.neck_tilt)
+        base = PoseArrays.of(pose)
+        if intensity < 1.0:
+            solved = _apply_offsets(base, *_scale_offsets(*_offsets(base, solved), intensity))
         baseline = Baseline(motion=pose, features=self.baseline_features, headings=heading[None],
-                            pose=local, planted=planted[None],
-                            foot_positions=np.array(foot_positions),
-                            foot_orientations=np.array(foot_orientations), stats=self.stats)
-        return _finish_feet(baseline, edited, feet[None], config)
+                            pose=local, planted=planted[None], foot_positions=foot_positions,
+                            foot_orientations=foot_orientations,
+                            hip_positions=positions[:, feet_ik.HIP_LINKS], stats=self.stats)
+        return _finish_feet(baseline, solved, feet[None], config).to_motion(pose)
 
     def _smoothed_heading(self, pose: Motion, dt: float) -> np.ndarray:
         """Exponentially smoothed heading angle (scalar array), time constant half the window."""
@@ -677,7 +717,7 @@ class FrameSynthesizer:
         """(2, 3) world sideways offsets of the feet, planted feet held (see :func:`hold_planted`)."""
         local = g5_feet_offsets(coefficients.c5, self.stats.foot_separation,
                                 self.config.rules) * intensity
-        wanted = rot.rotate(rot.from_axis_angle(rot.UP, heading)[None], local)
+        wanted = rotate(rot.from_axis_angle(rot.UP, heading)[None], local)
         if self._feet is None:
             self._feet = wanted
         else:

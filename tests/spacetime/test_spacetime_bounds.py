@@ -1,4 +1,6 @@
 """Spacetime bounds: file format, interpolation over phase, the state difference."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -6,6 +8,7 @@ from eemc.errors import InputError
 from spacetime import bounds as stb
 
 ROOT = stb.CHANNELS.index("root")
+DATA = Path(__file__).resolve().parents[2] / "data"
 
 
 def _pose(**changes):
@@ -43,7 +46,7 @@ def test_one_row_is_a_constant_bound():
 
 
 def test_default_file_parses():
-    bounds = stb.load_bounds("data/bounds/default.txt")
+    bounds = stb.load_bounds(DATA / "bounds" / "default.txt")
     assert bounds.at(0.3)[1] == pytest.approx(0.2)  # CoM height 0.2 m
 
 
@@ -61,7 +64,7 @@ def test_bad_bounds_files_name_the_file(tmp_path, text, message):
 
 
 def test_contact_file(tmp_path):
-    assert stb.load_contacts("data/contacts/humanoid3d_walk.txt") == frozenset({5, 11})
+    assert stb.load_contacts(DATA / "contacts" / "humanoid3d_walk.txt") == frozenset({5, 11})
     bad = tmp_path / "c.txt"
     bad.write_text("5 99")
     with pytest.raises(InputError):

@@ -34,7 +34,7 @@ def test_layout(run_dir):
     folder = checkpoints.resolve(run_dir)
     assert folder.name == "iter_000002"
     assert {p.name for p in folder.iterdir()} == {"manifest.json", "actor.keras", "critic.keras",
-                                                   "state.npz"}
+                                                   "state.npz", "policy.npz"}
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["trainer"]["iteration"] == 2 and manifest["trainer"]["total_samples"] == 512
     assert manifest["metadata"] == {"env_name": "Pendulum-v1"}
@@ -77,6 +77,20 @@ def test_policy_snapshot_acts_like_the_learner(run_dir):
     snapshot = checkpoints.load_policy(run_dir)
     obs = np.random.default_rng(0).standard_normal((4, 3))
     np.testing.assert_allclose(snapshot.act(obs), learner.action_means(obs), rtol=1e-5, atol=1e-6)
+
+
+def test_acting_needs_no_tensorflow(run_dir):
+    """Playing reads policy.npz only: TensorFlow and PyBullet's GUI crash in one process."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from spacetime.checkpoints import load_policy; "
+            f"p = load_policy({str(run_dir)!r}); p.act([[1.0, 0.0, 0.0]]); "
+            "print('tensorflow' in sys.modules, 'keras' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          cwd=str(checkpoints.Path(checkpoints.__file__).resolve().parents[1]))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "False"]
 
 
 def test_corrupted_payload_is_refused(run_dir, tmp_path):

@@ -1,0 +1,208 @@
+"""The synthesis results report: neutral walk and run x the six emotions of the thesis's
+user test, judged by the project's classifier (``scripts/synthesis_report.py``).
+
+For each baseline, method and emotion it synthesizes the edit
+(:class:`~eemc.synthesis.synthesizer.Synthesizer`, default settings, intensity 1),
+evaluates it (:func:`~eemc.synthesis.evaluation.evaluate_edit`) and writes
+
+- ``docs/synthesis_results.md``: the tables, with the command that made them;
+- ``docs/synthesis_results.json``: the same numbers, machine-readable;
+- ``docs/synthesis_<emotion>.gif``: the walk edited (green) beside the
+  baseline (orange), one gait cycle, small enough to keep in the repository.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from eemc.emotions import PRESETS
+from eemc.files import atomic_write
+from eemc.motion import load_motion
+from eemc.synthesis.evaluation import evaluate_edit
+from eemc.synthesis.rules import COEFFICIENT_NAMES
+from eemc.synthesis.synthesizer import METHODS, SynthesisConfig, Synthesizer
+
+USER_TEST_EMOTIONS: tuple[str, ...] = ("Sad", "Confident", "Tired", "Afraid", "Angry", "Happy")
+"""The six emotions of the thesis's user test (§6)."""
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_BASELINES: dict[str, Path] = {
+    "walk": REPO / "data" / "motions" / "bandai_walk_neutral.json",
+    "run": REPO / "data" / "motions" / "bandai_run_neutral.json",
+}
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """What the report covers and how its pictures look."""
+
+    emotions: tuple[str, ...] = USER_TEST_EMOTIONS
+    methods: tuple[str, ...] = ("ae",)
+    render_baseline: str = "walk"
+    """Which baseline the GIFs show."""
+    render_width: int = 256
+    render_height: int = 192
+    render_fps: float = 15.0
+    """GIF frames per second: half the motion's 30, to keep each GIF well under 1 MB."""
+    render_azimuth_degrees: float = 55.0
+    """Camera angle from the character's forward axis towards its right: more from the
+    side than the renderer's default 35 degrees, so a bowed head or a slumped chest shows."""
+
+
+def _fmt_pad(pad) -> str:
+    return "—" if pad is None else "(" + ", ".join(f"{v:+.2f}" for v in pad) + ")"
+
+
+def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Path] | None = None,
+                     config: ReportConfig = ReportConfig(),
+                     synthesis_config: SynthesisConfig = SynthesisConfig(),
+                     generator: Callable | None = None, render: bool = True,
+                     command: str | None = None, log: Callable[[str], None] = print) -> dict:
+    """Run the edits, write the report files into ``docs``; returns the JSON record."""
+    from eemc.classifier import classify_motion
+    from eemc.render import RenderConfig, render_motion
+    from eemc.sim.camera import CameraConfig
+
+    docs = Path(docs)
+    baselines = dict(baselines or DEFAULT_BASELINES)
+    motions = {name: load_motion(path) for name, path in baselines.items()}
+    rows = []
+    with Synthesizer(synthesis_config, generator) as synthesizer:
+        for method in config.methods:
+            synthesizer.warm_up(method)
+        for clip, motion in motions.items():
+            base_final = classify_motion(regressor, motion).final
+            for method in config.methods:
+                for emotion in config.emotions:
+                    target = PRESETS[emotion]
+                    result = synthesizer.synthesize(motion, target, method, 1.0)
+                    report = evaluate_edit(motion, result.motion, target, regressor,
+                                           synthesis_config.ik.foot_contact_height)
+                    rows.append({
+                        "clip": clip, "method": method, "emotion": emotion,
+                        "target_pad": list(target),
+                        "baseline_pad": list(base_final.pad),
+                        "baseline_pad_error": float(math.dist(base_final.pad, target)),
+                        "predicted_pad": list(report.predicted_pad),
+                        "pad_error": report.pad_error, "nearest": report.nearest,
+                        "hit": report.nearest == emotion,
+                        "coefficients": result.coefficients.to_dict(),
+                        "mean_joint_displacement": report.mean_joint_displacement,
+                        "root_path_error": report.root_path_error,
+                        "duration_error": report.duration_error,
+                        "feet": report.feet.__dict__,
+                        "synthesis_seconds": result.synthesis_seconds,
+                    })
+                    log(f"{clip:5s} {method:6s} {emotion:9s} PAD error {report.pad_error:.2f} "
+                        f"(baseline {rows[-1]['baseline_pad_error']:.2f}) -> {report.nearest}")
+                    if render and clip == config.render_baseline and method == config.methods[0]:
+                        path = docs / f"synthesis_{emotion.lower()}.gif"
+                        camera = CameraConfig(azimuth=math.radians(config.render_azimuth_degrees))
+                        render_motion(result.motion, path, RenderConfig(
+                            width=config.render_width, height=config.render_height,
+                            fps=config.render_fps, camera=camera), reference=motion)
+                        rows[-1]["render"] = path.name
+            rows_of_clip = [r for r in rows if r["clip"] == clip]
+            rows_of_clip[0]["baseline_nearest"] = base_final.emotion
+    record = {
+        "command": command,
+        "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+        "classifier": regressor.manifest.get("created_utc"),
+        "baselines": {name: str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO)
+                      else str(path) for name, path in baselines.items()},
+        "synthesis_config": synthesis_config.to_dict(),
+        "rows": rows,
+    }
+    with atomic_write(docs / "synthesis_results.json") as handle:
+        json.dump(record, handle, indent=2)
+        handle.write("\n")
+    with atomic_write(docs / "synthesis_results.md") as handle:
+        handle.write(results_markdown(record))
+    return record
+
+
+def results_markdown(record: dict) -> str:
+    """The Markdown tables of a report record."""
+    rows = record["rows"]
+    lines = ["# Synthesis results", "",
+             "Written by `scripts/synthesis_report.py`; the command:", "",
+             "```bash", record["command"] or "python scripts/synthesis_report.py", "```", "",
+             f"Made {record['created']} with the classifier in `models/classifier` and the "
+             "generator in `models/generators`; the synthesizer's default `SynthesisConfig` "
+             "(saved in `synthesis_results.json`). Each baseline is a neutral Bandai clip "
+             "(`" + "`, `".join(record["baselines"].values()) + "`) edited at intensity 1. "
+             "How the numbers are measured: `eemc/synthesis/evaluation.py` and "
+             "`docs/synthesis.md`.", ""]
+    for (clip, method) in dict.fromkeys((r["clip"], r["method"]) for r in rows):
+        group = [r for r in rows if r["clip"] == clip and r["method"] == method]
+        hits = sum(r["hit"] for r in group)
+        mean_error = float(np.mean([r["pad_error"] for r in group]))
+        mean_base = float(np.mean([r["baseline_pad_error"] for r in group]))
+        base_pad = group[0]["baseline_pad"]
+        lines += [f"## Neutral {clip}, generator `{method}`", "",
+                  f"The classifier reads the unedited baseline as {_fmt_pad(base_pad)}. "
+                  f"Nearest-emotion hits: **{hits} of {len(group)}**; mean PAD error "
+                  f"**{mean_error:.2f}** after the edit against {mean_base:.2f} for the "
+                  "unedited baseline (the distance the edit had to cover).", "",
+                  "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
+                  "mean joint displacement | root path / duration error | lowest sole (baseline's) | "
+                  "new penetration | planted slide | edit time |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in group:
+            feet = r["feet"]
+            mark = "**hit**" if r["hit"] else "miss"
+            lines.append(
+                f"| {r['emotion']} | {_fmt_pad(r['target_pad'])} | {_fmt_pad(r['predicted_pad'])} | "
+                f"{r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | {r['nearest']} ({mark}) | "
+                f"{100 * r['mean_joint_displacement']:.1f} cm | {r['root_path_error']:.0e} m / "
+                f"{r['duration_error']:.0e} s | {100 * feet['min_sole_height']:.1f} cm "
+                f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
+                f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
+                f"{1000 * r['synthesis_seconds']:.0f} ms |")
+        lines += ["", "Coefficients (Eq. 4.1 by Powell, bounds [0.5, 1.5]):", "",
+                  "| emotion | " + " | ".join(COEFFICIENT_NAMES) + " |",
+                  "| --- |" + " --- |" * len(COEFFICIENT_NAMES)]
+        for r in group:
+            lines.append(f"| {r['emotion']} | " + " | ".join(
+                f"{r['coefficients'][name]:.2f}" for name in COEFFICIENT_NAMES) + " |")
+        lines.append("")
+    renders = [r for r in rows if r.get("render")]
+    if renders:
+        lines += ["## Renders", "", "The walk, edited (green) beside the baseline (orange):", ""]
+        lines += [f"- {r['emotion']}: [`docs/{r['render']}`]({r['render']})" for r in renders]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``scripts/synthesis_report.py``: argument parsing around :func:`synthesis_report`."""
+    import argparse
+
+    from eemc.classifier import DEFAULT_MODEL_DIR, load_pad_regressor
+    from eemc.errors import InputError
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--docs", type=Path, default=REPO / "docs")
+    parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR)
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=["ae"])
+    parser.add_argument("--no-render", action="store_true", help="skip the GIFs")
+    args = parser.parse_args(argv)
+    try:
+        regressor = load_pad_regressor(args.classifier)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    command = "python scripts/synthesis_report.py " + shlex.join(argv if argv is not None
+                                                                  else sys.argv[1:])
+    synthesis_report(args.docs, regressor, config=ReportConfig(methods=tuple(args.methods)),
+                     render=not args.no_render, command=command.strip())
+    return 0
