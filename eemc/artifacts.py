@@ -4,7 +4,8 @@ Every trained model the project ships or writes lives in its own folder::
 
     FOLDER/manifest.json     what the folder holds, and a sha256 of every payload
     FOLDER/<payloads>        XGBoost ``.ubj``/``.json``, arrays ``.npz``, plain ``.json``,
-                             Keras ``.keras`` (written by the caller through :meth:`ArtifactWriter.path_for`)
+                             Keras ``.keras`` (:meth:`ArtifactWriter.save_keras`, loaded with
+                             ``safe_mode=True`` by :meth:`Artifact.load_keras`)
 
 ``manifest.json`` fields:
 
@@ -149,6 +150,9 @@ class ArtifactWriter:
         self.folder.parent.mkdir(parents=True, exist_ok=True)
         self._staging = Path(tempfile.mkdtemp(prefix=f".{self.folder.name}.tmp-",
                                               dir=self.folder.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self._staging, 0o777 & ~umask)  # mkdtemp makes 0700; a model folder is a normal one
         return self
 
     def __exit__(self, exc_type, exc, traceback) -> None:
@@ -209,6 +213,14 @@ class ArtifactWriter:
             raise ValueError(f"JSON payload {name!r} must end in .json")
         text = json.dumps(jsonable(obj), indent=1, allow_nan=False)
         self.path_for(name).write_text(text + "\n", encoding="utf-8")
+        self.register(name)
+
+    def save_keras(self, name: str, model) -> None:
+        """A Keras model in Keras's own ``.keras`` format (built-in layers only, so that
+        :meth:`Artifact.load_keras` can load it with ``safe_mode=True``)."""
+        if not name.endswith(".keras"):
+            raise ValueError(f"Keras payload {name!r} must end in .keras")
+        model.save(str(self.path_for(name)))
         self.register(name)
 
     def save_npz(self, name: str, **arrays: np.ndarray) -> None:
@@ -291,6 +303,22 @@ class Artifact:
             return json.loads(path.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise InputError(f"not valid JSON ({exc})", path) from None
+
+    def load_keras(self, name: str):
+        """A Keras model from a ``.keras`` payload, loaded with ``safe_mode=True`` (no Lambda
+        layers, no arbitrary code) and not compiled.  Imports TensorFlow/Keras (seconds)."""
+        path = self.path(name)
+        try:
+            import keras
+        except ImportError:
+            raise ImportError("loading a .keras model needs Keras and TensorFlow: "
+                              "pip install tensorflow-cpu keras") from None
+        try:
+            return keras.saving.load_model(str(path), compile=False, safe_mode=True)
+        except Exception as exc:  # Keras raises many types (ValueError, OSError, zipfile errors) for a bad archive
+            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else "unreadable"
+            raise InputError(f"not a loadable Keras model ({exc.__class__.__name__}: {first_line})",
+                             path) from None
 
     def load_npz(self, name: str) -> dict[str, np.ndarray]:
         path = self.path(name)

@@ -745,10 +745,11 @@ def plot_pad_space(predictions: np.ndarray, emotions: np.ndarray, label_pad: np.
     rows = rng.choice(predictions.shape[0], size=min(num_samples, predictions.shape[0]), replace=False)
     names = sorted(set(emotions[rows].tolist()))
     colours = plt.get_cmap("tab20")(np.linspace(0, 1, max(len(names), 2)))
-    figure = plt.figure(figsize=(16, 4.6), constrained_layout=True)
+    figure = plt.figure(figsize=(19, 4.8), constrained_layout=True)
+    grid = figure.add_gridspec(1, 4, width_ratios=(1, 1, 1, 1.5))
     pairs = [(0, 1), (0, 2), (1, 2)]
     for panel, (first, second) in enumerate(pairs):
-        axis = figure.add_subplot(1, 4, panel + 1)
+        axis = figure.add_subplot(grid[0, panel])
         for name, colour in zip(names, colours):
             chosen = rows[emotions[rows] == name]
             axis.scatter(predictions[chosen, first], predictions[chosen, second], s=6, color=colour, alpha=0.6)
@@ -759,7 +760,7 @@ def plot_pad_space(predictions: np.ndarray, emotions: np.ndarray, label_pad: np.
         axis.set_xlim(-1, 1)
         axis.set_ylim(-1, 1)
         axis.grid(alpha=0.3)
-    axis3d = figure.add_subplot(1, 4, 4, projection="3d")
+    axis3d = figure.add_subplot(grid[0, 3], projection="3d")
     for name, colour in zip(names, colours):
         chosen = rows[emotions[rows] == name]
         axis3d.scatter(*predictions[chosen].T, s=4, color=colour, alpha=0.6, label=name)
@@ -927,8 +928,8 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
                           "windows": sorted(datasets)},
               "experiments": experiments, "chosen_preparation": dataclasses.asdict(preparation),
               "search": {"best": search["best"],
-                         "draws": [{"hyperparameters": draw["hyperparameters"], "cv_rows": draw["cv_rows"]}
-                                   for draw in search["draws"]]},
+                         "draws": [{"hyperparameters": draw["hyperparameters"], "cv_rows": draw["cv_rows"],
+                                    "cv_clips": draw["cv_clips"]} for draw in search["draws"]]},
               "metrics": metrics, "confusion_clips": confusion_clips, "confusion_rows": confusion_rows,
               "model_dir": str(model_dir), "model_bytes": sum(f["bytes"] for f in manifest["files"].values())}
     if docs_dir is not None:

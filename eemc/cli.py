@@ -21,6 +21,7 @@ VERBS: dict[str, str] = {
     "play": "eemc.commands.play",
     "train": "eemc.commands.train",
     "classify": "eemc.commands.classify",
+    "generate": "eemc.commands.generate",
     "extract": "eemc.commands.extract",
     "dataset": "eemc.commands.dataset",
     "synthesize": "eemc.commands.synthesize",

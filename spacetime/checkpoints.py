@@ -160,6 +160,9 @@ def resolve(path: str | Path) -> Path:
             except (json.JSONDecodeError, KeyError, TypeError):
                 raise InputError("latest.json is not a valid checkpoint pointer", pointer) from None
             return pointer.parent / name
+    for best in (path / "best", path / "checkpoints" / "best"):
+        if (best / "manifest.json").is_file():
+            return best  # a fresh clone ships only checkpoints/best
     if not path.exists():
         raise InputError("checkpoint not found", path)
     raise InputError("not a checkpoint (no manifest.json) nor a run folder (no latest.json)", path)

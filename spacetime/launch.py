@@ -114,6 +114,10 @@ def env_factories(args: TrainingArguments, num_envs: int) -> list:
         from spacetime.env import make_env
 
         env_args = {k: v for k, v in args.env_args.items()}
+        if env_args.get("enable_draw"):
+            # a window per worker, and PyBullet's GUI crashes beside TensorFlow in the learner
+            raise InputError("enable_draw must be false for training; watch a checkpoint with "
+                             "python -m eemc play RUN.json", args.source)
         with_ffc = args.model_args.get("with_ffc", True)
         if not isinstance(with_ffc, bool):
             raise InputError(f'model_args "with_ffc" must be true or false, got {with_ffc!r}',

@@ -122,3 +122,12 @@ def test_object_arrays_and_nan_are_refused(tmp_path):
         writer.save_json("ok.json", {"value": 1})
         writer.write_manifest(kind="k", feature_names=[], labels={}, config={}, data={}, metrics={})
     assert sorted(p.name for p in (tmp_path / "model").iterdir()) == ["manifest.json", "ok.json"]
+
+
+def test_model_folder_gets_normal_permissions(tmp_path):
+    import os
+
+    _write(tmp_path / "model")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "model").stat().st_mode & 0o777 == 0o777 & ~umask

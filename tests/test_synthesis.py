@@ -440,3 +440,16 @@ def test_fast_geometry_helpers_match_the_reference_ones(walk):
         walk.root_positions, walk.root_rotations, walk.joint_quaternions, walk.hinge_angles)
     np.testing.assert_allclose(positions, walk.link_positions, atol=1e-12)
     assert rot.angle_between(orientations, walk.link_frames[1]).max() < 1e-6
+
+
+@pytest.mark.parametrize("name", ["dataset-1_run_normal_001", "dataset-1_walk_angry_001"])
+def test_any_locomotion_clip_can_be_edited(name, solver):
+    """Not only the neutral walk: a run and an angry walk, with feet kept planted."""
+    clip = load_motion(WALK.parent / f"{name}.json")
+    for factor in (0.75, 1.3):
+        synthesizer = synth.Synthesizer(generator=scaled_generator(clip, factor), solver=solver)
+        edited = synthesizer.synthesize(clip, (0.0, 0.0, 0.0)).motion
+        report = evaluate_edit(clip, edited, (0.0, 0.0, 0.0))
+        assert report.mean_joint_displacement > 0.01
+        assert report.feet.new_penetration < 1e-6 and report.feet.planted_slide < 1e-3
+        assert report.feet.planted_lift < 2e-3

@@ -12,6 +12,7 @@ HELP = "Train a model: `train classifier` (LMA -> PAD regressors)."
 
 TARGETS: dict[str, str] = {
     "classifier": "eemc.commands.train_classifier",
+    "generators": "eemc.commands.train_generators",
 }
 """Target name -> module implementing it."""
 

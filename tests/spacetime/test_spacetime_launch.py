@@ -60,6 +60,12 @@ def test_bad_arguments_files(tmp_path, change, message):
         launch.ppo_config(launch.read_arguments(_write(tmp_path, data)))
 
 
+def test_training_refuses_a_window(tmp_path):
+    data = {**LISTING_5_3, "env_args": {**LISTING_5_3["env_args"], "enable_draw": True}}
+    with pytest.raises(InputError, match="enable_draw"):
+        launch.env_factories(launch.read_arguments(_write(tmp_path, data)), 1)
+
+
 def test_bad_env_args(tmp_path):
     data = {**LISTING_5_3, "env_args": {**LISTING_5_3["env_args"], "gravity": 3}}
     with pytest.raises(InputError, match="bad env_args"):
