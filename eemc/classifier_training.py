@@ -34,7 +34,6 @@ All randomness comes from ``ClassifierTrainingConfig.seed`` through :func:`_seed
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import json
 import os
 import time

@@ -25,6 +25,7 @@ VERBS: dict[str, str] = {
     "extract": "eemc.commands.extract",
     "dataset": "eemc.commands.dataset",
     "synthesize": "eemc.commands.synthesize",
+    "study": "eemc.commands.study",
 }
 """Verb name -> module implementing it."""
 

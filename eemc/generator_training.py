@@ -368,6 +368,19 @@ def _keras(config: GeneratorTrainingConfig):
     return keras
 
 
+def validation_split(clips: np.ndarray, strata: np.ndarray, fraction: float, seed: int) -> np.ndarray:
+    """Validation clips: ``round(fraction * n)`` random clips of each stratum of n clips (at least one in all)."""
+    rng = np.random.default_rng(seed)
+    chosen = []
+    for stratum in np.unique(strata):
+        members = np.sort(clips[strata == stratum])
+        count = int(round(fraction * members.size))
+        chosen += rng.choice(members, size=min(count, members.size - 1), replace=False).tolist() if count else []
+    if not chosen:
+        chosen = [rng.choice(np.sort(clips))]
+    return np.sort(np.asarray(chosen, dtype=clips.dtype))
+
+
 def build_autoencoder(hidden: Sequence[int], latent_dim: int, num_features: int, activation: str, seed: int):
     """(encoder, decoder, autoencoder): Dense layers only (loadable with ``safe_mode=True``)."""
     import keras
@@ -469,6 +482,7 @@ def evaluate_generator(generator: gen.Generator, classifier: PadRegressor, data:
     recovered = classifier.predict(raw)
     names, pads = label_pads()
     label_recovered = classifier.predict(generator.generate(pads))
+    is_preset = np.isin(names, list(emotions.PRESET_NAMES))
     label_rows = [{"emotion": name, "pad": pad.tolist(), "recovered": rec.tolist(),
                    "abs_error": np.abs(rec - pad).tolist(),
                    "nearest_preset": str(ct.nearest_presets(rec)[0])}
@@ -483,6 +497,7 @@ def evaluate_generator(generator: gen.Generator, classifier: PadRegressor, data:
         "round_trip_labels": {**_pad_errors(label_recovered, pads), "emotions": label_rows,
                               "nearest_preset_accuracy": float(np.mean(
                                   ct.nearest_presets(label_recovered) == ct.nearest_presets(pads)))},
+        "round_trip_presets": _pad_errors(label_recovered[is_preset], pads[is_preset]),
         "batch_generation_ms_per_row": 1000 * seconds / max(1, int(test.sum())),
         "_recovered": recovered,
     }
@@ -730,8 +745,8 @@ def train_generators(classifier_dir: str | os.PathLike, model_dir: str | os.Path
         keras = _keras(config)
         fit_clips_mask = np.ones(train.sum(), dtype=bool)
         clips, first = np.unique(train_clip_ids, return_index=True)
-        _, validation_clips = ct.split_clips(clips, train_strata[first], config.validation_fraction,
-                                             seeds["validation"])
+        validation_clips = validation_split(clips, train_strata[first], config.validation_fraction,
+                                            seeds["validation"])
         validation_mask = np.isin(train_clip_ids, validation_clips)
         fit_clips_mask &= ~validation_mask
         log(f"AutoEncoder: {len(config.architectures)} architectures, {int(fit_clips_mask.sum())} fit rows, "
@@ -855,17 +870,18 @@ def results_markdown(report: Mapping) -> str:
               f"({dataset['num_test_rows']} feature sets). Training PADs: out-of-fold classifier predictions "
               f"({report['config']['relabel_folds']} folds).", "",
               "## Round trip PAD -> features -> classifier -> PAD, MAE P / A / D", "",
-              "| method | held-out rows (relabelled PAD) | held-out rows vs label PAD | 14 label PADs of Table 5.1 | thesis |",
-              "| --- | --- | --- | --- | --- |"]
+              "| method | held-out rows (relabelled PAD) | held-out rows vs label PAD | 14 label PADs of Table 5.1 | "
+              "the 10 preset PADs | thesis |",
+              "| --- | --- | --- | --- | --- | --- |"]
     for method in methods:
         metrics = report["methods"][method]["metrics"]
         thesis = " / ".join(f"{v:.2f}" for v in THESIS_ROUND_TRIP_MAE[method])
         lines.append(f"| {gen.METHOD_NAMES[method]} | {triple(metrics['round_trip_heldout'])} | "
                      f"{triple(metrics['round_trip_heldout_vs_label'])} | {triple(metrics['round_trip_labels'])} | "
-                     f"{thesis} |")
+                     f"{triple(metrics['round_trip_presets'])} | {thesis} |")
     baselines = report["baselines"]
     lines += [f"| constant (training median, ignores PAD) | {triple(baselines['constant_median_round_trip_heldout'])} "
-              f"| – | {triple(baselines['constant_median_round_trip_labels'])} | – |", "",
+              f"| – | {triple(baselines['constant_median_round_trip_labels'])} | – | – |", "",
               f"Target (issue 5): the better method ≤ {ROUND_TRIP_TARGET:.2f} on each coordinate. Context: the "
               f"classifier's own error on the real held-out features vs their labels is "
               f"{triple(baselines['classifier_on_real_heldout_vs_label'])}; the out-of-fold relabelled training "

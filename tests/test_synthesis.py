@@ -150,7 +150,7 @@ def test_neutral_coefficients_ask_for_no_change(walk):
     np.testing.assert_allclose(targets.hands[:, 0], pose.points[:, p["left_hand"]], atol=1e-9)
     np.testing.assert_allclose(targets.elbows[:, 1], pose.points[:, p["right_elbow"]], atol=1e-9)
     np.testing.assert_allclose(targets.feet[:, 1], pose.points[:, p["right_foot"]], atol=1e-12)
-    assert targets.neck_tilt == 0.0
+    assert targets.neck == rules.NeckEdit(0.0, 0.0)
 
 
 def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
@@ -167,7 +167,12 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     slump = targets(c2=0.7)
     assert np.all(slump.chest[:, 0] > pose.points[:, p["chest"], 0])
     assert np.all(slump.chest[:, 1] < pose.points[:, p["chest"], 1])
-    assert rules.g6_neck_tilt(0.8) < 0 < rules.g6_neck_tilt(1.2)
+    assert rules.g6_neck(0.8).tilt < 0 < rules.g6_neck(1.2).straighten
+    # A straighter back: the chest centre never comes closer to the pelvis.
+    straight = targets(c2=1.3)
+    distance = lambda chest: np.linalg.norm(chest - pose.points[:, p["pelvis"]], axis=-1)
+    assert np.all(distance(straight.chest) >= distance(pose.points[:, p["chest"]]) - 1e-9)
+    assert np.all(distance(slump.chest) < distance(pose.points[:, p["chest"]]))
     # Elbows out: further from the pelvis sideways.
     out = targets(c4=1.2)
     base_elbows = pose.points[:, [p["left_elbow"], p["right_elbow"]]]

@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar=("P", "A", "D"),
                         help="desired Pleasure, Arousal, Dominance, each in [-1, 1]; repeat for more")
     parser.add_argument("--method", "--ms", dest="method", choices=METHODS, default=DEFAULT_METHOD,
-                        help=f"generation method: ae (AutoEncoder, default) or direct")
+                        help="generation method: ae (AutoEncoder, default; --ms as in thesis Table 6.1) or direct")
     parser.add_argument("--json", action="store_true",
                         help="one JSON line per PAD: {\"pad\", \"method\", \"lma_features\"}")
     parser.add_argument("--model", type=Path, default=DEFAULT_MODEL_DIR,

@@ -82,12 +82,19 @@ class PolicyCharacter:
         self.num_steps = 0
         self.fell = False
 
-    def control_step(self) -> bool:
-        """One policy decision and up to 8 simulation steps; False once the character has fallen."""
+    def control_step(self, edit_targets=None) -> bool:
+        """One policy decision and up to 8 simulation steps; False once the character has fallen.
+
+        ``edit_targets``, if given, maps the policy's PD targets (joint quaternions
+        (8, 4), hinge angles (4,) radians) to the targets actually used: the
+        application's per-frame motion synthesis (thesis §4.3.2) edits them there.
+        """
         if self.fell:
             return False
         # The state is read at the time the step starts, as in pybullet's port.
         targets = self.policy.act(self.time, self.character.link_states())
+        if edit_targets is not None:
+            targets = edit_targets(*targets)
         self.character.set_pd_targets(*targets)
         for _ in range(pc.SUBSTEPS_PER_CONTROL):
             self.character.step()

@@ -60,10 +60,14 @@ def import_pybullet():
     return sys.modules["pybullet"]
 
 
-def connect(gui: bool = False) -> int:
-    """Start a PyBullet instance (GUI window or DIRECT) set up Y-up; return its client id."""
+def connect(gui: bool = False, options: str = "") -> int:
+    """Start a PyBullet instance (GUI window or DIRECT) set up Y-up; return its client id.
+
+    ``options`` is PyBullet's connect option string, e.g. ``"--width=640 --height=480"``
+    for the size of the GUI window.
+    """
     pb = import_pybullet()
-    client = pb.connect(pb.GUI if gui else pb.DIRECT)
+    client = pb.connect(pb.GUI if gui else pb.DIRECT, options=options)
     if client < 0:
         raise RuntimeError("PyBullet could not open a GUI window (is there a display?)")
     if gui:

@@ -94,7 +94,7 @@ class RuleCoefficients:
     c5: float = 1.0
     """g5, sideways distance between the feet."""
     c6: float = 1.0
-    """g6, neck tilt: above 1 the head tilts back, below 1 forward."""
+    """g6, neck tilt: below 1 the head bows forward, above 1 it comes upright."""
 
     def __post_init__(self) -> None:
         for value in self.as_array():
@@ -136,8 +136,9 @@ class RuleConfig:
 
     hip_height_gain: float = 0.08
     """g1: metres the pelvis rises per unit of (c1 - 1) (Table 5.4: 0.08)."""
-    chest_raise_gain: float = 0.025
-    """g2, c2 > 1: metres the chest centre moves back and up per unit (Table 5.4: 0.025)."""
+    chest_straighten_gain: float = 2.0
+    """g2, c2 > 1: fraction of the way to a straight back per unit of (c2 - 1) (Table 5.4
+    moves the chest centre 0.025 m back and up per unit instead; see :func:`g2_chest_rotation`)."""
     chest_slump_gain: float = 0.1
     """g2, c2 < 1: metres the chest centre moves forward and down per unit (Table 5.4: 0.1)."""
     feet_gain: float = 0.2
@@ -148,7 +149,9 @@ class RuleConfig:
     elbow_flexion_gain: float = 1.5
     """g3 (c3.2): radians the elbows bend per unit of (1 - c3.2) (see :func:`g3_elbow_flexion`)."""
     neck_tilt_gain: float = 1.5
-    """g6: radians the head tilts back per unit of (c6 - 1) (Table 5.4: 1.5)."""
+    """g6, c6 < 1: radians the head bows forward per unit of (1 - c6) (Table 5.4: 1.5)."""
+    neck_straighten_gain: float = 2.0
+    """g6, c6 > 1: fraction of the way to an upright head per unit of (c6 - 1)."""
     max_leg_extension: float = 0.995
     """g1: the pelvis rises only as far as every planted foot's hip stays within this
     fraction of the leg length from the foot (as :class:`eemc.synthesis.ik.IKConfig`)."""
@@ -329,19 +332,29 @@ def g1_hip_height(pelvis: np.ndarray, c1: float, config: RuleConfig = RuleConfig
     return target
 
 
-def g2_chest_rotation(chest: np.ndarray, chest_joint: np.ndarray, c2: float,
+def g2_chest_rotation(chest: np.ndarray, chest_joint: np.ndarray, pelvis: np.ndarray, c2: float,
                       config: RuleConfig = RuleConfig()) -> np.ndarray:
     """g2: quaternions (K, 4), heading frame, that turn the chest about its joint.
 
-    Table 5.4 moves the chest centre by (c2 - 1) * w back and (c2 - 1) * w up,
-    w = 0.025 m for c2 > 1 and 0.1 m below (so c2 < 1 slumps it forward and
-    down).  The centre cannot leave its sphere about the chest joint, so the
-    rule turns the chest to point at that place; the head and arms turn with it.
+    c2 < 1 slumps the chest forward and down: as Table 5.4, its centre is aimed
+    (1 - c2) * 0.1 m forward and down (it cannot leave its sphere about the chest
+    joint, so the chest turns to point there; the head and arms turn with it).
+
+    c2 > 1 straightens the back: the chest turns (c2 - 1) * ``chest_straighten_gain``
+    of the way (at most all of it) towards its rest direction over the pelvis (the
+    pelvis's own up axis, pelvis -> chest joint).  Table 5.4 moves the centre
+    2.5 cm back and up instead, which bends an upright spine backwards and so
+    shortens the chest-pelvis distance (f9) that c2 > 1 asks to lengthen.
     """
-    weight = config.chest_raise_gain if c2 > 1.0 else config.chest_slump_gain
-    shift = (c2 - 1.0) * weight
-    wanted = np.array(chest, dtype=float) + np.array([-shift, shift, 0.0])
-    return rotation_between(chest - chest_joint, wanted - chest_joint)
+    chest_axis = chest - chest_joint
+    if c2 <= 1.0:
+        shift = (1.0 - c2) * config.chest_slump_gain
+        wanted = chest_axis + np.array([shift, -shift, 0.0])
+        return rotation_between(chest_axis, wanted)
+    straight = rotation_between(chest_axis, chest_joint - pelvis)
+    fraction = min((c2 - 1.0) * config.chest_straighten_gain, 1.0)
+    identity = np.broadcast_to(rot.IDENTITY_Q, straight.shape)
+    return rot.slerp(identity, straight, np.full(straight.shape[:-1], fraction))
 
 
 def _turn(points: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -417,9 +430,31 @@ def g5_feet_offsets(c5: float, foot_separation: float,
     return np.array([[0.0, 0.0, -shift], [0.0, 0.0, shift]])
 
 
-def g6_neck_tilt(c6: float, config: RuleConfig = RuleConfig()) -> float:
-    """g6: radians the head turns about the heading frame's sideways axis (> 0 tilts it back)."""
-    return (c6 - 1.0) * config.neck_tilt_gain
+class NeckEdit(NamedTuple):
+    """What g6 does to the neck joint, applied to its quaternion after the IK."""
+
+    tilt: float
+    """Radians about the heading frame's sideways axis through the neck joint, <= 0:
+    the head bows forward."""
+    straighten: float
+    """Fraction in [0, 1] of the way from the neck's rotation (relative to the chest) to
+    its rest rotation: the head comes upright over the chest."""
+
+
+def g6_neck(c6: float, config: RuleConfig = RuleConfig()) -> NeckEdit:
+    """g6: c6 < 1 bows the head forward by (1 - c6) * ``neck_tilt_gain`` radians (Table 5.4's
+    1.5 rad per unit); c6 > 1 brings it upright over the chest, (c6 - 1) *
+    ``neck_straighten_gain`` of the way.
+
+    Table 5.4 adds (c6 - 1) * 1.5 to the neck's Euler "y" angle, which in our
+    Z-Y'-X'' angles is the head's twist (turning it left and right); the tilt its
+    text describes is about the sideways axis.  Tilting the head back for c6 > 1
+    would shorten the neck-chest distance (f10) and lower the head (f11, f13),
+    the opposite of what c6 > 1 asks, as for the chest (g2).
+    """
+    if c6 <= 1.0:
+        return NeckEdit(tilt=(c6 - 1.0) * config.neck_tilt_gain, straighten=0.0)
+    return NeckEdit(tilt=0.0, straighten=min((c6 - 1.0) * config.neck_straighten_gain, 1.0))
 
 
 def max_pelvis_raise(hips: np.ndarray, feet: np.ndarray, baseline_feet: np.ndarray,
@@ -491,8 +526,8 @@ class RuleTargets(NamedTuple):
     """(K, 2, 3) left, right."""
     feet: np.ndarray
     """(K, 2, 3) left, right ankles."""
-    neck_tilt: float
-    """Radians about the sideways axis, applied to the neck after IK (> 0 tilts back)."""
+    neck: NeckEdit
+    """g6's edit of the neck joint, applied after the IK."""
 
 
 def leg_length() -> float:
@@ -542,7 +577,7 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
     hands = _turn(hands, elbows, axes, flexion)
 
     # g2: the chest turn carries the chest centre and the arms.
-    turn = g2_chest_rotation(chest, chest_joint, c.c2, config)
+    turn = g2_chest_rotation(chest, chest_joint, pelvis, c.c2, config)
     new_chest = _rotate_about(turn, chest_joint, chest[:, None])[:, 0]
     elbows = _rotate_about(turn, chest_joint, elbows)
     hands = _rotate_about(turn, chest_joint, hands)
@@ -560,4 +595,4 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
     lift = np.stack([np.zeros_like(rise), rise, np.zeros_like(rise)], axis=-1)
     return RuleTargets(pelvis=new_pelvis, chest=new_chest + lift, elbows=elbows + lift[:, None],
                        hands=hands + lift[:, None], feet=new_feet,
-                       neck_tilt=g6_neck_tilt(c.c6, config))
+                       neck=g6_neck(c.c6, config))

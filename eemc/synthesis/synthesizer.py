@@ -47,7 +47,8 @@ from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
 from eemc.synthesis.coefficients import DEFAULT_BOUNDS, fit_coefficients
 from eemc.synthesis.ik import IKConfig, IKSolver, lowest_sole_heights
-from eemc.synthesis.rules import (BodyStats, RuleCoefficients, RuleConfig, RulePose, RuleTargets,
+from eemc.synthesis.rules import (BodyStats, NeckEdit, RuleCoefficients, RuleConfig, RulePose,
+                                  RuleTargets,
                                   apply_rules, body_stats, forward_kinematics, g5_feet_offsets,
                                   leg_length,
                                   from_heading_frame, max_pelvis_raise, multiply, rotate,
@@ -338,18 +339,25 @@ def _apply_offsets(baseline: PoseArrays, root, joints, hinges) -> PoseArrays:
                       rot.normalize(multiply(joints, baseline.joint_quaternions)), angles)
 
 
-def _tilt_neck(pose: PoseArrays, headings: np.ndarray, angle: float) -> PoseArrays:
-    """Turn the head by ``angle`` radians about each frame's sideways (heading z) axis (g6)."""
-    if angle == 0.0:
-        return pose
-    neck, chest = hum.SPHERICAL_INDEX["neck"], hum.SPHERICAL_INDEX["chest"]
+def _edit_neck(pose: PoseArrays, headings: np.ndarray, neck: NeckEdit) -> PoseArrays:
+    """g6 on solved poses: bow the head about each frame's sideways (heading z) axis through
+    the neck joint, or bring it part of the way upright over the chest."""
+    index = hum.SPHERICAL_INDEX["neck"]
     quats = np.array(pose.joint_quaternions)
-    sideways = rotate(rot.from_axis_angle(rot.UP, headings), np.array([0.0, 0.0, 1.0]))
-    tilt = rot.from_axis_angle(sideways, np.full(headings.shape, angle))
-    chest_world = multiply(pose.root_rotations, quats[:, chest])
-    # neck' = chest^-1 * tilt * chest * neck: the tilt applied in the world, about the neck joint.
-    quats[:, neck] = multiply(rot.conjugate(chest_world),
-                              multiply(tilt, multiply(chest_world, quats[:, neck])))
+    if neck.tilt != 0.0:
+        chest = hum.SPHERICAL_INDEX["chest"]
+        sideways = rotate(rot.from_axis_angle(rot.UP, headings), np.array([0.0, 0.0, 1.0]))
+        tilt = rot.from_axis_angle(sideways, np.full(headings.shape, neck.tilt))
+        chest_world = multiply(pose.root_rotations, quats[:, chest])
+        # neck' = chest^-1 * tilt * chest * neck: the tilt applied in the world.
+        quats[:, index] = multiply(rot.conjugate(chest_world),
+                                   multiply(tilt, multiply(chest_world, quats[:, index])))
+    elif neck.straighten > 0.0:
+        identity = np.broadcast_to(rot.IDENTITY_Q, quats[:, index].shape)
+        quats[:, index] = rot.slerp(quats[:, index], identity,
+                                    np.full(headings.shape, neck.straighten))
+    else:
+        return pose
     return pose._replace(joint_quaternions=rot.normalize(quats))
 
 
@@ -517,7 +525,7 @@ class Synthesizer:
         ik_targets = _ik_targets(targets, motion.root_positions[keys], baseline.headings[keys])
         lap("rules")
         solved = self.solver.solve_motion(motion, ik_targets, keys)
-        solved = _tilt_neck(PoseArrays.of(solved, keys), baseline.headings[keys], targets.neck_tilt)
+        solved = _edit_neck(PoseArrays.of(solved, keys), baseline.headings[keys], targets.neck)
         lap("ik")
         offsets = _interpolate_offsets(motion.frame_times[keys], motion.frame_times,
                                        *_offsets(PoseArrays.of(motion, keys), solved))
@@ -689,7 +697,7 @@ class FrameSynthesizer:
         targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules)
         ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
         solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()})
-        solved = _tilt_neck(PoseArrays.of(solved), heading[None], targets.neck_tilt)
+        solved = _edit_neck(PoseArrays.of(solved), heading[None], targets.neck)
         base = PoseArrays.of(pose)
         if intensity < 1.0:
             solved = _apply_offsets(base, *_scale_offsets(*_offsets(base, solved), intensity))
