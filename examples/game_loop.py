@@ -62,12 +62,12 @@ def main(argv: list[str] | None = None) -> int:
             if not np.all(np.isfinite(edited.joint_quaternions)):
                 print(f"error: frame {frame} produced a non-finite pose", file=sys.stderr)
                 return 1
-            coefficients, intensity = controller.state(now)
+            state = controller.state(now)  # what is applied now (mid-cross-fade after a switch)
     times = np.array(frame_ms)
     print(f"{num_frames} frames at {args.fps:g} fps: edit time median {np.median(times):.1f} ms, "
           f"95th percentile {np.percentile(times, 95):.1f} ms, max {times.max():.1f} ms")
     print(f"emotion switched Sad -> Happy at {num_frames // 2 * step:.2f} s; "
-          f"final intensity {intensity:.2f}, coefficients {coefficients.to_dict()}")
+          f"final intensity {state.intensity:.2f}, coefficients {state.coefficients.to_dict()}")
     return 0
 
 

@@ -172,13 +172,25 @@ def test_cli_render_writes_gif_and_reports(tmp_path, deepmimic_walk_path, monkey
     assert "6 frames, 64x48 px" in capsys.readouterr().out
 
 
-def test_egl_renderer_draws_the_character_where_available(deepmimic_walk):
+def test_egl_renderer_draws_the_character_where_available(deepmimic_walk_path, tmp_path):
+    """EGL runs in a child process: a broken EGL driver can kill the process that loads it."""
+    import subprocess
+    import sys
+
+    import imageio.v3 as iio
+
     from eemc.render import egl_available
 
     if not egl_available():
         pytest.skip("PyBullet's EGL plugin cannot start on this machine")
-    config = RenderConfig(width=160, height=120, renderer="egl")
-    (image,) = iter_frames(deepmimic_walk, np.array([0.0]), config, reference=deepmimic_walk)
+    out = tmp_path / "egl.png"
+    done = subprocess.run(
+        [sys.executable, "-m", "eemc", "render", str(deepmimic_walk_path), "-o", str(out),
+         "--compare", str(deepmimic_walk_path), "--renderer", "egl", "--size", "160x120",
+         "--frames", "1", "--columns", "1"],
+        capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    image = iio.imread(out)[..., :3]
     assert image.shape == (120, 160, 3)
     assert green_mask(image).sum() > 100 and orange_mask(image).sum() > 100
 

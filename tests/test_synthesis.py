@@ -177,15 +177,23 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     out = targets(c4=1.2)
     base_elbows = pose.points[:, [p["left_elbow"], p["right_elbow"]]]
     assert np.all(np.abs(out.elbows[..., 2]) > np.abs(base_elbows[..., 2]))
-    # Wider arm swing: the hands' forward spread grows.
-    swing = targets(c3_1=1.3)
+    # Wider arm swing (arm angles held at 0): the hands' forward spread grows by c3.1.
+    swing = rules.apply_rules(pose, rules.RuleCoefficients(c3_1=1.3), planted, stats,
+                              arms=rules.ArmAngles(0.0, 0.0))
     base_hands = pose.points[:, [p["left_hand"], p["right_hand"]]]
     assert np.ptp(swing.hands[:, 0, 0]) > 1.2 * np.ptp(base_hands[:, 0, 0])
-    # Hands raised towards the chest: closer to it.
+    # Hands raised towards the chest: closer to it in every frame.
     raised = targets(c3_2=0.7)
     chest = pose.points[:, None, p["chest"]]
     assert np.all(np.linalg.norm(raised.hands - chest, axis=-1)
                   < np.linalg.norm(base_hands - chest, axis=-1))
+    assert raised.arms.flexion > 0.0 and out.arms.abduction > 0.0
+    # The arm angles are calibrated so the mean distances follow c4 and c3.2.
+    pelvis = pose.points[:, None, p["pelvis"]]
+    mean = lambda a, b: np.linalg.norm(a - b, axis=-1).mean()
+    both = targets(c3_2=0.8, c4=1.1)
+    assert mean(both.elbows, pelvis) == pytest.approx(1.1 * mean(base_elbows, pelvis), rel=1e-3)
+    assert mean(both.hands, chest) == pytest.approx(0.8 * mean(base_hands, chest), rel=1e-3)
     # Feet apart sideways; never crossed when narrowed a lot.
     wide = targets(c5=1.2)
     assert np.allclose(wide.feet[:, 1, 2] - wide.feet[:, 0, 2],
@@ -337,13 +345,14 @@ def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver)
         assert sad.c1 < 0.8
         edited = [frames.edit(walk.slice(f, f + 1), t) for f, t in
                   zip(range(walk.num_frames), walk.frame_times)]
-        coefficients, intensity = frames.state(0.2)
-        assert sad.c1 < coefficients.c1 < 1.0 and 0.0 < intensity < 1.0     # halfway through
-        assert frames.state(0.4)[0].c1 == pytest.approx(sad.c1)
+        halfway = frames.state(0.2)
+        assert sad.c1 < halfway.coefficients.c1 < 1.0 and 0.0 < halfway.intensity < 1.0
+        assert 0.0 < halfway.arms.flexion < frames.state(0.4).arms.flexion  # elbows bend in
+        assert frames.state(0.4).coefficients.c1 == pytest.approx(sad.c1)
         # A new target mid-stream starts from where the edit is: no jump.
         proud = frames.set_target((0.4, 0.2, 0.35), now=1.0)
-        assert frames.state(1.0)[0].c1 == pytest.approx(sad.c1)
-        assert frames.state(1.4)[0].c1 == pytest.approx(proud.c1) and proud.c1 > 1.1
+        assert frames.state(1.0).coefficients.c1 == pytest.approx(sad.c1)
+        assert frames.state(1.4).coefficients.c1 == pytest.approx(proud.c1) and proud.c1 > 1.1
     stacked = np.concatenate([m.link_positions for m in edited])
     assert np.abs(np.diff(stacked, axis=0)).max() < 1.3 * np.abs(np.diff(walk.link_positions, axis=0)).max()
     # Late frames carry the full sad edit: the pelvis is lower.

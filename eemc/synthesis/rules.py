@@ -146,8 +146,6 @@ class RuleConfig:
     min_foot_separation: float = 0.06
     """g5: the feet's mean sideways distance (ankle to ankle) never drops below this,
     metres, so that narrowing the gait never crosses the feet."""
-    elbow_flexion_gain: float = 1.5
-    """g3 (c3.2): radians the elbows bend per unit of (1 - c3.2) (see :func:`g3_elbow_flexion`)."""
     neck_tilt_gain: float = 1.5
     """g6, c6 < 1: radians the head bows forward per unit of (1 - c6) (Table 5.4: 1.5)."""
     neck_straighten_gain: float = 2.0
@@ -369,24 +367,6 @@ def swing_angles(hands: np.ndarray, shoulders: np.ndarray) -> np.ndarray:
     return np.arctan2(offset[..., 0], -offset[..., 1])
 
 
-def g4_elbows(shoulders: np.ndarray, elbows: np.ndarray, pelvis: np.ndarray, c4: float) -> np.ndarray:
-    """g4: angles (K, 2), radians, to turn each whole arm outwards about the forward axis
-    through its shoulder (arms away from the body; < 0 towards it).
-
-    The angle puts the elbow's sideways offset from the pelvis at c4 times the
-    baseline's (as far as the upper arm reaches), so the elbow-pelvis distances
-    of f7 and f8 follow c4; the hand is carried along.
-    """
-    outward = np.array([-1.0, 1.0])       # the left arm is at -z, the right arm at +z
-    offset = elbows - shoulders
-    lateral = offset[..., 2] * outward     # elbow's outward offset from its shoulder
-    radius = np.maximum(np.hypot(offset[..., 1], offset[..., 2]), 1e-6)   # in the y-z plane
-    current = np.arctan2(lateral, -offset[..., 1])
-    from_pelvis = (elbows[..., 2] - pelvis[:, None, 2]) * outward
-    wanted = np.arcsin(np.clip((from_pelvis * c4 - (from_pelvis - lateral)) / radius, -0.99, 0.99))
-    return wanted - current
-
-
 def g3_swing(swing: np.ndarray, swing_centres: np.ndarray, c3_1: float) -> np.ndarray:
     """g3 (c3.1): angles (K, 2), radians, to turn each arm forward about the sideways axis
     through its shoulder, so that its swing about its mean angle ``swing_centres`` (2,) is
@@ -395,22 +375,105 @@ def g3_swing(swing: np.ndarray, swing_centres: np.ndarray, c3_1: float) -> np.nd
     return (swing - swing_centres) * (c3_1 - 1.0)
 
 
-def g3_elbow_flexion(angles: np.ndarray, c3_2: float,
-                     config: RuleConfig = RuleConfig()) -> np.ndarray:
-    """g3 (c3.2): elbow flexion changes (K, 2), radians, from the baseline hinge angles
-    ``angles`` (K, 2): (1 - c3.2) * gain, so c3.2 < 1 bends the elbows and raises the
-    hands towards the chest and c3.2 > 1 straightens them, within the hinge's range
-    [0, pi - 0.2] (or the baseline's angle, where that is outside it).
+class ArmAngles(NamedTuple):
+    """The arms' clip-wide edits of g4 and g3 (c3.2), radians (:func:`calibrate_arms`)."""
 
-    Table 5.4 moves the hand along its line to the chest instead; for a hand
-    that swings behind the body that line points up and back, which a hinge can
-    only follow by straightening, so frames of one stride got opposite bends.  A
-    bend of the same size in every frame keeps the forearm's motion smooth.
+    abduction: float
+    """g4: each whole arm turned outwards (< 0 inwards) about the forward axis through its
+    shoulder, the left and right arm mirrored."""
+    flexion: float
+    """g3 (c3.2): added to both elbows' hinge angles (> 0 bends them), within the hinge's
+    range in each frame."""
+
+
+ABDUCTION_GRID = np.linspace(-0.5, 1.2, 69)
+"""Abductions tried by :func:`calibrate_arms`, radians (steps of 0.025 rad, 0 included)."""
+FLEXION_GRID = np.linspace(-1.5, 2.5, 81)
+"""Elbow flexions tried by :func:`calibrate_arms`, radians (steps of 0.05 rad, 0 included)."""
+_OUTWARD = np.array([1.0, -1.0])
+"""Sign of an outward abduction about +x for the left and right arm."""
+
+
+def _solve_on_grid(grid: np.ndarray, values: np.ndarray, target: float) -> float:
+    """The grid value whose ``values`` entry is closest to ``target``, refined linearly on
+    a neighbouring segment the target lies in; an exact hit returns the grid value."""
+    best = int(np.argmin(np.abs(values - target)))
+    if values[best] == target:
+        return float(grid[best])
+    for lo in (best - 1, best):
+        hi = lo + 1
+        if 0 <= lo and hi < len(grid) and (values[lo] - target) * (values[hi] - target) <= 0:
+            fraction = (target - values[lo]) / (values[hi] - values[lo])
+            return float(grid[lo] + fraction * (grid[hi] - grid[lo]))
+    return float(grid[best])
+
+
+def _flexed_hands(hands, elbows, axes, angles, flexion):
+    """Hands (..., K, 2, 3) with ``flexion`` (...) radians added to the elbow angles (K, 2),
+    clipped per frame to the hinge's range [0, pi - 0.2] (or the baseline's angle)."""
+    flexion = np.asarray(flexion, dtype=float)
+    low, high = np.minimum(angles, 0.0), np.maximum(angles, math.pi - 0.2)
+    change = np.clip(angles + flexion[..., None, None], low, high) - angles
+    return _turn(hands, elbows, np.broadcast_to(axes, hands.shape), change)
+
+
+def _abducted(points, shoulders, abduction):
+    """points (..., K, 2, 3) of each arm turned ``abduction`` (...) radians outwards."""
+    angle = np.asarray(abduction, dtype=float)[..., None, None] * _OUTWARD
+    shape = np.broadcast_shapes(points.shape[:-1], shoulders.shape[:-1], angle.shape)
+    forward = np.broadcast_to([1.0, 0.0, 0.0], shape + (3,))
+    return _turn(points, shoulders, forward, np.broadcast_to(angle, shape))
+
+
+def calibrate_arms(pose: "RulePose", coefficients: RuleCoefficients,
+                   stats: "BodyStats") -> ArmAngles:
+    """The clip-wide arm angles that make g4 and g3 (c3.2) meet their coefficients.
+
+    - g4: the abduction that makes the mean elbow-pelvis distance over the K poses
+      (f7, f8) c4 times the baseline's.
+    - g3 (c3.2): after g4 and g3's swing, the elbow flexion that makes the mean
+      hand-chest distance (f5, f6) c3.2 times the baseline's.
+
+    Table 5.4 moves elbows and hands by (c - 1) * 0.5 m along their lines to the
+    pelvis or the chest; a point target for each joint made the IK twist the
+    upper arm by up to 60 degrees between neighbouring keyframes, and the line
+    to the chest points up and *back* for a hand swung behind the body, which a
+    hinge can only follow by straightening.  One turn of the whole arm and one
+    bend of the elbow for the whole clip, sized by a search over
+    :data:`ABDUCTION_GRID` and :data:`FLEXION_GRID`, keep the bones' lengths, the
+    motion smooth, and make the distances follow the coefficients (as far as
+    the grids reach).
     """
-    wanted = angles + (1.0 - c3_2) * config.elbow_flexion_gain
-    low = np.minimum(angles, 0.0)
-    high = np.maximum(angles, math.pi - 0.2)
-    return np.clip(wanted, low, high) - angles
+    c = coefficients
+    p = {name: pose.points[:, i] for name, i in POINT.items()}
+    pair = lambda name: np.stack([p[f"left_{name}"], p[f"right_{name}"]], axis=1)
+    pelvis, chest = p["pelvis"][:, None], p["chest"][:, None]
+    shoulders, elbows, hands = pair("shoulder"), pair("elbow"), pair("hand")
+
+    base_elbow = np.linalg.norm(elbows - pelvis, axis=-1).mean()
+    tried = _abducted(elbows[None], shoulders[None], ABDUCTION_GRID)
+    distances = np.linalg.norm(tried - pelvis[None], axis=-1).mean(axis=(1, 2))
+    abduction = _solve_on_grid(ABDUCTION_GRID, distances, c.c4 * base_elbow)
+
+    elbows2, hands2, axes = _arms_after_turns(shoulders, elbows, hands, pose.elbow_axes, stats,
+                                              c.c3_1, abduction)
+    base_hand = np.linalg.norm(hands - chest, axis=-1).mean()
+    flexed = _flexed_hands(hands2[None], elbows2[None], axes, pose.elbow_angles, FLEXION_GRID)
+    distances = np.linalg.norm(flexed - chest[None], axis=-1).mean(axis=(1, 2))
+    flexion = _solve_on_grid(FLEXION_GRID, distances, c.c3_2 * base_hand)
+    return ArmAngles(abduction, flexion)
+
+
+def _arms_after_turns(shoulders, elbows, hands, axes, stats, c3_1, abduction):
+    """Elbows, hands and elbow axes (K, 2, 3) after g4's abduction and g3's swing."""
+    elbows, hands = (_abducted(x, shoulders, abduction) for x in (elbows, hands))
+    forward = np.broadcast_to([1.0, 0.0, 0.0], shoulders.shape)
+    axes = rotate(rot.from_axis_angle(forward, np.broadcast_to(abduction * _OUTWARD,
+                                                               shoulders.shape[:-1])), axes)
+    swing = g3_swing(swing_angles(hands, shoulders), stats.swing_centres, c3_1)
+    sideways = np.broadcast_to([0.0, 0.0, 1.0], shoulders.shape)
+    elbows, hands = (_turn(x, shoulders, sideways, swing) for x in (elbows, hands))
+    return elbows, hands, rotate(rot.from_axis_angle(sideways, swing), axes)
 
 
 def g5_feet_offsets(c5: float, foot_separation: float,
@@ -528,6 +591,8 @@ class RuleTargets(NamedTuple):
     """(K, 2, 3) left, right ankles."""
     neck: NeckEdit
     """g6's edit of the neck joint, applied after the IK."""
+    arms: ArmAngles
+    """The clip-wide arm angles used (g4, g3)."""
 
 
 def leg_length() -> float:
@@ -537,7 +602,8 @@ def leg_length() -> float:
 
 
 def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndarray,
-                stats: BodyStats, config: RuleConfig = RuleConfig()) -> RuleTargets:
+                stats: BodyStats, config: RuleConfig = RuleConfig(),
+                arms: ArmAngles | None = None) -> RuleTargets:
     """Run g1-g6 on K poses and combine their edits into one consistent set of targets.
 
     Args:
@@ -545,6 +611,8 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
         coefficients: the fitted coefficients.
         planted: (K, 2) bool, left and right foot on the floor in the baseline.
         stats: per-clip numbers of the baseline (:func:`body_stats`).
+        arms: the clip-wide arm angles; by default :func:`calibrate_arms` on these
+            poses (per-frame synthesis passes the ones calibrated on its recorded clip).
     Returns:
         The targets.  The arms are edited as rigid turns about the shoulder (g4
         outwards or inwards, then g3's swing) and a turn of the forearm about the
@@ -555,26 +623,18 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
         everything above the legs.
     """
     c = coefficients
+    if arms is None:
+        arms = calibrate_arms(pose, coefficients, stats)
     p = {name: pose.points[:, i] for name, i in POINT.items()}
     pair = lambda name: np.stack([p[f"left_{name}"], p[f"right_{name}"]], axis=1)
     pelvis, chest, chest_joint = p["pelvis"], p["chest"], p["chest_joint"]
     shoulders, elbows, hands = pair("shoulder"), pair("elbow"), pair("hand")
     hips, feet = pair("hip"), pair("foot")
-    axes = pose.elbow_axes
-    forward = np.broadcast_to([1.0, 0.0, 0.0], shoulders.shape)
-    sideways = np.broadcast_to([0.0, 0.0, 1.0], shoulders.shape)
 
-    # g4: whole arms out or in about the forward axis (left and right mirror each other).
-    abduction = g4_elbows(shoulders, elbows, pelvis, c.c4) * np.array([1.0, -1.0])
-    elbows, hands = (_turn(x, shoulders, forward, abduction) for x in (elbows, hands))
-    axes = rotate(rot.from_axis_angle(forward, abduction), axes)
-    # g3, c3.1: the arm swing about its mean: a turn about the sideways axis (> 0 forward).
-    swing = g3_swing(swing_angles(hands, shoulders), stats.swing_centres, c.c3_1)
-    elbows, hands = (_turn(x, shoulders, sideways, swing) for x in (elbows, hands))
-    axes = rotate(rot.from_axis_angle(sideways, swing), axes)
-    # g3, c3.2: the forearm about the elbow hinge.
-    flexion = g3_elbow_flexion(pose.elbow_angles, c.c3_2, config)
-    hands = _turn(hands, elbows, axes, flexion)
+    # g4 and g3: arm turns about the shoulders, then the elbows' bend.
+    elbows, hands, axes = _arms_after_turns(shoulders, elbows, hands, pose.elbow_axes, stats,
+                                            c.c3_1, arms.abduction)
+    hands = _flexed_hands(hands, elbows, axes, pose.elbow_angles, arms.flexion)
 
     # g2: the chest turn carries the chest centre and the arms.
     turn = g2_chest_rotation(chest, chest_joint, pelvis, c.c2, config)
@@ -595,4 +655,4 @@ def apply_rules(pose: RulePose, coefficients: RuleCoefficients, planted: np.ndar
     lift = np.stack([np.zeros_like(rise), rise, np.zeros_like(rise)], axis=-1)
     return RuleTargets(pelvis=new_pelvis, chest=new_chest + lift, elbows=elbows + lift[:, None],
                        hands=hands + lift[:, None], feet=new_feet,
-                       neck=g6_neck(c.c6, config))
+                       neck=g6_neck(c.c6, config), arms=arms)

@@ -47,8 +47,8 @@ from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
 from eemc.synthesis.coefficients import DEFAULT_BOUNDS, fit_coefficients
 from eemc.synthesis.ik import IKConfig, IKSolver, lowest_sole_heights
-from eemc.synthesis.rules import (BodyStats, NeckEdit, RuleCoefficients, RuleConfig, RulePose,
-                                  RuleTargets,
+from eemc.synthesis.rules import (ArmAngles, BodyStats, NeckEdit, RuleCoefficients, RuleConfig,
+                                  RulePose, RuleTargets, calibrate_arms,
                                   apply_rules, body_stats, forward_kinematics, g5_feet_offsets,
                                   leg_length,
                                   from_heading_frame, max_pelvis_raise, multiply, rotate,
@@ -583,19 +583,37 @@ def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
 
 
 # --------------------------------------------------------- per-frame mode
+class EditState(NamedTuple):
+    """What a per-frame edit applies: the coefficients, the arm angles calibrated for them
+    and the intensity.  Cross-fades interpolate all three."""
+
+    coefficients: RuleCoefficients
+    arms: ArmAngles
+    intensity: float
+
+    def lerp(self, other: "EditState", fraction: float) -> "EditState":
+        mix = lambda a, b: a + (b - a) * fraction
+        return EditState(self.coefficients.lerp(other.coefficients, fraction),
+                         ArmAngles(*(mix(a, b) for a, b in zip(self.arms, other.arms))),
+                         mix(self.intensity, other.intensity))
+
+
 class FrameSynthesizer:
     """Per-frame synthesis for characters whose poses come one at a time (thesis §4.3.2:
     "synthesized at each frame when the character controller is Policy-Based").
 
     Built from the baseline recorded during the character's first playback
     (thesis §5.5: "the animation has to have looped at least once"): its LMA
-    feature sets (for the coefficients) and its feet's sideways distance.
+    feature sets (for the coefficients), its feet's sideways distance and arm
+    swing, and its keyframes (on which each target's arm angles are calibrated,
+    :func:`rules.calibrate_arms`).
     Each :meth:`edit` runs the rules on the pose in its heading frame (smoothed
     over time), one IK solve, the neck tilt, the intensity blend and the foot lock.
 
-    A new target or intensity does not pop: coefficients and intensity move
-    from their current values to the new ones over ``config.crossfade_seconds``
-    (smoothstep), and a planted foot keeps its place until it lifts.
+    A new target or intensity does not pop: coefficients, arm angles and
+    intensity (:class:`EditState`) move from their current values to the new
+    ones over ``config.crossfade_seconds`` (smoothstep), and a planted foot
+    keeps its place until it lifts.
 
     Not thread-safe; one per character and thread.
     """
@@ -609,8 +627,9 @@ class FrameSynthesizer:
         analysed = analyse_baseline(baseline, config)
         self.baseline_features = analysed.features
         self.stats = analysed.stats
-        self._from = (RuleCoefficients(), 0.0)
-        self._to = (RuleCoefficients(), 0.0)
+        keys = keyframe_indices(baseline.num_frames, config.keyframe_step)
+        self._keyframe_pose = RulePose(*(values[keys] for values in analysed.pose))
+        self._from = self._to = EditState(RuleCoefficients(), ArmAngles(0.0, 0.0), 0.0)
         self._fade_start = 0.0
         self._target: tuple[tuple[float, float, float], str] | None = None
         self.reset()
@@ -635,12 +654,11 @@ class FrameSynthesizer:
         self._planted: np.ndarray | None = None
 
     # ------------------------------------------------------------ targets
-    def state(self, now: float) -> tuple[RuleCoefficients, float]:
-        """Coefficients and intensity in effect at stream time ``now`` seconds."""
+    def state(self, now: float) -> "EditState":
+        """The edit in effect at stream time ``now`` seconds."""
         seconds = self.config.crossfade_seconds
         weight = 1.0 if seconds <= 0 else float(smoothstep((now - self._fade_start) / seconds))
-        (c_from, i_from), (c_to, i_to) = self._from, self._to
-        return c_from.lerp(c_to, weight), i_from + (i_to - i_from) * weight
+        return self._from.lerp(self._to, weight)
 
     def set_target(self, target_pad, method: str = "ae", intensity: float = 1.0,
                    now: float | None = None) -> RuleCoefficients:
@@ -654,14 +672,15 @@ class FrameSynthesizer:
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
         coefficients = fit_coefficients(generated, self.baseline_features,
                                         self.config.coefficient_bounds)
-        self._start_fade((coefficients, intensity), now)
+        arms = calibrate_arms(self._keyframe_pose, coefficients, self.stats)
+        self._start_fade(EditState(coefficients, arms, intensity), now)
         self._target = (pad, method)
         return coefficients
 
     def set_intensity(self, intensity: float, now: float | None = None) -> None:
         """Change the intensity only (cross-faded like a new target)."""
         intensity = check_intensity(intensity)
-        self._start_fade((self._to[0], intensity), now)
+        self._start_fade(self._to._replace(intensity=intensity), now)
 
     def _start_fade(self, goal, now: float | None) -> None:
         now = self._last_time if now is None and self._last_time is not None else (now or 0.0)
@@ -679,7 +698,7 @@ class FrameSynthesizer:
         if self._last_time is not None and now < self._last_time:
             self.reset()
         self._last_time = now
-        coefficients, intensity = self.state(now)
+        coefficients, arms, intensity = self.state(now)
         heading = self._smoothed_heading(pose, dt)
 
         positions, orientations = forward_kinematics(pose.root_positions, pose.root_rotations,
@@ -694,7 +713,7 @@ class FrameSynthesizer:
 
         local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
                           heading[None])
-        targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules)
+        targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules, arms)
         ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
         solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()})
         solved = _edit_neck(PoseArrays.of(solved), heading[None], targets.neck)

@@ -1,0 +1,350 @@
+"""``docs/evaluation.md``: the system's headline figures next to the thesis's, and an
+automated stand-in for the identification task (thesis §6.2.1).
+
+Every figure is produced by a command: measured here by calling the project's
+own measurement functions (cheap ones), or read from the result file a longer
+command writes (the command is named beside it).  A figure that cannot be
+produced in this checkout (a model not trained yet) is listed as missing, with
+the reason, never invented.
+
+Identification stand-in: for each study emotion, the share of clips whose
+classifier-nearest preset emotion (thesis §5.7.2) is that emotion, on real
+Bandai mocap of the emotion and on the neutral walk edited to it by each
+generator.  Caveat: the classifier was trained on Bandai clips, so its hit rate
+on the mocap is an optimistic ceiling (clips it has seen), not a human's.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from eemc.files import atomic_path, atomic_write
+from eemc.study.sheets import STUDY_EMOTIONS
+
+REPOSITORY = Path(__file__).resolve().parents[2]
+BANDAI_DIR = Path("/work/shared/datasets/bandai")
+THESIS_CLASSIFIER = {
+    # thesis §5.3 as quoted in docs/classifier_results.md: MAE and MSE for P / A / D
+    "row_split": {"mae": (0.02, 0.06, 0.03), "mse": (0.002, 0.013, 0.004)},
+    "clip_split": {"mae": (0.02, 0.07, 0.05), "mse": (0.01, 0.025, 0.02)},
+}
+
+
+@dataclass
+class Section:
+    title: str
+    lines: list[str] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+
+
+def _save_png(figure, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, dpi=110, bbox_inches="tight")
+
+
+def _generators_present() -> bool:
+    from eemc.generators import DEFAULT_MODEL_DIR
+
+    return all((Path(DEFAULT_MODEL_DIR) / method).is_dir() for method in ("ae", "direct"))
+
+
+# ------------------------------------------------------------- conversion
+def conversion_section(fig_dir: Path) -> Section:
+    from eemc.conversion_quality import measure_files, summarise
+
+    section = Section("Conversion quality (Bandai BVH -> humanoid3d, thesis §5.7.1)")
+    fixtures = sorted((REPOSITORY / "tests" / "fixtures" / "bandai").glob("*.bvh"))
+    if fixtures:
+        rows = summarise(measure_files(fixtures, progress=False))
+        all_row = next((r for r in rows if r.get("group") == "all"), rows[-1])
+        keys = [("upper_arm_max_deg", "upper arm"), ("thigh_max_deg", "thigh"),
+                ("spine_max_deg", "spine"), ("neck_max_deg", "neck")]
+        section.lines += [
+            "Measured now on the fixture clips (`eemc.conversion_quality.measure_files`, "
+            f"{len(fixtures)} clips): largest bone-direction error " + ", ".join(
+                f"{label} {all_row[k]:.2f} deg" for k, label in keys if k in all_row)
+            + f"; speed ratio {all_row.get('speed_ratio_min', math.nan):.3f} - "
+              f"{all_row.get('speed_ratio_max', math.nan):.3f}; clips failing a criterion: "
+              f"{all_row.get('failing_criteria', 'n/a')}."]
+    full = REPOSITORY / "docs" / "conversion_quality.md"
+    if full.exists():
+        table = [line for line in full.read_text().splitlines() if line.startswith("| all ")]
+        header = [line for line in full.read_text().splitlines() if line.startswith("| group ")]
+        if table and header:
+            section.lines += ["", "Whole dataset, from `docs/conversion_quality.md` "
+                              "(`python scripts/conversion_quality.py --markdown docs/conversion_quality.md`; "
+                              "bone-direction errors mean / max in degrees):", "",
+                              header[0], "|" + "---|" * (header[0].count("|") - 1), table[0]]
+    section.lines += ["", "Thesis: no numeric figure is compared here."]
+    return section
+
+
+# ------------------------------------------------------------- classifier
+def classifier_section(fig_dir: Path) -> Section:
+    section = Section("Classifier: LMA -> PAD (thesis §5.3)")
+    report = REPOSITORY / "docs" / "classifier_report.json"
+    if not report.exists():
+        section.missing.append("docs/classifier_report.json not found: run "
+                               "`python -m eemc train classifier ... --experiments all`")
+        return section
+    data = json.loads(report.read_text())
+    metrics = data["metrics"]
+    ours = {"row_split": metrics["row_split"], "clip_split": metrics["clip_split"]["test_rows"]}
+    section.lines += [f"From `docs/classifier_report.json`, written by `{data.get('command')}`.", "",
+                      "| split | ours MAE P / A / D | thesis MAE | ours MSE P / A / D | thesis MSE | "
+                      "ours nearest-emotion accuracy |", "|---|---|---|---|---|---|"]
+    for split, values in ours.items():
+        mae = tuple(values[f"mae_{d}"] for d in ("pleasure", "arousal", "dominance"))
+        mse = tuple(values[f"mse_{d}"] for d in ("pleasure", "arousal", "dominance"))
+        thesis = THESIS_CLASSIFIER[split]
+        section.lines.append(
+            f"| {split.replace('_', ' ')} | {' / '.join(f'{v:.3f}' for v in mae)} | "
+            f"{' / '.join(f'{v:g}' for v in thesis['mae'])} | {' / '.join(f'{v:.3f}' for v in mse)} | "
+            f"{' / '.join(f'{v:g}' for v in thesis['mse'])} | {values['nearest_emotion_accuracy']:.1%} |")
+    clips = metrics["clip_split"]["test_clips"]
+    section.lines += ["", f"Clip split, one prediction per test clip ({clips['num']} clips): MAE mean "
+                      f"{clips['mae_mean']:.3f}, nearest-emotion accuracy "
+                      f"{clips['nearest_emotion_accuracy']:.1%}."]
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7, 3))
+    axes = figure.subplots(1, 2)
+    dims = ["P", "A", "D"]
+    for ax, split in zip(axes, ("row_split", "clip_split")):
+        mine = [ours[split][f"mae_{d}"] for d in ("pleasure", "arousal", "dominance")]
+        x = np.arange(3)
+        ax.bar(x - 0.2, mine, 0.4, label="ours")
+        ax.bar(x + 0.2, THESIS_CLASSIFIER[split]["mae"], 0.4, label="thesis")
+        ax.set_xticks(x, dims)
+        ax.set_title(f"MAE, {split.replace('_', ' ')}")
+    axes[0].legend()
+    _save_png(figure, fig_dir / "classifier_mae.png")
+    section.lines += ["", "![classifier MAE](evaluation/classifier_mae.png)"]
+    return section
+
+
+# ------------------------------------------------------------- generators
+def generator_section(fig_dir: Path) -> Section:
+    section = Section("Generators: PAD -> LMA round trips (thesis §5.4)")
+    if not _generators_present():
+        section.missing.append("the generator models (models/generators/ae, models/generators/direct) "
+                               "are not in this checkout yet: train them "
+                               "(`python -m eemc train generators ...`, generator issue) and rerun")
+        return section
+    from eemc import generators
+    from eemc.classifier import classify_feature_sets, load_pad_regressor
+    from eemc.emotions import PRESETS
+
+    regressor = load_pad_regressor()
+    section.lines += ["Round trip: PAD -> generator -> 25 LMA features -> classifier -> PAD, "
+                      "for the ten presets (`eemc.generators.generate`, "
+                      "`eemc.classifier.classify_feature_sets`).", "",
+                      "| method | mean PAD distance | nearest emotion kept |", "|---|---|---|"]
+    for method in ("direct", "ae"):
+        distances, kept = [], 0
+        for name, pad in PRESETS.items():
+            features = np.asarray(generators.generate(pad, method), dtype=float)[None]
+            final = classify_feature_sets(regressor, features).final
+            distances.append(math.dist(final.pad, pad))
+            kept += final.emotion == name
+        section.lines.append(f"| {method} | {np.mean(distances):.3f} | {kept}/{len(PRESETS)} |")
+    return section
+
+
+# ------------------------------------------------------------- synthesis
+def _synthesis_measurements(regressor, emotions) -> dict:
+    from eemc.emotions import pad_of
+    from eemc.motion import load_motion
+    from eemc.synthesis.evaluation import evaluate_edit
+    from eemc.synthesis.synthesizer import Synthesizer
+
+    results = {}
+    with Synthesizer() as synthesizer:
+        for baseline_name in ("walk", "run"):
+            baseline = load_motion(REPOSITORY / "data" / "motions" / f"bandai_{baseline_name}_neutral.json")
+            synthesizer.warm_up("ae")
+            for method in ("direct", "ae"):
+                for emotion in emotions:
+                    result = synthesizer.synthesize(baseline, pad_of(emotion), method)
+                    report = evaluate_edit(baseline, result.motion, pad_of(emotion), regressor)
+                    results[(baseline_name, method, emotion)] = (report, result.timings["total"])
+    return results
+
+
+def synthesis_section(fig_dir: Path, regressor, emotions) -> tuple[Section, dict | None]:
+    section = Section("Synthesis: classifier-judged PAD error, latency, foot skating (thesis §5.6)")
+    if not _generators_present():
+        section.missing.append("needs the generator models (models/generators/): not trained yet")
+        return section, None
+    results = _synthesis_measurements(regressor, emotions)
+    section.lines += ["The neutral Bandai walk and run edited to each emotion "
+                      "(`Synthesizer.synthesize`), read back by the classifier "
+                      "(`eemc.synthesis.evaluation.evaluate_edit`).", "",
+                      "| baseline | method | " + " | ".join(emotions) +
+                      " | latency (s, median) | planted-foot slide (m, max) |",
+                      "|---|---|" + "---|" * len(emotions) + "---|---|"]
+    for baseline_name in ("walk", "run"):
+        for method in ("direct", "ae"):
+            cells = [results[(baseline_name, method, e)] for e in emotions]
+            errors = " | ".join(f"{r.pad_error:.2f} ({r.nearest})" for r, _ in cells)
+            latency = float(np.median([t for _, t in cells]))
+            slide = max(r.feet.planted_slide for r, _ in cells)
+            section.lines.append(f"| {baseline_name} | {method} | {errors} | {latency:.2f} | {slide:.3f} |")
+    section.lines += ["", "Cells: Euclidean PAD distance between target and classifier reading "
+                      "(nearest preset in brackets).  The thesis reports no such number; it "
+                      "validated synthesis with people (§6.2)."]
+    return section, results
+
+
+# ------------------------------------------------------------- policies
+def policy_section(fig_dir: Path, seconds: float = 10.0, seeds=(0, 1, 2)) -> Section:
+    from eemc.errors import InputError
+    from eemc.sim.policy_run import play_policy
+
+    section = Section("Policy character: survival and tracking (thesis §5.7.3)")
+    section.lines += [f"Headless episodes of {seconds:g} s, seeds {list(seeds)} "
+                      "(`eemc.sim.policy_run.play_policy`, as `python -m eemc play RUN --headless`).", "",
+                      "| run file | survived (s) | fell | mean joint error (rad) | speed (m/s) vs reference |",
+                      "|---|---|---|---|---|"]
+    for run_file in ("data/policies/deepmimic_walk.json", "data/policies/walk.json"):
+        try:
+            summaries = [play_policy(REPOSITORY / run_file, gui=False, seconds=seconds, seed=s).summary
+                         for s in seeds]
+        except (InputError, ImportError, OSError, RuntimeError) as exc:
+            section.missing.append(f"{run_file}: could not run ({exc})")
+            continue
+        section.lines.append(
+            f"| {run_file} | {' / '.join(f'{s.survived_seconds:.1f}' for s in summaries)} | "
+            f"{sum(s.fell for s in summaries)}/{len(summaries)} | "
+            f"{np.mean([s.mean_joint_error_rad for s in summaries]):.3f} | "
+            f"{np.mean([s.root_speed_mps for s in summaries]):.2f} vs "
+            f"{summaries[0].reference_speed_mps:.2f} |")
+    section.lines += ["", "Thesis: no numeric figure is compared here."]
+    return section
+
+
+# ------------------------------------------------------------- identification
+def reference_clips(emotions, data_dir: Path | None, per_emotion: int) -> dict[str, list[Path]]:
+    """Up to ``per_emotion`` Bandai walk or run clips (any direction) of each emotion (BVH),
+    in file-name order."""
+    from eemc.dataset import parse_clip_name
+    from eemc.errors import InputError
+
+    folders = [data_dir] if data_dir is not None else [REPOSITORY / "tests" / "fixtures" / "bandai"]
+    found: dict[str, list[Path]] = {e: [] for e in emotions}
+    for folder in folders:
+        for path in sorted(folder.rglob("dataset-*.bvh")):
+            try:
+                clip = parse_clip_name(path)
+            except InputError:
+                continue
+            if not clip.content.startswith(("walk", "run")):
+                continue
+            if clip.emotion in found and len(found[clip.emotion]) < per_emotion:
+                found[clip.emotion].append(path)
+    return found
+
+
+def identification_section(fig_dir: Path, regressor, emotions, data_dir: Path | None,
+                           per_emotion: int, synthesis: dict | None) -> Section:
+    from eemc.classifier import classify_motion
+    from eemc.loading import load_any_motion
+
+    section = Section("Automated identification stand-in (thesis §6.2.1)")
+    clips = reference_clips(emotions, data_dir, per_emotion)
+    rates: dict[str, dict[str, float]] = {"reference mocap": {}}
+    counts: dict[str, str] = {}
+    for emotion in emotions:
+        paths = clips[emotion]
+        hits = sum(classify_motion(regressor, load_any_motion(p)).final.emotion == emotion
+                   for p in paths)
+        rates["reference mocap"][emotion] = hits / len(paths) if paths else math.nan
+        counts[emotion] = f"{hits}/{len(paths)}"
+    source = data_dir if data_dir is not None else "tests/fixtures/bandai"
+    section.lines += [f"Share of clips whose classifier-nearest preset (`classify_motion(...).final.emotion`) "
+                      f"is the intended emotion.  Reference mocap: up to {per_emotion} Bandai walk/run "
+                      f"clips per emotion from `{source}` (the classifier was trained on Bandai "
+                      "clips, so this is an optimistic ceiling).  Edited: the neutral walk and run "
+                      "edited to the emotion (one clip each).", "",
+                      "| clips | " + " | ".join(emotions) + " |", "|---|" + "---|" * len(emotions),
+                      "| reference mocap | " + " | ".join(
+                          f"{counts[e]}" for e in emotions) + " |"]
+    if synthesis is not None:
+        for method, label in (("direct", "edited, Direct"), ("ae", "edited, AutoEncoder")):
+            rates[label] = {}
+            row = []
+            for emotion in emotions:
+                hits = [synthesis[(b, method, emotion)][0].hit(emotion) for b in ("walk", "run")]
+                rates[label][emotion] = float(np.mean(hits))
+                row.append(f"{sum(hits)}/2")
+            section.lines.append(f"| {label} | " + " | ".join(row) + " |")
+    else:
+        section.missing.append("edited clips: need the generator models (models/generators/), "
+                               "not trained yet; only the mocap row is measured")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8, 3.2))
+    ax = figure.subplots()
+    width = 0.8 / len(rates)
+    for j, (label, values) in enumerate(rates.items()):
+        x = np.arange(len(emotions)) + (j - (len(rates) - 1) / 2) * width
+        ax.bar(x, [0 if math.isnan(values[e]) else values[e] for e in emotions], width, label=label)
+    ax.set_xticks(np.arange(len(emotions)), emotions)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("nearest emotion = intended")
+    ax.legend(fontsize="small")
+    _save_png(figure, fig_dir / "identification_standin.png")
+    section.lines += ["", "![identification stand-in](evaluation/identification_standin.png)"]
+    empty = [e for e in emotions if not clips[e]]
+    if empty:
+        section.missing.append(f"no reference mocap found for {', '.join(empty)}: pass --data-dir "
+                               "with the Bandai BVH files")
+    return section
+
+
+# ------------------------------------------------------------- report
+def write_evaluation(out: Path = REPOSITORY / "docs" / "evaluation.md", *,
+                     data_dir: Path | None = None, per_emotion: int = 5,
+                     policy_seconds: float = 10.0,
+                     say: Callable[[str], None] = lambda message: None) -> list[Section]:
+    """Measure and write the evaluation report and its PNGs (``docs/evaluation/``)."""
+    from eemc.classifier import load_pad_regressor
+
+    fig_dir = out.parent / "evaluation"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    emotions = STUDY_EMOTIONS
+    regressor = load_pad_regressor()
+    start = time.perf_counter()
+    sections = []
+    say("conversion"); sections.append(conversion_section(fig_dir))
+    say("classifier"); sections.append(classifier_section(fig_dir))
+    say("generators"); sections.append(generator_section(fig_dir))
+    say("synthesis"); synthesis, results = synthesis_section(fig_dir, regressor, emotions)
+    sections.append(synthesis)
+    say("policies"); sections.append(policy_section(fig_dir, policy_seconds))
+    say("identification")
+    sections.append(identification_section(fig_dir, regressor, emotions, data_dir, per_emotion, results))
+    app = Section("Application: frame times")
+    app.missing.append("no application benchmark in this checkout yet (docs/app.md does not exist); "
+                       "the per-frame edit time of the embedding loop is printed by "
+                       "`python examples/game_loop.py`")
+    sections.append(app)
+    lines = ["# Evaluation", "",
+             "Regenerate with `python scripts/evaluate.py` "
+             f"(this run: {time.perf_counter() - start:.0f} s).  Each figure names the command or "
+             "function that produced it; figures this checkout cannot produce yet are listed as "
+             "missing with the reason.  The user study itself is run with `python -m eemc study "
+             "make` / `study analyze` (see `eemc/study/`).", ""]
+    for section in sections:
+        lines += [f"## {section.title}", ""] + section.lines + [""]
+        if section.missing:
+            lines += ["Missing:", ""] + [f"- {m}" for m in section.missing] + [""]
+    with atomic_write(out) as handle:
+        handle.write("\n".join(lines))
+    return sections
