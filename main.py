@@ -58,12 +58,12 @@ def main(argv: list[str] | None = None) -> int:
             check_writable(args.record_lma, "--record_lma", (".json",))
         if args.record_mocap:
             check_writable(args.record_mocap, "--record_mocap", (".json", ".txt"))
+        source = load_source(args.mocap)
         if not args.headless:
             from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available
 
             if not display_available():
                 raise InputError(NO_DISPLAY_MESSAGE)
-        source = load_source(args.mocap)
         config = LiveConfig(method=args.ms, show_reference=args.show_reference,
                             record_lma=args.record_lma, record_mocap=args.record_mocap)
     except InputError as exc:
@@ -92,11 +92,15 @@ def _headless(args, source, config) -> int:
 
 
 def _windows(args, source, config) -> int:
+    from eemc.sim import scene
     from eemc.sim.playback import announce_viewer
     from gui.app import Application
 
-    app = Application(source, config, seconds=args.seconds, on_playing=announce_viewer)
-    summary = app.run()
+    # PyBullet's GUI thread printf()s while it runs and when it shuts down: keep it
+    # off stdout, which carries the summary.
+    with scene.native_stdout_silenced():
+        app = Application(source, config, seconds=args.seconds, on_playing=announce_viewer)
+        summary = app.run()
     state = "ended" if summary.ended else f"{summary.cycles} cycles"
     print(f"played {args.mocap} (gui): {summary.playback_seconds:.2f} s, {state}, "
           f"closed by the {summary.closed_by}")

@@ -52,12 +52,13 @@ def ten_second_clip(motion: Motion, seconds: float = 10.0, fps: float = 30.0) ->
     return motion.sample(np.arange(int(round(seconds * fps)) + 1) / fps)
 
 
-def pick_generator(motion: Motion, stub: bool):
+def pick_generator(motion: Motion, stub: bool, folder: Path | None = None):
     if not stub:
         try:
             import eemc.generators  # noqa: F401
 
-            return synth.default_generator, "eemc.generators"
+            generator = synth.ModelGenerator(folder) if folder else synth.default_generator
+            return generator, f"eemc.generators ({folder or 'models/generators'})"
         except ImportError:
             pass
     mean = extract_lma_features(motion).mean(axis=0)
@@ -77,10 +78,12 @@ def main() -> int:
     parser.add_argument("--method", default="ae", choices=synth.METHODS)
     parser.add_argument("--repeats", type=int, default=9)
     parser.add_argument("--stub-generator", action="store_true")
+    parser.add_argument("--generators", type=Path, default=None,
+                        help="folder with the generators' ae/ and direct/ (default models/generators)")
     args = parser.parse_args()
 
     clip = ten_second_clip(load_motion(args.motion))
-    generator, generator_name = pick_generator(clip, args.stub_generator)
+    generator, generator_name = pick_generator(clip, args.stub_generator, args.generators)
     pad = PRESETS[args.emotion]
     print(f"baseline: {args.motion.name} played for {clip.duration:.1f} s ({clip.num_frames} frames), "
           f"target {args.emotion} {pad}, method {args.method}, generator {generator_name}")

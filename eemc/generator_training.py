@@ -21,7 +21,8 @@ What happens, in order (:func:`train_generators`):
    are standardised with a scaler fit on the training rows (saved with each generator).
 3. **Direct** (§5.4.1, Fig. 5.6): a random search over Table 5.3's grid with
    clip-grouped K-fold CV for each of the 25 regressors relabelled PAD -> standardised
-   feature (each feature keeps its best draw, or one shared draw), then the final fit.
+   feature (each feature keeps its own draw, or one shared draw: the simplest within 2% of
+   the lowest CV MAE, see ``simplicity_tolerance``), then the final fit.
 4. **AutoEncoder** (§5.4.2, Figs. 5.7-5.8): Keras autoencoders 25 -> hidden -> 5 ->
    mirror -> 25 for each candidate architecture, trained on the training clips minus a
    validation part (clip-grouped) with early stopping; the lowest validation
@@ -101,8 +102,13 @@ class GeneratorTrainingConfig:
     num_draws: int = 20
     """Random-search draws from Table 5.3's grid (the first is XGBoost's defaults)."""
     search: str = "per-feature"
-    """"per-feature": each regressor keeps its own best draw; "shared": the draw with the
-    lowest CV MAE averaged over all regressors of the method, for all of them."""
+    """"per-feature": each regressor keeps its own draw; "shared": one draw for all regressors
+    of the method, chosen on the CV MAE averaged over them."""
+    simplicity_tolerance: float = 0.02
+    """Among the draws whose CV MAE is within this fraction of the best, take the simplest
+    (shallowest trees, then the largest ``min_child_weight``, then the lowest CV MAE).  The
+    draws differ by a few per cent at most, but depth-15 trees on 3 inputs make a 25-model
+    Direct generator of 11 MB instead of 3; 0 takes the plain best."""
     objective: str = "reg:absoluteerror"
     """XGBoost loss of the generator regressors (see the module docstring for why the median)."""
     num_boost_rounds: int = 100
@@ -140,6 +146,8 @@ class GeneratorTrainingConfig:
             raise ValueError("cross-validation needs at least 2 folds")
         if self.num_draws < 1:
             raise ValueError("num_draws must be at least 1")
+        if not 0.0 <= self.simplicity_tolerance < 1.0:
+            raise ValueError("simplicity_tolerance must be in [0, 1)")
         if self.search not in SEARCH_MODES:
             raise ValueError(f"search must be one of {SEARCH_MODES}")
         if self.objective not in OBJECTIVES:
@@ -307,6 +315,19 @@ def fit_regressors(pad: np.ndarray, targets: np.ndarray, hyperparameters: Sequen
     return boosters
 
 
+def choose_draw(cv_mae: np.ndarray, candidates: Sequence[Mapping], tolerance: float) -> int:
+    """The simplest draw whose CV MAE is within ``tolerance`` (a fraction) of the lowest.
+
+    Simpler = shallower trees, then a larger ``min_child_weight`` (fewer leaves); ties go
+    to the lower CV MAE.  ``tolerance`` 0 gives the plain argmin.
+    """
+    cv_mae = np.asarray(cv_mae, dtype=float)
+    best = float(cv_mae.min())
+    eligible = [number for number in range(cv_mae.size) if cv_mae[number] <= best * (1.0 + tolerance)]
+    return min(eligible, key=lambda number: (candidates[number]["max_depth"], -candidates[number]["min_child_weight"],
+                                             cv_mae[number], number))
+
+
 def search_regressors(pad: np.ndarray, targets: np.ndarray, clip_ids: np.ndarray, strata: np.ndarray,
                       config: GeneratorTrainingConfig, target_names: Sequence[str],
                       log: Callable[[str], None] = print) -> dict:
@@ -341,14 +362,15 @@ def search_regressors(pad: np.ndarray, targets: np.ndarray, clip_ids: np.ndarray
         log(f"    search fold {fold + 1}/{config.num_folds} done ({time.perf_counter() - start:.0f} s)")
     errors /= config.num_folds
     if config.search == "shared":
-        shared = int(np.argmin(errors.mean(axis=1)))
-        chosen = [shared] * targets.shape[1]
+        chosen = [choose_draw(errors.mean(axis=1), candidates, config.simplicity_tolerance)] * targets.shape[1]
     else:
-        chosen = [int(i) for i in np.argmin(errors, axis=0)]
-    best = {name: {"draw": draw, "hyperparameters": dict(candidates[draw]), "cv_mae": float(errors[draw, column])}
+        chosen = [choose_draw(errors[:, column], candidates, config.simplicity_tolerance)
+                  for column in range(targets.shape[1])]
+    best = {name: {"draw": draw, "hyperparameters": dict(candidates[draw]), "cv_mae": float(errors[draw, column]),
+                   "lowest_cv_mae": float(errors[:, column].min())}
             for column, (name, draw) in enumerate(zip(target_names, chosen))}
     return {"draws": [dict(params) for params in candidates], "cv_mae": errors.tolist(), "best": best,
-            "search": config.search, "num_fits": len(candidates) * targets.shape[1] * config.num_folds,
+            "search": config.search, "simplicity_tolerance": config.simplicity_tolerance, "num_fits": len(candidates) * targets.shape[1] * config.num_folds,
             "seconds": round(time.perf_counter() - start, 1)}
 
 
@@ -942,13 +964,19 @@ def results_markdown(report: Mapping) -> str:
                 lines.append(f"| {gen.METHOD_NAMES[method]} | {name} | {triple(entry['round_trip_heldout'])} | "
                              f"{triple(entry['round_trip_labels'])} |")
         lines.append("")
-    lines += ["## Random searches", "", "| method | regressors | draws x folds | fits | search | seconds | mean CV MAE |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += ["## Random searches (Table 5.3 grid, clip-grouped CV on the training clips)", "",
+              "| method | regressors | draws x folds | fits | choice | seconds | mean CV MAE, chosen draws | "
+              "mean CV MAE, best draws | max_depth chosen |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for method in methods:
         search = report["methods"][method]["search"]
+        best = search["best"].values()
+        depths = sorted({int(entry["hyperparameters"]["max_depth"]) for entry in best})
+        choice = f"{search['search']}, simplest within {100 * search.get('simplicity_tolerance', 0):.0f}%"
         lines.append(f"| {gen.METHOD_NAMES[method]} | {len(search['best'])} | {len(search['draws'])} x "
-                     f"{report['config']['num_folds']} | {search['num_fits']} | {search['search']} | "
-                     f"{search['seconds']:.0f} | {report['methods'][method]['metrics']['search_cv_mae_mean']:.4f} |")
+                     f"{report['config']['num_folds']} | {search['num_fits']} | {choice} | "
+                     f"{search['seconds']:.0f} | {np.mean([e['cv_mae'] for e in best]):.4f} | "
+                     f"{np.mean([e.get('lowest_cv_mae', e['cv_mae']) for e in best]):.4f} | "
+                     f"{', '.join(map(str, depths))} |")
     lines += ["", "## Timings (seconds) and model sizes", "",
               ", ".join(f"{key.replace('_seconds', '')} {value}" for key, value in report["timings"].items()), "",
               ", ".join(f"{gen.METHOD_NAMES[m]} {report['methods'][m]['model_bytes'] / 1e6:.2f} MB" for m in methods), ""]

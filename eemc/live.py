@@ -150,10 +150,17 @@ def _convert_checkpoint_in_subprocess(run) -> None:
 
     code = ("import sys; from eemc.sim import policy_run as p, deepmimic_policy as d; "
             "d.load_checkpoint_cached(sys.argv[1], p.cache_root() / 'policies')")
-    folder = policy_run.cache_root() / "policies"
-    if folder.is_dir() and any(child.name.startswith(run.policy_path.name + "-")
-                               for child in folder.iterdir()):
-        return  # load_checkpoint_cached checks the hashes and reads it without TensorFlow
+    import hashlib
+
+    from eemc.sim import deepmimic_policy as dmp
+
+    # The cache entry load_checkpoint_cached would read (same key: the files' sha256).
+    hashes = dmp.checkpoint_sha256(run.policy_path)
+    digest = hashlib.sha256("".join(f"{k}:{v};" for k, v in sorted(hashes.items()))
+                            .encode()).hexdigest()[:16]
+    entry = policy_run.cache_root() / "policies" / f"{run.policy_path.name}-{digest}"
+    if (entry / dmp.MANIFEST_NAME).is_file():
+        return
     result = subprocess.run([sys.executable, "-c", code, str(run.policy_path)],
                             cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True)
     if result.returncode != 0:
@@ -600,8 +607,19 @@ class _PolicyCharacter:
         return pose, reference
 
 
+UPPER_BODY_SPHERICAL = np.array([hum.SPHERICAL_INDEX[name] for name in
+                                 ("chest", "neck", "left_shoulder", "right_shoulder")])
+UPPER_BODY_HINGES = np.array([hum.HINGE_INDEX[name] for name in ("left_elbow", "right_elbow")])
+
+
 class FrameEditor:
-    """Per-frame synthesis of a policy character's PD targets (thesis §4.3.2)."""
+    """Per-frame synthesis of a policy character's PD targets (thesis §4.3.2).
+
+    Only the upper body's targets (chest, neck, shoulders, elbows) are taken from
+    the edit; the legs keep the policy's.  The policy balances the body with its
+    legs, and was never trained on the edit's leg targets (lowered pelvis, moved
+    feet): with them the DeepMimic walk falls within about a second.
+    """
 
     def __init__(self, synthesizer, character: "_PolicyCharacter"):
         self.synthesizer = synthesizer
@@ -612,7 +630,11 @@ class FrameEditor:
         pose = Motion(np.zeros(1), state.root_position[None], state.root_rotation[None],
                       np.asarray(joint_quaternions)[None], np.asarray(hinge_angles)[None])
         edited = self.synthesizer.edit(pose, self.character.elapsed)
-        return edited.joint_quaternions[0], edited.hinge_angles[0]
+        joints = np.array(joint_quaternions, dtype=float)
+        hinges = np.array(hinge_angles, dtype=float)
+        joints[UPPER_BODY_SPHERICAL] = edited.joint_quaternions[0, UPPER_BODY_SPHERICAL]
+        hinges[UPPER_BODY_HINGES] = edited.hinge_angles[0, UPPER_BODY_HINGES]
+        return joints, hinges
 
 
 # ================================================================== engine
@@ -673,6 +695,8 @@ class LiveEngine:
         self.applied: EditApplied | None = None
         """The last edit that reached the character."""
         self.num_ticks = 0
+        self.num_falls = 0
+        """Physics mode: how often the policy character fell (it restarts a second later)."""
         self.load_seconds: float | None = None
         """Seconds from construction to the models being loaded."""
         self.closed = False
@@ -787,7 +811,8 @@ class LiveEngine:
                 self._fell = True
                 self._fell_at = now
         pose, reference = self._show(character.elapsed)
-        self._playback = character.elapsed
+        if not self._fell:
+            self._playback += character.step_seconds  # simulated seconds, all episodes
         if not self._fell:
             self._feed(pose, character.elapsed)
             if not self._first_pass_done:
@@ -795,6 +820,9 @@ class LiveEngine:
         elif now - self._fell_at > 1.0:
             # A fallen character gets up again: a new episode from the same start.
             character.restart()
+            if not self._first_pass_done:
+                self._physics_baseline = []  # the baseline is one uninterrupted cycle
+            self.num_falls += 1
             self._fell = False
             self._previous_frame = None
             if self._extractor is not None:
@@ -1021,6 +1049,8 @@ class SessionSummary:
     latest: PadReading | None
     final: PadReading | None
     edits: int
+    failures: tuple[str, ...] = ()
+    """Messages of the :class:`Failure` reports during the session."""
     frame_seconds: tuple[float, ...] = field(repr=False, default=())
     """Wall-clock seconds between consecutive ticks after the models loaded."""
 
@@ -1047,6 +1077,7 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
     engine = LiveEngine(client, source, config, generator_factory)
     latest = final = None
     edits = 0
+    failures: list[str] = []
     frames: list[float] = []
     period = 1.0 / config.rate_hz
     try:
@@ -1078,6 +1109,8 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
                         latest = message
                 elif isinstance(message, EditApplied):
                     edits += 1
+                elif isinstance(message, Failure):
+                    failures.append(message.message)
             if on_tick is not None:
                 on_tick(engine, info, now)
             if info.playback_seconds >= limit - 1e-9:
@@ -1095,11 +1128,12 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
         if pb.isConnected(client):
             pb.disconnect(client)
     duration = engine.character.duration
-    playback = min(engine._playback, limit) if engine.mode == "kinematic" else engine._playback
+    playback = float(min(engine._playback, limit))
     cycles = int(math.floor(playback / duration + 1e-9)) if engine.character.loop and duration > 0 \
         else 0
     return SessionSummary(engine.mode, playback, cycles, engine._finished, engine.num_ticks,
-                          engine.load_seconds or 0.0, latest, final, edits, tuple(frames))
+                          engine.load_seconds or 0.0, latest, final, edits, tuple(failures),
+                          tuple(frames))
 
 
 def _drain(messages: queue.Queue) -> list:

@@ -23,6 +23,8 @@ from eemc.emotions import PRESETS
 WINDOW_TITLE = "EEMC - Motion Controller & Emotion Classifier"
 LOADING_TEXT = ("Loading the emotion classification and LMA feature generation models...\n"
                 "The animation starts when they are ready.")
+LOADING_TICK_MS = 250
+"""Display loop interval while the models load (milliseconds)."""
 COLOURS = {"green": "#168a2e", "yellow": "#b38f00", "red": "#c62020"}
 """Text colours of the closest emotion (thesis §5.7.2); darker than pure yellow to stay readable."""
 
@@ -201,6 +203,8 @@ class Application:
             self.shutdown()
         character = self.engine.character
         playback = self.engine._playback
+        if self.seconds is not None:
+            playback = min(playback, self.seconds)
         cycles = (int(playback // character.duration + 1e-9)
                   if character.loop and character.duration > 0 else 0)
         return AppSummary(playback, cycles, self.engine._finished, self.engine.num_ticks,
@@ -231,6 +235,13 @@ class Application:
                 self._on_playing()
         if self.seconds is not None and self.engine.ready and info.playback_seconds >= self.seconds:
             self.close("seconds")
+            return
+        if not self.engine.ready:
+            # Nothing moves while the models load.  PyBullet holds the GIL while a GUI
+            # command waits for the window's render loop, so a 30 Hz loop here would
+            # starve the loading worker: look at the window four times a second instead.
+            self._deadline = time.perf_counter()
+            self._after_id = self.root.after(LOADING_TICK_MS, self._tick)
             return
         self._deadline += self.period
         if self._deadline < now - self.period:

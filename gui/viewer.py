@@ -25,6 +25,9 @@ class Viewer:
         self.pb = scene.import_pybullet()
         with scene.native_stdout_silenced():
             self.client = scene.connect(gui=True, options=f"--width={width} --height={height}")
+        # No shadow pass: under a software OpenGL (Xvfb, remote desktops) it costs the CPU
+        # time the display loop needs, and the characters read well without it.
+        self.pb.configureDebugVisualizer(self.pb.COV_ENABLE_SHADOWS, 0, physicsClientId=self.client)
         self.width, self.height = width, height
         self._camera = FollowCamera(aspect=width / height)
         self._placed = False

@@ -70,6 +70,16 @@ def test_label_pads_are_the_fourteen_distinct_table_5_1_pads():
     assert pads.shape == (14, 3) and np.unique(pads, axis=0).shape[0] == 14
 
 
+def test_choose_draw_takes_the_simplest_draw_close_to_the_best():
+    candidates = [{"max_depth": 15, "min_child_weight": 1}, {"max_depth": 6, "min_child_weight": 1},
+                  {"max_depth": 6, "min_child_weight": 21}, {"max_depth": 3, "min_child_weight": 5}]
+    cv_mae = np.array([1.00, 1.01, 1.015, 1.05])
+    assert gt.choose_draw(cv_mae, candidates, 0.0) == 0
+    # within 2% of 1.00: draws 0-2; the shallowest are 1 and 2, and 2 has larger leaves
+    assert gt.choose_draw(cv_mae, candidates, 0.02) == 2
+    assert gt.choose_draw(cv_mae, candidates, 0.05) == 3
+
+
 def test_verb_and_training_target_are_registered():
     from eemc.commands import train
 

@@ -36,17 +36,30 @@ def walk() -> Motion:
     return load_motion(WALK).slice(0, 61)
 
 
-def scaled_generator(motion: Motion, factor: float):
-    """A generator whose features are the baseline's mean features times ``factor``:
-    every coefficient of Eq. 4.1 is then ``factor`` (inside the bounds)."""
-    mean = extract_lma_features(motion).mean(axis=0)
-    return lambda pad, method: mean * factor
+class StubGenerator:
+    """A generator whose features are the baseline's mean features (default 5-frame LMA
+    windows) times ``factor(pad)``: every relative coefficient is then that factor."""
+
+    def __init__(self, motion: Motion, factor):
+        self.mean = extract_lma_features(motion).mean(axis=0)
+        self.factor = factor
+
+    def __call__(self, pad, method):
+        return self.mean * self.factor(pad)
+
+    def lma_config(self, method):
+        from eemc.lma import LMAConfig
+
+        return LMAConfig()
 
 
-def mixed_generator(motion: Motion):
+def scaled_generator(motion: Motion, factor: float) -> StubGenerator:
+    return StubGenerator(motion, lambda pad: factor)
+
+
+def mixed_generator(motion: Motion) -> StubGenerator:
     """Features of a sad-looking target for negative pleasure, an expansive one otherwise."""
-    mean = extract_lma_features(motion).mean(axis=0)
-    return lambda pad, method: mean * (0.75 if pad[0] < 0 else 1.25)
+    return StubGenerator(motion, lambda pad: 0.75 if pad[0] < 0 else 1.25)
 
 
 @pytest.fixture(scope="module")
@@ -105,15 +118,28 @@ def test_powell_agrees_with_the_closed_form_and_respects_the_bounds():
     rng = np.random.default_rng(2)
     baseline = rng.uniform(0.05, 3.0, (20, NUM_FEATURES))
     generated = baseline.mean(axis=0) * rng.uniform(0.7, 1.3, NUM_FEATURES)
-    powell = coef.fit_coefficients(generated, baseline).as_array()
-    exact = coef.closed_form_coefficients(generated, baseline).as_array()
-    np.testing.assert_allclose(powell, exact, atol=1e-5)
-    # The objective at Powell's answer is no worse than at nearby values.
+    for relative in (True, False):
+        powell = coef.fit_coefficients(generated, baseline, relative=relative).as_array()
+        exact = coef.closed_form_coefficients(generated, baseline, relative=relative).as_array()
+        np.testing.assert_allclose(powell, exact, atol=1e-5)
+    # Eq. 4.1 itself: the objective at Powell's answer is no worse than at nearby values.
+    raw = coef.fit_coefficients(generated, baseline, relative=False).as_array()
     scales = coef.feature_scales(baseline)
     subset = np.array([FEATURE_INDEX[n] for n in rules.RULE_FEATURES["c1"]])
-    best = coef.eq_4_1(powell[0], generated, baseline, subset, scales)
-    for c in (powell[0] - 1e-3, powell[0] + 1e-3):
+    best = coef.eq_4_1(raw[0], generated, baseline, subset, scales)
+    for c in (raw[0] - 1e-3, raw[0] + 1e-3):
         assert coef.eq_4_1(c, generated, baseline, subset, scales) >= best - 1e-12
+
+
+def test_a_target_equal_to_the_baseline_asks_for_no_change():
+    """Eq. 4.1's own minimiser shrinks it (the windows' spread); the relative coefficients do not."""
+    rng = np.random.default_rng(5)
+    baseline = rng.uniform(0.2, 2.0, (15, NUM_FEATURES))
+    same = baseline.mean(axis=0)
+    np.testing.assert_allclose(coef.fit_coefficients(same, baseline).as_array(), 1.0, atol=1e-5)
+    assert np.all(coef.fit_coefficients(same, baseline, relative=False).as_array() < 0.99)
+    np.testing.assert_allclose(coef.fit_coefficients(1.2 * same, baseline).as_array(), 1.2,
+                               atol=1e-5)
     # Far-off targets stop at the bounds.
     np.testing.assert_allclose(coef.fit_coefficients(baseline.mean(0) * 5, baseline).as_array(),
                                1.5, atol=1e-5)
@@ -228,7 +254,7 @@ def test_intensity_zero_returns_the_baseline_exactly(walk, solver):
     for name in ("frame_durations", "root_positions", "root_rotations", "joint_quaternions",
                  "hinge_angles"):
         np.testing.assert_array_equal(getattr(result.motion, name), getattr(walk, name))
-    assert result.coefficients.c1 < 0.8             # the coefficients were still fitted
+    assert result.coefficients.c1 == pytest.approx(0.75, abs=1e-5)   # still fitted
 
 
 def test_intensity_scales_the_edit(walk, solver, sad_result):
@@ -285,7 +311,7 @@ def test_the_same_walk_turned_90_degrees_gets_the_same_edit(walk, solver, sad_re
     np.testing.assert_allclose(result.coefficients.as_array(), sad_result.coefficients.as_array(),
                                atol=1e-9)
     expected = rot.rotate(turn, sad_result.motion.link_positions)
-    assert np.abs(result.motion.link_positions - expected).max() < 2e-3
+    assert np.abs(result.motion.link_positions - expected).max() < 1e-6     # 2e-10 m measured
 
 
 def test_motion_too_short_for_one_window_is_an_input_error(walk, solver):
@@ -342,7 +368,7 @@ def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver)
         first = walk.slice(0, 1)
         assert frames.edit(first, 0.0) is first        # no target yet: the pose as it came
         sad = frames.set_target((-0.6, -0.4, -0.3), now=0.0)
-        assert sad.c1 < 0.8
+        assert sad.c1 == pytest.approx(0.75, abs=1e-5)
         edited = [frames.edit(walk.slice(f, f + 1), t) for f, t in
                   zip(range(walk.num_frames), walk.frame_times)]
         halfway = frames.state(0.2)
@@ -467,3 +493,38 @@ def test_any_locomotion_clip_can_be_edited(name, solver):
         assert report.mean_joint_displacement > 0.01
         assert report.feet.new_penetration < 1e-6 and report.feet.planted_slide < 1e-3
         assert report.feet.planted_lift < 2e-3
+
+
+def test_baseline_features_are_extracted_as_the_generator_was_trained(walk, solver):
+    """A generator trained on 15-frame windows gets the baseline's 15-frame feature sets."""
+    from eemc.lma import LMAConfig
+
+    class FifteenFrameGenerator:
+        def __init__(self):
+            self.mean = extract_lma_features(walk, LMAConfig(pool_rate=-2)).mean(axis=0)
+
+        def __call__(self, pad, method):
+            return self.mean
+
+        def lma_config(self, method):
+            return LMAConfig(pool_rate=-2)
+
+    result = synth.Synthesizer(generator=FifteenFrameGenerator(), solver=solver).synthesize(
+        walk, (0.0, 0.0, 0.0))
+    assert result.lma_config.pool_rate == -2
+    assert result.baseline_features.shape[0] == 61 // 15
+    np.testing.assert_allclose(result.coefficients.as_array(), 1.0, atol=1e-5)
+
+
+def test_generator_lma_config_is_read_from_a_model_manifest():
+    from eemc.lma import LMAConfig
+
+    class Loaded:        # like eemc.generators.Generator: a manifest, no lma_config method
+        manifest = {"extra": {"lma_config": LMAConfig(pool_rate=-2).to_dict()}}
+
+        def __call__(self, pad, method):
+            return np.ones(NUM_FEATURES)
+
+    assert synth.generator_lma_config(Loaded(), "ae") == LMAConfig(pool_rate=-2)
+    stub = StubGenerator(load_motion(WALK).slice(0, 20), lambda pad: 1.0)
+    assert synth.generator_lma_config(stub, "ae") == LMAConfig()

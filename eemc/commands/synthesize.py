@@ -55,6 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"frames between IK keyframes (default {defaults.keyframe_step})")
     parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR,
                         help=f"classifier model folder for predicted_pad (default {DEFAULT_MODEL_DIR})")
+    parser.add_argument("--generators", type=Path, default=None,
+                        help="folder holding the generators' ae/ and direct/ model folders "
+                             "(default models/generators)")
 
 
 def target_pad(args: argparse.Namespace) -> tuple[tuple[float, float, float], str | None]:
@@ -81,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     from eemc.loading import load_any_motion
     from eemc.render import RenderConfig, output_kind, render_motion
     from eemc.synthesis.synthesizer import (SynthesisConfig, Synthesizer, check_intensity,
-                                            save_synthesis_record, synthesis_record_path)
+                                            ModelGenerator, save_synthesis_record,
+                                            synthesis_record_path)
 
     # Check everything before anything is written.
     pad, emotion = target_pad(args)
@@ -99,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     motion = load_any_motion(args.input)
     regressor = load_pad_regressor(args.classifier)
 
-    with Synthesizer(config) as synthesizer:
+    with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None) as synthesizer:
         synthesizer.warm_up(args.method)
         result = synthesizer.synthesize(motion, pad, args.method, intensity)
 

@@ -21,6 +21,23 @@ The spec asks for SciPy's Powell method, which :func:`fit_coefficients` uses
 (bounded, started at 1.0 as the thesis says); the closed form clipped to the
 bounds is the exact answer and the tests check that Powell finds it.
 
+Relative coefficients
+---------------------
+Eq. 4.1's minimiser is c* = (sum_t fhat . f_t) / (sum_t f_t . f_t) (weighted):
+the ratio of the target to the baseline's mean *shrunk* by the spread of the
+baseline's windows, since sum_t f_t . f_t = N (mean . mean + variance).  A
+target equal to the baseline's own mean features gets c < 1 -- 0.91 to 0.98
+on the bundled neutral walk, whose volumes, triangle areas and hand
+accelerations vary by 20-60 % from window to window -- so "make the neutral
+walk neutral" would make it smaller, as if sadder.  By default
+(:func:`fit_coefficients` ``relative=True``) each coefficient is therefore
+divided by the one Eq. 4.1 gives for the baseline's own mean features, also
+found by Powell: c = c*(fhat) / c*(mean f_t).  A target equal to the baseline
+then gets exactly 1, and the coefficient is the ratio target / baseline
+projected on the subset, as the thesis describes it ("a comparison between
+relevant baseline and generated LMA features").  ``relative=False`` gives
+Eq. 4.1's own minimiser.
+
 Bounds: c in [0.5, 1.5] by default.  Table 5.4 already clamps c5 to this
 range; we apply it to every coefficient because the rules are linear in
 (c - 1) and beyond +-50% they ask for poses the skeleton cannot take (a pelvis
@@ -85,43 +102,70 @@ def closed_form_coefficient(generated: np.ndarray, baseline: np.ndarray, subset:
     return float(np.clip(vertex, *bounds))
 
 
+def _powell(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Minimiser (7,) of sum_k a_k c_k^2 - 2 b_k c_k (Eq. 4.1 up to a constant) within bounds,
+    by SciPy's Powell method started at 1.0 (clipped into the bounds)."""
+    from scipy.optimize import minimize
+
+    def objective(c: np.ndarray) -> float:
+        return float(np.sum(a * c * c - 2.0 * b * c))
+
+    result = minimize(objective, x0=np.clip(np.ones(len(a)), lower, upper), method="Powell",
+                      bounds=list(zip(lower, upper)),
+                      options={"xtol": POWELL_XTOL, "ftol": 1e-12})
+    return np.clip(result.x, lower, upper)
+
+
+def _parabolas(generated: np.ndarray, baseline: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per coefficient, a and b of Eq. 4.1 = a c^2 - 2 b c + const (scaled by the baseline means)."""
+    scales = feature_scales(baseline)
+    a = np.array([np.sum((baseline[:, s] / scales[s]) ** 2) for s in _SUBSETS])
+    b = np.array([np.sum(generated[s] * baseline[:, s] / scales[s] ** 2) for s in _SUBSETS])
+    return a, b
+
+
 def fit_coefficients(generated: np.ndarray, baseline: np.ndarray,
-                     bounds: tuple[float, float] = DEFAULT_BOUNDS) -> RuleCoefficients:
+                     bounds: tuple[float, float] = DEFAULT_BOUNDS,
+                     relative: bool = True) -> RuleCoefficients:
     """The seven rule coefficients minimising Eq. 4.1, by SciPy's bounded Powell method.
 
     Args:
         generated: (25,) LMA features for the target emotion (the PAD -> LMA generator).
         baseline: (N, 25) the baseline motion's recorded feature sets.
-        bounds: (low, high) for every coefficient; Powell starts at 1.0 (clipped into them).
+        bounds: (low, high) for every (relative) coefficient.
+        relative: divide each coefficient by the one Eq. 4.1 gives for the baseline's own
+            mean features, so that a target equal to the baseline asks for no change
+            (module docstring, "Relative coefficients").  False: Eq. 4.1's minimiser itself.
     The coefficients' objectives are independent, so their sum is minimised in one
     7-dimensional Powell run; its first sweep along the coordinate axes already
     solves each parabola.
     """
-    from scipy.optimize import minimize
-
     generated, baseline = _check(generated, baseline)
     low, high = float(bounds[0]), float(bounds[1])
     if not low <= 1.0 <= high:
         raise ValueError(f"coefficient bounds {bounds} must contain 1.0")
-    scales = feature_scales(baseline)
-    # Each objective is a*c^2 - 2*b*c + const: precompute a and b so Powell's
-    # many evaluations cost nothing (the values equal eq_4_1's up to the constant).
-    a = np.array([np.sum((baseline[:, s] / scales[s]) ** 2) for s in _SUBSETS])
-    b = np.array([np.sum(generated[s] * baseline[:, s] / scales[s] ** 2) for s in _SUBSETS])
-
-    def objective(c: np.ndarray) -> float:
-        return float(np.sum(a * c * c - 2.0 * b * c))
-
-    result = minimize(objective, x0=np.full(len(_SUBSETS), np.clip(1.0, low, high)),
-                      method="Powell", bounds=[(low, high)] * len(_SUBSETS),
-                      options={"xtol": POWELL_XTOL, "ftol": 1e-12})
-    return RuleCoefficients.from_array(np.clip(result.x, low, high))
+    count = len(_SUBSETS)
+    if not relative:
+        a, b = _parabolas(generated, baseline)
+        return RuleCoefficients.from_array(_powell(a, b, np.full(count, low), np.full(count, high)))
+    a, b_self = _parabolas(baseline.mean(axis=0), baseline)
+    own = _powell(a, b_self, np.full(count, 1e-3), np.full(count, 1e3))
+    _, b = _parabolas(generated, baseline)
+    # Bounds on c_target / c_own are bounds on c_target scaled by c_own.
+    target = _powell(a, b, low * own, high * own)
+    return RuleCoefficients.from_array(np.clip(target / own, low, high))
 
 
 def closed_form_coefficients(generated: np.ndarray, baseline: np.ndarray,
-                             bounds: tuple[float, float] = DEFAULT_BOUNDS) -> RuleCoefficients:
+                             bounds: tuple[float, float] = DEFAULT_BOUNDS,
+                             relative: bool = True) -> RuleCoefficients:
     """:func:`fit_coefficients`' answer by the closed form (a check, and for tests)."""
     generated, baseline = _check(generated, baseline)
     scales = feature_scales(baseline)
-    return RuleCoefficients.from_array(
-        [closed_form_coefficient(generated, baseline, s, scales, bounds) for s in _SUBSETS])
+    wide = (0.0, np.inf)
+    values = np.array([closed_form_coefficient(generated, baseline, s, scales, wide)
+                       for s in _SUBSETS])
+    if relative:
+        values = values / np.array([closed_form_coefficient(baseline.mean(axis=0), baseline, s,
+                                                            scales, wide) for s in _SUBSETS])
+    return RuleCoefficients.from_array(np.clip(values, *bounds))

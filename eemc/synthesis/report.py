@@ -29,7 +29,7 @@ from eemc.files import atomic_write
 from eemc.motion import load_motion
 from eemc.synthesis.evaluation import evaluate_edit
 from eemc.synthesis.rules import COEFFICIENT_NAMES
-from eemc.synthesis.synthesizer import METHODS, SynthesisConfig, Synthesizer
+from eemc.synthesis.synthesizer import METHODS, ModelGenerator, SynthesisConfig, Synthesizer
 
 USER_TEST_EMOTIONS: tuple[str, ...] = ("Sad", "Confident", "Tired", "Afraid", "Angry", "Happy")
 """The six emotions of the thesis's user test (§6)."""
@@ -66,7 +66,8 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                      config: ReportConfig = ReportConfig(),
                      synthesis_config: SynthesisConfig = SynthesisConfig(),
                      generator: Callable | None = None, render: bool = True,
-                     command: str | None = None, log: Callable[[str], None] = print) -> dict:
+                     command: str | None = None, log: Callable[[str], None] = print,
+                     generators: str | os.PathLike | None = None) -> dict:
     """Run the edits, write the report files into ``docs``; returns the JSON record."""
     from eemc.classifier import classify_motion
     from eemc.render import RenderConfig, render_motion
@@ -117,6 +118,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
         "command": command,
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "classifier": regressor.manifest.get("created_utc"),
+        "generators": str(generators) if generators is not None else "models/generators",
         "baselines": {name: str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO)
                       else str(path) for name, path in baselines.items()},
         "synthesis_config": synthesis_config.to_dict(),
@@ -137,7 +139,8 @@ def results_markdown(record: dict) -> str:
              "Written by `scripts/synthesis_report.py`; the command:", "",
              "```bash", record["command"] or "python scripts/synthesis_report.py", "```", "",
              f"Made {record['created']} with the classifier in `models/classifier` and the "
-             "generator in `models/generators`; the synthesizer's default `SynthesisConfig` "
+             f"generators in `{record.get('generators', 'models/generators')}`; the "
+             "synthesizer's default `SynthesisConfig` "
              "(saved in `synthesis_results.json`). Each baseline is a neutral Bandai clip "
              "(`" + "`, `".join(record["baselines"].values()) + "`) edited at intensity 1. "
              "How the numbers are measured: `eemc/synthesis/evaluation.py` and "
@@ -148,11 +151,15 @@ def results_markdown(record: dict) -> str:
         mean_error = float(np.mean([r["pad_error"] for r in group]))
         mean_base = float(np.mean([r["baseline_pad_error"] for r in group]))
         base_pad = group[0]["baseline_pad"]
+        closer = sum(abs(p - t) < abs(b - t) for r in group
+                     for p, b, t in zip(r["predicted_pad"], r["baseline_pad"], r["target_pad"]))
         lines += [f"## Neutral {clip}, generator `{method}`", "",
                   f"The classifier reads the unedited baseline as {_fmt_pad(base_pad)}. "
                   f"Nearest-emotion hits: **{hits} of {len(group)}**; mean PAD error "
                   f"**{mean_error:.2f}** after the edit against {mean_base:.2f} for the "
-                  "unedited baseline (the distance the edit had to cover).", "",
+                  "unedited baseline (the distance the edit had to cover); the edit moved "
+                  f"the classifier's reading closer to the target on **{closer} of "
+                  f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
                   "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
                   "mean joint displacement | root path / duration error | lowest sole (baseline's) | "
                   "new penetration | planted slide | edit time |",
@@ -194,6 +201,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--docs", type=Path, default=REPO / "docs")
     parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR)
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=["ae"])
+    parser.add_argument("--generators", type=Path, default=None,
+                        help="folder with the generators' ae/ and direct/ (default models/generators)")
     parser.add_argument("--no-render", action="store_true", help="skip the GIFs")
     args = parser.parse_args(argv)
     try:
@@ -204,5 +213,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = "python scripts/synthesis_report.py " + shlex.join(argv if argv is not None
                                                                   else sys.argv[1:])
     synthesis_report(args.docs, regressor, config=ReportConfig(methods=tuple(args.methods)),
-                     render=not args.no_render, command=command.strip())
+                     generator=ModelGenerator(args.generators) if args.generators else None, render=not args.no_render,
+                     command=command.strip(), generators=args.generators)
     return 0

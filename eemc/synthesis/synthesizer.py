@@ -71,6 +71,10 @@ class SynthesisConfig:
     last frame is always a keyframe too."""
     coefficient_bounds: tuple[float, float] = DEFAULT_BOUNDS
     """Bounds of every rule coefficient in the Powell fit (see coefficients.py)."""
+    relative_coefficients: bool = True
+    """Divide each Eq. 4.1 coefficient by the baseline's own, so that a target equal to the
+    baseline asks for no change (coefficients.py, "Relative coefficients"); False: Eq. 4.1's
+    minimiser as the thesis writes it."""
     heading_window_seconds: float = 1.0
     """Time the heading frame is averaged over (about one gait cycle of a walk)."""
     crossfade_seconds: float = 0.5
@@ -135,11 +139,82 @@ def check_intensity(intensity) -> float:
     return value
 
 
-def default_generator(pad: tuple[float, float, float], method: str) -> np.ndarray:
-    """The shipped PAD -> LMA generator (:mod:`eemc.generators`)."""
-    from eemc import generators
+class ModelGenerator:
+    """The trained PAD -> LMA generators (:mod:`eemc.generators`) as a synthesizer generator.
 
-    return np.asarray(generators.generate(pad, method), dtype=float)
+    ``generator(pad, method)`` gives the 25 features; :meth:`lma_config` the
+    :class:`eemc.lma.LMAConfig` the generator's training features were extracted with
+    (its manifest's ``extra.lma_config``): the baseline's feature sets must be extracted
+    the same way for Eq. 4.1 to compare like with like (a 15-frame window's maximum
+    hand distance is larger than a 5-frame window's).  Models load on first use.
+    """
+
+    def __init__(self, folder: str | os.PathLike | None = None):
+        self.folder = folder
+        self._models: dict = {}
+
+    def _model(self, method: str):
+        if method not in self._models:
+            from eemc import generators
+
+            folder = generators.DEFAULT_MODEL_DIR if self.folder is None else self.folder
+            self._models[method] = generators.load_generator(method, folder)
+        return self._models[method]
+
+    def __call__(self, pad: tuple[float, float, float], method: str) -> np.ndarray:
+        return np.asarray(self._model(method).generate(np.asarray(pad, dtype=float)), dtype=float)
+
+    def lma_config(self, method: str) -> LMAConfig:
+        stored = self._model(method).manifest.get("extra", {}).get("lma_config")
+        try:
+            return LMAConfig.from_dict(stored) if stored else LMAConfig()
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"the {method} generator's LMA config does not fit this EEMC "
+                             f"version ({exc})") from None
+
+
+_SHIPPED = ModelGenerator()
+
+
+def _shipped_generator(pad: tuple[float, float, float], method: str) -> np.ndarray:
+    """The shipped PAD -> LMA generators (``models/generators``)."""
+    return _SHIPPED(pad, method)
+
+
+default_generator: Generator = _shipped_generator
+"""What a synthesizer built without a generator uses (looked up when it is built, so a
+test may replace it with a stub)."""
+
+
+def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
+    """The LMA extraction settings that match ``generator``'s features.
+
+    In order: the generator's own ``lma_config(method)`` (:class:`ModelGenerator`);
+    the ``extra.lma_config`` of its ``manifest`` (an :class:`eemc.generators.Generator`);
+    for a plain function, that of the shipped generator of ``method``
+    (``models/generators/<method>/manifest.json``), which such a function most
+    likely wraps; the default :class:`LMAConfig` when there is none.
+    """
+    if generator is _shipped_generator:
+        generator = _SHIPPED
+    config_of = getattr(generator, "lma_config", None)
+    if callable(config_of):
+        return config_of(method)
+    manifest = getattr(generator, "manifest", None)
+    if manifest is None:
+        from eemc import generators
+
+        path = Path(generators.DEFAULT_MODEL_DIR) / method / "manifest.json"
+        try:
+            manifest = json.loads(path.read_text())
+        except (OSError, ValueError):
+            manifest = {}
+    stored = manifest.get("extra", {}).get("lma_config") if isinstance(manifest, dict) else None
+    try:
+        return LMAConfig.from_dict(stored) if stored else LMAConfig()
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"the {method} generator's LMA config does not fit this EEMC "
+                         f"version ({exc})") from None
 
 
 # --------------------------------------------------------------- baseline
@@ -149,8 +224,10 @@ class Baseline:
     the animation is recorded during its first playback)."""
 
     motion: Motion
+    lma_config: LMAConfig
+    """How :attr:`features` were extracted (the generator's settings)."""
     features: np.ndarray
-    """(N, 25) recorded LMA feature sets, default :class:`eemc.lma.LMAConfig`."""
+    """(N, 25) recorded LMA feature sets."""
     headings: np.ndarray
     """(F,) smoothed heading angles, radians (:func:`rules.smoothed_headings`)."""
     pose: RulePose
@@ -167,16 +244,18 @@ class Baseline:
     """Per-clip numbers the rules scale about (feet's sideways distance, arms' mean swing)."""
 
 
-def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()) -> Baseline:
-    """Features, heading frames, body points and contacts of a baseline motion.
+def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig(),
+                     lma_config: LMAConfig = LMAConfig()) -> Baseline:
+    """Features (extracted with ``lma_config``), heading frames, body points and contacts
+    of a baseline motion.
 
     Raises:
         InputError: a motion too short for one LMA feature window.
     """
-    features = extract_lma_features(motion, LMAConfig())
+    features = extract_lma_features(motion, lma_config)
     if features.shape[0] == 0:
         raise InputError(f"the motion ({motion.num_frames} frames) is too short for one LMA "
-                         f"feature window ({LMAConfig().window_frames(motion.frame_durations[0])} "
+                         f"feature window ({lma_config.window_frames(motion.frame_durations[0])} "
                          "frames)")
     positions, orientations = motion.link_frames
     headings = smoothed_headings(motion.root_rotations, motion.frame_times,
@@ -184,7 +263,8 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
     pose = rule_pose(positions, orientations, motion.hinge_angles, motion.root_positions, headings)
     foot_positions, foot_orientations = feet_ik.foot_frames(motion)
     planted = lowest_sole_heights(foot_positions, foot_orientations) <= config.ik.foot_contact_height
-    return Baseline(motion=motion, features=features, headings=headings, pose=pose,
+    return Baseline(motion=motion, lma_config=lma_config, features=features, headings=headings,
+                    pose=pose,
                     planted=planted, foot_positions=np.array(foot_positions),
                     foot_orientations=np.array(foot_orientations),
                     hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]), stats=body_stats(pose))
@@ -209,6 +289,8 @@ class SynthesisResult:
     method: str
     intensity: float
     coefficients: RuleCoefficients
+    lma_config: LMAConfig
+    """How the baseline's feature sets were extracted (the generator's settings)."""
     generated_features: np.ndarray
     """(25,) the generator's features for ``target_pad``."""
     baseline_features: np.ndarray
@@ -231,6 +313,7 @@ class SynthesisResult:
             "method": self.method,
             "intensity": self.intensity,
             "coefficients": self.coefficients.to_dict(),
+            "lma_config": self.lma_config.to_dict(),
             "generated_features": [float(v) for v in self.generated_features],
             "num_baseline_feature_sets": int(self.baseline_features.shape[0]),
             "keyframes": [int(k) for k in self.keyframes],
@@ -438,7 +521,7 @@ class Synthesizer:
     def __init__(self, config: SynthesisConfig = SynthesisConfig(),
                  generator: Generator | None = None, solver: IKSolver | None = None):
         self.config = config
-        self.generator = generator or default_generator
+        self.generator = generator if generator is not None else default_generator
         self._solver = solver
         self._owns_solver = solver is None
         self._baseline: Baseline | None = None
@@ -465,11 +548,15 @@ class Synthesizer:
         :attr:`SynthesisResult.timings` should not count)."""
         self.solver
         self.generator(validate_pad((0.0, 0.0, 0.0)), check_method(method))
+        generator_lma_config(self.generator, method)
 
-    def baseline(self, motion: Motion) -> Baseline:
-        """The analysed baseline (cached for the last motion object given)."""
-        if self._baseline is None or self._baseline.motion is not motion:
-            self._baseline = analyse_baseline(motion, self.config)
+    def baseline(self, motion: Motion, method: str = "ae") -> Baseline:
+        """The analysed baseline, its features extracted as ``method``'s generator's were
+        (cached for the last motion object and settings)."""
+        lma_config = generator_lma_config(self.generator, method)
+        cached = self._baseline
+        if cached is None or cached.motion is not motion or cached.lma_config != lma_config:
+            self._baseline = analyse_baseline(motion, self.config, lma_config)
         return self._baseline
 
     def synthesize(self, motion: Motion, target_pad, method: str = "ae",
@@ -494,14 +581,15 @@ class Synthesizer:
             timings[name] = now - clock
             clock = now
 
-        baseline = self.baseline(motion)
+        baseline = self.baseline(motion, method)
         lap("baseline")
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
         if generated.shape != (NUM_FEATURES,) or not np.all(np.isfinite(generated)):
             raise ValueError(f"the generator returned {generated.shape} features, expected "
                              f"{NUM_FEATURES} finite values")
         lap("generate")
-        coefficients = fit_coefficients(generated, baseline.features, config.coefficient_bounds)
+        coefficients = fit_coefficients(generated, baseline.features, config.coefficient_bounds,
+                                        config.relative_coefficients)
         lap("coefficients")
         keys = keyframe_indices(motion.num_frames, config.keyframe_step)
         if intensity == 0.0:
@@ -512,7 +600,8 @@ class Synthesizer:
             edited = self._edit(baseline, coefficients, keys, intensity, lap)
         timings["total"] = time.perf_counter() - start
         return SynthesisResult(motion=edited, target_pad=pad, method=method, intensity=intensity,
-                               coefficients=coefficients, generated_features=generated,
+                               coefficients=coefficients, lma_config=baseline.lma_config,
+                               generated_features=generated,
                                baseline_features=baseline.features, keyframes=keys,
                                timings=timings, config=config)
 
@@ -621,11 +710,12 @@ class FrameSynthesizer:
     def __init__(self, baseline: Motion, config: SynthesisConfig = SynthesisConfig(),
                  generator: Generator | None = None, solver: IKSolver | None = None):
         self.config = config
-        self.generator = generator or default_generator
+        self.generator = generator if generator is not None else default_generator
         self._solver = solver if solver is not None else IKSolver(config.ik)
         self._owns_solver = solver is None
+        self._recorded = baseline
         analysed = analyse_baseline(baseline, config)
-        self.baseline_features = analysed.features
+        self._features = {analysed.lma_config: analysed.features}
         self.stats = analysed.stats
         keys = keyframe_indices(baseline.num_frames, config.keyframe_step)
         self._keyframe_pose = RulePose(*(values[keys] for values in analysed.pose))
@@ -670,12 +760,24 @@ class FrameSynthesizer:
         method = check_method(method)
         intensity = check_intensity(intensity)
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
-        coefficients = fit_coefficients(generated, self.baseline_features,
-                                        self.config.coefficient_bounds)
+        coefficients = fit_coefficients(generated, self.baseline_features(method),
+                                        self.config.coefficient_bounds,
+                                        self.config.relative_coefficients)
         arms = calibrate_arms(self._keyframe_pose, coefficients, self.stats)
         self._start_fade(EditState(coefficients, arms, intensity), now)
         self._target = (pad, method)
         return coefficients
+
+    def baseline_features(self, method: str = "ae") -> np.ndarray:
+        """(N, 25) the recorded baseline's feature sets, extracted as ``method``'s generator's."""
+        lma_config = generator_lma_config(self.generator, method)
+        if lma_config not in self._features:
+            features = extract_lma_features(self._recorded, lma_config)
+            if features.shape[0] == 0:
+                raise InputError(f"the recorded baseline ({self._recorded.num_frames} frames) "
+                                 "is too short for one LMA feature window")
+            self._features[lma_config] = features
+        return self._features[lma_config]
 
     def set_intensity(self, intensity: float, now: float | None = None) -> None:
         """Change the intensity only (cross-faded like a new target)."""
@@ -720,7 +822,8 @@ class FrameSynthesizer:
         base = PoseArrays.of(pose)
         if intensity < 1.0:
             solved = _apply_offsets(base, *_scale_offsets(*_offsets(base, solved), intensity))
-        baseline = Baseline(motion=pose, features=self.baseline_features, headings=heading[None],
+        baseline = Baseline(motion=pose, lma_config=LMAConfig(), features=np.empty((0, NUM_FEATURES)),
+                            headings=heading[None],
                             pose=local, planted=planted[None], foot_positions=foot_positions,
                             foot_orientations=foot_orientations,
                             hip_positions=positions[:, feet_ik.HIP_LINKS], stats=self.stats)

@@ -186,8 +186,12 @@ class Scenario:
                       applied_pad=list(applied.pad))
         if self.difference() > 0.02 and "edit_visible_seconds" not in self.results:
             self.note(edit_visible_seconds=time.perf_counter() - self.marks["confirm"])
-        if time.perf_counter() - self.marks["confirm"] < applied.synthesis_seconds + 1.5:
+        waited = time.perf_counter() - self.marks["confirm"]
+        if waited < applied.synthesis_seconds + 1.5:
             return None
+        readings = self.app.last_messages
+        if ("latest" not in readings or "final" not in readings) and waited < 60:
+            return None  # a slow machine shows few frames: the batches take longer
         self.note(after_edit={"state_line": self.state_line(),
                               "difference_m": self.difference(),
                               "confirm_enabled": self.confirm_enabled(),

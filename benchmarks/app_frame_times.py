@@ -1,0 +1,253 @@
+"""Frame times of the running application, with live classification and an edit every 5 s.
+
+    python benchmarks/app_frame_times.py [--seconds 60] [--edit-every 5] [--headless]
+                                         [--mocap FILE] [--stub-generator] [--json OUT]
+
+By default it starts a private Xvfb and runs the real application in it (the
+PyBullet display window and the Tk control window, rendered by the X server's
+software OpenGL): "headless-rendered".  ``--headless`` runs the same engine on a
+DIRECT client instead (no rendering: the engine's own cost).  Either way:
+
+- the bundled neutral walk plays for ``--seconds`` after the models load, with
+  the orange reference, LMA extraction and batches of 10 classified in the
+  classifier's worker;
+- every ``--edit-every`` seconds (once Confirm is available) the next preset
+  (Sad, Happy, Angry, Afraid, Confident, Tired) is confirmed at intensity 1;
+- printed: median, 99th-percentile and worst frame time (time between
+  consecutive display ticks; target 33 ms median, p99 <= 50 ms); start-up to the
+  first frame and to the animation starting (target <= 10 s); and per edit the
+  time from Confirm to the synthesis being applied and to the edit being
+  *visible* -- a link of the main character more than 1 cm from where the
+  previous motion would have put it (target <= 0.5 s).
+
+Frame times depend on the machine: on a shared 2-core machine the figures
+include other jobs' time on the cores.  The load average is printed with them.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+PROCESS_START = time.perf_counter()
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
+
+from eemc import live  # noqa: E402
+from eemc.emotions import PRESETS  # noqa: E402
+
+EDIT_ORDER = ("Sad", "Happy", "Angry", "Afraid", "Confident", "Tired")
+VISIBLE_METRES = 0.01
+
+
+def stub_generator_factory(motion):
+    """PAD -> the baseline's mean LMA features scaled by arousal and dominance (costs nothing)."""
+    from eemc.lma import extract_lma_features
+
+    mean = extract_lma_features(motion).mean(axis=0)
+
+    class Stub:
+        def generate(self, pad):
+            pad = np.asarray(pad, dtype=float)
+            return mean * (1.0 + 0.4 * pad[1] + 0.2 * pad[2])
+
+    return Stub
+
+
+class EditClock:
+    """Requests an edit every ``every`` seconds and times when it is applied and visible."""
+
+    def __init__(self, every: float):
+        self.every = every
+        self.next_at: float | None = None
+        self.count = 0
+        self.pending: dict | None = None
+        self.edits: list[dict] = []
+
+    def on_tick(self, engine: live.LiveEngine, now: float) -> None:
+        if self.pending is not None:
+            self._watch(engine, now)
+        if not engine.confirm_enabled:
+            return
+        if self.next_at is None:
+            self.next_at = now
+        if now >= self.next_at and self.pending is None:
+            emotion = EDIT_ORDER[self.count % len(EDIT_ORDER)]
+            self.count += 1
+            previous = engine.character.current if engine.mode == "kinematic" else None
+            request = engine.request_edit(PRESETS[emotion], 1.0)
+            self.pending = {"emotion": emotion, "request": request, "confirm": now,
+                            "previous": previous}
+            self.next_at = now + self.every
+
+    def _watch(self, engine: live.LiveEngine, now: float) -> None:
+        pending = self.pending
+        applied = engine.applied
+        if "applied" not in pending and applied is not None and \
+                applied.request == pending["request"]:
+            pending["applied"] = now - pending["confirm"]
+        if "applied" in pending and "visible" not in pending and pending["previous"] is not None:
+            expected = pending["previous"].sample(
+                [engine.character.playback_time(engine._playback)])
+            shown = engine.last_pose.link_frames[0][0]
+            distance = np.max(np.linalg.norm(shown - expected.link_frames[0][0], axis=-1))
+            if distance > VISIBLE_METRES:
+                pending["visible"] = now - pending["confirm"]
+        if "visible" in pending or ("applied" in pending and pending["previous"] is None) or \
+                now - pending["confirm"] > self.every:
+            self.edits.append({k: v for k, v in pending.items() if k != "previous"})
+            self.pending = None
+
+
+def start_xvfb() -> tuple[subprocess.Popen, str]:
+    if shutil.which("Xvfb") is None:
+        sys.exit("error: Xvfb is not installed (apt-get install xvfb), or pass --headless")
+    for _ in range(5):
+        name = f":{random.randrange(1000, 30000)}"
+        if Path(f"/tmp/.X11-unix/X{name[1:]}").exists():
+            continue
+        server = subprocess.Popen(["Xvfb", name, "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(1.0)
+        if server.poll() is None:
+            return server, name
+    sys.exit("error: could not start Xvfb")
+
+
+def run_windows(source, config, seconds: float, clock: EditClock, factory) -> dict:
+    from eemc.sim import scene
+    from gui.app import Application
+
+    marks: dict[str, float] = {}
+
+    def on_start(app):
+        original = app.engine.tick
+
+        def tick(now):
+            info = original(now)
+            marks.setdefault("first_frame", time.perf_counter())
+            if app.engine.ready:
+                marks.setdefault("animation_start", time.perf_counter())
+                clock.on_tick(app.engine, now)
+            return info
+
+        app.engine.tick = tick
+
+    with scene.native_stdout_silenced():
+        app = Application(source, config, seconds=seconds, generator_factory=factory,
+                          on_start=on_start)
+        app.FRAME_HISTORY = 10 ** 6
+        import collections
+
+        app.tick_times = collections.deque(maxlen=10 ** 6)
+        summary = app.run()
+    ticks = np.array([t for t in app.tick_times if t >= marks.get("animation_start", 0.0)])
+    return {"frames": np.diff(ticks), "marks": marks, "error": summary.error,
+            "load_seconds": app.engine.load_seconds}
+
+
+def run_headless(source, config, seconds: float, clock: EditClock, factory) -> dict:
+    marks: dict[str, float] = {}
+
+    def on_tick(engine, info, now):
+        marks.setdefault("animation_start", time.perf_counter())
+        clock.on_tick(engine, now)
+
+    summary = live.run_headless(source, config, seconds=seconds, on_tick=on_tick,
+                                generator_factory=factory)
+    marks["first_frame"] = marks["animation_start"]
+    return {"frames": np.array(summary.frame_seconds), "marks": marks, "error": None,
+            "load_seconds": summary.load_seconds}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--edit-every", type=float, default=5.0)
+    parser.add_argument("--headless", action="store_true")
+    parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
+                                               "bandai_walk_neutral.json"))
+    parser.add_argument("--stub-generator", action="store_true",
+                        help="replace the PAD -> LMA generator (automatic when it is not shipped)")
+    parser.add_argument("--json", default=None, help="also write the figures here")
+    args = parser.parse_args()
+
+    server = None
+    if not args.headless:
+        server, name = start_xvfb()
+        os.environ["DISPLAY"] = name
+    try:
+        source = live.load_source(args.mocap)
+        shipped = (REPO / "models" / "generators" / "ae" / "manifest.json").is_file()
+        stub = args.stub_generator or not shipped
+        factory = None
+        if stub:
+            motion = source.motion if isinstance(source, live.KinematicSource) else source.reference
+            factory = stub_generator_factory(motion)
+        config = live.LiveConfig(show_reference=True)
+        clock = EditClock(args.edit_every)
+        runner = run_headless if args.headless else run_windows
+        outcome = runner(source, config, args.seconds, clock, factory)
+    finally:
+        if server is not None:
+            server.terminate()
+            server.wait(timeout=10)
+    frames_ms = outcome["frames"] * 1000.0
+    marks = outcome["marks"]
+    applied = [e["applied"] for e in clock.edits if "applied" in e]
+    visible = [e["visible"] for e in clock.edits if "visible" in e]
+    figures = {
+        "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb",
+        "generator": "stub" if stub else "shipped",
+        "seconds": args.seconds,
+        "frames": int(frames_ms.size),
+        "frame_median_ms": float(np.median(frames_ms)),
+        "frame_p99_ms": float(np.percentile(frames_ms, 99)),
+        "frame_max_ms": float(frames_ms.max()),
+        "frames_over_50ms": int(np.sum(frames_ms > 50.0)),
+        "startup_first_frame_s": marks["first_frame"] - PROCESS_START,
+        "startup_animation_s": marks["animation_start"] - PROCESS_START,
+        "model_load_s": outcome["load_seconds"],
+        "edits": len(clock.edits),
+        "edit_applied_median_s": statistics.median(applied) if applied else None,
+        "edit_applied_max_s": max(applied) if applied else None,
+        "edit_visible_median_s": statistics.median(visible) if visible else None,
+        "edit_visible_max_s": max(visible) if visible else None,
+        "edits_visible_within_0_5_s": sum(v <= 0.5 for v in visible),
+        "cpu_count": os.cpu_count(),
+        "load_average": os.getloadavg(),
+        "error": outcome["error"],
+    }
+    print(f"app frame times ({figures['mode']}, generator {figures['generator']}, "
+          f"{args.seconds:.0f} s, an edit every {args.edit_every:g} s)")
+    print(f"  frames: {figures['frames']}, median {figures['frame_median_ms']:.1f} ms, "
+          f"p99 {figures['frame_p99_ms']:.1f} ms, max {figures['frame_max_ms']:.1f} ms, "
+          f"{figures['frames_over_50ms']} over 50 ms   (target: 33 ms, p99 <= 50 ms)")
+    print(f"  start-up: first frame {figures['startup_first_frame_s']:.2f} s, animation "
+          f"{figures['startup_animation_s']:.2f} s (models {figures['model_load_s']:.2f} s)"
+          "   (target <= 10 s)")
+    if applied:
+        print(f"  edits: {len(clock.edits)}; Confirm -> applied median "
+              f"{figures['edit_applied_median_s']:.3f} s, max {figures['edit_applied_max_s']:.3f} s;"
+              f" -> visible median {figures['edit_visible_median_s'] or float('nan'):.3f} s, max "
+              f"{figures['edit_visible_max_s'] or float('nan'):.3f} s, "
+              f"{figures['edits_visible_within_0_5_s']}/{len(visible)} within 0.5 s   "
+              "(target <= 0.5 s)")
+    print(f"  machine: {figures['cpu_count']} CPUs, load average "
+          + ", ".join(f"{v:.1f}" for v in figures["load_average"]))
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2))
+    return 1 if outcome["error"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

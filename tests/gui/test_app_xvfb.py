@@ -1,0 +1,178 @@
+"""The application under Xvfb: both windows open, the widgets drive the engine, the motion
+changes, and closing either window exits cleanly (thesis §4.4.2, §5.7.2).
+
+The widget scenario runs in a child process (``tests/gui/app_driver.py``): the
+app's own Tk main thread executes every step, one real X click goes through
+xdotool, and the child writes what it saw to a JSON file that is checked here.
+Set ``EEMC_SAVE_SCREENSHOT=1`` to refresh ``docs/app_screenshot.png``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import random
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eemc.emotions import PRESETS
+from eemc.sim.playback import VIEWER_HINT
+
+REPO = Path(__file__).resolve().parents[2]
+DRIVER = Path(__file__).resolve().parent / "app_driver.py"
+MAIN = REPO / "main.py"
+SCREENSHOT = REPO / "docs" / "app_screenshot.png"
+
+pytestmark = pytest.mark.skipif(shutil.which("Xvfb") is None or shutil.which("xdotool") is None,
+                                reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)")
+
+
+def x_server_answers(display: str) -> bool:
+    import ctypes
+
+    xlib = ctypes.CDLL("libX11.so.6")
+    xlib.XOpenDisplay.restype = ctypes.c_void_p
+    xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
+    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    handle = xlib.XOpenDisplay(display.encode())
+    if handle:
+        xlib.XCloseDisplay(handle)
+    return bool(handle)
+
+
+@pytest.fixture(scope="module")
+def display():
+    """A private 1280x720 Xvfb on a random high display number (see tests/test_main.py)."""
+    rng = random.Random()
+    for _ in range(5):
+        name = f":{rng.randrange(1000, 30000)}"
+        if Path(f"/tmp/.X11-unix/X{name[1:]}").exists():
+            continue
+        server = subprocess.Popen(["Xvfb", name, "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 20
+        while server.poll() is None and time.monotonic() < deadline:
+            if x_server_answers(name):
+                yield name
+                server.terminate()
+                server.wait(timeout=10)
+                return
+            time.sleep(0.1)
+        server.kill()
+        server.wait()
+    pytest.fail("could not start Xvfb")
+
+
+def test_widgets_drive_the_running_app(display, tmp_path):
+    result_path, shot = tmp_path / "result.json", tmp_path / "shot.png"
+    env = {**os.environ, "DISPLAY": display}
+    child = subprocess.run([sys.executable, str(DRIVER), str(result_path), "--screenshot", str(shot)],
+                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    result = json.loads(result_path.read_text())
+    assert child.returncode == 0, (result.get("error"), child.stderr[-3000:])
+    assert "Traceback" not in child.stderr
+
+    # Fig. 4.8: the loading screen, nothing usable until the models are loaded.
+    loading = result["loading"]
+    assert loading["label_shown"] and "Loading" in loading["label"]
+    assert not loading["confirm_enabled"] and not loading["presets_enabled"]
+    assert loading["slider_state"] == "disabled"
+    assert loading["state_line"].startswith("Animation: loading")
+    # Both windows exist on the X server, side by side.
+    assert result["windows"]["control"] and result["windows"]["display"]
+    # The first play-through: predicting, Confirm disabled, main = reference (no edit yet).
+    first = result["first_play"]
+    assert "Animation: first play" in first["state_line"]
+    assert "Emotion prediction: predicting" in first["state_line"]
+    assert not first["confirm_enabled"] and first["presets_enabled"]
+    assert first["difference_m"] < 1e-6
+    # Confirm becomes available once the baseline has looped (thesis §5.5).
+    loop = result["after_loop"]
+    assert loop["playback_seconds"] >= loop["duration"]
+    assert "Animation: looping" in loop["state_line"]
+    assert "Motion synthesis: standby" in loop["state_line"]
+    # Sliders: a drag, a real X click on a preset, a preset's command.
+    assert result["slider_after_set"] == [0.5, 0.0, 0.0]
+    assert result["click_worked"]
+    assert np.allclose(result["slider_after_click"], PRESETS["Happy"])
+    assert np.allclose(result["slider_after_preset"], PRESETS["Sad"])
+    # Confirm: synthesizing at once, then the edit reaches the main character only.
+    assert "Motion synthesis: synthesizing" in result["state_after_confirm"]
+    assert result["difference_before_edit_m"] < 1e-6
+    assert np.allclose(result["applied_pad"], PRESETS["Sad"])
+    edited = result["after_edit"]
+    assert "Motion synthesis: standby" in edited["state_line"]
+    assert edited["difference_m"] > 0.02
+    assert edited["latest"] is not None and edited["final"] is not None and edited["final"]["final"]
+    # Closing the control window (WM_DELETE_WINDOW) joined every thread.
+    assert result["closed_by"] == "control" and result["app_error"] is None
+    assert result["threads_after_close"] == ["MainThread"]
+
+    from PIL import Image
+
+    image = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    assert image.shape == (720, 1280, 3)
+    display_part, control_part = image[:480, :640], image[:560, 650:1250]
+    assert display_part.std() > 10 and control_part.std() > 10  # both windows drawn
+    if os.environ.get("EEMC_SAVE_SCREENSHOT") == "1":
+        shutil.copyfile(shot, SCREENSHOT)
+
+
+def _start_main(display: str, *args: str) -> subprocess.Popen:
+    env = {**os.environ, "DISPLAY": display}
+    return subprocess.Popen([sys.executable, str(MAIN), *args], cwd=REPO, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_hint(app: subprocess.Popen) -> None:
+    lines = []
+    while not lines or lines[-1].strip() != VIEWER_HINT:
+        line = app.stderr.readline()
+        assert line, "the app ended before playing: " + "".join(lines[-20:])
+        lines.append(line)
+
+
+def test_escape_in_the_display_window_exits_cleanly(display):
+    app = _start_main(display, "--show_reference")
+    watchdog = threading.Timer(300, app.kill)
+    watchdog.start()
+    try:
+        _wait_for_hint(app)
+        window = subprocess.run(["xdotool", "search", "--name", "Bullet Physics"],
+                                env={**os.environ, "DISPLAY": display}, capture_output=True,
+                                text=True, check=True).stdout.split()[0]
+        time.sleep(1.0)
+        subprocess.run(["xdotool", "key", "--window", window, "Escape"],
+                       env={**os.environ, "DISPLAY": display}, check=True)
+        out, err = app.communicate(timeout=120)
+    finally:
+        watchdog.cancel()
+        if app.poll() is None:
+            app.kill()
+            app.wait()
+    assert app.returncode == 0, err[-3000:]
+    assert "Traceback" not in err
+    assert "closed by the display" in out.splitlines()[0]
+
+
+def test_policy_character_plays_in_the_window(display):
+    """Physics mode: the DeepMimic walk policy with its kinematic reference."""
+    app = _start_main(display, "--mocap", str(REPO / "data" / "policies" / "deepmimic_walk.json"),
+                      "--show_reference", "--seconds", "3")
+    try:
+        out, err = app.communicate(timeout=300)
+    finally:
+        if app.poll() is None:
+            app.kill()
+            app.wait()
+    assert app.returncode == 0, err[-3000:]
+    assert "Traceback" not in err
+    assert out.startswith(f"played {REPO / 'data' / 'policies' / 'deepmimic_walk.json'} (gui): "
+                          "3.00 s")
+    assert "emotion (latest batch): " in out

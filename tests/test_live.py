@@ -1,0 +1,164 @@
+"""The application's engine (eemc.live) without windows: states, edits, superseding, clips that end."""
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eemc import live
+from eemc.emotions import PRESETS
+from eemc.lma import extract_lma_features
+from eemc.motion import load_motion
+
+REPO = Path(__file__).resolve().parent.parent
+WALK = REPO / "data" / "motions" / "bandai_walk_neutral.json"
+
+
+class StubGenerator:
+    """PAD -> the walk's mean features scaled by arousal; optionally slow; counts its calls."""
+
+    def __init__(self, motion, delay: float = 0.0):
+        self.mean = extract_lma_features(motion).mean(axis=0)
+        self.delay = delay
+        self.calls: list[tuple] = []
+
+    def generate(self, pad):
+        self.calls.append(tuple(float(v) for v in pad))
+        time.sleep(self.delay)
+        return self.mean * (1.0 + 0.4 * float(pad[1]))
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return load_motion(WALK)
+
+
+def link_positions(pose) -> np.ndarray:
+    return np.array(pose.link_frames[0][0])
+
+
+def test_blend_poses_ends_and_middle(walk):
+    a, b = walk.sample([0.0]), walk.sample([0.5])
+    assert live.blend_poses(a, b, 0.0) is a and live.blend_poses(a, b, 1.0) is b
+    middle = live.blend_poses(a, b, 0.5)
+    assert np.allclose(middle.root_positions, 0.5 * (a.root_positions + b.root_positions))
+    assert np.allclose(middle.hinge_angles, 0.5 * (a.hinge_angles + b.hinge_angles))
+
+
+def test_a_session_reads_loops_and_applies_an_edit(walk):
+    stub = StubGenerator(walk)
+    seen: dict = {"states": [], "refused": False}
+
+    def on_tick(engine, info, now):
+        state = engine.state()
+        if not seen["states"] or seen["states"][-1] != state.animation:
+            seen["states"].append(state.animation)
+        if not engine.confirm_enabled and not seen["refused"] and engine.ready:
+            with pytest.raises(RuntimeError):
+                engine.request_edit(PRESETS["Sad"])
+            seen["refused"] = True
+        if engine.confirm_enabled and "request" not in seen:
+            seen["request"] = engine.request_edit(PRESETS["Sad"], 0.8)
+            seen["before"] = link_positions(engine.last_pose)
+        if engine.applied is not None:
+            seen.setdefault("applied_at", engine._playback)
+        if "applied_at" in seen and engine._playback > seen["applied_at"] + 0.6:
+            seen.setdefault("difference", float(np.max(np.linalg.norm(
+                link_positions(engine.last_pose) - link_positions(engine.last_reference_pose),
+                axis=-1))))
+
+    summary = live.run_headless(live.KinematicSource(WALK, walk),
+                                live.LiveConfig(show_reference=True), seconds=4.0,
+                                on_tick=on_tick, generator_factory=lambda: stub)
+    assert seen["states"][:2] == ["first play", "looping"]
+    assert seen["refused"]
+    assert summary.edits == 1 and not summary.failures
+    assert seen["difference"] > 0.02       # the main character changed, the reference did not
+    assert stub.calls[-1] == PRESETS["Sad"]
+    assert summary.latest is not None and summary.final is not None and summary.final.final
+    assert summary.cycles == 1 and not summary.ended
+
+
+def test_newer_requests_supersede_older_ones_and_nothing_queues(walk):
+    stub = StubGenerator(walk, delay=0.4)
+    engine_holder = {}
+    requests: list[int] = []
+
+    def on_tick(engine, info, now):
+        engine_holder["engine"] = engine
+        if engine.confirm_enabled and not requests:
+            requests.append(engine.request_edit(PRESETS["Sad"]))
+            time.sleep(0.05)  # the worker takes the first request
+            requests.append(engine.request_edit(PRESETS["Happy"]))
+            requests.append(engine.request_edit(PRESETS["Angry"]))
+
+    applied = []
+    original = live.LiveEngine._applied
+
+    def record(self, request):
+        applied.append(request.request)
+        original(self, request)
+
+    live.LiveEngine._applied = record
+    try:
+        live.run_headless(live.KinematicSource(WALK, walk), live.LiveConfig(), seconds=4.5,
+                          on_tick=on_tick, generator_factory=lambda: stub)
+    finally:
+        live.LiveEngine._applied = original
+    # Warm-up's call, the first request (running when the others came), the newest one.
+    assert stub.calls[1:] == [PRESETS["Sad"], PRESETS["Angry"]]
+    assert applied == [requests[-1]]
+    engine = engine_holder["engine"]
+    assert engine.state().synthesis == "standby"
+    assert not any(t.name.startswith("eemc-live") for t in threading.enumerate())
+
+
+def test_a_clip_that_ends_finishes_gracefully_and_replays_an_edit(walk):
+    clip = walk.replace(loop=False)
+    stub = StubGenerator(walk)
+    seen: dict = {}
+
+    def on_tick(engine, info, now):
+        state = engine.state()
+        if state.animation == "finished" and "finished" not in seen:
+            seen["finished"] = state
+            engine.request_edit(PRESETS["Afraid"])
+        if "finished" in seen and state.animation == "replaying":
+            seen["replaying"] = state
+
+    summary = live.run_headless(live.KinematicSource(WALK, clip), live.LiveConfig(),
+                                seconds=clip.duration + 1.5, on_tick=on_tick,
+                                generator_factory=lambda: stub)
+    finished = seen["finished"]
+    assert finished.prediction == "stopped" and finished.confirm_enabled
+    assert seen["replaying"].prediction == "predicting"
+    assert summary.edits == 1 and not summary.failures
+
+
+def test_missing_generator_keeps_playing_and_says_so(walk, tmp_path):
+    config = live.LiveConfig(generator_folder=str(tmp_path / "none"))
+    summary = live.run_headless(live.KinematicSource(WALK, walk), config, seconds=2.5)
+    assert any("motion synthesis unavailable" in failure for failure in summary.failures)
+    assert summary.final is not None  # classification still ran (one pass: Algorithm 4.2)
+    assert summary.edits == 0
+
+
+def test_policy_character_is_edited_per_frame_without_falling():
+    source = live.load_source(REPO / "data" / "policies" / "deepmimic_walk.json")
+    stub = StubGenerator(source.reference)
+    seen = {}
+
+    def on_tick(engine, info, now):
+        if engine.confirm_enabled and "edit" not in seen:
+            seen["edit"] = engine.request_edit(PRESETS["Sad"])
+        seen["falls"] = engine.num_falls + int(engine._fell)
+        seen["mode"] = engine.mode
+
+    summary = live.run_headless(source, live.LiveConfig(show_reference=True), seconds=4.0,
+                                on_tick=on_tick, generator_factory=lambda: stub)
+    assert seen["mode"] == "physics" and "edit" in seen
+    assert summary.edits == 1 and seen["falls"] == 0
+    assert stub.calls[-1] == PRESETS["Sad"]
