@@ -176,6 +176,7 @@ def main() -> int:
     parser.add_argument("--headless", action="store_true")
     parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
                                                "bandai_walk_neutral.json"))
+    parser.add_argument("--ms", choices=("ae", "direct"), default="ae")
     parser.add_argument("--stub-generator", action="store_true",
                         help="replace the PAD -> LMA generator (automatic when it is not shipped)")
     parser.add_argument("--json", default=None, help="also write the figures here")
@@ -187,13 +188,13 @@ def main() -> int:
         os.environ["DISPLAY"] = name
     try:
         source = live.load_source(args.mocap)
-        shipped = (REPO / "models" / "generators" / "ae" / "manifest.json").is_file()
+        shipped = (REPO / "models" / "generators" / args.ms / "manifest.json").is_file()
         stub = args.stub_generator or not shipped
         factory = None
         if stub:
             motion = source.motion if isinstance(source, live.KinematicSource) else source.reference
             factory = stub_generator_factory(motion)
-        config = live.LiveConfig(show_reference=True)
+        config = live.LiveConfig(method=args.ms, show_reference=True)
         clock = EditClock(args.edit_every)
         runner = run_headless if args.headless else run_windows
         outcome = runner(source, config, args.seconds, clock, factory)
@@ -207,7 +208,7 @@ def main() -> int:
     visible = [e["visible"] for e in clock.edits if "visible" in e]
     figures = {
         "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb",
-        "generator": "stub" if stub else "shipped",
+        "generator": "stub" if stub else f"shipped {args.ms}",
         "seconds": args.seconds,
         "frames": int(frames_ms.size),
         "frame_median_ms": float(np.median(frames_ms)),

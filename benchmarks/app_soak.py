@@ -44,12 +44,13 @@ def main() -> int:
     parser.add_argument("--sample-every", type=float, default=10.0)
     parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
                                                "bandai_walk_neutral.json"))
+    parser.add_argument("--ms", choices=("ae", "direct"), default="ae")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
 
     source = live.load_source(args.mocap)
-    shipped = (REPO / "models" / "generators" / "ae" / "manifest.json").is_file()
+    shipped = (REPO / "models" / "generators" / args.ms / "manifest.json").is_file()
     stub = args.stub_generator or not shipped
     motion = source.motion if isinstance(source, live.KinematicSource) else source.reference
     factory = stub_generator_factory(motion) if stub else None
@@ -65,7 +66,8 @@ def main() -> int:
             samples.append((now - state["start"], rss_mib(), threading.active_count()))
             state["next"] = now + args.sample_every
 
-    summary = live.run_headless(source, live.LiveConfig(show_reference=True), seconds=args.seconds,
+    summary = live.run_headless(source, live.LiveConfig(method=args.ms, show_reference=True),
+                                seconds=args.seconds,
                                 on_tick=on_tick, generator_factory=factory)
     times = np.array([s[0] for s in samples])
     memory = np.array([s[1] for s in samples])

@@ -236,6 +236,7 @@ def main() -> int:
     parser.add_argument("result")
     parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
                                                "bandai_walk_neutral.json"))
+    parser.add_argument("--ms", choices=("ae", "direct"), default="ae")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--screenshot", default=None)
     parser.add_argument("--close", choices=("control", "none"), default="control")
@@ -243,7 +244,7 @@ def main() -> int:
     from gui.app import Application
 
     source = live.load_source(args.mocap)
-    shipped = (REPO / "models" / "generators" / "ae" / "manifest.json").is_file()
+    shipped = (REPO / "models" / "generators" / args.ms / "manifest.json").is_file()
     factory = stub_generator_factory(source.motion) if args.stub_generator or not shipped else None
     holder = {}
 
@@ -254,7 +255,8 @@ def main() -> int:
         holder["scenario"] = scenario
         app.root.after(50, scenario.poll)
 
-    app = Application(source, live.LiveConfig(show_reference=True), generator_factory=factory,
+    app = Application(source, live.LiveConfig(method=args.ms, show_reference=True),
+                      generator_factory=factory,
                       on_start=on_start)
     summary = app.run()
     scenario = holder["scenario"]
