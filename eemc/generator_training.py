@@ -605,8 +605,8 @@ def plot_round_trip(report: Mapping, recovered: Mapping[str, np.ndarray], reques
             axis.set_aspect("equal")
             axis.grid(alpha=0.3)
             mae = metrics["round_trip_heldout"][f"mae_{name}"]
-            axis.set_title(f"{gen.METHOD_NAMES[method]}, {name}: MAE {mae:.3f} "
-                           f"(labels {metrics['round_trip_labels'][f'mae_{name}']:.3f})", fontsize=10)
+            axis.set_title(f"{gen.METHOD_NAMES[method]}, {name}\nMAE held-out rows {mae:.3f}, "
+                           f"label PADs {metrics['round_trip_labels'][f'mae_{name}']:.3f}", fontsize=10)
             axis.set_xlabel(f"requested {name}")
             axis.set_ylabel(f"classifier's {name} of the generated features")
     axes[0, 0].legend(fontsize=8, loc="upper left")
