@@ -32,7 +32,6 @@ folder that replaces ``FOLDER`` only when the manifest has been written.
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import os
 import shutil
@@ -44,7 +43,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from eemc.errors import InputError
-from eemc.files import atomic_write
+from eemc.attribution import BANDAI_NAMCO
+from eemc.files import atomic_write, sha256_of_file  # noqa: F401 (re-exported)
 
 FORMAT_VERSION = 1
 """Version of the folder layout and manifest schema; loading refuses any other."""
@@ -52,12 +52,7 @@ FORMAT_VERSION = 1
 MANIFEST_NAME = "manifest.json"
 
 BANDAI_NAMCO_DATA_SOURCE: dict[str, str] = {
-    "name": "Bandai-Namco-Research-Motiondataset (locomotion subset)",
-    "url": "https://github.com/BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset",
-    "licence": "CC BY-NC 4.0",
-    "attribution": "Bandai Namco Research Inc.",
-    "citation": ("Kobayashi et al., \"Motion Capture Dataset for Practical Use of AI-based "
-                 "Motion Editing and Stylization\", arXiv:2306.08861, 2023."),
+    **BANDAI_NAMCO,
     "note": ("Derived data: trained on LMA features extracted from the dataset's clips; "
              "non-commercial use only, with attribution."),
 }
@@ -73,15 +68,6 @@ _REQUIRED_FIELDS: dict[str, type] = {
     "metrics": dict,
     "files": dict,
 }
-
-
-def sha256_of_file(path: str | os.PathLike) -> str:
-    """Hex sha256 of a file's bytes, read in 1 MiB blocks."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _check_payload_name(name: str) -> str:

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import gzip
-import hashlib
 import json
 import multiprocessing
 import os
@@ -40,7 +39,8 @@ import numpy as np
 
 from eemc import emotions
 from eemc.errors import InputError
-from eemc.files import atomic_write
+from eemc.attribution import BANDAI_NAMCO
+from eemc.files import atomic_write, sha256_of_file
 from eemc.lma import FEATURE_NAMES, FEATURE_UNITS, LMAConfig, extract_lma_feature_sets
 
 CORE_CONTENTS: tuple[str, ...] = ("walk", "run", "dash")
@@ -60,12 +60,7 @@ MANIFEST_FORMAT_VERSION = 1
 MANIFEST_KIND = "lma_dataset"
 
 DATA_SOURCE: dict[str, str] = {
-    "name": "Bandai-Namco-Research-Motiondataset (locomotion subset)",
-    "url": "https://github.com/BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset",
-    "licence": "CC BY-NC 4.0",
-    "attribution": "Bandai Namco Research Inc.",
-    "citation": ("Kobayashi et al., \"Motion Capture Dataset for Practical Use of AI-based "
-                 "Motion Editing and Stylization\", arXiv:2306.08861, 2023."),
+    **BANDAI_NAMCO,
     "note": "Derived data: LMA features extracted from the dataset's clips; non-commercial "
             "use only, with attribution, as the source licence requires.",
 }
@@ -252,14 +247,6 @@ def results_to_frame(results: Iterable[ClipResult]):
 
 
 # ------------------------------------------------------------------ files
-def sha256_of_file(path: str | os.PathLike) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def manifest_path_for(output: str | os.PathLike) -> Path:
     """``NAME.manifest.json`` beside a dataset file ``NAME.csv.gz``."""
     output = Path(output)

@@ -27,6 +27,7 @@ angles ([0, 3.14]).
 """
 from __future__ import annotations
 
+import copy
 import functools
 import os
 import xml.etree.ElementTree as ET
@@ -99,12 +100,23 @@ class Skeleton:
         return float(np.linalg.norm(self.offsets[LINK_INDEX[link]]))
 
 
+def urdf_root() -> ET.Element:
+    """A fresh copy of the parsed humanoid.urdf (callers may edit it)."""
+    return copy.deepcopy(_urdf_root())
+
+
+@functools.cache
+def _urdf_root() -> ET.Element:
+    """The parsed humanoid.urdf, read once; never handed out (see :func:`urdf_root`)."""
+    with open(urdf_path(), "rb") as handle:
+        # The shipped file ends with a NUL byte, which XML parsers reject.
+        return ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+
+
 @functools.cache
 def skeleton() -> Skeleton:
     """The humanoid3d skeleton at scale 0.25, parsed once from the URDF."""
-    with open(urdf_path(), "rb") as handle:
-        # The shipped file ends with a NUL byte, which XML parsers reject.
-        root = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    root = _urdf_root()
     joints = {j.get("name"): j for j in root.findall("joint")}
     masses_by_link = {
         link.get("name"): float(link.find("inertial/mass").get("value"))
@@ -142,8 +154,7 @@ def collision_box(link: str) -> tuple[np.ndarray, np.ndarray]:
     Only the feet (``right_ankle``, ``left_ankle``) are boxes in humanoid3d;
     read from the URDF at :data:`SCALE` like :func:`skeleton`.
     """
-    with open(urdf_path(), "rb") as handle:
-        root = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    root = _urdf_root()
     for element in root.findall("link"):
         if element.get("name") == link:
             box = element.find("collision/geometry/box")
@@ -216,8 +227,7 @@ def link_mass_centres() -> np.ndarray:
     ``getLinkState(...)[0]`` (linkWorldPosition) is the link frame moved by this
     offset.  Read-only.
     """
-    with open(urdf_path(), "rb") as handle:
-        root = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    root = _urdf_root()
     origins = {
         link.get("name"): [float(v) for v in link.find("inertial/origin").get("xyz").split()]
         for link in root.findall("link")

@@ -29,7 +29,6 @@ only what acting needs.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import os
 import shutil
@@ -42,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from eemc.errors import InputError
-from eemc.files import atomic_write
+from eemc.files import atomic_write, sha256_of_file
 from spacetime.networks import RunningNormalizer, mlp_forward
 
 FORMAT = "eemc-ppo-checkpoint"
@@ -52,12 +51,6 @@ REQUIRED_PAYLOADS = ("actor.keras", "critic.keras", "state.npz")
 """Checkpoints written before policy.npz existed have only these; acting then loads actor.keras."""
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _replace_dir(tmp: Path, target: Path) -> None:
@@ -106,7 +99,7 @@ def write_checkpoint(folder: Path, learner, config, state, metadata: dict) -> No
             "trainer": dataclasses.asdict(state),
             "spaces": {"obs_dim": learner.obs_dim, "act_dim": learner.act_dim},
             "metadata": metadata,
-            "sha256": {name: _sha256(tmp / name) for name in PAYLOADS},
+            "sha256": {name: sha256_of_file(tmp / name) for name in PAYLOADS},
         }
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2, default=_json_default) + "\n")
         _replace_dir(tmp, folder)
@@ -190,7 +183,7 @@ def read_manifest(folder: Path) -> dict:
             raise InputError(f"manifest lists an unknown payload {name!r}", folder)
         if not payload.is_file():
             raise InputError(f"checkpoint is missing {name}", folder)
-        if hashes.get(name) != _sha256(payload):
+        if hashes.get(name) != sha256_of_file(payload):
             raise InputError(f"{name} does not match the manifest's sha256 (corrupted or edited)", folder)
     return manifest
 

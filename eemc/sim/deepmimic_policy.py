@@ -47,7 +47,7 @@ import numpy as np
 from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.errors import InputError
-from eemc.files import atomic_path, atomic_write
+from eemc.files import atomic_path, atomic_write, sha256_of_file
 from eemc.sim.physics_character import LinkStates
 
 STATE_SIZE = 1 + 1 + hum.NUM_LINKS * (3 + 4) + hum.NUM_LINKS * (3 + 3)
@@ -266,7 +266,7 @@ def checkpoint_files(prefix: str | os.PathLike) -> list[Path]:
 
 def checkpoint_sha256(prefix: str | os.PathLike) -> dict[str, str]:
     """sha256 of each checkpoint file, by file name."""
-    return {path.name: _sha256(path) for path in checkpoint_files(prefix)}
+    return {path.name: sha256_of_file(path) for path in checkpoint_files(prefix)}
 
 
 def read_checkpoint(prefix: str | os.PathLike) -> DeepMimicActor:
@@ -325,7 +325,7 @@ def save_actor(actor: DeepMimicActor, folder: str | os.PathLike, source: dict,
                         "15 x (linear, angular velocity); heading frame (eemc.sim.deepmimic_policy)",
         "action_layout": "MOTION_JOINTS order: spherical (angle, axis xyz), hinge (angle); radians",
         "arrays": {name: list(array.shape) for name, array in actor.arrays().items()},
-        "payload": {"file": PAYLOAD_NAME, "sha256": _sha256(folder / PAYLOAD_NAME)},
+        "payload": {"file": PAYLOAD_NAME, "sha256": sha256_of_file(folder / PAYLOAD_NAME)},
         "source": source,
         "command": command,
     }
@@ -360,7 +360,7 @@ def load_actor(folder: str | os.PathLike) -> DeepMimicActor:
     if not payload.is_file():
         raise InputError(f"{PAYLOAD_NAME} is missing", folder)
     expected = manifest.get("payload", {}).get("sha256")
-    if _sha256(payload) != expected:
+    if sha256_of_file(payload) != expected:
         raise InputError("actor.npz does not match the sha256 in manifest.json", folder)
     try:
         with np.load(payload, allow_pickle=False) as data:
@@ -411,9 +411,3 @@ def load_checkpoint_cached(prefix: str | os.PathLike, cache_root: str | os.PathL
     return actor
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()

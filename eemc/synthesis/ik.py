@@ -176,10 +176,7 @@ def build_ik_urdf() -> str:
     :data:`CENTRE_LINKS` are appended.  Distances are those of the unscaled
     file: load it with ``globalScaling=humanoid.SCALE``.
     """
-    source_path = hum.urdf_path()
-    with open(source_path, "rb") as handle:
-        # The shipped file ends with a NUL byte, which XML parsers reject.
-        source = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
+    source = hum.urdf_root()
     joints = {joint.find("child").get("link"): joint for joint in source.findall("joint")}
     robot = ET.Element("robot", {"name": "humanoid3d_ik"})
     for element in source:
@@ -348,14 +345,9 @@ class IKConfig:
 @functools.cache
 def _foot_corners() -> np.ndarray:
     """(8, 3) corners, metres, of the foot's collision box in the ankle link frame (scaled)."""
-    with open(hum.urdf_path(), "rb") as handle:
-        source = ET.fromstring(handle.read().rstrip(b"\x00\r\n"))
-    link = next(link for link in source.findall("link") if link.get("name") == "right_ankle")
-    collision = link.find("collision")
-    centre = np.array([float(v) for v in collision.find("origin").get("xyz").split()])
-    size = np.array([float(v) for v in collision.find("geometry/box").get("size").split()])
+    centre, size = hum.collision_box("right_ankle")
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    corners = (centre + 0.5 * signs * size) * hum.SCALE
+    corners = centre + 0.5 * signs * size
     corners.setflags(write=False)
     return corners
 
@@ -600,7 +592,6 @@ class IKSolver:
         hinges = np.array(hinge_angles)
         if not effector_targets:
             return quats, hinges
-        config = self.config
         moved_joints = sorted({joint for name in effector_targets for joint in _CHAINS[name]})
         active = np.zeros(self.num_dofs, dtype=bool)
         for joint in moved_joints:
