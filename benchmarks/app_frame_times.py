@@ -28,10 +28,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import shutil
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -44,23 +42,10 @@ import numpy as np  # noqa: E402
 
 from eemc import live  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
+from gui.unattended import generator_factory_for, start_xvfb, stop_xvfb  # noqa: E402
 
 EDIT_ORDER = ("Sad", "Happy", "Angry", "Afraid", "Confident", "Tired")
 VISIBLE_METRES = 0.01
-
-
-def stub_generator_factory(motion):
-    """PAD -> the baseline's mean LMA features scaled by arousal and dominance (costs nothing)."""
-    from eemc.lma import extract_lma_features
-
-    mean = extract_lma_features(motion).mean(axis=0)
-
-    class Stub:
-        def generate(self, pad):
-            pad = np.asarray(pad, dtype=float)
-            return mean * (1.0 + 0.4 * pad[1] + 0.2 * pad[2])
-
-    return Stub
 
 
 class EditClock:
@@ -106,21 +91,6 @@ class EditClock:
                 now - pending["confirm"] > self.every:
             self.edits.append({k: v for k, v in pending.items() if k != "previous"})
             self.pending = None
-
-
-def start_xvfb() -> tuple[subprocess.Popen, str]:
-    if shutil.which("Xvfb") is None:
-        sys.exit("error: Xvfb is not installed (apt-get install xvfb), or pass --headless")
-    for _ in range(5):
-        name = f":{random.randrange(1000, 30000)}"
-        if Path(f"/tmp/.X11-unix/X{name[1:]}").exists():
-            continue
-        server = subprocess.Popen(["Xvfb", name, "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(1.0)
-        if server.poll() is None:
-            return server, name
-    sys.exit("error: could not start Xvfb")
 
 
 def run_windows(source, config, seconds: float, clock: EditClock, factory) -> dict:
@@ -184,24 +154,24 @@ def main() -> int:
 
     server = None
     if not args.headless:
-        server, name = start_xvfb()
+        if shutil.which("Xvfb") is None:
+            sys.exit("error: Xvfb is not installed (apt-get install xvfb), or pass --headless")
+        try:
+            server, name = start_xvfb()
+        except RuntimeError as exc:
+            sys.exit(f"error: {exc}")
         os.environ["DISPLAY"] = name
     try:
         source = live.load_source(args.mocap)
-        shipped = (REPO / "models" / "generators" / args.ms / "manifest.json").is_file()
-        stub = args.stub_generator or not shipped
-        factory = None
-        if stub:
-            motion = source.motion if isinstance(source, live.KinematicSource) else source.reference
-            factory = stub_generator_factory(motion)
+        factory = generator_factory_for(source, args.ms, args.stub_generator)
+        stub = factory is not None
         config = live.LiveConfig(method=args.ms, show_reference=True)
         clock = EditClock(args.edit_every)
         runner = run_headless if args.headless else run_windows
         outcome = runner(source, config, args.seconds, clock, factory)
     finally:
         if server is not None:
-            server.terminate()
-            server.wait(timeout=10)
+            stop_xvfb(server)
     frames_ms = outcome["frames"] * 1000.0
     marks = outcome["marks"]
     applied = [e["applied"] for e in clock.edits if "applied" in e]

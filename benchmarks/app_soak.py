@@ -26,8 +26,9 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 import numpy as np  # noqa: E402
 
-from app_frame_times import EditClock, stub_generator_factory  # noqa: E402
+from app_frame_times import EditClock  # noqa: E402
 from eemc import live  # noqa: E402
+from gui.unattended import generator_factory_for  # noqa: E402
 
 
 def rss_mib() -> float:
@@ -50,10 +51,8 @@ def main() -> int:
     args = parser.parse_args()
 
     source = live.load_source(args.mocap)
-    shipped = (REPO / "models" / "generators" / args.ms / "manifest.json").is_file()
-    stub = args.stub_generator or not shipped
-    motion = source.motion if isinstance(source, live.KinematicSource) else source.reference
-    factory = stub_generator_factory(motion) if stub else None
+    factory = generator_factory_for(source, args.ms, args.stub_generator)
+    stub = factory is not None
     clock = EditClock(args.edit_every)
     samples: list[tuple[float, float, int]] = []
     state = {"next": 0.0, "start": None}

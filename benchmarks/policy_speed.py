@@ -21,6 +21,7 @@ figures from the same run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -41,13 +42,22 @@ from eemc.sim.deepmimic_policy import blas_single_thread  # noqa: E402
 RUN_FILE = ROOT / "data" / "policies" / "deepmimic_walk.json"
 
 
-def run_ours(policy, reference, start_time: float, seconds: float, self_collision: bool) -> dict:
+@contextlib.contextmanager
+def our_character(policy, reference, self_collision: bool):
+    """Our :class:`~eemc.sim.policy_character.PolicyCharacter` in a fresh DIRECT scene
+    (the ground only), disconnected after the block."""
     pb = scene.import_pybullet()
     client = scene.connect()
     try:
         ground = scene.load_ground(client)
-        character = pchar.PolicyCharacter(client, ground, policy, reference,
-                                          self_collision=self_collision)
+        yield pchar.PolicyCharacter(client, ground, policy, reference,
+                                    self_collision=self_collision)
+    finally:
+        pb.disconnect(client)
+
+
+def run_ours(policy, reference, start_time: float, seconds: float, self_collision: bool) -> dict:
+    with our_character(policy, reference, self_collision) as character:
         character.reset(start_time)
         steps = int(round(seconds * pc.CONTROL_HZ))
         start = time.perf_counter()
@@ -56,8 +66,6 @@ def run_ours(policy, reference, start_time: float, seconds: float, self_collisio
                 break
         wall = time.perf_counter() - start
         return {"simulated": character.elapsed, "wall": wall, "fell": character.fell}
-    finally:
-        pb.disconnect(client)
 
 
 def run_port(actor, start_time: float, seconds: float) -> dict:

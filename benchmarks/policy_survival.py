@@ -31,20 +31,13 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from eemc.sim import physics_character as pc  # noqa: E402
-from eemc.sim import policy_character as pchar  # noqa: E402
-from eemc.sim import policy_run, scene  # noqa: E402
+from eemc.sim import policy_run  # noqa: E402
 from eemc.sim.deepmimic_policy import blas_single_thread  # noqa: E402
-
-RUN_FILE = ROOT / "data" / "policies" / "deepmimic_walk.json"
+from policy_speed import RUN_FILE, our_character  # noqa: E402
 
 
 def survival_ours(policy, reference, start_times, seconds: float, self_collision: bool):
-    pb = scene.import_pybullet()
-    client = scene.connect()
-    try:
-        ground = scene.load_ground(client)
-        character = pchar.PolicyCharacter(client, ground, policy, reference,
-                                          self_collision=self_collision)
+    with our_character(policy, reference, self_collision) as character:
         survived = []
         for start_time in start_times:
             character.reset(start_time)
@@ -53,8 +46,6 @@ def survival_ours(policy, reference, start_times, seconds: float, self_collision
                     break
             survived.append(character.elapsed)
         return survived
-    finally:
-        pb.disconnect(client)
 
 
 def survival_port(actor, start_times, seconds: float, self_collision: bool = True):

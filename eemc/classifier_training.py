@@ -44,11 +44,10 @@ from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from eemc import artifacts
+from eemc import artifacts, reports
 from eemc.classifier import (PAD_NAMES, PadRegressor, Standardizer, final_pad_prediction,
                              save_pad_regressor)
 from eemc.errors import InputError
-from eemc.files import atomic_path, atomic_write
 
 # ---------------------------------------------------------------------------
 # Hyper-parameters (thesis Table 5.3)
@@ -704,19 +703,10 @@ def row_split_metrics(dataset: LmaDataset, preparation: Preparation, hyperparame
 # Figures (thesis Figures 5.4 and 5.5) and the confusion matrix
 # ---------------------------------------------------------------------------
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_sorted_predictions(predictions: np.ndarray, targets: np.ndarray, path: str | os.PathLike,
                             seed: int, num_samples: int = 100) -> None:
     """Figure 5.4: predicted and true P, A, D of ``num_samples`` random test rows, sorted by true value."""
-    plt = _pyplot()
+    plt = reports.pyplot()
     rng = np.random.default_rng(seed)
     rows = rng.choice(targets.shape[0], size=min(num_samples, targets.shape[0]), replace=False)
     figure, axes = plt.subplots(1, 3, figsize=(15, 4), constrained_layout=True)
@@ -731,15 +721,13 @@ def plot_sorted_predictions(predictions: np.ndarray, targets: np.ndarray, path: 
     axes[0].set_ylabel("coordinate value")
     axes[0].legend(loc="upper left")
     figure.suptitle(f"Predicted vs true PAD of {rows.size} random held-out feature sets (clip split)")
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
+    reports.save_figure(figure, path)
 
 
 def plot_pad_space(predictions: np.ndarray, emotions: np.ndarray, label_pad: np.ndarray,
                    path: str | os.PathLike, seed: int, num_samples: int = 1000) -> None:
     """Figure 5.5: predicted PAD of random test rows, coloured by true emotion (3 planes + 3-D)."""
-    plt = _pyplot()
+    plt = reports.pyplot()
     rng = np.random.default_rng(seed)
     rows = rng.choice(predictions.shape[0], size=min(num_samples, predictions.shape[0]), replace=False)
     names = sorted(set(emotions[rows].tolist()))
@@ -772,14 +760,12 @@ def plot_pad_space(predictions: np.ndarray, emotions: np.ndarray, label_pad: np.
     figure.legend(*axis3d.get_legend_handles_labels(), loc="outside right center", markerscale=3, fontsize=8)
     figure.suptitle(f"Predicted PAD of {rows.size} random held-out feature sets, coloured by true emotion "
                     "(x = label)")
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
+    reports.save_figure(figure, path)
 
 
 def plot_confusion(confusion: Mapping, path: str | os.PathLike, title: str) -> None:
     """Nearest-emotion confusion matrix: rows = preset nearest the label, columns = nearest the prediction."""
-    plt = _pyplot()
+    plt = reports.pyplot()
     counts = np.asarray(confusion["counts"])
     labels = confusion["labels"]
     figure, axis = plt.subplots(figsize=(7.5, 6.5), constrained_layout=True)
@@ -794,9 +780,7 @@ def plot_confusion(confusion: Mapping, path: str | os.PathLike, title: str) -> N
             axis.text(column, row, str(count), ha="center", va="center",
                       color="white" if count > threshold else "black", fontsize=9)
     axis.set_title(title)
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
+    reports.save_figure(figure, path)
 
 
 # ---------------------------------------------------------------------------
@@ -940,12 +924,7 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
         plot_confusion(confusion_clips, figures / FIGURE_FILES["confusion"],
                        f"Nearest emotion of {test_clips.size} held-out clips "
                        f"(accuracy {clip_split['clips']['nearest_emotion_accuracy']:.1%})")
-        with atomic_write(docs_dir / REPORT_FILE, encoding="utf-8") as handle:
-            json.dump(artifacts.jsonable(report), handle, indent=1)
-            handle.write("\n")
-        with atomic_write(docs_dir / RESULTS_FILE, encoding="utf-8") as handle:
-            handle.write(results_markdown(report))
-        log(f"report, results table and figures written under {docs_dir}")
+        reports.write_report(docs_dir, report, REPORT_FILE, RESULTS_FILE, results_markdown, log)
     return report
 
 

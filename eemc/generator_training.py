@@ -50,7 +50,6 @@ TensorFlow uses ``tf_threads`` threads and runs deterministically (op determinis
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from dataclasses import dataclass
@@ -59,11 +58,10 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from eemc import artifacts, emotions
+from eemc import artifacts, emotions, reports
 from eemc import generators as gen
 from eemc.classifier import PAD_NAMES, PadRegressor, Standardizer, load_pad_regressor
 from eemc.errors import InputError
-from eemc.files import atomic_path, atomic_write
 
 DEFAULT_DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 """Where the classifier's training file (named in its manifest) is looked up."""
@@ -545,18 +543,9 @@ def baseline_metrics(classifier: PadRegressor, data: TrainingData) -> dict:
 # Figures
 # ---------------------------------------------------------------------------
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_feature_errors(report: Mapping, path: str | os.PathLike) -> None:
     """Per-feature held-out MAE (standardised units) of each method, and the AE reconstruction."""
-    plt = _pyplot()
+    plt = reports.pyplot()
     from eemc.lma import FEATURE_NAMES
 
     methods = [m for m in ("direct", "ae") if m in report["methods"]]
@@ -577,15 +566,13 @@ def plot_feature_errors(report: Mapping, path: str | os.PathLike) -> None:
     axis.set_title("PAD -> LMA: per-feature error on the held-out clips")
     axis.legend()
     axis.grid(axis="y", alpha=0.3)
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
+    reports.save_figure(figure, path)
 
 
 def plot_round_trip(report: Mapping, recovered: Mapping[str, np.ndarray], requested: np.ndarray,
                     path: str | os.PathLike, seed: int, num_points: int = 1500) -> None:
     """Requested vs recovered PAD (classifier of the generated features), per method and coordinate."""
-    plt = _pyplot()
+    plt = reports.pyplot()
     methods = [m for m in ("direct", "ae") if m in recovered]
     rows = np.random.default_rng(seed).permutation(requested.shape[0])[:num_points]
     figure, axes = plt.subplots(len(methods), 3, figsize=(12, 4 * len(methods)), squeeze=False,
@@ -610,14 +597,12 @@ def plot_round_trip(report: Mapping, recovered: Mapping[str, np.ndarray], reques
             axis.set_xlabel(f"requested {name}")
             axis.set_ylabel(f"classifier's {name} of the generated features")
     axes[0, 0].legend(fontsize=8, loc="upper left")
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=100)
-    plt.close(figure)
+    reports.save_figure(figure, path, dpi=100)
 
 
 def plot_autoencoder_curves(candidates: Sequence[Mapping], path: str | os.PathLike) -> None:
     """Validation loss per epoch of every candidate architecture."""
-    plt = _pyplot()
+    plt = reports.pyplot()
     figure, axis = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
     for candidate in candidates:
         axis.plot(np.arange(1, len(candidate["curve"]["val_loss"]) + 1), candidate["curve"]["val_loss"],
@@ -628,9 +613,7 @@ def plot_autoencoder_curves(candidates: Sequence[Mapping], path: str | os.PathLi
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
     axis.set_title("Autoencoder candidates (validation clips, standardised features)")
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
+    reports.save_figure(figure, path)
 
 
 # ---------------------------------------------------------------------------
@@ -852,12 +835,7 @@ def train_generators(classifier_dir: str | os.PathLike, model_dir: str | os.Path
         if "ae" in report["methods"]:
             plot_autoencoder_curves(report["methods"]["ae"]["candidates_curves"],
                                     figures / FIGURE_FILES["autoencoder_curves"])
-        with atomic_write(docs_dir / REPORT_FILE, encoding="utf-8") as handle:
-            json.dump(artifacts.jsonable(report), handle, indent=1)
-            handle.write("\n")
-        with atomic_write(docs_dir / RESULTS_FILE, encoding="utf-8") as handle:
-            handle.write(results_markdown(report))
-        log(f"report, results table and figures written under {docs_dir}")
+        reports.write_report(docs_dir, report, REPORT_FILE, RESULTS_FILE, results_markdown, log)
     return report
 
 

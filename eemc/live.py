@@ -26,10 +26,13 @@ The engine reports to whoever shows it by posting immutable messages
 :class:`EditApplied`, :class:`Failure`) on :attr:`LiveEngine.messages`, a
 ``queue.Queue``; the Tk window drains it with ``root.after``.
 
-Policy characters (physics mode) are edited per frame (thesis §4.3.2): once the
-simulated baseline has been recorded for one reference cycle (§5.5) a
-:class:`~eemc.synthesis.synthesizer.FrameSynthesizer` edits the policy's PD
-targets before every control step, cross-fading between targets.
+Policy characters (physics mode; DeepMimic and Spacetime Bounds policies,
+:func:`eemc.sim.policy_run.make_character`) are edited per frame (thesis
+§4.3.2): once the simulated baseline has been recorded for one reference cycle
+(§5.5) a :class:`~eemc.synthesis.synthesizer.FrameSynthesizer` edits the
+policy's PD targets before every control step through
+:class:`eemc.sim.policy_emotion.FrameEditor` (shared with ``python -m eemc play
+RUN.json --emotion NAME``), cross-fading between targets.
 
 Units: seconds, metres, radians, Hz; conventions of :mod:`eemc.rotations`.
 """
@@ -95,7 +98,9 @@ class PolicySource:
     run: object
     """The :class:`eemc.sim.policy_run.RunFile`."""
     policy: object
-    """The :class:`eemc.sim.deepmimic_policy.DeepMimicPolicy`."""
+    """From :func:`eemc.sim.policy_run.load_policy`: a DeepMimic policy
+    (:class:`eemc.sim.deepmimic_policy.DeepMimicPolicy`) or a Spacetime Bounds one
+    (:class:`spacetime.character.SpacetimePolicy`)."""
     reference: Motion
 
 
@@ -129,10 +134,6 @@ def load_source(path: str | os.PathLike) -> KinematicSource | PolicySource:
     from eemc.sim import policy_run
 
     run = policy_run.load_run_file(path)
-    if run.policy_format == "spacetime_ppo":
-        raise InputError("Spacetime Bounds policies (policy_format \"spacetime_ppo\") run in their "
-                         "own environment: play them with `python -m eemc play RUN.json`; the "
-                         "application plays DeepMimic policies", path)
     if run.policy_format == "deepmimic_tf_checkpoint":
         _convert_checkpoint_in_subprocess(run)
     policy, reference = policy_run.load_policy(run)
@@ -556,22 +557,26 @@ class _Fade:
 
 
 class _PolicyCharacter:
-    """A DeepMimic policy character with the kinematic reference (thesis §4.4.1, §5.7.2)."""
+    """A policy character with the kinematic reference (thesis §4.4.1, §5.7.2).
+
+    DeepMimic and Spacetime Bounds policies alike (:func:`eemc.sim.policy_run.make_character`):
+    a DeepMimic character is simulated in the display client, a Spacetime one in its
+    environment's own client and posed in the display client after every step.
+    """
 
     mode = "physics"
 
     def __init__(self, client: int, source: PolicySource, show_reference: bool, seed: int = 0):
         from eemc.sim import physics_character as pc
         from eemc.sim import policy_character as pchar
-        from eemc.sim import scene
+        from eemc.sim import policy_run, scene
         from eemc.sim.camera import left_of
 
         self.client = client
         self.reference_motion = source.reference
         ground = scene.load_ground(client)
-        self.character = pchar.PolicyCharacter(client, ground, source.policy, source.reference,
-                                               self_collision=source.run.self_collision,
-                                               fall_contact_links=source.run.fall_contact_links)
+        self.character = policy_run.make_character(source.run, source.policy, source.reference,
+                                                   client, ground)
         self.reference_body = scene.load_character(client, scene.ORANGE) if show_reference else None
         self.reference_offset = left_of(source.reference, REFERENCE_SPACING)
         self.start_time = pchar.start_time_for_seed(seed, source.reference.duration)
@@ -579,7 +584,9 @@ class _PolicyCharacter:
         self.duration = source.reference.duration
         self.loop = True
         self.step_seconds = pc.CONTROL_TIME_STEP
-        self.frames: FrameEditor | None = None
+        self.frames = None
+        """The per-frame PD-target editor (:class:`eemc.sim.policy_emotion.FrameEditor`),
+        once the first cycle has been recorded."""
 
     @property
     def elapsed(self) -> float:
@@ -605,36 +612,6 @@ class _PolicyCharacter:
             scene.set_pose(self.client, self.reference_body, reference, 0,
                            offset=self.reference_offset)
         return pose, reference
-
-
-UPPER_BODY_SPHERICAL = np.array([hum.SPHERICAL_INDEX[name] for name in
-                                 ("chest", "neck", "left_shoulder", "right_shoulder")])
-UPPER_BODY_HINGES = np.array([hum.HINGE_INDEX[name] for name in ("left_elbow", "right_elbow")])
-
-
-class FrameEditor:
-    """Per-frame synthesis of a policy character's PD targets (thesis §4.3.2).
-
-    Only the upper body's targets (chest, neck, shoulders, elbows) are taken from
-    the edit; the legs keep the policy's.  The policy balances the body with its
-    legs, and was never trained on the edit's leg targets (lowered pelvis, moved
-    feet): with them the DeepMimic walk falls within about a second.
-    """
-
-    def __init__(self, synthesizer, character: "_PolicyCharacter"):
-        self.synthesizer = synthesizer
-        self.character = character
-
-    def edit_targets(self, joint_quaternions: np.ndarray, hinge_angles: np.ndarray):
-        state = self.character.character.pose_state()
-        pose = Motion(np.zeros(1), state.root_position[None], state.root_rotation[None],
-                      np.asarray(joint_quaternions)[None], np.asarray(hinge_angles)[None])
-        edited = self.synthesizer.edit(pose, self.character.elapsed)
-        joints = np.array(joint_quaternions, dtype=float)
-        hinges = np.array(hinge_angles, dtype=float)
-        joints[UPPER_BODY_SPHERICAL] = edited.joint_quaternions[0, UPPER_BODY_SPHERICAL]
-        hinges[UPPER_BODY_HINGES] = edited.hinge_angles[0, UPPER_BODY_HINGES]
-        return joints, hinges
 
 
 # ================================================================== engine
@@ -726,8 +703,10 @@ class LiveEngine:
             self._classifier.close()
         if self._final_thread is not None:
             self._final_thread.join(10.0)
-        if self.mode == "physics" and self.character.frames is not None:
-            self.character.frames.synthesizer.close()
+        if self.mode == "physics":
+            if self.character.frames is not None:
+                self.character.frames.synthesizer.close()
+            self.character.character.close()
         self._write_recordings()
 
     def _write_recordings(self) -> None:
@@ -949,7 +928,9 @@ class LiveEngine:
                 self._applied(request)
                 self._post_state()
             elif kind == "frame_synthesizer":
-                self.character.frames = FrameEditor(item[1], self.character)
+                from eemc.sim.policy_emotion import FrameEditor
+
+                self.character.frames = FrameEditor(item[1], self.character.character)
                 self._post_state()
             elif kind == "error":
                 if item[1] == self._next_request:

@@ -33,6 +33,10 @@ reference's joint angles (exponential maps) at its key frames, interpolated
 linearly by phase.  The policy is the feedback controller (FBC).
 ``with_ffc=False`` removes the reference term (the action is the whole target).
 Actions are clipped to [-pi, pi].
+``step(action, edit_targets=f)`` passes those targets (joint quaternions
+(8, 4), hinge angles (4,) radians) through ``f`` before the character gets
+them: per-frame emotion synthesis edits the simulated character's PD targets
+there (thesis §4.3.2; :mod:`eemc.sim.policy_emotion`).
 
 Reward, termination, modes
 --------------------------
@@ -116,6 +120,13 @@ def motion_file_for(task: str, model: str = "humanoid3d") -> Path:
         if (folder / name).is_file():
             return folder / name
     raise InputError(f"no reference motion {name} in data/motions/ or pybullet_data", name)
+
+
+def reference_motion_path(task: str = "walk", model: str = "humanoid3d",
+                          motion: str | os.PathLike | None = None) -> Path:
+    """The reference motion file an environment with these arguments imitates:
+    ``motion`` if given (:func:`resolve_data_path`), else the task's (:func:`motion_file_for`)."""
+    return resolve_data_path(motion) if motion is not None else motion_file_for(task, model)
 
 
 def contact_file_for(contact: str, model: str = "humanoid3d") -> Path:
@@ -327,7 +338,7 @@ class SpacetimeEnv(gymnasium.Env):
             self.motion_source = "(in memory)"
             reference = motion
         else:
-            path = resolve_data_path(motion) if motion is not None else motion_file_for(task, model)
+            path = reference_motion_path(task, model, motion)
             self.motion_source = str(path)
             reference = load_motion(path)
         self.clip = ReferenceClip(reference)
@@ -419,11 +430,19 @@ class SpacetimeEnv(gymnasium.Env):
         return build_observation(self.clip.phase(self.time), links, self.use_global_root_ori), {
             "start_phase": phase, "mode": self.mode}
 
-    def step(self, action):
+    def step(self, action, edit_targets=None):
+        """One control step with ``action`` (28,); the gymnasium 5-tuple.
+
+        ``edit_targets``, if given, maps the PD targets (FFC + action: joint
+        quaternions (8, 4), hinge angles (4,) radians) to the targets the
+        character actually gets (module docstring).
+        """
         action = np.clip(np.asarray(action, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
         if action.shape != (ACTION_SIZE,):
             raise ValueError(f"action has shape {action.shape}, expected ({ACTION_SIZE},)")
         quaternions, hinges = action_to_targets(action, self._feed_forward if self.with_ffc else None)
+        if edit_targets is not None:
+            quaternions, hinges = edit_targets(quaternions, hinges)
         self.character.set_pd_targets(quaternions, hinges)
         check_contacts = self.mode == "test" or not self.use_spacetime_bounds
         fell = False

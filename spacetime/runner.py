@@ -155,6 +155,26 @@ def evaluate_seeds(checkpoint: str | Path, seeds=(0, 1, 2), seconds: float = 20.
             for seed in seeds]
 
 
+def run_environment(run) -> tuple[PolicySnapshot, dict, bool]:
+    """The policy of a ``spacetime_ppo`` run file, its environment arguments and ``with_ffc``.
+
+    ``run`` is an :class:`eemc.sim.policy_run.RunFile`.  The checkpoint's training
+    ``env_args`` are updated by the run file's (its ``motion_file``, resolved, becomes
+    the environment's ``motion``).
+
+    Raises:
+        InputError: an unreadable checkpoint or an argument the environment does not take.
+    """
+    data = json.loads(Path(run.path).read_text())
+    run_env_args = dict(data.get("env_args", {}))
+    overrides = {k: v for k, v in run_env_args.items() if k not in ("motion_file",)}
+    if run_env_args.get("motion_file"):
+        overrides["motion"] = str(run.motion_path)
+    snapshot = load_policy(run.policy_path)
+    env_args, with_ffc = environment_arguments(snapshot, overrides)
+    return snapshot, env_args, with_ffc
+
+
 def play_policy_run(run, *, gui: bool, seconds: float | None = None, seed: int = 0):
     """One episode of a ``spacetime_ppo`` run file; an :class:`eemc.sim.policy_character.EpisodeResult`.
 
@@ -166,15 +186,9 @@ def play_policy_run(run, *, gui: bool, seconds: float | None = None, seed: int =
     from eemc.sim import scene
     from eemc.sim.policy_character import EpisodeResult
 
-    data = json.loads(Path(run.path).read_text())
-    run_env_args = dict(data.get("env_args", {}))
-    overrides = {k: v for k, v in run_env_args.items() if k not in ("motion_file",)}
-    if run_env_args.get("motion_file"):
-        overrides["motion"] = str(run.motion_path)
     if seconds is None:
         seconds = GUI_SECONDS if gui else DEFAULT_HEADLESS_SECONDS
-    snapshot = load_policy(run.policy_path)
-    env_args, with_ffc = environment_arguments(snapshot, overrides)
+    snapshot, env_args, with_ffc = run_environment(run)
     with scene.native_stdout_silenced():
         summary, motion = run_episode(snapshot, env_args, with_ffc, seconds=seconds, seed=seed,
                                       gui=gui)

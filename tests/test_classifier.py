@@ -20,6 +20,7 @@ from eemc import classifier as clf
 from eemc import classifier_training as training
 from eemc.errors import InputError
 from eemc.lma import FEATURE_NAMES, NUM_FEATURES, LMAConfig, LMARecord, save_records
+from synthetic_lma import clip_rows, dataset_table, write_dataset
 
 # ---------------------------------------------------------------------------
 # Algorithm 4.2 on hand-made numbers
@@ -162,13 +163,9 @@ def test_bad_feature_sets_and_empty_motion():
 # ---------------------------------------------------------------------------
 
 def synthetic_table(clips_per_emotion: int = 4, rows_per_clip: int = 24, seed: int = 0):
-    import pandas as pd
-
-    from eemc import dataset
-
     rng = np.random.default_rng(seed)
     emotion_means = {name: rng.normal(size=NUM_FEATURES) * 2.0 for name in emotions.EMOTIONS}
-    parts = []
+    clips = []
     for name, mean in emotion_means.items():
         for clip in range(clips_per_emotion):
             sub = 1 if name in ("Tired", "Angry", "Happy", "Sad", "Proud", "Confident", "Confident 2",
@@ -176,26 +173,12 @@ def synthetic_table(clips_per_emotion: int = 4, rows_per_clip: int = 24, seed: i
             clip_id = f"dataset-{sub}_walk_{name.lower().replace(' ', '')}_{clip:03d}"
             offset = rng.normal(size=NUM_FEATURES) * 0.3
             features = mean + offset + rng.normal(size=(rows_per_clip, NUM_FEATURES)) * 0.3
-            pad = emotions.EMOTIONS[name]
-            table = pd.DataFrame(features, columns=list(FEATURE_NAMES))
-            table.insert(0, "clip_id", clip_id)
-            table.insert(1, "dataset", sub)
-            table.insert(2, "content", "walk")
-            table.insert(3, "style", name.lower())
-            table.insert(4, "emotion", name)
-            for column, value in zip("PAD", pad):
-                table.insert(len(table.columns) - NUM_FEATURES, column, value)
-            table.insert(len(table.columns) - NUM_FEATURES, "frame_counter", np.arange(rows_per_clip) * 5 + 4)
-            parts.append(table)
-    return pd.concat(parts, ignore_index=True)[list(dataset.COLUMNS)]
+            clips.append(clip_rows(clip_id, sub, name, emotions.EMOTIONS[name], features))
+    return dataset_table(clips)
 
 
 def write_synthetic_dataset(path: Path, **kwargs) -> Path:
-    from eemc import dataset
-
-    dataset.write_table(synthetic_table(**kwargs), path)
-    dataset.manifest_path_for(path).write_text(json.dumps({"lma_config": LMAConfig().to_dict()}))
-    return path
+    return write_dataset(synthetic_table(**kwargs), path)
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,8 @@ from eemc import classifier_training as ct
 from eemc import generator_training as gt
 from eemc import generators as gen
 from eemc.errors import InputError
-from eemc.lma import FEATURE_NAMES, NUM_FEATURES, LMAConfig
+from eemc.lma import FEATURE_NAMES, NUM_FEATURES
+from synthetic_lma import clip_rows, dataset_table, write_dataset
 
 # ---------------------------------------------------------------------------
 # Input checks and the numpy decoder, by hand
@@ -93,37 +94,21 @@ def test_verb_and_training_target_are_registered():
 
 def synthetic_table(clips_per_emotion: int = 5, rows_per_clip: int = 16, seed: int = 0):
     """Features = 1 + 0.5 * (W @ PAD) + clip offset + noise, W fixed (25, 3): positive, PAD-readable."""
-    import pandas as pd
-
-    from eemc import dataset
-
     rng = np.random.default_rng(seed)
     weights = rng.normal(size=(NUM_FEATURES, 3))
-    parts = []
+    clips = []
     for name, pad in emotions.EMOTIONS.items():
         for clip in range(clips_per_emotion):
             sub = 2 if name in ("Neutral", "Tired 2", "Exhausted", "Happy 2", "Confident 3", "Active") else 1
             mean = 2.0 + 0.5 * weights @ np.asarray(pad) + rng.normal(size=NUM_FEATURES) * 0.05
             features = mean + rng.normal(size=(rows_per_clip, NUM_FEATURES)) * 0.05
-            table = pd.DataFrame(features, columns=list(FEATURE_NAMES))
-            table.insert(0, "clip_id", f"dataset-{sub}_walk_{name.lower().replace(' ', '')}_{clip:03d}")
-            table.insert(1, "dataset", sub)
-            table.insert(2, "content", "walk")
-            table.insert(3, "style", name.lower())
-            table.insert(4, "emotion", name)
-            for column, value in zip("PAD", pad):
-                table.insert(len(table.columns) - NUM_FEATURES, column, value)
-            table.insert(len(table.columns) - NUM_FEATURES, "frame_counter", np.arange(rows_per_clip) * 5 + 4)
-            parts.append(table)
-    return pd.concat(parts, ignore_index=True)[list(dataset.COLUMNS)]
+            clips.append(clip_rows(f"dataset-{sub}_walk_{name.lower().replace(' ', '')}_{clip:03d}", sub, name,
+                                   pad, features))
+    return dataset_table(clips)
 
 
 def write_synthetic_dataset(path: Path, **kwargs) -> Path:
-    from eemc import dataset
-
-    dataset.write_table(synthetic_table(**kwargs), path)
-    dataset.manifest_path_for(path).write_text(json.dumps({"lma_config": LMAConfig().to_dict()}))
-    return path
+    return write_dataset(synthetic_table(**kwargs), path)
 
 
 TINY_CONFIG = gt.GeneratorTrainingConfig(num_draws=2, num_folds=2, relabel_folds=2, num_boost_rounds=30,

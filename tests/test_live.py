@@ -162,3 +162,28 @@ def test_policy_character_is_edited_per_frame_without_falling():
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and seen["falls"] == 0
     assert stub.calls[-1] == PRESETS["Sad"]
+
+
+def test_spacetime_policy_plays_classifies_and_takes_an_edit():
+    source = live.load_source(REPO / "data" / "policies" / "walk.json")
+    assert isinstance(source, live.PolicySource) and source.run.policy_format == "spacetime_ppo"
+    stub = StubGenerator(source.reference)
+    seen = {"roots": []}
+
+    def on_tick(engine, info, now):
+        if engine.confirm_enabled and "edit" not in seen:
+            seen["edit"] = engine.request_edit(PRESETS["Sad"], 0.5)
+        seen["roots"].append(np.array(info.roots[0]))
+        seen["mode"] = engine.mode
+        seen["reference"] = engine.last_reference_pose
+
+    summary = live.run_headless(source, live.LiveConfig(show_reference=True), seconds=4.0,
+                                on_tick=on_tick, generator_factory=lambda: stub)
+    assert seen["mode"] == "physics" and "edit" in seen
+    assert summary.edits == 1 and not summary.failures
+    assert stub.calls[-1] == PRESETS["Sad"]
+    assert summary.latest is not None and summary.final is not None   # classified
+    assert summary.playback_seconds == pytest.approx(4.0, abs=0.05)
+    walked = seen["roots"][-1] - seen["roots"][0]
+    assert walked[0] > 2.0                      # the green character walks along +X
+    assert seen["reference"] is not None        # and the orange reference beside it

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import shutil
 import subprocess
 import sys
@@ -32,53 +31,6 @@ def run(args: list[str], env_changes: dict[str, str | None], timeout: float = 12
             env[key] = value
     return subprocess.run([sys.executable, *args], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=timeout)
-
-
-def x_server_answers(display: str) -> bool:
-    """Whether an X client can connect to ``display`` now."""
-    import ctypes
-
-    xlib = ctypes.CDLL("libX11.so.6")
-    xlib.XOpenDisplay.restype = ctypes.c_void_p
-    xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
-    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
-    handle = xlib.XOpenDisplay(display.encode())
-    if handle:
-        xlib.XCloseDisplay(handle)
-    return bool(handle)
-
-
-@pytest.fixture(scope="module")
-def xvfb_display():
-    """A private Xvfb server; its display name (":N").
-
-    The number is random and high: other test runs on the machine may share
-    /tmp (X lock files and sockets) without sharing process ids, so Xvfb's
-    own choice (-displayfd, lowest free number) can take over another's display.
-    Like ``xvfb-run``'s server it resets whenever its last client leaves,
-    which :func:`eemc.sim.playback.display_available` must cope with.
-    """
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
-    rng = random.Random()
-    for _ in range(5):
-        display = f":{rng.randrange(1000, 30000)}"
-        if Path(f"/tmp/.X11-unix/X{display[1:]}").exists():
-            continue
-        server = subprocess.Popen(
-            ["Xvfb", display, "-screen", "0", "640x480x24", "-nolisten", "tcp"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 20
-        while server.poll() is None and time.monotonic() < deadline:
-            if x_server_answers(display):
-                yield display
-                server.terminate()
-                server.wait(timeout=10)
-                return
-            time.sleep(0.1)
-        server.kill()
-        server.wait()
-    pytest.fail("could not start Xvfb")
 
 
 def test_default_mocap_is_the_bundled_neutral_walk():

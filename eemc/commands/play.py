@@ -3,6 +3,13 @@
 IN is a DeepMimic motion or a BVH file (retargeted on load).  A JSON file
 with an ``"env_name"`` key is a policy run file instead and is handed to
 :func:`eemc.sim.policy_run.play_run_file` with the same arguments.
+
+``play RUN.json --emotion NAME [--intensity X] [--method ae|direct]`` plays
+the policy character performing one of the ten preset emotions, physically
+simulated: per-frame synthesis edits the PD targets
+(:mod:`eemc.sim.policy_emotion`), the intensity is lowered (the episode
+rewound) instead of letting the character fall, and the classifier reads the
+recorded motion.
 """
 from __future__ import annotations
 
@@ -32,6 +39,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the played motion as a DeepMimic motion file")
     parser.add_argument("--json", action="store_true",
                         help="print a JSON summary object on stdout")
+    parser.add_argument("--emotion", metavar="NAME",
+                        help="policy runs: perform this preset emotion (Neutral, Tired, Exhausted, "
+                             "Angry, Happy, Sad, Proud, Confident, Afraid, Active; any case)")
+    parser.add_argument("--intensity", metavar="X",
+                        help="with --emotion: the edit's intensity in [0, 1] (default 1; lowered "
+                             "automatically if the character would fall)")
+    parser.add_argument("--method", metavar="ae|direct",
+                        help="with --emotion: the PAD -> LMA generator, ae (default) or direct")
 
 
 def is_policy_run_file(path: str) -> bool:
@@ -45,11 +60,44 @@ def is_policy_run_file(path: str) -> bool:
     return isinstance(data, dict) and "env_name" in data
 
 
+def check_emotion_arguments(args: argparse.Namespace) -> None:
+    """Validate ``--emotion``, ``--intensity`` and ``--method`` in place (intensity -> float).
+
+    Raises:
+        InputError: an unknown emotion, an intensity outside [0, 1] or not a number, an
+            unknown method, or --intensity / --method without --emotion.
+    """
+    emotion = getattr(args, "emotion", None)
+    intensity = getattr(args, "intensity", None)
+    method = getattr(args, "method", None)
+    if emotion is None:
+        if intensity is not None or method is not None:
+            raise InputError("--intensity and --method need --emotion NAME")
+        return
+    from eemc.sim.policy_emotion import preset_emotion
+
+    args.emotion = preset_emotion(emotion)[0]
+    if intensity is not None:
+        try:
+            value = float(intensity)
+        except ValueError:
+            raise InputError(f"--intensity must be a number in [0, 1], not {intensity!r}") from None
+        if not 0.0 <= value <= 1.0:  # also refuses nan
+            raise InputError(f"--intensity must be in [0, 1], not {intensity}")
+        args.intensity = value
+    if method is not None and method not in ("ae", "direct"):
+        raise InputError(f"--method must be ae or direct, not {method!r}")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_emotion_arguments(args)
     if is_policy_run_file(args.input):
         from eemc.sim.policy_run import play_run_file
 
         return play_run_file(args)
+    if getattr(args, "emotion", None) is not None:
+        raise InputError("--emotion applies to policy run files; edit a motion with "
+                         "`python -m eemc synthesize`", args.input)
     from eemc.loading import load_any_motion
     from eemc.motion import save_motion
     from eemc.sim.playback import announce_viewer, play

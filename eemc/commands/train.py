@@ -2,11 +2,17 @@
 
 Each target is a module with the same shape as a verb (``HELP``,
 ``add_arguments(parser)``, ``run(args) -> int``), listed in :data:`TARGETS`.
+The helpers below are what the targets share: the ``--docs`` option, the
+configuration's input check, and the call of the training function.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import shlex
+import sys
+from pathlib import Path
+from typing import Callable
 
 HELP = "Train a model: `train classifier` (LMA -> PAD regressors)."
 
@@ -15,6 +21,9 @@ TARGETS: dict[str, str] = {
     "generators": "eemc.commands.train_generators",
 }
 """Target name -> module implementing it."""
+
+DEFAULT_DOCS_DIR = Path(__file__).resolve().parents[2] / "docs"
+"""Where a training run's report, results table and figures go by default."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,3 +37,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     return int(args._run_target(args) or 0)
+
+
+# ---------------------------------------------------------------------------
+# Shared by the targets
+# ---------------------------------------------------------------------------
+
+def add_docs_argument(parser: argparse.ArgumentParser) -> None:
+    """``--docs``: the folder for the report, results table and figures, or 'none'."""
+    parser.add_argument("--docs", type=Path, default=DEFAULT_DOCS_DIR,
+                        help="folder for the report, results table and figures; 'none' to skip")
+
+
+def make_config(config_class: type, values: dict):
+    """``config_class(**values)``; a value it refuses is an InputError naming the problem."""
+    try:
+        return config_class(**values)
+    except ValueError as exc:
+        from eemc.errors import InputError
+
+        raise InputError(f"bad training option: {exc}") from None
+
+
+def run_training(train: Callable[..., dict], source: Path, args: argparse.Namespace, config,
+                 **options) -> dict:
+    """``train(source, args.out, docs, config, **options)``, logging to stdout; its report.
+
+    ``docs`` is ``args.docs`` (None for 'none'), and the report records the
+    command line that started the run.
+    """
+    docs = None if str(args.docs).lower() == "none" else args.docs
+    command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
+    return train(source, args.out, docs, config, log=lambda message: print(message, flush=True),
+                 command=command, **options)

@@ -7,15 +7,12 @@ evaluation on held-out clips, the model folder, the report and the figures.
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
 from eemc.classifier import DEFAULT_MODEL_DIR
+from eemc.commands.train import add_docs_argument, make_config, run_training
 
 HELP = "Train the LMA -> PAD emotion classifier on a dataset built by `dataset build`."
-
-DEFAULT_DOCS_DIR = DEFAULT_MODEL_DIR.parent.parent / "docs"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,8 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the same clips with 15-frame windows, for the window experiment")
     parser.add_argument("--out", type=Path, default=DEFAULT_MODEL_DIR,
                         help=f"model folder to write (default {DEFAULT_MODEL_DIR})")
-    parser.add_argument("--docs", type=Path, default=DEFAULT_DOCS_DIR,
-                        help="folder for the report, results table and figures; 'none' to skip")
+    add_docs_argument(parser)
     parser.add_argument("--draws", type=int, default=defaults.num_draws,
                         help=f"random-search draws from Table 5.3's grid (default {defaults.num_draws})")
     parser.add_argument("--folds", type=int, default=defaults.num_folds,
@@ -69,22 +65,14 @@ def config_from_args(args: argparse.Namespace):
                   core_only=args.core_only)
     if args.quick:
         values.update(num_draws=4, num_folds=3, experiment_folds=3)
-    try:
-        return ClassifierTrainingConfig(**values)
-    except ValueError as exc:
-        from eemc.errors import InputError
-
-        raise InputError(f"bad training option: {exc}") from None
+    return make_config(ClassifierTrainingConfig, values)
 
 
 def run(args: argparse.Namespace) -> int:
     from eemc.classifier_training import train_classifier
 
-    config = config_from_args(args)
-    docs = None if str(args.docs).lower() == "none" else args.docs
-    command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
-    report = train_classifier(args.data, args.out, docs, config, data_15_path=args.data_15,
-                              log=lambda message: print(message, flush=True), command=command)
+    report = run_training(train_classifier, args.data, args, config_from_args(args),
+                          data_15_path=args.data_15)
     clips = report["metrics"]["clip_split"]["test_clips"]
     print(f"held-out clips: MAE P/A/D {clips['mae_pleasure']:.3f} / {clips['mae_arousal']:.3f} / "
           f"{clips['mae_dominance']:.3f}, nearest-emotion accuracy {clips['nearest_emotion_accuracy']:.1%}")

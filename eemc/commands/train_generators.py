@@ -8,16 +8,13 @@ the model folders, the report and the figures.
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
 from eemc.classifier import DEFAULT_MODEL_DIR as DEFAULT_CLASSIFIER_DIR
+from eemc.commands.train import add_docs_argument, make_config, run_training
 from eemc.generators import DEFAULT_MODEL_DIR
 
 HELP = "Train the PAD -> LMA feature generators (Direct and/or AutoEncoder)."
-
-DEFAULT_DOCS_DIR = DEFAULT_MODEL_DIR.parent.parent / "docs"
 
 
 def _architectures(text: str) -> tuple[tuple[int, ...], ...]:
@@ -42,8 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="dataset CSV (default: the classifier's training file under data/; must match it)")
     parser.add_argument("--out", type=Path, default=DEFAULT_MODEL_DIR,
                         help=f"generators folder; each method goes to OUT/ae, OUT/direct (default {DEFAULT_MODEL_DIR})")
-    parser.add_argument("--docs", type=Path, default=DEFAULT_DOCS_DIR,
-                        help="folder for the report, results table and figures; 'none' to skip")
+    add_docs_argument(parser)
     parser.add_argument("--draws", type=int, default=defaults.num_draws,
                         help=f"random-search draws from Table 5.3's grid (default {defaults.num_draws})")
     parser.add_argument("--folds", type=int, default=defaults.num_folds,
@@ -70,7 +66,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from eemc.errors import InputError
     from eemc.generator_training import GeneratorTrainingConfig
 
     values = dict(seed=args.seed, methods=("ae", "direct") if args.method == "both" else (args.method,),
@@ -81,21 +76,15 @@ def config_from_args(args: argparse.Namespace):
     if args.quick:
         values.update(num_draws=3, num_folds=3, relabel_folds=3, architectures=((32, 16),), max_epochs=60,
                       patience=10)
-    try:
-        return GeneratorTrainingConfig(**values)
-    except ValueError as exc:
-        raise InputError(f"bad training option: {exc}") from None
+    return make_config(GeneratorTrainingConfig, values)
 
 
 def run(args: argparse.Namespace) -> int:
     from eemc.generator_training import train_generators
     from eemc.generators import METHOD_NAMES
 
-    config = config_from_args(args)
-    docs = None if str(args.docs).lower() == "none" else args.docs
-    command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
-    report = train_generators(args.classifier, args.out, docs, config, data_path=args.data,
-                              log=lambda message: print(message, flush=True), command=command)
+    report = run_training(train_generators, args.classifier, args, config_from_args(args),
+                          data_path=args.data)
     for method, entry in report["methods"].items():
         rows = entry["metrics"]["round_trip_heldout"]
         print(f"{METHOD_NAMES[method]}: round-trip MAE P/A/D on held-out rows {rows['mae_pleasure']:.3f} / "

@@ -108,6 +108,9 @@ class PolicyCharacter:
         """The simulated character's pose and velocities now."""
         return self.character.pose_state()
 
+    def close(self) -> None:
+        """Nothing to release: the scene (client) belongs to the caller."""
+
 
 # ------------------------------------------------------------------ episodes
 @dataclass(frozen=True)
@@ -149,6 +152,8 @@ class EpisodeResult:
     summary: EpisodeSummary
     motion: Motion
     """The simulated character at 30 Hz (every control step), non-looping."""
+    danger: str | None = None
+    """Why ``run_episode``'s ``danger`` check ended the episode early, if it did."""
 
 
 def joint_errors(simulated: Motion, reference: Motion) -> np.ndarray:
@@ -192,12 +197,20 @@ def sample_times(motion: Motion, times: np.ndarray) -> Motion:
 
 
 def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: bool = False,
-                reference_body: int | None = None) -> EpisodeResult:
+                reference_body: int | None = None, edit_targets=None,
+                danger=None) -> EpisodeResult:
     """Run one episode of at most ``seconds`` simulated seconds from the seed's RSI start.
 
     In a window (``gui``) the loop is paced by the wall clock, the camera
     follows the character and ``reference_body`` (a kinematic character) shows
     the reference motion beside it; it stops early when the window is closed.
+
+    ``character`` is a :class:`PolicyCharacter` or anything with its interface
+    (``reset``, ``control_step``, ``pose_state``, ``time``, ``elapsed``, ``fell``,
+    ``reference``, ``client``; e.g. :class:`spacetime.character.SpacetimeCharacter`).
+    ``edit_targets`` is passed to every :meth:`PolicyCharacter.control_step`.
+    ``danger(character) -> str | None``, if given, is asked after every control
+    step; a reason (a string) ends the episode there and is the result's ``danger``.
     """
     if not seconds > 0:
         raise InputError(f"--seconds must be positive for a policy run, got {seconds}")
@@ -213,10 +226,11 @@ def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: b
         camera = FollowCamera()
         offset = left_of(character.reference, REFERENCE_SPACING)
     wall_start = time.perf_counter()
+    stopped: list[str] = []
     try:
         with blas_single_thread():
             _loop(pb, character, num_control, frames, gui, camera, reference_body, offset,
-                  wall_start)
+                  wall_start, edit_targets, danger, stopped)
     except pb.error:
         if not gui:
             raise
@@ -225,7 +239,7 @@ def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: b
         pass
     wall = time.perf_counter() - wall_start
     times = start_time + np.arange(len(frames)) * pc.CONTROL_TIME_STEP
-    simulated = _stack(frames)
+    simulated = stack_pose_states(frames)
     survived = character.elapsed
     distance = float(np.linalg.norm((simulated.root_positions[-1] - simulated.root_positions[0])[[0, 2]]))
     errors = joint_errors(simulated, sample_times(character.reference, times))
@@ -244,19 +258,24 @@ def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: b
         wall_seconds=wall,
         real_time_factor=survived / wall if wall > 0 else 0.0,
     )
-    return EpisodeResult(summary, simulated)
+    return EpisodeResult(summary, simulated, stopped[0] if stopped else None)
 
 
 def _loop(pb, character: PolicyCharacter, num_control: int, frames: list, gui: bool, camera,
-          reference_body: int | None, offset, wall_start: float) -> None:
+          reference_body: int | None, offset, wall_start: float, edit_targets, danger,
+          stopped: list[str]) -> None:
     for step in range(num_control):
         if gui:
             if not pb.isConnected(character.client):
                 return
             _show(pb, character, camera, reference_body, offset, frames[-1])
-        if not character.control_step():
+        if not character.control_step(edit_targets):
             return
         frames.append(character.pose_state())
+        reason = None if danger is None else danger(character)
+        if reason is not None:
+            stopped.append(reason)
+            return
         if gui:
             time.sleep(max(0.0, wall_start + (step + 1) * pc.CONTROL_TIME_STEP
                            - time.perf_counter()))
@@ -275,7 +294,8 @@ def _show(pb, character: PolicyCharacter, camera, reference_body: int | None,
                                   physicsClientId=character.client)
 
 
-def _stack(frames: list[pc.PoseState]) -> Motion:
+def stack_pose_states(frames: list[pc.PoseState]) -> Motion:
+    """One non-looping 30 Hz Motion from poses taken one control step apart."""
     durations = np.full(len(frames), pc.CONTROL_TIME_STEP)
     durations[-1] = 0.0
     return Motion(

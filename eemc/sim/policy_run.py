@@ -33,6 +33,12 @@ Relative paths are looked up, in order, beside the run file, in the
 repository, and in ``pybullet_data`` (where pybullet's own policies and
 DeepMimic motions live).  Bad run files raise :class:`InputError` naming the
 file and the problem (exit code 2 from the CLI).
+
+Both formats give a stepping character (:func:`load_policy`, then
+:func:`make_character`), which the application drives and
+:func:`play_policy_emotion` (``play RUN.json --emotion NAME``) edits per
+frame (:mod:`eemc.sim.policy_emotion`).  :mod:`spacetime` is imported only
+inside the functions that meet a ``"spacetime_ppo"`` run file.
 """
 from __future__ import annotations
 
@@ -170,19 +176,54 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
 
 
 def load_policy(run: RunFile):
-    """The run's :class:`DeepMimicPolicy` and its reference :class:`Motion`."""
+    """The run's policy and its reference :class:`Motion` (which must loop).
+
+    The policy is a :class:`~eemc.sim.deepmimic_policy.DeepMimicPolicy`, or for
+    ``"spacetime_ppo"`` a :class:`spacetime.character.SpacetimePolicy` (imported
+    here only: :mod:`eemc` does not depend on :mod:`spacetime`).  Either goes to
+    :func:`make_character`.
+    """
     from eemc.motion import load_motion
     from eemc.sim import deepmimic_policy as dmp
 
+    if run.policy_format == "spacetime_ppo":
+        from spacetime.character import load_spacetime_policy
+
+        policy = load_spacetime_policy(run)
+        _check_loops(policy.reference, run.motion_path)
+        return policy, policy.reference
     reference = load_motion(run.motion_path)
-    if not reference.loop:
-        raise InputError("the reference motion of a policy must loop (\"Loop\": \"wrap\")",
-                         run.motion_path)
+    _check_loops(reference, run.motion_path)
     if run.policy_format == "deepmimic_tf_checkpoint":
         actor = dmp.load_checkpoint_cached(run.policy_path, cache_root() / "policies")
     else:
         actor = dmp.load_actor(run.policy_path)
     return dmp.DeepMimicPolicy(actor, reference.duration), reference
+
+
+def _check_loops(reference, path: Path) -> None:
+    if not reference.loop:
+        raise InputError("the reference motion of a policy must loop (\"Loop\": \"wrap\")", path)
+
+
+def make_character(run: RunFile, policy, reference, client: int, ground: int, *,
+                   show: bool = True):
+    """A stepping character for a loaded policy, seen in the scene ``client``/``ground``.
+
+    The interface is :class:`~eemc.sim.policy_character.PolicyCharacter`'s (``reset``,
+    ``control_step(edit_targets)``, ``pose_state``, ``time``, ``elapsed``, ``fell``,
+    ``reference``, ``client``, ``close``).  A DeepMimic policy's character is
+    simulated in ``client`` itself (which this configures with DeepMimic's world
+    settings); a Spacetime policy's in its own environment, and with ``show`` a
+    kinematic copy is posed in ``client`` after every step.
+    """
+    from eemc.sim import policy_character as pchar
+
+    if run.policy_format == "spacetime_ppo":
+        return policy.character(display_client=client if show else None)
+    return pchar.PolicyCharacter(client, ground, policy, reference,
+                                 self_collision=run.self_collision,
+                                 fall_contact_links=run.fall_contact_links)
 
 
 def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None = None,
@@ -216,13 +257,61 @@ def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None
         client = scene.connect(gui=gui)
         try:
             ground = scene.load_ground(client)
-            character = pchar.PolicyCharacter(client, ground, policy, reference,
-                                              self_collision=run.self_collision,
-                                              fall_contact_links=run.fall_contact_links)
+            character = make_character(run, policy, reference, client, ground)
             reference_body = scene.load_character(client, scene.ORANGE) if gui else None
             return pchar.run_episode(character, seconds=limit, seed=seed, gui=gui,
                                      reference_body=reference_body)
         finally:
+            if pb.isConnected(client):
+                pb.disconnect(client)
+
+
+def play_policy_emotion(run_file: str | os.PathLike, target_pad, *, gui: bool,
+                        seconds: float | None = None, seed: int = 0, method: str = "ae",
+                        intensity: float = 1.0, generator=None, config=None, on_attempt=None):
+    """One episode of a run file's policy performing an emotion, physically simulated
+    (per-frame synthesis of the PD targets, intensity lowered instead of falling):
+    :func:`eemc.sim.policy_emotion.play_emotion` on the run's character.
+
+    ``seconds`` as for :func:`play_policy`; ``generator`` (``generator(pad, method)
+    -> (25,)`` LMA features) defaults to the shipped PAD -> LMA generators;
+    ``config`` is an :class:`~eemc.sim.policy_emotion.EmotionPlayConfig`.
+    Returns the :class:`~eemc.sim.policy_emotion.EmotionEpisode`.
+
+    Raises:
+        InputError: a bad run file, PAD, method or intensity, missing models, or
+            ``gui`` without a display.
+    """
+    from eemc.lma import validate_pad
+    from eemc.sim import policy_emotion as pe
+    from eemc.sim import scene
+    from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available
+    from eemc.synthesis.synthesizer import FrameSynthesizer, check_intensity, check_method
+
+    pad = validate_pad(target_pad)
+    check_method(method)
+    check_intensity(intensity)
+    run = load_run_file(run_file)
+    if gui and not display_available():
+        raise InputError(NO_DISPLAY_MESSAGE)
+    policy, reference = load_policy(run)
+    limit = seconds if seconds is not None else (DEFAULT_SECONDS if not gui else 1e9)
+    pb = scene.import_pybullet()
+    with scene.native_stdout_silenced():
+        client = scene.connect(gui=gui)
+        character = None
+        try:
+            ground = scene.load_ground(client)
+            character = make_character(run, policy, reference, client, ground, show=gui)
+            reference_body = scene.load_character(client, scene.ORANGE) if gui else None
+            return pe.play_emotion(
+                character, pad, seconds=limit, seed=seed, method=method, intensity=intensity,
+                make_synthesizer=lambda baseline: FrameSynthesizer(baseline, generator=generator),
+                config=config or pe.EmotionPlayConfig(), gui=gui, reference_body=reference_body,
+                on_attempt=on_attempt)
+        finally:
+            if character is not None:
+                character.close()
             if pb.isConnected(client):
                 pb.disconnect(client)
 
@@ -232,7 +321,9 @@ def play_run_file(args) -> int:
 
     ``args`` has ``input`` (the run file), ``headless``, ``seconds``, ``seed``,
     ``record`` (a DeepMimic motion file to write: the simulated character at
-    30 Hz) and ``json`` (print one JSON object on stdout).
+    30 Hz) and ``json`` (print one JSON object on stdout); optionally ``emotion``
+    (a preset name: :func:`play_policy_emotion`, then the classifier's reading of
+    the recorded motion), ``intensity`` and ``method``.
     """
     from eemc.motion import save_motion
 
@@ -242,9 +333,15 @@ def play_run_file(args) -> int:
                          record)
     seed = getattr(args, "seed", None)
     seed = 0 if seed is None else int(seed)
+    emotion = getattr(args, "emotion", None)
     run = load_run_file(args.input)
-    result = play_policy(args.input, gui=not getattr(args, "headless", False),
-                         seconds=getattr(args, "seconds", None), seed=seed)
+    gui = not getattr(args, "headless", False)
+    extra: dict = {}
+    if emotion is None:
+        result = play_policy(args.input, gui=gui, seconds=getattr(args, "seconds", None),
+                             seed=seed)
+    else:
+        result, extra = _play_emotion(args, emotion, gui, seed)
     if record:
         save_motion(result.motion, record)
     summary = result.summary
@@ -252,7 +349,7 @@ def play_run_file(args) -> int:
         print(json.dumps({"file": str(args.input), "kind": "policy",
                           "policy": str(run.policy_path), "reference": str(run.motion_path),
                           "self_collision": run.self_collision, **summary.to_dict(),
-                          "record": record}, indent=2))
+                          "record": record, **extra}, indent=2))
     else:
         state = (f"fell after {summary.survived_seconds:.2f} s" if summary.fell
                  else f"walked {summary.survived_seconds:.2f} s without falling")
@@ -260,5 +357,63 @@ def play_run_file(args) -> int:
               f"{summary.mode}): {state}, {summary.distance_m:.2f} m at "
               f"{summary.root_speed_mps:.2f} m/s, joint error {summary.mean_joint_error_rad:.3f} "
               f"rad, {summary.real_time_factor:.1f}x real time")
+        if extra:
+            for line in _emotion_lines(extra):
+                print(line)
     sys.stdout.flush()
     return 0
+
+
+def _play_emotion(args, emotion: str, gui: bool, seed: int):
+    """``play RUN.json --emotion NAME``: the final attempt's EpisodeResult and the
+    emotion fields of the report (``--json`` keys)."""
+    from eemc.sim import policy_emotion as pe
+
+    name, pad = pe.preset_emotion(emotion)
+    intensity = getattr(args, "intensity", None)
+    method = getattr(args, "method", None) or "ae"
+
+    def report_restart(attempt: pe.Attempt) -> None:
+        if gui and attempt.failed:  # in a window the restart is visible: say why
+            why = attempt.danger or "fell"
+            print(f"intensity {attempt.intensity:.2f}: {why} after "
+                  f"{attempt.survived_seconds:.2f} s, restarting at a lower intensity",
+                  file=sys.stderr, flush=True)
+
+    episode = play_policy_emotion(args.input, pad, gui=gui, seconds=getattr(args, "seconds", None),
+                                  seed=seed, method=method,
+                                  intensity=1.0 if intensity is None else intensity,
+                                  on_attempt=report_restart)
+    prediction = pe.classify_recording(episode.result.motion)
+    extra = {
+        "emotion": name, "target_pad": list(episode.target_pad), "method": episode.method,
+        "requested_intensity": episode.requested_intensity, "intensity": episode.intensity,
+        "intensity_reduced": episode.intensity_reduced,
+        "attempts": [attempt.to_dict() for attempt in episode.attempts],
+        "baseline": episode.baseline_source,
+        "predicted_pad": None if prediction is None else list(prediction.pad),
+        "predicted_emotion": None if prediction is None else prediction.emotion,
+        "predicted_sse": None if prediction is None else prediction.distance,
+    }
+    return episode.result, extra
+
+
+def _emotion_lines(extra: dict) -> list[str]:
+    pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", extra["target_pad"]))
+    lines = [f"emotion {extra['emotion']} ({pad}, {extra['method']}, baseline: "
+             f"{extra['baseline']})"]
+    if extra["intensity_reduced"]:
+        failed = ", ".join(f"{a['intensity']:.2f} ({a['danger'] or 'fell'} after "
+                           f"{a['survived_seconds']:.2f} s)"
+                           for a in extra["attempts"] if a["fell"] or a["danger"])
+        lines.append(f"intensity reduced from {extra['requested_intensity']:.2f} to "
+                     f"{extra['intensity']:.2f} to avoid a fall; tried {failed}")
+    else:
+        lines.append(f"intensity {extra['intensity']:.2f} (as requested)")
+    if extra["predicted_pad"] is None:
+        lines.append("classifier: the recorded motion is shorter than one LMA feature window")
+    else:
+        pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", extra["predicted_pad"]))
+        lines.append(f"classifier on the recorded motion: {pad} -> {extra['predicted_emotion']} "
+                     f"(SSE {extra['predicted_sse']:.3f})")
+    return lines

@@ -58,6 +58,23 @@ class ReportConfig:
     side than the renderer's default 35 degrees, so a bowed head or a slumped chest shows."""
 
 
+SPEED_FEATURES: tuple[str, ...] = ("l_foot_speed", "r_foot_speed", "neck_speed")
+"""Features that follow the walking speed (f18-f20), which the edit keeps (root path and
+duration kept), so these are the part of the target the rules cannot reach."""
+
+
+def speed_ratios(result) -> tuple[float, float]:
+    """(asked, edited): mean of :data:`SPEED_FEATURES` in the generated target and in the
+    edited motion's feature sets, each divided by the baseline's (1 = the baseline's speed)."""
+    from eemc.lma import FEATURE_INDEX, extract_lma_features
+
+    columns = [FEATURE_INDEX[name] for name in SPEED_FEATURES]
+    baseline = float(np.mean(np.asarray(result.baseline_features)[:, columns]))
+    edited = np.asarray(extract_lma_features(result.motion, result.lma_config), dtype=float)
+    asked = float(np.mean(np.asarray(result.generated_features)[columns]))
+    return asked / baseline, float(np.mean(edited[:, columns])) / baseline
+
+
 def _fmt_pad(pad) -> str:
     return "—" if pad is None else "(" + ", ".join(f"{v:+.2f}" for v in pad) + ")"
 
@@ -88,6 +105,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                     result = synthesizer.synthesize(motion, target, method, 1.0)
                     report = evaluate_edit(motion, result.motion, target, regressor,
                                            synthesis_config.ik.foot_contact_height)
+                    speeds = speed_ratios(result)
                     rows.append({
                         "clip": clip, "method": method, "emotion": emotion,
                         "target_pad": list(target),
@@ -102,6 +120,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                         "duration_error": report.duration_error,
                         "feet": report.feet.__dict__,
                         "synthesis_seconds": result.synthesis_seconds,
+                        "speed_ratio_asked": speeds[0], "speed_ratio_edited": speeds[1],
                     })
                     log(f"{clip:5s} {method:6s} {emotion:9s} PAD error {report.pad_error:.2f} "
                         f"(baseline {rows[-1]['baseline_pad_error']:.2f}) -> {report.nearest}")
@@ -144,7 +163,13 @@ def results_markdown(record: dict) -> str:
              "(saved in `synthesis_results.json`). Each baseline is a neutral Bandai clip "
              "(`" + "`, `".join(record["baselines"].values()) + "`) edited at intensity 1. "
              "How the numbers are measured: `eemc/synthesis/evaluation.py` and "
-             "`docs/synthesis.md`.", ""]
+             "`docs/synthesis.md`.", "",
+             "*Speed asked / kept*: the walking-speed features (" + ", ".join(SPEED_FEATURES) +
+             ") of the generated target and of the edited motion, as multiples of the "
+             "baseline's. The rules keep the root path and the duration, so the edit keeps "
+             "the baseline's speed (about 1.00) whatever the target asks; the classifier reads "
+             "much of arousal from these features, which is where most of the remaining PAD "
+             "error comes from.", ""]
     for (clip, method) in dict.fromkeys((r["clip"], r["method"]) for r in rows):
         group = [r for r in rows if r["clip"] == clip and r["method"] == method]
         hits = sum(r["hit"] for r in group)
@@ -162,8 +187,8 @@ def results_markdown(record: dict) -> str:
                   f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
                   "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
                   "mean joint displacement | root path / duration error | lowest sole (baseline's) | "
-                  "new penetration | planted slide | edit time |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "new penetration | planted slide | speed asked / kept | edit time |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for r in group:
             feet = r["feet"]
             mark = "**hit**" if r["hit"] else "miss"
@@ -174,6 +199,7 @@ def results_markdown(record: dict) -> str:
                 f"{r['duration_error']:.0e} s | {100 * feet['min_sole_height']:.1f} cm "
                 f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
                 f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
+                f"{r['speed_ratio_asked']:.2f} / {r['speed_ratio_edited']:.2f} | "
                 f"{1000 * r['synthesis_seconds']:.0f} ms |")
         lines += ["", "Coefficients (Eq. 4.1 by Powell, bounds [0.5, 1.5]):", "",
                   "| emotion | " + " | ".join(COEFFICIENT_NAMES) + " |",

@@ -29,20 +29,7 @@ import numpy as np  # noqa: E402
 
 from eemc import live  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
-
-
-def stub_generator_factory(motion):
-    """PAD -> the baseline's mean LMA features, scaled by arousal (costs nothing)."""
-    from eemc.lma import extract_lma_features
-
-    mean = extract_lma_features(motion).mean(axis=0)
-
-    class Stub:
-        def generate(self, pad):
-            pad = np.asarray(pad, dtype=float)
-            return mean * (1.0 + 0.4 * pad[1] + 0.2 * pad[2])
-
-    return Stub
+from gui.unattended import generator_factory_for  # noqa: E402
 
 
 def link_positions(pose) -> np.ndarray:
@@ -244,8 +231,7 @@ def main() -> int:
     from gui.app import Application
 
     source = live.load_source(args.mocap)
-    shipped = (REPO / "models" / "generators" / args.ms / "manifest.json").is_file()
-    factory = stub_generator_factory(source.motion) if args.stub_generator or not shipped else None
+    factory = generator_factory_for(source, args.ms, args.stub_generator)
     holder = {}
 
     def on_start(app):

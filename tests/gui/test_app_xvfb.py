@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import shutil
 import subprocess
 import sys
@@ -33,45 +32,9 @@ pytestmark = pytest.mark.skipif(shutil.which("Xvfb") is None or shutil.which("xd
                                 reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)")
 
 
-def x_server_answers(display: str) -> bool:
-    import ctypes
-
-    xlib = ctypes.CDLL("libX11.so.6")
-    xlib.XOpenDisplay.restype = ctypes.c_void_p
-    xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
-    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
-    handle = xlib.XOpenDisplay(display.encode())
-    if handle:
-        xlib.XCloseDisplay(handle)
-    return bool(handle)
-
-
-@pytest.fixture(scope="module")
-def display():
-    """A private 1280x720 Xvfb on a random high display number (see tests/test_main.py)."""
-    rng = random.Random()
-    for _ in range(5):
-        name = f":{rng.randrange(1000, 30000)}"
-        if Path(f"/tmp/.X11-unix/X{name[1:]}").exists():
-            continue
-        server = subprocess.Popen(["Xvfb", name, "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 20
-        while server.poll() is None and time.monotonic() < deadline:
-            if x_server_answers(name):
-                yield name
-                server.terminate()
-                server.wait(timeout=10)
-                return
-            time.sleep(0.1)
-        server.kill()
-        server.wait()
-    pytest.fail("could not start Xvfb")
-
-
-def test_widgets_drive_the_running_app(display, tmp_path):
+def test_widgets_drive_the_running_app(xvfb_display, tmp_path):
     result_path, shot = tmp_path / "result.json", tmp_path / "shot.png"
-    env = {**os.environ, "DISPLAY": display}
+    env = {**os.environ, "DISPLAY": xvfb_display}
     child = subprocess.run([sys.executable, str(DRIVER), str(result_path), "--screenshot", str(shot)],
                            cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
     result = json.loads(result_path.read_text())
@@ -138,18 +101,18 @@ def _wait_for_hint(app: subprocess.Popen) -> None:
         lines.append(line)
 
 
-def test_escape_in_the_display_window_exits_cleanly(display):
-    app = _start_main(display, "--show_reference")
+def test_escape_in_the_display_window_exits_cleanly(xvfb_display):
+    app = _start_main(xvfb_display, "--show_reference")
     watchdog = threading.Timer(300, app.kill)
     watchdog.start()
     try:
         _wait_for_hint(app)
         window = subprocess.run(["xdotool", "search", "--name", "Bullet Physics"],
-                                env={**os.environ, "DISPLAY": display}, capture_output=True,
+                                env={**os.environ, "DISPLAY": xvfb_display}, capture_output=True,
                                 text=True, check=True).stdout.split()[0]
         time.sleep(1.0)
         subprocess.run(["xdotool", "key", "--window", window, "Escape"],
-                       env={**os.environ, "DISPLAY": display}, check=True)
+                       env={**os.environ, "DISPLAY": xvfb_display}, check=True)
         out, err = app.communicate(timeout=120)
     finally:
         watchdog.cancel()
@@ -161,9 +124,12 @@ def test_escape_in_the_display_window_exits_cleanly(display):
     assert "closed by the display" in out.splitlines()[0]
 
 
-def test_policy_character_plays_in_the_window(display):
-    """Physics mode: the DeepMimic walk policy with its kinematic reference."""
-    app = _start_main(display, "--mocap", str(REPO / "data" / "policies" / "deepmimic_walk.json"),
+@pytest.mark.parametrize("run_file", ["deepmimic_walk.json", "walk.json"],
+                         ids=["deepmimic", "spacetime"])
+def test_policy_character_plays_in_the_window(xvfb_display, run_file):
+    """Physics mode: the DeepMimic and the Spacetime Bounds walk policies with their
+    kinematic reference."""
+    app = _start_main(xvfb_display, "--mocap", str(REPO / "data" / "policies" / run_file),
                       "--show_reference", "--seconds", "3")
     try:
         out, err = app.communicate(timeout=300)
@@ -173,6 +139,5 @@ def test_policy_character_plays_in_the_window(display):
             app.wait()
     assert app.returncode == 0, err[-3000:]
     assert "Traceback" not in err
-    assert out.startswith(f"played {REPO / 'data' / 'policies' / 'deepmimic_walk.json'} (gui): "
-                          "3.00 s")
+    assert out.startswith(f"played {REPO / 'data' / 'policies' / run_file} (gui): 3.00 s")
     assert "emotion (latest batch): " in out
