@@ -81,28 +81,24 @@ def test_make_writes_real_videos_key_and_templates(tmp_path, stub_generator):
         make_study(tmp_path / "study", config, data_dir=FIXTURES, generator=stub_generator)
 
 
-def test_clips_differ_by_method_and_from_the_policy_recording(tmp_path, stub_generator, monkeypatch):
+def test_clips_differ_by_method_and_from_the_unedited_policy(tmp_path, stub_generator):
+    from eemc.sim.policy_run import play_policy
+
     rendered = {}
 
     def fake_render(motion, output, config, reference=None):
         rendered[Path(output).stem] = motion
-    recordings = []
-    real_record = study_clips.record_policy
-
-    def record(*args):
-        motion, note = real_record(*args)
-        recordings.append(motion)
-        return motion, note
-    monkeypatch.setattr(study_clips, "record_policy", record)
     result = make_study(tmp_path / "s", StudyConfig(emotions=("Sad",), **TINY),
                         data_dir=FIXTURES / "converted", generator=stub_generator,
                         render=fake_render)
     by_type = {info.clip_type: rendered[name] for name, info in result.key.clips.items()}
-    recorded = recordings[0]
-    assert by_type["physics_ae"].num_frames == recorded.num_frames == 31  # 1 s at 30 Hz + start
+    unedited = play_policy(study_clips.DEFAULT_POLICY, gui=False, seconds=1.0, seed=0).motion
+    assert by_type["physics_ae"].num_frames == unedited.num_frames == 31  # 1 s at 30 Hz + start
     for a, b in [("physics_ae", "physics_direct"), ("kinematic_ae", "kinematic_direct")]:
         assert not np.allclose(by_type[a].joint_quaternions, by_type[b].joint_quaternions)
-    assert not np.allclose(by_type["physics_ae"].joint_quaternions, recorded.joint_quaternions)
+    # The emotion is simulated: the recorded physics differs from the unedited policy's.
+    assert not np.allclose(by_type["physics_ae"].joint_quaternions, unedited.joint_quaternions)
+    assert any("PD targets edited" in info.source for info in result.key.clips.values())
 
 
 def test_physics_skipped_with_a_reason(tmp_path, stub_generator, monkeypatch):

@@ -13,11 +13,12 @@ For each study emotion:
   with the Direct / AutoEncoder generator (thesis §4.3).
 - ``physics_direct`` / ``physics_ae``: the policy character (a policy run
   file, default ``data/policies/deepmimic_walk.json``) simulated headless for
-  the clip's length; its poses recorded at 30 Hz and edited one frame at a time
-  by :class:`~eemc.synthesis.synthesizer.FrameSynthesizer` (per-frame mode,
-  thesis §4.3.2), the recorded episode being the baseline ("recorded during
-  its first playback", §5.5).  The edit is applied to the poses shown; it is
-  not fed back into the policy's PD targets.
+  the clip's length with the emotion physically simulated: per-frame synthesis
+  edits the PD targets the joint controllers pull towards
+  (:func:`eemc.sim.policy_run.play_policy_emotion`, the same path as
+  ``python -m eemc play RUN.json --emotion NAME``), its poses recorded at 30 Hz.
+  Where the character would fall at the requested intensity, the episode is
+  rewound at a lower one and the key's notes say which intensity was used.
 
 Every clip is rendered alone (green character, no reference beside it) to
 ``clips/clip_NN.mp4``; the numbering is a seeded shuffle, so names say nothing
@@ -149,43 +150,26 @@ def find_reference_clips(emotions: tuple[str, ...], folders: list[Path]) -> dict
 
 
 # ------------------------------------------------------------ physics clips
-def stack_poses(poses: list[Motion], durations: np.ndarray) -> Motion:
-    """One-frame motions in order -> one non-looping motion with ``durations`` (F,) s."""
-    return Motion(frame_durations=np.asarray(durations, dtype=float),
-                  root_positions=np.concatenate([p.root_positions for p in poses]),
-                  root_rotations=np.concatenate([p.root_rotations for p in poses]),
-                  joint_quaternions=np.concatenate([p.joint_quaternions for p in poses]),
-                  hinge_angles=np.concatenate([p.hinge_angles for p in poses]), loop=False)
+def simulate_emotion(run_file: Path, emotion: str, method: str, intensity: float,
+                     seconds: float, seed: int, generator=None) -> tuple[Motion, str | None]:
+    """The policy character performing ``emotion`` (PD targets edited) for ``seconds``,
+    recorded at 30 Hz, and a note when the intensity had to be lowered or it fell."""
+    from eemc.emotions import pad_of
+    from eemc.sim.policy_run import play_policy_emotion
 
-
-def edit_per_frame(recorded: Motion, target_pad, method: str, intensity: float = 1.0,
-                   generator=None) -> Motion:
-    """Edit a policy character's recorded poses one frame at a time (thesis §4.3.2).
-
-    The recording is also the baseline (its features give the coefficients).
-    Cross-fade time is 0: the clip shows the full edit from its first frame.
-    """
-    from eemc.synthesis.synthesizer import FrameSynthesizer, SynthesisConfig
-
-    config = SynthesisConfig(crossfade_seconds=0.0)
-    with FrameSynthesizer(recorded, config, generator=generator) as frames:
-        frames.set_target(target_pad, method, intensity, now=0.0)
-        times = recorded.frame_times
-        poses = [frames.edit(recorded.slice(i, i + 1), float(times[i]))
-                 for i in range(recorded.num_frames)]
-    return stack_poses(poses, recorded.frame_durations)
-
-
-def record_policy(run_file: Path, seconds: float, seed: int) -> tuple[Motion, str | None]:
-    """The policy character's poses over ``seconds`` (30 Hz) and a note if it fell."""
-    from eemc.sim.policy_run import play_policy
-
-    result = play_policy(run_file, gui=False, seconds=seconds, seed=seed)
-    note = None
-    if result.summary.fell:
-        note = (f"the policy character fell after {result.summary.survived_seconds:.1f} s "
-                f"(seed {seed}); its clips are that long")
-    return result.motion, note
+    episode = play_policy_emotion(run_file, pad_of(emotion), gui=False, seconds=seconds,
+                                  seed=seed, method=method, intensity=intensity,
+                                  generator=generator)
+    summary = episode.result.summary
+    notes = []
+    if episode.intensity_reduced:
+        notes.append(f"intensity lowered from {episode.requested_intensity:g} to "
+                     f"{episode.intensity:g} so that the character does not fall")
+    if summary.fell:
+        notes.append(f"the character fell after {summary.survived_seconds:.1f} s; the clip is "
+                     "that long")
+    note = (f"{run_file.name} {emotion} ({method}): " + "; ".join(notes)) if notes else None
+    return episode.result.motion, note
 
 
 # ----------------------------------------------------------------- the set
@@ -262,28 +246,26 @@ def make_study(out_dir: str | os.PathLike, config: StudyConfig = StudyConfig(), 
         notes.append("physics clips skipped: turned off (--no-physics)")
     else:
         run_file = Path(policy) if policy is not None else DEFAULT_POLICY
-        recorded = None
         if not run_file.exists():
             notes.append(f"physics clips skipped: no policy run file at {run_file}")
         else:
             try:
-                say(f"policy episode: {run_file}")
-                recorded, note = record_policy(run_file, config.seconds, config.seed)
-                if note:
-                    notes.append(note)
+                for emotion in config.emotions:
+                    for clip_type in ("physics_direct", "physics_ae"):
+                        method = METHOD_OF_TYPE[clip_type]
+                        say(f"{clip_type} {emotion}: {run_file}")
+                        motion, note = simulate_emotion(run_file, emotion, method, intensity,
+                                                        config.seconds, config.seed, generator)
+                        if note:
+                            notes.append(note)
+                        clips.append((clip_type, emotion, motion,
+                                      f"policy {run_file} (seed {config.seed}), PD targets edited "
+                                      f"per frame by the {method} generator"))
             except InputError as exc:
                 if policy is not None:
                     raise
+                clips = [clip for clip in clips if not clip[0].startswith("physics")]
                 notes.append(f"physics clips skipped: the policy could not run ({exc})")
-        if recorded is not None:
-            for emotion in config.emotions:
-                for clip_type in ("physics_direct", "physics_ae"):
-                    method = METHOD_OF_TYPE[clip_type]
-                    say(f"{clip_type} {emotion}")
-                    edited = edit_per_frame(recorded, pad_of(emotion), method, intensity, generator)
-                    clips.append((clip_type, emotion, edited,
-                                  f"policy {run_file} (seed {config.seed}) edited per frame by "
-                                  f"the {method} generator"))
 
     # Shuffled neutral names, then render.
     order = np.random.default_rng(config.seed).permutation(len(clips))
