@@ -41,6 +41,7 @@ sys.path.insert(0, str(REPO))
 import numpy as np  # noqa: E402
 
 from eemc import live  # noqa: E402
+from eemc.files import atomic_write  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
 from gui.unattended import generator_factory_for, start_xvfb, stop_xvfb  # noqa: E402
 
@@ -180,6 +181,7 @@ def main() -> int:
         "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb",
         "generator": "stub" if stub else f"shipped {args.ms}",
         "seconds": args.seconds,
+        "edit_every": args.edit_every,
         "frames": int(frames_ms.size),
         "frame_median_ms": float(np.median(frames_ms)),
         "frame_p99_ms": float(np.percentile(frames_ms, 99)),
@@ -216,7 +218,8 @@ def main() -> int:
     print(f"  machine: {figures['cpu_count']} CPUs, load average "
           + ", ".join(f"{v:.1f}" for v in figures["load_average"]))
     if args.json:
-        Path(args.json).write_text(json.dumps(figures, indent=2))
+        with atomic_write(args.json) as handle:
+            json.dump(figures, handle, indent=2)
     return 1 if outcome["error"] else 0
 
 

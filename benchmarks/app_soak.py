@@ -17,7 +17,6 @@ import argparse
 import json
 import sys
 import threading
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -28,6 +27,7 @@ import numpy as np  # noqa: E402
 
 from app_frame_times import EditClock  # noqa: E402
 from eemc import live  # noqa: E402
+from eemc.files import atomic_write  # noqa: E402
 from gui.unattended import generator_factory_for  # noqa: E402
 
 
@@ -92,7 +92,8 @@ def main() -> int:
           f"{figures['threads_last']})")
     print(f"  frames: median {figures['frame_median_ms']:.1f} ms, p99 {figures['frame_p99_ms']:.1f} ms")
     if args.json:
-        Path(args.json).write_text(json.dumps(figures, indent=2))
+        with atomic_write(args.json) as handle:
+            json.dump(figures, handle, indent=2)
     return 1 if summary.failures else 0
 
 

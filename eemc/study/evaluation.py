@@ -34,6 +34,12 @@ THESIS_CLASSIFIER = {
     "row_split": {"mae": (0.02, 0.06, 0.03), "mse": (0.002, 0.013, 0.004)},
     "clip_split": {"mae": (0.02, 0.07, 0.05), "mse": (0.01, 0.025, 0.02)},
 }
+THESIS_GENERATOR_ROUND_TRIP = {"direct": (0.20, 0.30, 0.18), "ae": (0.19, 0.24, 0.14)}
+"""Thesis §5.4: round-trip MAE P / A / D of the generated features, read back by its classifier."""
+APP_FIGURES = REPOSITORY / "docs" / "app_frame_times.json"
+"""Written by ``python benchmarks/app_frame_times.py --headless --json docs/app_frame_times.json``."""
+APP_SOAK = REPOSITORY / "docs" / "app_soak.json"
+"""Written by ``python benchmarks/app_soak.py --json docs/app_soak.json`` (one hour)."""
 
 
 @dataclass
@@ -142,7 +148,28 @@ def generator_section(fig_dir: Path) -> Section:
     from eemc.emotions import PRESETS
 
     regressor = load_pad_regressor()
-    section.lines += ["Round trip: PAD -> generator -> 25 LMA features -> classifier -> PAD, "
+    report = REPOSITORY / "docs" / "generators_report.json"
+    if report.exists():
+        data = json.loads(report.read_text())
+        names = ("pleasure", "arousal", "dominance")
+
+        def triple(metrics: dict) -> str:
+            return " / ".join(f"{metrics[f'mae_{name}']:.3f}" for name in names)
+        section.lines += [f"From `docs/generators_report.json`, written by `{data.get('command')}`: "
+                          "round-trip MAE P / A / D (PAD -> features -> classifier -> PAD).", "",
+                          "| method | held-out clips' rows | the 14 label PADs of Table 5.1 | thesis |",
+                          "|---|---|---|---|"]
+        for method in ("direct", "ae"):
+            metrics = data["methods"][method]["metrics"]
+            section.lines.append(
+                f"| {method} | {triple(metrics['round_trip_heldout'])} | "
+                f"{triple(metrics['round_trip_labels'])} | "
+                f"{' / '.join(f'{v:.2f}' for v in THESIS_GENERATOR_ROUND_TRIP[method])} |")
+        section.lines.append("")
+    else:
+        section.missing.append("docs/generators_report.json not found: run "
+                               "`python -m eemc train generators`")
+    section.lines += ["Measured now: round trip PAD -> generator -> 25 LMA features -> classifier -> PAD, "
                       "for the ten presets (`eemc.generators.generate`, "
                       "`eemc.classifier.classify_feature_sets`).", "",
                       "| method | mean PAD distance | nearest emotion kept |", "|---|---|---|"]
@@ -198,7 +225,9 @@ def synthesis_section(fig_dir: Path, regressor, emotions) -> tuple[Section, dict
             section.lines.append(f"| {baseline_name} | {method} | {errors} | {latency:.2f} | {slide:.3f} |")
     section.lines += ["", "Cells: Euclidean PAD distance between target and classifier reading "
                       "(nearest preset in brackets).  The thesis reports no such number; it "
-                      "validated synthesis with people (§6.2)."]
+                      "validated synthesis with people (§6.2).  Latency: the thesis's edit took "
+                      "under 3 s, Aristidou et al.'s about 12 s; `python benchmarks/"
+                      "synthesis_latency.py` times a 10 s walk (docs/synthesis.md)."]
     return section, results
 
 
@@ -225,6 +254,43 @@ def policy_section(fig_dir: Path, seconds: float = 10.0, seeds=(0, 1, 2)) -> Sec
             f"{np.mean([s.mean_joint_error_rad for s in summaries]):.3f} | "
             f"{np.mean([s.root_speed_mps for s in summaries]):.2f} vs "
             f"{summaries[0].reference_speed_mps:.2f} |")
+    section.lines += ["", "Thesis: no numeric figure is compared here."]
+    return section
+
+
+# ------------------------------------------------------------- application
+def app_section() -> Section:
+    """The application's frame times and soak, from the JSON files the benchmarks write."""
+    section = Section("Application: frame times")
+    if APP_FIGURES.exists():
+        data = json.loads(APP_FIGURES.read_text())
+        section.lines += [f"From `{APP_FIGURES.relative_to(REPOSITORY)}` (`python benchmarks/"
+                          "app_frame_times.py --headless --json docs/app_frame_times.json`): "
+                          f"{data.get('mode', '')}, {data.get('seconds', 0):g} s, an edit every "
+                          f"{data.get('edit_every', 0):g} s, generator {data.get('generator')}.", "",
+                          "| frame median | frame p99 | frames over 50 ms | start-up to animation | "
+                          "Confirm -> visible, median / max | target |", "|---|---|---|---|---|---|",
+                          f"| {data['frame_median_ms']:.1f} ms | {data['frame_p99_ms']:.1f} ms | "
+                          f"{data['frames_over_50ms']} of {data['frames']} | "
+                          f"{data['startup_animation_s']:.1f} s | {data['edit_visible_median_s']:.2f} / "
+                          f"{data['edit_visible_max_s']:.2f} s | 33 ms, p99 <= 50 ms; <= 10 s; <= 0.5 s |"]
+    else:
+        section.missing.append("docs/app_frame_times.json not found: run `python benchmarks/"
+                               "app_frame_times.py --headless --json docs/app_frame_times.json`")
+    if APP_SOAK.exists():
+        soak = json.loads(APP_SOAK.read_text())
+        section.lines += ["", f"Soak (`{APP_SOAK.relative_to(REPOSITORY)}`, `python benchmarks/"
+                          "app_soak.py --json docs/app_soak.json`): "
+                          f"{soak['seconds'] / 60:.0f} min, resident memory "
+                          f"{soak['rss_first_mib']:.1f} -> {soak['rss_last_mib']:.1f} MiB (largest "
+                          f"{soak['rss_max_mib']:.1f}; second-half slope "
+                          f"{soak['rss_slope_second_half_mib_per_hour']:+.1f} MiB/h), threads "
+                          f"{soak['threads_min']}-{soak['threads_max']}, {soak['edits']} edits, "
+                          f"{len(soak['failures'])} failures; frames median {soak['frame_median_ms']:.1f} ms, "
+                          f"p99 {soak['frame_p99_ms']:.1f} ms."]
+    else:
+        section.missing.append("docs/app_soak.json not found: run `python benchmarks/app_soak.py "
+                               "--json docs/app_soak.json` (one hour)")
     section.lines += ["", "Thesis: no numeric figure is compared here."]
     return section
 
@@ -330,11 +396,7 @@ def write_evaluation(out: Path = REPOSITORY / "docs" / "evaluation.md", *,
     say("policies"); sections.append(policy_section(fig_dir, policy_seconds))
     say("identification")
     sections.append(identification_section(fig_dir, regressor, emotions, data_dir, per_emotion, results))
-    app = Section("Application: frame times")
-    app.missing.append("no application benchmark in this checkout yet (docs/app.md does not exist); "
-                       "the per-frame edit time of the embedding loop is printed by "
-                       "`python examples/game_loop.py`")
-    sections.append(app)
+    say("application"); sections.append(app_section())
     lines = ["# Evaluation", "",
              "Regenerate with `python scripts/evaluate.py` "
              f"(this run: {time.perf_counter() - start:.0f} s).  Each figure names the command or "
