@@ -52,3 +52,14 @@ def test_app_section_reads_the_benchmark_files(tmp_path, monkeypatch):
     assert "| 33.3 ms | 34.0 ms | 0 of 1800 | 2.0 s | 0.10 / 0.20 s |" in text
     assert "60 min, resident memory 228.0 -> 230.5 MiB" in text and "+1.2 MiB/h" in text
     assert "60 edits, 0 failures" in text
+
+
+def test_identification_standin_physics_row(tmp_path):
+    from eemc.classifier import load_pad_regressor
+
+    physics = {"Sad": (True, 1.0), "Angry": (False, 0.5)}
+    section = identification_section(tmp_path, load_pad_regressor(), ("Sad", "Angry"), FIXTURES,
+                                     per_emotion=1, synthesis=None, physics=physics)
+    table = "\n".join(section.lines)
+    assert "| edited, physics (AutoEncoder) | 1/1 (1) | 0/1 (0.5) |" in table
+    assert "PD targets edited" in table

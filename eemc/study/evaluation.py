@@ -317,8 +317,30 @@ def reference_clips(emotions, data_dir: Path | None, per_emotion: int) -> dict[s
     return found
 
 
+PHYSICS_RUN_FILE = "data/policies/deepmimic_walk.json"
+"""The policy character of the identification stand-in's physics row."""
+
+
+def physics_identification(regressor, emotions, seconds: float, seed: int = 0,
+                           run_file: str = PHYSICS_RUN_FILE) -> dict[str, tuple[bool, float]]:
+    """Per emotion: (nearest emotion of the recorded motion == emotion, intensity used) for the
+    policy character performing it with the PD targets edited (``play RUN --emotion``, ``ae``)."""
+    from eemc.emotions import pad_of
+    from eemc.sim.policy_emotion import classify_recording
+    from eemc.sim.policy_run import play_policy_emotion
+
+    results = {}
+    for emotion in emotions:
+        episode = play_policy_emotion(REPOSITORY / run_file, pad_of(emotion), gui=False,
+                                      seconds=seconds, seed=seed, method="ae")
+        reading = classify_recording(episode.result.motion, regressor)
+        results[emotion] = (reading is not None and reading.emotion == emotion, episode.intensity)
+    return results
+
+
 def identification_section(fig_dir: Path, regressor, emotions, data_dir: Path | None,
-                           per_emotion: int, synthesis: dict | None) -> Section:
+                           per_emotion: int, synthesis: dict | None,
+                           physics: dict[str, tuple[bool, float]] | None = None) -> Section:
     from eemc.classifier import classify_motion
     from eemc.loading import load_any_motion
 
@@ -337,7 +359,10 @@ def identification_section(fig_dir: Path, regressor, emotions, data_dir: Path | 
                       f"is the intended emotion.  Reference mocap: up to {per_emotion} Bandai walk/run "
                       f"clips per emotion from `{source}` (the classifier was trained on Bandai "
                       "clips, so this is an optimistic ceiling).  Edited: the neutral walk and run "
-                      "edited to the emotion (one clip each).", "",
+                      "edited to the emotion (one clip each)" + (
+                          f"; physics: the DeepMimic walk policy (`{PHYSICS_RUN_FILE}`, seed 0) "
+                          "performing the emotion with its PD targets edited (`ae`; the intensity "
+                          "it kept without falling in brackets)" if physics else "") + ".", "",
                       "| clips | " + " | ".join(emotions) + " |", "|---|" + "---|" * len(emotions),
                       "| reference mocap | " + " | ".join(
                           f"{counts[e]}" for e in emotions) + " |"]
@@ -353,6 +378,11 @@ def identification_section(fig_dir: Path, regressor, emotions, data_dir: Path | 
     else:
         section.missing.append("edited clips: need the generator models (models/generators/), "
                                "not trained yet; only the mocap row is measured")
+    if physics:
+        label = "edited, physics (AutoEncoder)"
+        rates[label] = {e: float(physics[e][0]) for e in emotions}
+        section.lines.append(f"| {label} | " + " | ".join(
+            f"{int(physics[e][0])}/1 ({physics[e][1]:g})" for e in emotions) + " |")
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(8, 3.2))
@@ -394,8 +424,13 @@ def write_evaluation(out: Path = REPOSITORY / "docs" / "evaluation.md", *,
     say("synthesis"); synthesis, results = synthesis_section(fig_dir, regressor, emotions)
     sections.append(synthesis)
     say("policies"); sections.append(policy_section(fig_dir, policy_seconds))
+    physics = None
+    if _generators_present():
+        say("identification: physics character")
+        physics = physics_identification(regressor, emotions, policy_seconds)
     say("identification")
-    sections.append(identification_section(fig_dir, regressor, emotions, data_dir, per_emotion, results))
+    sections.append(identification_section(fig_dir, regressor, emotions, data_dir, per_emotion, results,
+                                           physics))
     say("application"); sections.append(app_section())
     lines = ["# Evaluation", "",
              "Regenerate with `python scripts/evaluate.py` "
