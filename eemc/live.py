@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 import os
 import queue
 import subprocess
@@ -1059,7 +1060,7 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
     latest = final = None
     edits = 0
     failures: list[str] = []
-    frames: list[float] = []
+    frames = array("d")  # 8 bytes a frame (a list of floats takes 32): long soaks stay flat
     period = 1.0 / config.rate_hz
     try:
         engine.start()

@@ -280,3 +280,30 @@ def test_config_is_validated():
         ik.IKConfig(max_iterations=0)
     with pytest.raises(ValueError):
         ik.IKConfig(max_leg_extension=1.5)
+
+
+def test_repeated_solves_do_not_grow_memory(solver, deepmimic_walk):
+    """PyBullet keeps every target list it is given; the solver reuses its own (ik.py).
+
+    With fresh lists these 200 two-hand solves leaked about 90 kB (now under 2 kB); a soak
+    of the application grew by it."""
+    import gc
+    import tracemalloc
+
+    pose = deepmimic_walk.slice(13, 14)
+    right, left = _point(pose, "right_hand"), _point(pose, "left_hand")
+
+    def solve(i):
+        offset = np.array([0.03, 0.02, 0.0001 * i])
+        solver.solve(pose, {"right_wrist": right + offset, "left_wrist": left - offset})
+    for i in range(5):
+        solve(i)  # warm caches
+    gc.collect()
+    tracemalloc.start()
+    before = tracemalloc.get_traced_memory()[0]
+    for i in range(200):
+        solve(i)
+    gc.collect()
+    grown = tracemalloc.get_traced_memory()[0] - before
+    tracemalloc.stop()
+    assert grown < 20_000, grown

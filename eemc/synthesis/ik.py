@@ -426,6 +426,8 @@ class IKSolver:
         self._joint_dofs = {j: list(self._spherical_dofs[i]) for j, i in hum.SPHERICAL_INDEX.items()}
         self._joint_dofs.update({j: [self._hinge_dofs[i]] for j, i in hum.HINGE_INDEX.items()})
         self._target_links = {name: link_index[link] for name, link in _TARGET_IK_LINKS.items()}
+        self._target_slots: dict[int, list[list[float]]] = {}
+        self._link_lists: dict[tuple[str, ...], list[int]] = {}
         self._humanoid_links = {name: link_index[name] for name in hum.LINK_NAMES}
         skel = hum.skeleton()
         self._leg_length = skel.bone_length("right_knee") + skel.bone_length("right_ankle")
@@ -596,14 +598,23 @@ class IKSolver:
         active = np.zeros(self.num_dofs, dtype=bool)
         for joint in moved_joints:
             active[self._joint_dofs[joint]] = True
-        links = [self._target_links[name] for name in effector_targets]
+        names = tuple(effector_targets)
+        # The same list objects every call: see the note on the target lists below.
+        links = self._link_lists.setdefault(names, [self._target_links[name] for name in names])
         points = np.stack(list(effector_targets.values()), axis=1)  # (K, E, 3)
         lower = np.minimum(self._lower, q0)
         upper = np.maximum(self._upper, q0)
         q = np.array(q0)
+        # PyBullet 3.2.7's calculateInverseKinematics2 keeps a reference to the link list and
+        # every target sequence it is given (a fresh [x, y, z] list leaks about 150-650 bytes a
+        # call, and per-frame synthesis makes 30+ calls a second), so the same lists are reused
+        # and the targets refilled in place.
+        slots = self._target_slots.setdefault(len(links), [[0.0, 0.0, 0.0] for _ in links])
         for k in range(q0.shape[0]):
+            for slot, point in zip(slots, points[k].tolist()):
+                slot[:] = point
             q[k] = self._solve_keyframe(roots[k], root_rotations[k], q0[k], lower[k], upper[k],
-                                        active, links, points[k].tolist())
+                                        active, links, slots)
         spherical = [hum.SPHERICAL_INDEX[j] for j in moved_joints if j in hum.SPHERICAL_INDEX]
         hinge = [hum.HINGE_INDEX[j] for j in moved_joints if j in hum.HINGE_INDEX]
         quats[:, spherical] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[spherical]])
