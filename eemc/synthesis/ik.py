@@ -606,9 +606,8 @@ class IKSolver:
         upper = np.maximum(self._upper, q0)
         q = np.array(q0)
         # PyBullet 3.2.7's calculateInverseKinematics2 keeps a reference to the link list and
-        # every target sequence it is given (a fresh [x, y, z] list leaks about 150-650 bytes a
-        # call, and per-frame synthesis makes 30+ calls a second), so the same lists are reused
-        # and the targets refilled in place.
+        # every target sequence it is given, so fresh lists are never freed (per-frame synthesis
+        # makes dozens of calls a second); the same lists are reused, targets refilled in place.
         slots = self._target_slots.setdefault(len(links), [[0.0, 0.0, 0.0] for _ in links])
         for k in range(q0.shape[0]):
             for slot, point in zip(slots, points[k].tolist()):
