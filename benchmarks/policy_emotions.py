@@ -4,7 +4,7 @@
                                          [--json OUT.json]
 
 For the unedited policy and for each emotion of the thesis's user test (Sad,
-Confident, Tired, Afraid, Angry, Happy, :data:`eemc.sim.policy_emotion.USER_TEST_EMOTIONS`)
+Confident, Tired, Afraid, Angry, Happy, :data:`eemc.emotions.USER_TEST_EMOTIONS`)
 one headless episode of ``--seconds`` runs from the seed's start, as
 ``python -m eemc play RUN.json --headless --emotion NAME --method M`` does:
 per-frame synthesis of the PD targets, the intensity lowered (episode
@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from eemc.classifier import load_pad_regressor  # noqa: E402
-from eemc.emotions import PRESETS  # noqa: E402
+from eemc.emotions import PRESETS, USER_TEST_EMOTIONS  # noqa: E402
 from eemc.files import atomic_write  # noqa: E402
 from eemc.sim import policy_emotion as pe  # noqa: E402
 from eemc.sim import policy_run  # noqa: E402
@@ -56,7 +56,7 @@ def measure(run_file: Path, seconds: float, seed: int, method: str) -> list[dict
                  pe.classify_recording(result.motion, regressor),
                  wall=time.perf_counter() - started)]
     print(_format(rows[-1]), file=sys.stderr, flush=True)
-    for name in pe.USER_TEST_EMOTIONS:
+    for name in USER_TEST_EMOTIONS:
         started = time.perf_counter()
         episode = policy_run.play_policy_emotion(run_file, PRESETS[name], gui=False,
                                                  seconds=seconds, seed=seed, method=method)

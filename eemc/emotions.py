@@ -7,7 +7,9 @@ PAD = (Pleasure, Arousal, Dominance), each in [-1, 1].
   (``/work/shared/datasets/bandai/README.md`` repeats Table 5.1 with the
   dataset's own style names).  Styles feminine, childish, chimpira and musical
   have no emotion: :func:`emotion_of_style` returns None for them.
-- :data:`PRESETS`: the ten emotions the user interface names (§5.7.2).
+- :data:`PRESETS`: the ten emotions the user interface names (§5.7.2);
+  :func:`preset_emotion` finds one by name, in any case.
+- :data:`USER_TEST_EMOTIONS`: the six emotions of the thesis's user test (§6).
 - :func:`closest_emotion`: the preset with the smallest sum of squared errors
   (SSE) to a PAD point, with the interface's colour: green for SSE < 0.03,
   yellow for SSE < 0.05, red otherwise.
@@ -18,6 +20,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
+from eemc.errors import InputError
 
 EMOTIONS: dict[str, tuple[float, float, float]] = {
     "Neutral": (0.05, -0.05, 0.0),
@@ -68,6 +72,9 @@ PRESET_NAMES: tuple[str, ...] = (
 PRESETS: dict[str, tuple[float, float, float]] = {name: EMOTIONS[name] for name in PRESET_NAMES}
 """The ten emotions the user interface offers and names (thesis §5.7.2), PAD from Table 5.1."""
 
+USER_TEST_EMOTIONS: tuple[str, ...] = ("Sad", "Confident", "Tired", "Afraid", "Angry", "Happy")
+"""The emotions of the thesis's user test (§6), in its order."""
+
 GREEN_BELOW = 0.03
 YELLOW_BELOW = 0.05
 
@@ -96,6 +103,19 @@ def emotion_of_style(dataset: int, style: str) -> str | None:
 def pad_of(emotion: str) -> tuple[float, float, float]:
     """PAD of an emotion in :data:`EMOTIONS`."""
     return EMOTIONS[emotion]
+
+
+def preset_emotion(name: str) -> tuple[str, tuple[float, float, float]]:
+    """A preset emotion (:data:`PRESETS`) by name, case-insensitive: (name, pad).
+
+    Raises:
+        InputError: not one of the ten presets.
+    """
+    by_key = {preset.lower(): preset for preset in PRESETS}
+    preset = by_key.get(str(name).strip().lower())
+    if preset is None:
+        raise InputError(f"unknown emotion {name!r}; expected one of {', '.join(PRESETS)}")
+    return preset, PRESETS[preset]
 
 
 def sse_colour(sse: float) -> str:

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import json
 import math
-from array import array
 import os
 import queue
 import subprocess
@@ -48,6 +47,7 @@ import sys
 import tempfile
 import threading
 import time
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -152,17 +152,11 @@ def _convert_checkpoint_in_subprocess(run) -> None:
 
     code = ("import sys; from eemc.sim import policy_run as p, deepmimic_policy as d; "
             "d.load_checkpoint_cached(sys.argv[1], p.cache_root() / 'policies')")
-    import hashlib
-
     from eemc.sim import deepmimic_policy as dmp
 
-    # The cache entry load_checkpoint_cached would read (same key: the files' sha256).
-    hashes = dmp.checkpoint_sha256(run.policy_path)
-    digest = hashlib.sha256("".join(f"{k}:{v};" for k, v in sorted(hashes.items()))
-                            .encode()).hexdigest()[:16]
-    entry = policy_run.cache_root() / "policies" / f"{run.policy_path.name}-{digest}"
+    entry, _ = dmp.checkpoint_cache_folder(run.policy_path, policy_run.cache_root() / "policies")
     if (entry / dmp.MANIFEST_NAME).is_file():
-        return
+        return  # load_checkpoint_cached reads it without TensorFlow
     result = subprocess.run([sys.executable, "-c", code, str(run.policy_path)],
                             cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True)
     if result.returncode != 0:
@@ -793,7 +787,6 @@ class LiveEngine:
         pose, reference = self._show(character.elapsed)
         if not self._fell:
             self._playback += character.step_seconds  # simulated seconds, all episodes
-        if not self._fell:
             self._feed(pose, character.elapsed)
             if not self._first_pass_done:
                 self._physics_baseline.append(pose)

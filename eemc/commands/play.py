@@ -74,7 +74,7 @@ def check_emotion_arguments(args: argparse.Namespace) -> None:
         if intensity is not None or method is not None:
             raise InputError("--intensity and --method need --emotion NAME")
         return
-    from eemc.sim.policy_emotion import preset_emotion
+    from eemc.emotions import preset_emotion
 
     args.emotion = preset_emotion(emotion)[0]
     if intensity is not None:

@@ -62,16 +62,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def target_pad(args: argparse.Namespace) -> tuple[tuple[float, float, float], str | None]:
     """The target PAD and the preset's canonical name (None for --pad)."""
-    from eemc.emotions import PRESETS
+    from eemc.emotions import preset_emotion
     from eemc.errors import InputError
 
     if args.emotion is not None:
-        names = {name.lower(): name for name in PRESETS}
-        name = names.get(args.emotion.strip().lower())
-        if name is None:
-            raise InputError(f"unknown emotion {args.emotion!r}; expected one of "
-                             f"{', '.join(PRESETS)}")
-        return PRESETS[name], name
+        name, pad = preset_emotion(args.emotion)
+        return pad, name
     pad = tuple(float(v) for v in args.pad)
     if not all(math.isfinite(v) and -1.0 <= v <= 1.0 for v in pad):
         raise InputError(f"--pad values must be numbers in [-1, 1], not {' '.join(map(str, args.pad))}")

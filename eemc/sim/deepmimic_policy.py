@@ -384,6 +384,16 @@ def convert_checkpoint(prefix: str | os.PathLike, folder: str | os.PathLike,
     return actor
 
 
+def checkpoint_cache_folder(prefix: str | os.PathLike,
+                            cache_root: str | os.PathLike) -> tuple[Path, dict[str, str]]:
+    """The cache folder of a checkpoint, ``cache_root/<name>-<sha>/``, and the sha256 of
+    each checkpoint file (the key: a changed checkpoint gets a new folder)."""
+    hashes = checkpoint_sha256(prefix)
+    digest = hashlib.sha256("".join(f"{k}:{v};" for k, v in sorted(hashes.items()))
+                            .encode()).hexdigest()[:16]
+    return Path(cache_root) / f"{Path(prefix).name}-{digest}", hashes
+
+
 def load_checkpoint_cached(prefix: str | os.PathLike, cache_root: str | os.PathLike) -> DeepMimicActor:
     """The actor of a checkpoint, through an npz cache keyed by the checkpoint's sha256.
 
@@ -391,10 +401,7 @@ def load_checkpoint_cached(prefix: str | os.PathLike, cache_root: str | os.PathL
     ``cache_root/<name>-<sha>/``; later calls load the npz (milliseconds, no
     TensorFlow).  If the cache cannot be written the actor is still returned.
     """
-    hashes = checkpoint_sha256(prefix)
-    digest = hashlib.sha256("".join(f"{k}:{v};" for k, v in sorted(hashes.items()))
-                            .encode()).hexdigest()[:16]
-    folder = Path(cache_root) / f"{Path(prefix).name}-{digest}"
+    folder, hashes = checkpoint_cache_folder(prefix, cache_root)
     if (folder / MANIFEST_NAME).is_file():
         try:
             if read_manifest(folder).get("source", {}).get("files_sha256") == hashes:

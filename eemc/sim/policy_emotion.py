@@ -49,6 +49,7 @@ from typing import Callable
 import numpy as np
 
 from eemc import humanoid as hum
+from eemc.emotions import USER_TEST_EMOTIONS, preset_emotion  # noqa: F401 (re-exported)
 from eemc.errors import InputError
 from eemc.motion import Motion
 from eemc.sim import physics_character as pc
@@ -59,25 +60,6 @@ UPPER_BODY_SPHERICAL = np.array([hum.SPHERICAL_INDEX[name] for name in
 """Spherical joints whose PD targets come from the edit (indices into SPHERICAL_JOINTS)."""
 UPPER_BODY_HINGES = np.array([hum.HINGE_INDEX[name] for name in ("left_elbow", "right_elbow")])
 """Hinges whose PD targets come from the edit (indices into HINGE_JOINTS)."""
-
-USER_TEST_EMOTIONS: tuple[str, ...] = ("Sad", "Confident", "Tired", "Afraid", "Angry", "Happy")
-"""The emotions of the thesis's user test (§6), in its order."""
-
-
-def preset_emotion(name: str) -> tuple[str, tuple[float, float, float]]:
-    """A preset emotion (:data:`eemc.emotions.PRESETS`) by name, case-insensitive: (name, pad).
-
-    Raises:
-        InputError: not one of the ten presets.
-    """
-    from eemc.emotions import PRESETS
-
-    by_key = {preset.lower(): preset for preset in PRESETS}
-    preset = by_key.get(str(name).strip().lower())
-    if preset is None:
-        raise InputError(f"unknown emotion {name!r}; expected one of {', '.join(PRESETS)}")
-    return preset, PRESETS[preset]
-
 
 # ------------------------------------------------------------------ the editor
 class FrameEditor:
@@ -303,12 +285,11 @@ def classify_recording(motion: Motion, regressor=None):
     Raises:
         InputError: the classifier cannot be loaded.
     """
-    from eemc.classifier import classify_feature_sets, lma_config_of, load_pad_regressor
-    from eemc.lma import extract_lma_features
+    from eemc.classifier import classify_motion, load_pad_regressor
 
     if regressor is None:
         regressor = load_pad_regressor()
-    features = np.asarray(extract_lma_features(motion, lma_config_of(regressor)), dtype=float)
-    if features.ndim != 2 or features.shape[0] == 0:
+    try:
+        return classify_motion(regressor, motion).final
+    except InputError:  # shorter than one feature window
         return None
-    return classify_feature_sets(regressor, features).final

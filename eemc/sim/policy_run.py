@@ -45,6 +45,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -239,29 +240,53 @@ def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None
         InputError: a bad run file, a missing policy or motion, or ``gui`` without a display.
     """
     from eemc.sim import policy_character as pchar
-    from eemc.sim import scene
+
+    run = _open_run(run_file, gui)
+    if run.policy_format == "spacetime_ppo":
+        from spacetime.runner import play_policy_run
+
+        return play_policy_run(run, gui=gui, seconds=seconds, seed=seed)
+    with _policy_scene(run, gui) as (character, reference_body):
+        return pchar.run_episode(character, seconds=_episode_seconds(seconds, gui), seed=seed,
+                                 gui=gui, reference_body=reference_body)
+
+
+def _open_run(run_file: str | os.PathLike, gui: bool) -> RunFile:
+    """The validated run file; InputError for a window without a display."""
     from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available
 
     run = load_run_file(run_file)
     if gui and not display_available():
         raise InputError(NO_DISPLAY_MESSAGE)
-    if run.policy_format == "spacetime_ppo":
-        from spacetime.runner import play_policy_run
+    return run
 
-        return play_policy_run(run, gui=gui, seconds=seconds, seed=seed)
+
+def _episode_seconds(seconds: float | None, gui: bool) -> float:
+    """``seconds``, or by default :data:`DEFAULT_SECONDS` headless and no limit in a window."""
+    if seconds is not None:
+        return seconds
+    return 1e9 if gui else DEFAULT_SECONDS
+
+
+@contextmanager
+def _policy_scene(run: RunFile, gui: bool):
+    """A scene (ground, the run's character, in a window the orange reference) on a new
+    client: yields (character, reference body or None); closes both afterwards."""
+    from eemc.sim import scene
+
     policy, reference = load_policy(run)
-    limit = seconds if seconds is not None else (DEFAULT_SECONDS if not gui else 1e9)
     pb = scene.import_pybullet()
     with scene.native_stdout_silenced():
         # PyBullet's GUI printf()s while it runs: keep stdout clean for --json.
         client = scene.connect(gui=gui)
+        character = None
         try:
             ground = scene.load_ground(client)
-            character = make_character(run, policy, reference, client, ground)
-            reference_body = scene.load_character(client, scene.ORANGE) if gui else None
-            return pchar.run_episode(character, seconds=limit, seed=seed, gui=gui,
-                                     reference_body=reference_body)
+            character = make_character(run, policy, reference, client, ground, show=gui)
+            yield character, scene.load_character(client, scene.ORANGE) if gui else None
         finally:
+            if character is not None:
+                character.close()
             if pb.isConnected(client):
                 pb.disconnect(client)
 
@@ -284,36 +309,19 @@ def play_policy_emotion(run_file: str | os.PathLike, target_pad, *, gui: bool,
     """
     from eemc.lma import validate_pad
     from eemc.sim import policy_emotion as pe
-    from eemc.sim import scene
-    from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available
     from eemc.synthesis.synthesizer import FrameSynthesizer, check_intensity, check_method
 
     pad = validate_pad(target_pad)
     check_method(method)
     check_intensity(intensity)
-    run = load_run_file(run_file)
-    if gui and not display_available():
-        raise InputError(NO_DISPLAY_MESSAGE)
-    policy, reference = load_policy(run)
-    limit = seconds if seconds is not None else (DEFAULT_SECONDS if not gui else 1e9)
-    pb = scene.import_pybullet()
-    with scene.native_stdout_silenced():
-        client = scene.connect(gui=gui)
-        character = None
-        try:
-            ground = scene.load_ground(client)
-            character = make_character(run, policy, reference, client, ground, show=gui)
-            reference_body = scene.load_character(client, scene.ORANGE) if gui else None
-            return pe.play_emotion(
-                character, pad, seconds=limit, seed=seed, method=method, intensity=intensity,
-                make_synthesizer=lambda baseline: FrameSynthesizer(baseline, generator=generator),
-                config=config or pe.EmotionPlayConfig(), gui=gui, reference_body=reference_body,
-                on_attempt=on_attempt)
-        finally:
-            if character is not None:
-                character.close()
-            if pb.isConnected(client):
-                pb.disconnect(client)
+    run = _open_run(run_file, gui)
+    with _policy_scene(run, gui) as (character, reference_body):
+        return pe.play_emotion(
+            character, pad, seconds=_episode_seconds(seconds, gui), seed=seed, method=method,
+            intensity=intensity,
+            make_synthesizer=lambda baseline: FrameSynthesizer(baseline, generator=generator),
+            config=config or pe.EmotionPlayConfig(), gui=gui, reference_body=reference_body,
+            on_attempt=on_attempt)
 
 
 def play_run_file(args) -> int:
@@ -367,9 +375,10 @@ def play_run_file(args) -> int:
 def _play_emotion(args, emotion: str, gui: bool, seed: int):
     """``play RUN.json --emotion NAME``: the final attempt's EpisodeResult and the
     emotion fields of the report (``--json`` keys)."""
+    from eemc.emotions import preset_emotion
     from eemc.sim import policy_emotion as pe
 
-    name, pad = pe.preset_emotion(emotion)
+    name, pad = preset_emotion(emotion)
     intensity = getattr(args, "intensity", None)
     method = getattr(args, "method", None) or "ae"
 

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
+from eemc.emotions import USER_TEST_EMOTIONS
 from eemc.errors import InputError
 from eemc.files import atomic_write
 
@@ -58,7 +59,7 @@ CLIP_TYPE_LABELS: dict[str, str] = {
     "physics_direct": "Direct (policy)",
     "physics_ae": "AutoEncoder (policy)",
 }
-STUDY_EMOTIONS: tuple[str, ...] = ("Sad", "Confident", "Tired", "Afraid", "Angry", "Happy")
+STUDY_EMOTIONS: tuple[str, ...] = USER_TEST_EMOTIONS
 """The emotions of the thesis's study (§6.2)."""
 TASKS: tuple[str, ...] = ("identification", "agreement")
 KEY_FORMAT = "eemc-study-key"

@@ -24,15 +24,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from eemc.emotions import PRESETS
+from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
 from eemc.files import atomic_write
 from eemc.motion import load_motion
 from eemc.synthesis.evaluation import evaluate_edit
 from eemc.synthesis.rules import COEFFICIENT_NAMES
 from eemc.synthesis.synthesizer import METHODS, ModelGenerator, SynthesisConfig, Synthesizer
 
-USER_TEST_EMOTIONS: tuple[str, ...] = ("Sad", "Confident", "Tired", "Afraid", "Angry", "Happy")
-"""The six emotions of the thesis's user test (§6)."""
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_BASELINES: dict[str, Path] = {
