@@ -119,6 +119,11 @@ class Preparation:
     ``subset_min_correlation`` (computed on the training rows)."""
     window_frames: int = 5
     """LMA extraction window of the dataset used: 5 (every keyframe) or 15 frames (0.5 s at 30 fps)."""
+    mirror: bool = False
+    """Add each training row's left/right mirror (:data:`eemc.lma.MIRRORED_FEATURES`: the
+    features the same motion reflected through its sagittal plane has), with the row's label:
+    an emotion does not depend on which side leads, and a style's walk-left clip becomes
+    evidence for its walk-right one.  Not a thesis step."""
 
     def __post_init__(self) -> None:
         if self.balancing not in BALANCING_CHOICES:
@@ -127,6 +132,8 @@ class Preparation:
     @property
     def name(self) -> str:
         steps = ["standardise"]
+        if self.mirror:
+            steps.append("mirror")
         if self.balancing != "none":
             steps.append(self.balancing)
         if self.remove_outliers:
@@ -163,6 +170,9 @@ class ClassifierTrainingConfig:
     """Used when ``experiments == "none"``; otherwise replaced by the experiments' winner."""
     num_boost_rounds: int = 100
     """Trees per regressor (not in Table 5.3; XGBoost's scikit-learn default)."""
+    search_level: str = "clips"
+    """What the random search minimises per coordinate: the CV MAE of the clips' final
+    (Algorithm 4.2) predictions, which the classifier reports, or of single feature sets ("rows")."""
     objective: str = "reg:squarederror"
     """XGBoost loss (not in Table 5.3; thesis §2.3 names MSE and MAE): "reg:squarederror"
     or "reg:absoluteerror"."""
@@ -189,6 +199,8 @@ class ClassifierTrainingConfig:
             raise ValueError(f"experiments must be one of {EXPERIMENT_PLANS}")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}")
+        if self.search_level not in ("clips", "rows"):
+            raise ValueError('search_level must be "clips" or "rows"')
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -392,10 +404,15 @@ class PreparedTrainingData:
 def prepare_training_data(features: np.ndarray, targets: np.ndarray, emotions: np.ndarray,
                           preparation: Preparation, config: ClassifierTrainingConfig,
                           seed: int) -> PreparedTrainingData:
-    """Apply ``preparation`` to training rows: outliers -> standardise -> balance -> subsets."""
+    """Apply ``preparation`` to training rows: mirror -> outliers -> standardise -> balance -> subsets."""
     features = np.asarray(features, dtype=float)
     targets = np.asarray(targets, dtype=float)
     emotions = np.asarray(emotions)
+    if preparation.mirror:
+        from eemc.lma import MIRRORED_FEATURES
+
+        features = np.concatenate([features, features[:, list(MIRRORED_FEATURES)]])
+        targets, emotions = np.concatenate([targets, targets]), np.concatenate([emotions, emotions])
     keep = np.ones(features.shape[0], dtype=bool)
     if preparation.remove_outliers:
         z_scores = np.abs(Standardizer.fit(features).transform(features))
@@ -619,18 +636,30 @@ def _mean_metrics(per_fold: Sequence[Mapping]) -> dict:
 
 
 def experiment_plan(plan: str, windows: Sequence[int]) -> list[Preparation]:
-    """The pipelines to compare: one step at a time, or every combination (thesis §5.3)."""
+    """The pipelines to compare: one step at a time, or every combination (thesis §5.3).
+
+    "all" is the thesis's 12 combinations of balancing, outlier removal and feature
+    subsets per window, plus the mirror step on each of the 4 without resampling (mirrored
+    rows are real motions' features, which under-sampling would discard again and SMOTE
+    would interpolate).  "one-at-a-time" is standardisation alone and with the mirror for
+    every window, and each thesis step alone for the first window.
+    """
     if plan == "none":
         return []
     if plan == "all":
-        return [Preparation(balancing=balancing, remove_outliers=outliers, feature_subsets=subsets,
-                            window_frames=window)
-                for window in windows for balancing in BALANCING_CHOICES
-                for outliers in (False, True) for subsets in (False, True)]
+        plans = []
+        for window in windows:
+            plans += [Preparation(balancing=balancing, remove_outliers=outliers, feature_subsets=subsets,
+                                  window_frames=window)
+                      for balancing in BALANCING_CHOICES for outliers in (False, True) for subsets in (False, True)]
+            plans += [Preparation(mirror=True, remove_outliers=outliers, feature_subsets=subsets,
+                                  window_frames=window)
+                      for outliers in (False, True) for subsets in (False, True)]
+        return plans
     plans = []
     for window in windows:
         base = Preparation(window_frames=window)
-        plans.append(base)
+        plans += [base, dataclasses.replace(base, mirror=True)]
         if window == windows[0]:
             plans += [dataclasses.replace(base, balancing="undersample"),
                       dataclasses.replace(base, balancing="smote"),
@@ -673,15 +702,19 @@ def best_experiment(rows: Sequence[Mapping]) -> Preparation:
 def random_search(dataset: LmaDataset, folds: Mapping[str, int], preparation: Preparation,
                   config: ClassifierTrainingConfig,
                   log: Callable[[str], None] = print) -> dict:
-    """Random-search K-fold CV over Table 5.3; the best draw for each coordinate by CV row MAE."""
+    """Random-search K-fold CV over Table 5.3; the best draw for each coordinate by CV MAE
+    (clip or row level, ``config.search_level``)."""
     candidates = draw_hyperparameters(config.num_draws, _seeds(config.seed)["draws"])
     results = cross_validate(dataset, folds, preparation, candidates, config, log=log)
     draws = [{"hyperparameters": dict(params), **result} for params, result in zip(candidates, results)]
     best = {}
     for name in PAD_NAMES:
-        number = int(np.argmin([draw["cv_rows"][f"mae_{name}"] for draw in draws]))
+        level = f"cv_{config.search_level}"
+        number = int(np.argmin([draw[level][f"mae_{name}"] for draw in draws]))
         best[name] = {"draw": number, "hyperparameters": dict(candidates[number]),
-                      "cv_mae": draws[number]["cv_rows"][f"mae_{name}"]}
+                      "cv_mae": draws[number][level][f"mae_{name}"],
+                      "cv_mae_rows": draws[number]["cv_rows"][f"mae_{name}"],
+                      "cv_mae_clips": draws[number]["cv_clips"][f"mae_{name}"]}
     return {"draws": draws, "best": best}
 
 
@@ -1004,11 +1037,16 @@ def results_markdown(report: Mapping) -> str:
     best = report["search"]["best"]
     lines += ["## Random search (Table 5.3 grid)", "",
               f"{report['config']['num_draws']} draws x {report['config']['num_folds']}-fold clip-grouped CV, "
-              f"{report['timings'].get('search_seconds', 0):.0f} s on this machine.", "",
-              "| coordinate | CV MAE | hyper-parameters |", "| --- | --- | --- |"]
+              f"{report['timings'].get('search_seconds', 0):.0f} s on this machine; each coordinate takes "
+              f"the draw with the lowest CV MAE of the "
+              f"{'clips (Algorithm 4.2)' if report['config'].get('search_level', 'rows') == 'clips' else 'feature sets'}.",
+              "", "| coordinate | draw | CV MAE, clips | CV MAE, feature sets | hyper-parameters |",
+              "| --- | --- | --- | --- | --- |"]
     for name in PAD_NAMES:
         params = ", ".join(f"{key}={value}" for key, value in best[name]["hyperparameters"].items())
-        lines.append(f"| {name} | {best[name]['cv_mae']:.4f} | {params} |")
+        draw = report["search"]["draws"][best[name]["draw"]]
+        lines.append(f"| {name} | {best[name]['draw']} | {draw['cv_clips'][f'mae_{name}']:.4f} | "
+                     f"{draw['cv_rows'][f'mae_{name}']:.4f} | {params} |")
     lines += ["", "## Timings (seconds)", "",
               ", ".join(f"{key.replace('_seconds', '')} {value}" for key, value in report["timings"].items()), ""]
     return "\n".join(line for line in lines) + "\n"

@@ -97,6 +97,21 @@ FEATURE_UNITS: dict[str, str] = {name: unit for name, unit, _ in FEATURES}
 FEATURE_INDEX: dict[str, int] = {name: i for i, name in enumerate(FEATURE_NAMES)}
 NUM_FEATURES = len(FEATURES)
 
+
+def _mirror_name(name: str) -> str:
+    for left, right in (("l_", "r_"), ("r_", "l_")):
+        if name.startswith(left):
+            return right + name[len(left):]
+        if f"_{left}" in name:
+            return name.replace(f"_{left}", f"_{right}")
+    return name
+
+
+MIRRORED_FEATURES: tuple[int, ...] = tuple(FEATURE_NAMES.index(_mirror_name(name)) for name in FEATURE_NAMES)
+"""Column order of a left/right mirrored motion's features: ``features[..., MIRRORED_FEATURES]``
+is what the same motion reflected through its sagittal plane gives (left and right pairs swap;
+distances, volumes, areas and speeds of the midline points do not change)."""
+
 # ----------------------------------------------------------------------- points
 POINT_NAMES: tuple[str, ...] = (
     "pelvis", "chest", "neck",

@@ -2,7 +2,7 @@
 
     python scripts/classifier_variants.py [--data data/lma_dataset_15.csv.gz]
         [--objective reg:squarederror] [--weighting none|clip|emotion|sqrt-emotion]
-        [--rounds 100] [--folds 5] [--core-only]
+        [--rounds 100] [--folds 5] [--core-only] [--mirror]
 
 A development tool for the classifier issue's clip-level target (docs/classifier.md):
 it takes the training clips of the shipped classifier's split (the same seeds as
@@ -45,16 +45,19 @@ def row_weights(dataset: ct.LmaDataset, rows: np.ndarray, weighting: str) -> np.
     return weights / weights.mean()
 
 
-def out_of_fold(dataset: ct.LmaDataset, folds, hyperparameters, config, weighting: str) -> np.ndarray:
+def out_of_fold(dataset: ct.LmaDataset, folds, hyperparameters, config, weighting: str,
+                mirror: bool = False) -> np.ndarray:
     """(N, 3) out-of-fold predictions for every row of ``dataset``, clipped to [-1, 1]."""
     import xgboost
 
     predictions = np.zeros((dataset.num_rows, 3))
-    preparation = ct.Preparation(window_frames=dataset.window_frames)
+    preparation = ct.Preparation(window_frames=dataset.window_frames, mirror=mirror)
     for train_rows, validation_rows in ct.fold_rows(dataset, folds):
         prepared = ct.prepare_training_data(dataset.features[train_rows], dataset.targets[train_rows],
                                             dataset.emotions[train_rows], preparation, config, 0)
         weights = row_weights(dataset, train_rows, weighting)
+        if mirror and weights is not None:
+            weights = np.concatenate([weights, weights])   # the mirrored rows follow the originals
         validation = prepared.scaler.transform(dataset.features[validation_rows]).astype(np.float32)
         for coordinate, name in enumerate(ct.PAD_NAMES):
             matrix = xgboost.DMatrix(prepared.features.astype(np.float32),
@@ -81,6 +84,8 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=100)
     parser.add_argument("--folds", type=int, default=5)
     parser.add_argument("--core-only", action="store_true")
+    parser.add_argument("--mirror", action="store_true",
+                        help="add the left/right mirror of every training row (Preparation.mirror)")
     args = parser.parse_args()
 
     manifest = json.loads((args.model / "manifest.json").read_text())
@@ -93,7 +98,7 @@ def main() -> int:
     train_clips, _ = ct.split_clips(clips, strata, config.test_fraction, seeds["test_split"])
     folds = ct.clip_folds(train_clips, strata[np.isin(clips, train_clips)], args.folds, seeds["folds"])
     train = dataset.subset(dataset.rows_of_clips(train_clips))
-    predictions = out_of_fold(train, folds, hyperparameters, config, args.weighting)
+    predictions = out_of_fold(train, folds, hyperparameters, config, args.weighting, args.mirror)
 
     names, inverse = np.unique(train.clip_ids, return_inverse=True)
     rows_of = [np.flatnonzero(inverse == k) for k in range(names.size)]
@@ -101,7 +106,8 @@ def main() -> int:
     emotions = np.array([train.emotions[rows[0]] for rows in rows_of])
     print(f"{train.num_rows} feature sets of {names.size} training clips, {dataset.window_frames}-frame "
           f"windows, {args.folds}-fold clip-grouped CV; objective {args.objective}, {args.rounds} "
-          f"trees, weighting {args.weighting}{', walk/run/dash only' if args.core_only else ''}")
+          f"trees, weighting {args.weighting}{', walk/run/dash only' if args.core_only else ''}"
+          f"{', mirrored rows added' if args.mirror else ''}")
     print("per-clip aggregation   clip MAE P / A / D     nearest-emotion accuracy")
     finals = {}
     for label, aggregate in AGGREGATIONS.items():

@@ -273,10 +273,29 @@ def test_random_search_draws_from_table_5_3():
 def test_experiment_plans():
     one = training.experiment_plan("one-at-a-time", [5, 15])
     assert [p.name for p in one] == [
-        "standardise (5-frame windows)", "standardise + undersample (5-frame windows)",
+        "standardise (5-frame windows)", "standardise + mirror (5-frame windows)",
+        "standardise + undersample (5-frame windows)",
         "standardise + smote (5-frame windows)", "standardise + z-score outliers (5-frame windows)",
-        "standardise + feature subsets (5-frame windows)", "standardise (15-frame windows)"]
-    assert len(training.experiment_plan("all", [5, 15])) == 24
+        "standardise + feature subsets (5-frame windows)", "standardise (15-frame windows)",
+        "standardise + mirror (15-frame windows)"]
+    every = training.experiment_plan("all", [5, 15])
+    assert len(every) == 2 * (12 + 4) and len(set(every)) == len(every)
+    assert not any(p.mirror and p.balancing != "none" for p in every)
+
+
+def test_mirror_step_adds_each_row_mirrored_with_its_label():
+    from eemc.lma import FEATURE_INDEX, MIRRORED_FEATURES
+
+    features = np.arange(2 * 25, dtype=float).reshape(2, 25)
+    targets = np.array([[0.1, 0.2, 0.3], [-0.4, -0.5, -0.6]])
+    prepared = training.prepare_training_data(features, targets, np.array(["Sad", "Happy"]),
+                                              training.Preparation(mirror=True),
+                                              training.ClassifierTrainingConfig(), seed=0)
+    raw = prepared.features * prepared.scaler.scale + prepared.scaler.mean
+    np.testing.assert_allclose(raw[:2], features)
+    np.testing.assert_allclose(raw[2:], features[:, list(MIRRORED_FEATURES)])
+    np.testing.assert_allclose(raw[2, FEATURE_INDEX["l_hand_speed"]], features[0, FEATURE_INDEX["r_hand_speed"]])
+    np.testing.assert_allclose(prepared.targets, np.concatenate([targets, targets]))
     assert training.experiment_plan("none", [5]) == []
 
 
@@ -307,7 +326,7 @@ def test_training_writes_model_report_and_figures(trained):
         assert (folder / "docs" / "figures" / name).stat().st_size > 1000
     assert json.loads((folder / "docs" / training.REPORT_FILE).read_text())["command"] == "test"
     assert "| ours, clip split, per clip" in (folder / "docs" / training.RESULTS_FILE).read_text()
-    assert [row["name"] for row in report["experiments"]][-1] == "standardise (15-frame windows)"
+    assert [row["name"] for row in report["experiments"]][-1] == "standardise + mirror (15-frame windows)"
     assert report["chosen_preparation"] in [row["preparation"] for row in report["experiments"]]
     assert len(report["search"]["draws"]) == 2
     manifest = json.loads((folder / "model" / "manifest.json").read_text())

@@ -376,3 +376,24 @@ def test_chest_and_neck_points_are_pybullet_link_centres(deepmimic_walk):
                 np.testing.assert_allclose(points[0, lma.POINT_INDEX[name]], state[0], atol=1e-3)
     finally:
         pybullet.disconnect(client)
+
+
+def test_mirrored_motion_has_the_mirrored_feature_columns():
+    """Reflect random body points through a vertical plane (z -> -z) and swap every
+    left/right point: the features are the originals with MIRRORED_FEATURES' column order."""
+    rng = np.random.default_rng(3)
+    num_frames = 12
+    points = rng.normal(size=(num_frames, lma.NUM_POINTS, 3))
+    angles = rng.uniform(-np.pi, np.pi, size=num_frames)
+    headings = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    durations = rng.uniform(0.02, 0.05, size=num_frames - 1)
+    swap = [lma.POINT_INDEX[name.replace("left_", "right_") if name.startswith("left_")
+                            else name.replace("right_", "left_")] for name in lma.POINT_NAMES]
+    mirrored = points[:, swap] * np.array([1.0, 1.0, -1.0])
+    mirrored_headings = headings * np.array([1.0, -1.0])
+    original = lma.window_features(points, headings, durations, 2)
+    reflected = lma.window_features(mirrored, mirrored_headings, durations, 2)
+    np.testing.assert_allclose(reflected, original[list(lma.MIRRORED_FEATURES)], rtol=1e-12, atol=1e-12)
+    assert sorted(lma.MIRRORED_FEATURES) == list(range(lma.NUM_FEATURES))
+    assert lma.MIRRORED_FEATURES[F["l_hand_speed"]] == F["r_hand_speed"]
+    assert lma.MIRRORED_FEATURES[F["neck_speed"]] == F["neck_speed"]

@@ -465,6 +465,10 @@ def test_report_writes_tables_for_each_emotion(walk, tiny_classifier, tmp_path):
     assert [row["emotion"] for row in record["rows"]] == ["Sad", "Happy"]
     text = (tmp_path / "docs" / "synthesis_results.md").read_text()
     assert "| Sad |" in text and "Nearest-emotion hits" in text
+    assert "The classifier's largest features" in text
+    for ranked in record["classifier_gain_shares"].values():
+        shares = [share for _, share in ranked]
+        assert shares == sorted(shares, reverse=True) and 0.0 < sum(shares) <= 1.0 + 1e-9
     saved = json.loads((tmp_path / "docs" / "synthesis_results.json").read_text())
     assert saved["rows"][0]["feet"]["new_penetration"] < 1e-6
 

@@ -36,8 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--experiment-folds", type=int, default=defaults.experiment_folds,
                         help=f"clip-grouped CV folds of each experiment (default {defaults.experiment_folds})")
     parser.add_argument("--preparation", default="standardise",
-                        choices=("standardise", "undersample", "smote", "outliers", "subsets"),
+                        choices=("standardise", "mirror", "undersample", "smote", "outliers", "subsets"),
                         help="pipeline to use with --experiments none (default standardise)")
+    parser.add_argument("--search-level", choices=("clips", "rows"), default=defaults.search_level,
+                        help="what the search minimises: the clips' final (Algorithm 4.2) CV MAE "
+                             f"or the feature sets' (default {defaults.search_level})")
     parser.add_argument("--rounds", type=int, default=defaults.num_boost_rounds,
                         help=f"trees per regressor (default {defaults.num_boost_rounds})")
     parser.add_argument("--nthread", type=int, default=defaults.nthread,
@@ -54,6 +57,7 @@ def config_from_args(args: argparse.Namespace):
 
     preparation = {
         "standardise": Preparation(),
+        "mirror": Preparation(mirror=True),
         "undersample": Preparation(balancing="undersample"),
         "smote": Preparation(balancing="smote"),
         "outliers": Preparation(remove_outliers=True),
@@ -62,7 +66,7 @@ def config_from_args(args: argparse.Namespace):
     values = dict(seed=args.seed, num_draws=args.draws, num_folds=args.folds,
                   experiments=args.experiments, experiment_folds=args.experiment_folds,
                   preparation=preparation, num_boost_rounds=args.rounds, nthread=args.nthread,
-                  core_only=args.core_only)
+                  core_only=args.core_only, search_level=args.search_level)
     if args.quick:
         values.update(num_draws=4, num_folds=3, experiment_folds=3)
     return make_config(ClassifierTrainingConfig, values)

@@ -73,6 +73,21 @@ def speed_ratios(result) -> tuple[float, float]:
     return asked / baseline, float(np.mean(edited[:, columns])) / baseline
 
 
+def gain_shares(regressor, top: int = 4) -> dict[str, list[tuple[str, float]]]:
+    """Per PAD coordinate, the ``top`` features with the largest share of the classifier's
+    total split gain (XGBoost ``total_gain``), as (feature name, share in [0, 1])."""
+    from eemc.classifier import PAD_NAMES
+
+    shares = {}
+    for name, booster, columns in zip(PAD_NAMES, regressor.boosters, regressor.feature_indices):
+        gains = booster.get_score(importance_type="total_gain")   # keys "f<column of the booster>"
+        total = sum(gains.values()) or 1.0
+        ranked = sorted(gains.items(), key=lambda item: -item[1])[:top]
+        shares[name] = [(regressor.feature_names[columns[int(key[1:])]], value / total)
+                        for key, value in ranked]
+    return shares
+
+
 def _fmt_pad(pad) -> str:
     return "—" if pad is None else "(" + ", ".join(f"{v:+.2f}" for v in pad) + ")"
 
@@ -139,6 +154,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
         "baselines": {name: str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO)
                       else str(path) for name, path in baselines.items()},
         "synthesis_config": synthesis_config.to_dict(),
+        "classifier_gain_shares": gain_shares(regressor),
         "rows": rows,
     }
     with atomic_write(docs / "synthesis_results.json") as handle:
@@ -168,6 +184,10 @@ def results_markdown(record: dict) -> str:
              "the baseline's speed (about 1.00) whatever the target asks; the classifier reads "
              "much of arousal from these features, which is where most of the remaining PAD "
              "error comes from.", ""]
+    if record.get("classifier_gain_shares"):
+        lines += ["*The classifier's largest features* (share of each regressor's total split gain): " +
+                  "; ".join(f"{name}: " + ", ".join(f"{feature} {share:.0%}" for feature, share in ranked)
+                            for name, ranked in record["classifier_gain_shares"].items()) + ".", ""]
     for (clip, method) in dict.fromkeys((r["clip"], r["method"]) for r in rows):
         group = [r for r in rows if r["clip"] == clip and r["method"] == method]
         hits = sum(r["hit"] for r in group)
