@@ -532,3 +532,19 @@ def test_generator_lma_config_is_read_from_a_model_manifest():
     assert synth.generator_lma_config(Loaded(), "ae") == LMAConfig(pool_rate=-2)
     stub = StubGenerator(load_motion(WALK).slice(0, 20), lambda pad: 1.0)
     assert synth.generator_lma_config(stub, "ae") == LMAConfig()
+
+
+def test_best_case_reading_moves_only_the_features_not_kept(tiny_classifier):
+    from eemc.classifier import final_pad_prediction, load_pad_regressor
+    from eemc.lma import FEATURE_NAMES
+    from eemc.synthesis.report import best_case_reading
+
+    regressor = load_pad_regressor(tiny_classifier)
+    sets = np.random.default_rng(5).uniform(0.5, 1.5, (12, NUM_FEATURES))
+    own = np.asarray(final_pad_prediction(np.clip(regressor.predict(sets), -1, 1)))
+    target = sets.mean(axis=0) + 0.4        # the tiny classifier reads f1-f3
+    np.testing.assert_allclose(best_case_reading(regressor, sets, target, FEATURE_NAMES), own)
+    np.testing.assert_allclose(best_case_reading(regressor, sets, sets.mean(axis=0), ()), own)
+    np.testing.assert_allclose(best_case_reading(regressor, sets, target, FEATURE_NAMES[3:]),
+                               final_pad_prediction(np.clip(regressor.predict(
+                                   np.column_stack([sets[:, :3] + 0.4, sets[:, 3:]])), -1, 1)))

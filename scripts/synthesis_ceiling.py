@@ -1,0 +1,70 @@
+"""How far the classifier can follow an edit that keeps the root path, the timing and the footprints.
+
+    python scripts/synthesis_ceiling.py [--method ae|direct ...]
+
+An analysis, not part of the synthesizer.  Keeping the baseline's root path,
+duration and planted footprints (the synthesis issue asks for all three) fixes
+the features that measure pace and stride: the stride (f4) and the feet's and
+the neck's speeds and accelerations (f18-f20, f23-f25).  This script asks what
+the best such edit could reach: it takes the baseline's feature sets, moves every
+*other* feature of every set by the generated target's difference from the
+baseline's mean -- as if the edit reached the target exactly there -- and reads
+the result with the shipped classifier (Algorithm 4.2 over the sets).  Three
+cases per baseline and generator:
+
+- "pace kept": the features above stay the baseline's (what any edit under the
+  spec gets at best);
+- "pace and hand speeds kept": the hands' speeds and accelerations (f16, f17,
+  f21, f22) stay the baseline's too;
+- "nothing kept": every feature is the target's (an edit free to change pace).
+
+Used by docs/synthesis.md ("What the classifier says").
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from eemc import emotions  # noqa: E402
+from eemc.classifier import load_pad_regressor  # noqa: E402
+from eemc.classifier_training import nearest_presets  # noqa: E402
+from eemc.generators import load_generator  # noqa: E402
+from eemc.lma import extract_lma_features  # noqa: E402
+from eemc.motion import load_motion  # noqa: E402
+from eemc.synthesis.report import CEILING_CASES, DEFAULT_BASELINES, best_case_reading  # noqa: E402
+from eemc.synthesis.synthesizer import generator_lma_config  # noqa: E402
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--method", choices=("ae", "direct"), nargs="+", default=["ae", "direct"])
+    args = parser.parse_args(argv)
+    regressor = load_pad_regressor()
+    print("baseline, generator, case: nearest-emotion hits of the six user-test emotions, "
+          "mean PAD error (Euclidean, as the synthesis report's), nearest presets")
+    for method in args.method:
+        generator = load_generator(method)
+        for clip, path in DEFAULT_BASELINES.items():
+            motion = load_motion(path)
+            baseline_sets = extract_lma_features(motion, generator_lma_config(generator, method))
+            for case, kept in CEILING_CASES.items():
+                hits, errors, names = 0, [], []
+                for emotion in emotions.USER_TEST_EMOTIONS:
+                    target = np.asarray(emotions.PRESETS[emotion], dtype=float)
+                    features = np.asarray(generator.generate(tuple(target)), dtype=float).reshape(-1)
+                    pad = best_case_reading(regressor, baseline_sets, features, kept)
+                    name = str(nearest_presets(pad)[0])
+                    hits += name == emotion
+                    errors.append(float(np.linalg.norm(pad - target)))
+                    names.append(name)
+                print(f"{clip:4s} {method:6s} {case:26s} hits {hits}/6  error {np.mean(errors):.2f}  "
+                      f"{', '.join(names)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
