@@ -712,9 +712,7 @@ def random_search(dataset: LmaDataset, folds: Mapping[str, int], preparation: Pr
         level = f"cv_{config.search_level}"
         number = int(np.argmin([draw[level][f"mae_{name}"] for draw in draws]))
         best[name] = {"draw": number, "hyperparameters": dict(candidates[number]),
-                      "cv_mae": draws[number][level][f"mae_{name}"],
-                      "cv_mae_rows": draws[number]["cv_rows"][f"mae_{name}"],
-                      "cv_mae_clips": draws[number]["cv_clips"][f"mae_{name}"]}
+                      "cv_mae": draws[number][level][f"mae_{name}"]}
     return {"draws": draws, "best": best}
 
 

@@ -50,6 +50,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -99,12 +100,8 @@ NUM_FEATURES = len(FEATURES)
 
 
 def _mirror_name(name: str) -> str:
-    for left, right in (("l_", "r_"), ("r_", "l_")):
-        if name.startswith(left):
-            return right + name[len(left):]
-        if f"_{left}" in name:
-            return name.replace(f"_{left}", f"_{right}")
-    return name
+    """The feature name with its side swapped: ``l_`` <-> ``r_`` as a name's first word or after ``_``."""
+    return re.sub(r"(^|_)([lr])_", lambda m: m.group(1) + {"l": "r", "r": "l"}[m.group(2)] + "_", name)
 
 
 MIRRORED_FEATURES: tuple[int, ...] = tuple(FEATURE_NAMES.index(_mirror_name(name)) for name in FEATURE_NAMES)

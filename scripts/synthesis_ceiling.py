@@ -31,8 +31,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from eemc import emotions  # noqa: E402
+from eemc.emotions import closest_emotion  # noqa: E402
 from eemc.classifier import load_pad_regressor  # noqa: E402
-from eemc.classifier_training import nearest_presets  # noqa: E402
 from eemc.generators import load_generator  # noqa: E402
 from eemc.lma import extract_lma_features  # noqa: E402
 from eemc.motion import load_motion  # noqa: E402
@@ -48,16 +48,18 @@ def main(argv: list[str] | None = None) -> int:
           "mean PAD error (Euclidean, as the synthesis report's), nearest presets")
     for method in args.method:
         generator = load_generator(method)
+        targets = {emotion: np.asarray(emotions.PRESETS[emotion], dtype=float)
+                   for emotion in emotions.USER_TEST_EMOTIONS}
+        generated = {emotion: np.asarray(generator.generate(tuple(pad)), dtype=float).reshape(-1)
+                     for emotion, pad in targets.items()}
         for clip, path in DEFAULT_BASELINES.items():
             motion = load_motion(path)
             baseline_sets = extract_lma_features(motion, generator_lma_config(generator, method))
             for case, kept in CEILING_CASES.items():
                 hits, errors, names = 0, [], []
-                for emotion in emotions.USER_TEST_EMOTIONS:
-                    target = np.asarray(emotions.PRESETS[emotion], dtype=float)
-                    features = np.asarray(generator.generate(tuple(target)), dtype=float).reshape(-1)
-                    pad = best_case_reading(regressor, baseline_sets, features, kept)
-                    name = str(nearest_presets(pad)[0])
+                for emotion, target in targets.items():
+                    pad = best_case_reading(regressor, baseline_sets, generated[emotion], kept)
+                    name = closest_emotion(pad).name
                     hits += name == emotion
                     errors.append(float(np.linalg.norm(pad - target)))
                     names.append(name)

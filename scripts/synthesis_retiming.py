@@ -24,7 +24,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from eemc import emotions  # noqa: E402
 from eemc.classifier import classify_motion, load_pad_regressor  # noqa: E402
-from eemc.classifier_training import nearest_presets  # noqa: E402
 from eemc.motion import load_motion  # noqa: E402
 from eemc.synthesis.report import DEFAULT_BASELINES, speed_ratios  # noqa: E402
 from eemc.synthesis.synthesizer import Synthesizer  # noqa: E402
@@ -32,8 +31,8 @@ from eemc.synthesis.synthesizer import Synthesizer  # noqa: E402
 
 def reading(regressor, motion) -> tuple[np.ndarray, str]:
     """The classifier's final PAD (3,) of a motion and its nearest preset."""
-    pad = np.asarray(classify_motion(regressor, motion).final.pad, dtype=float)
-    return pad, str(nearest_presets(pad)[0])
+    final = classify_motion(regressor, motion).final
+    return np.asarray(final.pad, dtype=float), final.emotion
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -98,7 +98,7 @@ def best_case_reading(regressor, baseline_sets: np.ndarray, target_features: np.
     moved = [column for column in range(NUM_FEATURES) if column not in kept_columns]
     sets = np.array(baseline_sets, dtype=float)
     sets[:, moved] += target_features[moved] - sets[:, moved].mean(axis=0)
-    return np.asarray(final_pad_prediction(np.clip(regressor.predict(sets), -1.0, 1.0)), dtype=float)
+    return np.asarray(final_pad_prediction(regressor.predict(sets)), dtype=float)   # predict clips
 
 
 def gain_shares(regressor, top: int = 4) -> dict[str, list[tuple[str, float]]]:
