@@ -478,7 +478,17 @@ def stack_poses(poses: list[Motion], times: list[float]) -> Motion:
 
 # ============================================================ characters
 class _KinematicCharacter:
-    """The kinematic controller with a swappable motion, cross-faded (thesis §4.4.1)."""
+    """The kinematic controller with a swappable motion, cross-faded (thesis §4.4.1).
+
+    Edits keep their own clock (the tempo rule plays an edit k times as fast: its
+    duration is the baseline's / k).  The character therefore runs a *baseline
+    clock*: ``base_time`` advances by each display step times the tempo shown
+    (during a cross-fade, the tempos blended by the fade's weight), and every
+    motion is sampled at ``base_time / tempo``, so old and new edits are blended
+    at the same phase of the gait.  The root's ground position is integrated
+    from the shown motion's own steps, so a change of stride (a loop that
+    advances further per cycle) never makes the root jump.
+    """
 
     mode = "kinematic"
 
@@ -489,7 +499,7 @@ class _KinematicCharacter:
         self.client = client
         self.baseline = motion
         self.current = motion
-        self._previous: Motion | None = None
+        self._previous: Motion | _Fade | None = None
         self._fade_start = 0.0
         self._crossfade = crossfade
         scene.load_ground(client)
@@ -498,6 +508,27 @@ class _KinematicCharacter:
         self.reference_offset = left_of(motion, REFERENCE_SPACING)
         self.duration = motion.duration
         self.loop = motion.loop
+        self.restart_clock()
+
+    def restart_clock(self) -> None:
+        """Play from the baseline's start again (a replay, or the display clock went back)."""
+        self.base_time = 0.0
+        self._last_seconds: float | None = None
+        self._root: np.ndarray | None = None
+
+    def tempo_of(self, motion: Motion) -> float:
+        """How many times as fast as the baseline ``motion`` plays (its tempo)."""
+        return self.duration / motion.duration if motion.duration > 0 and self.duration > 0 else 1.0
+
+    @property
+    def tempo(self) -> float:
+        """The tempo of the current edit (1: the baseline's clock)."""
+        return self.tempo_of(self.current)
+
+    @property
+    def finished(self) -> bool:
+        """A clip that does not loop has been played to its end (on the baseline clock)."""
+        return not self.loop and self.base_time >= self.duration - 1e-9
 
     def playback_time(self, seconds: float) -> float:
         return seconds if self.loop else min(seconds, self.duration)
@@ -513,10 +544,18 @@ class _KinematicCharacter:
             return self.current
         return _Fade(self._previous, self.current, self._fade_start, self._crossfade)
 
-    def pose(self, motion, seconds: float) -> Motion:
+    def sample(self, motion, base_time: float, seconds: float) -> Motion:
+        """The pose of ``motion`` (a Motion or a fade, weighted at display time ``seconds``) at
+        baseline-clock time ``base_time``."""
         if isinstance(motion, _Fade):
-            return motion.pose(seconds, self.playback_time)
-        return motion.sample([self.playback_time(seconds)])
+            return motion.pose(seconds, lambda m: self.sample(m, base_time, seconds))
+        local = base_time / self.tempo_of(motion)
+        return motion.sample([local if self.loop else min(local, motion.duration)])
+
+    def _tempo_shown(self, motion, seconds: float) -> float:
+        if isinstance(motion, _Fade):
+            return motion.blend_tempo(seconds, lambda m: self._tempo_shown(m, seconds))
+        return self.tempo_of(motion)
 
     def show(self, seconds: float) -> tuple[Motion, Motion | None]:
         from eemc.sim import scene
@@ -524,7 +563,23 @@ class _KinematicCharacter:
         shown = self._shown_motion_at(seconds)
         if shown is self.current:
             self._previous = None
-        pose = self.pose(shown, seconds)
+        if self._last_seconds is not None and seconds < self._last_seconds:
+            self.restart_clock()
+        previous_base = self.base_time
+        if self._last_seconds is not None:
+            self.base_time += (seconds - self._last_seconds) * self._tempo_shown(shown, seconds)
+        if not self.loop:
+            self.base_time = min(self.base_time, self.duration)
+        self._last_seconds = seconds
+        pose = self.sample(shown, self.base_time, seconds)
+        if self._root is None:
+            self._root = np.array(pose.root_positions[0, [0, 2]])
+        else:   # the shown motion's own step since the last frame, same blend weights
+            before = self.sample(shown, previous_base, seconds)
+            self._root = self._root + pose.root_positions[0, [0, 2]] - before.root_positions[0, [0, 2]]
+            root = np.array(pose.root_positions)
+            root[0, [0, 2]] = self._root
+            pose = pose.replace(root_positions=root)
         scene.set_pose(self.client, self.main_body, pose, 0)
         reference = None
         if self.reference_body is not None:
@@ -543,12 +598,17 @@ class _Fade:
     start: float
     seconds: float
 
-    def pose(self, seconds: float, playback_time) -> Motion:
-        old = (self.old.pose(seconds, playback_time) if isinstance(self.old, _Fade)
-               else self.old.sample([playback_time(seconds)]))
-        new = self.new.sample([playback_time(seconds)])
-        weight = 1.0 if self.seconds <= 0 else smoothstep((seconds - self.start) / self.seconds)
-        return blend_poses(old, new, weight)
+    def weight(self, seconds: float) -> float:
+        return 1.0 if self.seconds <= 0 else smoothstep((seconds - self.start) / self.seconds)
+
+    def pose(self, seconds: float, sample) -> Motion:
+        """The blend at display time ``seconds``; ``sample(motion)`` poses one motion."""
+        return blend_poses(sample(self.old), sample(self.new), self.weight(seconds))
+
+    def blend_tempo(self, seconds: float, tempo_of) -> float:
+        """The tempos of ``old`` and ``new`` blended geometrically by the fade's weight."""
+        old, new = tempo_of(self.old), tempo_of(self.new)
+        return float(math.exp(math.log(old) + (math.log(new) - math.log(old)) * self.weight(seconds)))
 
 
 class _PolicyCharacter:
@@ -870,7 +930,7 @@ class LiveEngine:
                 self._final_prediction()
                 self._post_state()
             return
-        if self._playback >= duration and not self._finished:
+        if self.character.finished and not self._finished:
             self._finished = True
             if not self._first_pass_done or self._replaying:
                 self._first_pass_done = True
@@ -939,6 +999,7 @@ class LiveEngine:
             # A clip that has ended replays from its start with the edit.
             character.current = edited
             character._previous = None
+            character.restart_clock()
             self._play_start = now
             self._playback = 0.0
             self._finished = False

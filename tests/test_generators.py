@@ -291,6 +291,7 @@ def _run_cli(monkeypatch, *argv) -> int:
 def test_generate_cli_json_lines_are_accepted_by_classify(trained, tmp_path, monkeypatch, capsys):
     folder, _ = trained
     pads = [(0.1, 0.6, 0.4), (-0.6, -0.4, -0.3), (0.3, 0.4, 0.6)]
+    regressor = clf.load_pad_regressor(folder / "classifier")
     for method in gen.METHODS:
         argv = ["generate", "--method", method, "--json", "--model", folder / "generators"]
         for pad in pads:
@@ -303,8 +304,9 @@ def test_generate_cli_json_lines_are_accepted_by_classify(trained, tmp_path, mon
             assert set(record) == {"pad", "method", "lma_features"}
             assert record["pad"] == list(pad) and record["method"] == method
             assert len(record["lma_features"]) == NUM_FEATURES
+            # float32 models: a batch of three and a single PAD may differ in the last bits.
             np.testing.assert_allclose(record["lma_features"],
-                                       gen.load_generator(method, folder / "generators").generate(pad), rtol=1e-12)
+                                       gen.load_generator(method, folder / "generators").generate(pad), rtol=1e-6)
             # Wrapped as a Listing 5.1 record, one feature set per file, classify reads its PAD back.
             listing = tmp_path / f"{method}_{pads.index(pad)}.json"
             listing.write_text(json.dumps({"frame_counter": 0, "label": record["pad"],
@@ -312,8 +314,11 @@ def test_generate_cli_json_lines_are_accepted_by_classify(trained, tmp_path, mon
             assert _run_cli(monkeypatch, "classify", listing, "--json", "--model", folder / "classifier") == 0
             result = json.loads(capsys.readouterr().out)
             assert result["num_feature_sets"] == 1
+            # Wiring, not the toy model's accuracy (that depends on the CPU's float path): the
+            # verb reads exactly what the library's classifier reads from the same features.
             recovered = [result["pleasure"], result["arousal"], result["dominance"]]
-            assert np.abs(np.subtract(recovered, pad)).max() < 0.35, (method, pad, recovered)
+            expected = clf.classify_feature_sets(regressor, np.array([record["lma_features"]])).final
+            np.testing.assert_allclose(recovered, expected.pad, rtol=1e-9, atol=1e-12)
         # The lines themselves, saved as JSON lines, are accepted too.
         lines_file = tmp_path / f"{method}.jsonl"
         lines_file.write_text("\n".join(lines) + "\n")

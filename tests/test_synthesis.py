@@ -25,8 +25,12 @@ from eemc.synthesis import synthesizer as synth
 from eemc.synthesis.evaluation import evaluate_edit, foot_report
 from eemc.synthesis.feet import foot_frames, lock_feet
 from eemc.synthesis.ik import IKSolver
+from eemc.synthesis import pace
+from eemc.synthesis.pace import PaceConfig
 
 WALK = Path(__file__).parent / "fixtures" / "bandai" / "converted" / "dataset-1_walk_normal_001.json"
+POSTURE_ONLY = synth.SynthesisConfig(pace=PaceConfig(enabled=False))
+"""The six posture rules alone (the baseline's clock and steps kept): what the rule tests check."""
 
 
 # --------------------------------------------------------------------- fixtures
@@ -71,14 +75,14 @@ def solver():
 @pytest.fixture(scope="module")
 def sad_result(walk, solver):
     """An edit that lowers the hips, slumps the chest, narrows the arms and feet, tilts the head."""
-    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    synthesizer = synth.Synthesizer(POSTURE_ONLY, generator=scaled_generator(walk, 0.75), solver=solver)
     return synthesizer.synthesize(walk, (-0.6, -0.4, -0.3))
 
 
 @pytest.fixture(scope="module")
 def proud_result(walk, solver):
     """An edit that raises the hips (as far as the legs reach) and widens arms and feet."""
-    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 1.3), solver=solver)
+    synthesizer = synth.Synthesizer(POSTURE_ONLY, generator=scaled_generator(walk, 1.3), solver=solver)
     return synthesizer.synthesize(walk, (0.4, 0.2, 0.35))
 
 
@@ -249,7 +253,7 @@ def test_smoothed_heading_removes_the_stride_wobble(walk):
 
 # ------------------------------------------------------------------ synthesizer
 def test_intensity_zero_returns_the_baseline_exactly(walk, solver):
-    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    synthesizer = synth.Synthesizer(POSTURE_ONLY, generator=scaled_generator(walk, 0.75), solver=solver)
     result = synthesizer.synthesize(walk, (-0.6, -0.4, -0.3), intensity=0.0)
     for name in ("frame_durations", "root_positions", "root_rotations", "joint_quaternions",
                  "hinge_angles"):
@@ -258,7 +262,7 @@ def test_intensity_zero_returns_the_baseline_exactly(walk, solver):
 
 
 def test_intensity_scales_the_edit(walk, solver, sad_result):
-    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    synthesizer = synth.Synthesizer(POSTURE_ONLY, generator=scaled_generator(walk, 0.75), solver=solver)
     half = synthesizer.synthesize(walk, (-0.6, -0.4, -0.3), intensity=0.5).motion
     full = sad_result.motion
     full_move = evaluate_edit(walk, full, (0, 0, 0)).mean_joint_displacement
@@ -290,7 +294,7 @@ def test_planted_feet_stay_planted_and_above_the_floor(walk, sad_result, proud_r
 
 def test_keyframes_meet_their_arm_targets(walk, sad_result):
     """The IK puts the hands where the rules ask at the keyframes (the rules' targets are reachable)."""
-    analysed = synth.analyse_baseline(walk)
+    analysed = synth.analyse_baseline(walk, POSTURE_ONLY)
     keys = sad_result.keyframes
     pose = rules.RulePose(*(v[keys] for v in analysed.pose))
     targets = rules.apply_rules(pose, sad_result.coefficients, analysed.planted[keys],
@@ -306,7 +310,7 @@ def test_the_same_walk_turned_90_degrees_gets_the_same_edit(walk, solver, sad_re
     turn = rot.from_axis_angle(rot.UP, np.array(np.pi / 2))
     turned = walk.replace(root_positions=rot.rotate(turn, walk.root_positions),
                           root_rotations=rot.normalize(rot.multiply(turn, walk.root_rotations)))
-    synthesizer = synth.Synthesizer(generator=scaled_generator(walk, 0.75), solver=solver)
+    synthesizer = synth.Synthesizer(POSTURE_ONLY, generator=scaled_generator(walk, 0.75), solver=solver)
     result = synthesizer.synthesize(turned, (-0.6, -0.4, -0.3))
     np.testing.assert_allclose(result.coefficients.as_array(), sad_result.coefficients.as_array(),
                                atol=1e-9)
@@ -346,7 +350,7 @@ def test_lock_feet_puts_ankles_on_reachable_targets(walk):
 # ------------------------------------------------------------------- cross-fade
 def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result):
     start = 0.6
-    config = synth.SynthesisConfig(crossfade_seconds=0.5)
+    config = synth.SynthesisConfig(crossfade_seconds=0.5, pace=PaceConfig(enabled=False))
     faded = synth.crossfade(walk, sad_result.motion, proud_result.motion, start, config)
     times = walk.frame_times
     np.testing.assert_allclose(faded.link_positions[times < start],
@@ -362,7 +366,7 @@ def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result
 
 
 def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver):
-    config = synth.SynthesisConfig(crossfade_seconds=0.4)
+    config = synth.SynthesisConfig(crossfade_seconds=0.4, pace=PaceConfig(enabled=False))
     with synth.FrameSynthesizer(walk, config, generator=mixed_generator(walk),
                                 solver=solver) as frames:
         first = walk.slice(0, 1)
@@ -384,7 +388,7 @@ def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver)
     # Late frames carry the full sad edit: the pelvis is lower.
     assert np.all(stacked[30:, 0, 1] < walk.link_positions[30:, 0, 1])
     # The per-frame edit of a late frame is close to the batch edit of that frame.
-    batch = synth.Synthesizer(generator=mixed_generator(walk), solver=solver).synthesize(
+    batch = synth.Synthesizer(config, generator=mixed_generator(walk), solver=solver).synthesize(
         walk, (-0.6, -0.4, -0.3)).motion
     assert np.abs(stacked[40] - batch.link_positions[40]).max() < 0.03
 
@@ -413,7 +417,12 @@ def test_cli_writes_motion_record_and_prints_json(cli_env, capsys):
     assert printed["target_pad"] == [-0.6, -0.4, -0.3] and printed["emotion"] == "Sad"
     assert set(printed["coefficients"]) == set(rules.COEFFICIENT_NAMES)
     edited = load_motion(out)
-    assert edited.num_frames == 61
+    # Sad is slower: the file plays at the edit's own tempo, its duration the baseline's / tempo.
+    assert 0.0 < printed["tempo"] < 1.0 and printed["stride_scale"] > 0.0
+    assert edited.duration == pytest.approx(printed["duration_seconds"], abs=1e-4)   # file precision
+    assert printed["duration_seconds"] == pytest.approx(load_motion(source).duration / printed["tempo"],
+                                                        abs=1e-9)
+    assert printed["pace_note"] is None
     record = json.loads((folder / "sad.synthesis.json").read_text())
     assert synth.SynthesisConfig.from_dict(record["config"]) == synth.SynthesisConfig()
     code = main(["synthesize", str(source), "--pad", "0.3", "0.3", "0.9", "--intensity", "0.5",
@@ -491,12 +500,18 @@ def test_any_locomotion_clip_can_be_edited(name, solver):
     """Not only the neutral walk: a run and an angry walk, with feet kept planted."""
     clip = load_motion(WALK.parent / f"{name}.json")
     for factor in (0.75, 1.3):
-        synthesizer = synth.Synthesizer(generator=scaled_generator(clip, factor), solver=solver)
+        synthesizer = synth.Synthesizer(POSTURE_ONLY, generator=scaled_generator(clip, factor), solver=solver)
         edited = synthesizer.synthesize(clip, (0.0, 0.0, 0.0)).motion
         report = evaluate_edit(clip, edited, (0.0, 0.0, 0.0))
         assert report.mean_joint_displacement > 0.01
         assert report.feet.new_penetration < 1e-6 and report.feet.planted_slide < 1e-3
         assert report.feet.planted_lift < 2e-3
+        # With the pace free too: the clock changes, the route stays, nothing sinks a millimetre.
+        synthesizer = synth.Synthesizer(generator=scaled_generator(clip, factor), solver=solver)
+        result = synthesizer.synthesize(clip, (0.0, 0.0, 0.0))
+        report = evaluate_edit(clip, result.motion, (0.0, 0.0, 0.0))
+        assert (result.pace.tempo < 1.0) == (factor < 1.0) and report.root_path_error < 0.05
+        assert report.feet.new_penetration < 1e-3 and report.feet.planted_lift < 3e-3
 
 
 def test_baseline_features_are_extracted_as_the_generator_was_trained(walk, solver):
@@ -548,3 +563,107 @@ def test_best_case_reading_moves_only_the_features_not_kept(tiny_classifier):
     np.testing.assert_allclose(best_case_reading(regressor, sets, target, FEATURE_NAMES[3:]),
                                final_pad_prediction(np.clip(regressor.predict(
                                    np.column_stack([sets[:, :3] + 0.4, sets[:, 3:]])), -1, 1)))
+
+
+# ------------------------------------------------------------------------- pace
+def test_fit_pace_recovers_known_tempo_and_stride():
+    """Features that follow f k^a s^b exactly: Powell finds the (k, s) that made them."""
+    rng = np.random.default_rng(3)
+    baseline = rng.uniform(0.5, 2.0, (6, NUM_FEATURES))
+    sensitivities = pace.Sensitivities(tempo=rng.uniform(0.5, 2.0, NUM_FEATURES),
+                                       stride=rng.uniform(0.0, 1.0, NUM_FEATURES))
+    wanted = pace.PaceFactors(0.8, 1.15)
+    generated = sensitivities.scale(baseline.mean(axis=0), wanted)
+    found = pace.fit_pace(generated, baseline, sensitivities)
+    assert found.tempo == pytest.approx(0.8, rel=2e-3) and found.stride == pytest.approx(1.15, rel=2e-3)
+    assert pace.fit_pace(baseline.mean(axis=0), baseline, sensitivities) == pace.PaceFactors()
+    # Beyond the bounds: clamped to them.
+    too_fast = sensitivities.scale(baseline.mean(axis=0), pace.PaceFactors(3.0, 1.0))
+    assert pace.fit_pace(too_fast, baseline, sensitivities).tempo == pytest.approx(1.6)
+
+
+def test_retime_keeps_first_and_last_frame_and_divides_the_duration(walk):
+    for tempo in (0.6, 1.45):
+        fast = pace.retime(walk, tempo)
+        assert fast.duration == pytest.approx(walk.duration / tempo, abs=1e-9) and not fast.loop
+        np.testing.assert_allclose(fast.root_positions[[0, -1]], walk.root_positions[[0, -1]], atol=1e-12)
+        assert np.ptp(fast.frame_durations[:-1]) < 1e-12                    # a constant frame rate
+        assert abs(fast.fps - walk.fps) < 0.5
+    assert pace.retime(walk, 1.0) is walk
+
+
+def test_stride_one_is_the_baseline_and_longer_strides_keep_planted_feet(walk):
+    analysed = synth.analyse_baseline(walk)
+    same = pace.stride_layout(analysed.gait, 1.0)
+    np.testing.assert_allclose(same.root, walk.root_positions[:, [0, 2]], atol=1e-9)
+    np.testing.assert_allclose(same.feet, analysed.foot_positions[..., [0, 2]], atol=1e-9)
+    np.testing.assert_allclose(same.turn, 0.0, atol=1e-9)
+    longer = pace.stride_layout(analysed.gait, 1.2)
+    travel = lambda xz: np.linalg.norm(np.diff(xz, axis=0), axis=-1).sum()
+    assert travel(longer.root) / travel(same.root) == pytest.approx(1.2, rel=0.05)
+    # A foot that does not move in the baseline does not move in the longer stride either
+    # (the root goes 1.2 times as far and the foot's offset shrinks 1.2 times as fast).
+    still = np.linalg.norm(np.diff(analysed.foot_positions[..., [0, 2]], axis=0), axis=-1) < 1e-3
+    moved = np.linalg.norm(np.diff(longer.feet, axis=0), axis=-1)
+    assert still.sum() > 10 and moved[still].max() < 5e-3
+
+
+@pytest.fixture(scope="module")
+def brisk_result(walk, solver):
+    """The default synthesizer (pace rules on) asked for a faster, longer-striding walk."""
+    def factor(pad):
+        scale = np.ones(NUM_FEATURES)
+        for name in pace.PACE_FEATURES:
+            scale[FEATURE_INDEX[name]] = 1.3 if "speed" in name or "stride" in name else 1.6
+        return scale
+    return synth.Synthesizer(generator=StubGenerator(walk, factor), solver=solver).synthesize(
+        walk, (0.8, 0.5, 0.15))
+
+
+def test_pace_edit_keeps_the_route_and_the_contacts(walk, brisk_result):
+    result = brisk_result
+    assert result.pace.tempo > 1.05 and result.pace.stride > 1.02
+    report = evaluate_edit(walk, result.motion, result.target_pad)
+    assert report.tempo == pytest.approx(result.pace.tempo, rel=1e-6)
+    assert report.duration_error < 1e-9
+    assert report.stride == pytest.approx(result.pace.stride, rel=0.05)
+    assert report.root_path_error < 0.05                 # lateral deviation from the route
+    assert report.contact_order_kept
+    assert report.feet.new_penetration < 2e-3
+    record = result.to_json()
+    assert record["tempo"] == pytest.approx(result.pace.tempo)
+    assert record["duration_seconds"] == pytest.approx(walk.duration / result.pace.tempo)
+
+
+def test_pace_edit_is_the_same_for_a_walk_facing_another_way(walk, solver, brisk_result):
+    turn = rot.from_axis_angle(rot.UP, np.array(np.pi / 2))
+    turned = walk.replace(root_positions=rot.rotate(turn, walk.root_positions),
+                          root_rotations=rot.normalize(rot.multiply(turn, walk.root_rotations)))
+    generator = StubGenerator(walk, lambda pad: 1.0)
+    generator.mean = brisk_result.generated_features
+    result = synth.Synthesizer(generator=generator, solver=solver).synthesize(turned, (0.8, 0.5, 0.15))
+    assert result.pace.tempo == pytest.approx(brisk_result.pace.tempo, abs=1e-6)
+    assert result.pace.stride == pytest.approx(brisk_result.pace.stride, abs=1e-6)
+    expected = rot.rotate(turn, brisk_result.motion.link_positions)
+    assert np.abs(result.motion.link_positions - expected).max() < 1e-5
+
+
+def test_half_intensity_takes_the_pace_half_way(walk, solver, brisk_result):
+    generator = StubGenerator(walk, lambda pad: 1.0)
+    generator.mean = brisk_result.generated_features
+    half = synth.Synthesizer(generator=generator, solver=solver).synthesize(walk, (0.8, 0.5, 0.15),
+                                                                           intensity=0.5)
+    assert half.applied_pace.tempo == pytest.approx(brisk_result.pace.tempo ** 0.5)
+    assert half.motion.duration == pytest.approx(walk.duration / half.applied_pace.tempo, abs=1e-9)
+
+
+def test_a_clip_without_steps_keeps_its_pace_and_says_so(walk, solver):
+    still = walk.replace(root_positions=np.repeat(walk.root_positions[:1], walk.num_frames, 0),
+                         root_rotations=np.repeat(walk.root_rotations[:1], walk.num_frames, 0),
+                         joint_quaternions=np.repeat(walk.joint_quaternions[:1], walk.num_frames, 0),
+                         hinge_angles=np.repeat(walk.hinge_angles[:1], walk.num_frames, 0))
+    result = synth.Synthesizer(generator=scaled_generator(still, 0.75), solver=solver).synthesize(
+        still, (-0.6, -0.4, -0.3))
+    assert result.pace == pace.PaceFactors() and "tempo and stride kept" in result.pace_note
+    assert result.motion.num_frames == still.num_frames
+    assert result.to_json()["pace_note"] == result.pace_note

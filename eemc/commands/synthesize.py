@@ -131,7 +131,9 @@ def run(args: argparse.Namespace) -> int:
             "synthesis_seconds": result.synthesis_seconds, "timings": result.timings,
             "predicted_pad": predicted, "predicted_emotion": classification.emotion,
             "pad_error": pad_error, "num_frames": result.motion.num_frames,
-            "num_keyframes": int(result.keyframes.shape[0])}), flush=True)
+            "num_keyframes": int(result.keyframes.shape[0]),
+            "tempo": result.applied_pace.tempo, "stride_scale": result.applied_pace.stride,
+            "duration_seconds": result.motion.duration, "pace_note": result.pace_note}), flush=True)
         return 0
     coefficients = "  ".join(f"{k} {v:.3f}" for k, v in result.coefficients.to_dict().items())
     print(f"wrote {output} ({result.motion.num_frames} frames, {result.keyframes.shape[0]} "
@@ -139,6 +141,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"  target     {emotion or 'PAD'} ({', '.join(f'{v:+.2f}' for v in pad)}), "
           f"method {result.method}, intensity {result.intensity:g}")
     print(f"  coefficients {coefficients}")
+    pace = result.applied_pace
+    print(f"  pace       tempo {pace.tempo:.2f}, stride {pace.stride:.2f}: {motion.duration:.2f} s -> "
+          f"{result.motion.duration:.2f} s" + (f" ({result.pace_note})" if result.pace_note else ""))
     print(f"  edit took {result.synthesis_seconds * 1000:.0f} ms")
     print(f"  classifier {', '.join(f'{v:+.2f}' for v in predicted)} -> {classification.emotion} "
           f"(PAD error {pad_error:.2f})")

@@ -1,8 +1,11 @@
 """How good an edit is: the classifier's verdict and what the edit did to the body and feet.
 
 Used by ``scripts/synthesis_report.py``, ``benchmarks/synthesis_latency.py``
-and the tests.  Every number compares an edited motion with its baseline
-(same frames):
+and the tests.  Every number compares an edited motion with its baseline.  An
+edit may run on its own clock (the tempo rule: duration = the baseline's /
+tempo), so each edited frame is compared with the baseline *at the same phase*:
+the baseline sampled at the edited frame's time times the tempo
+(:func:`aligned_baseline`; the same frames when the tempo is 1):
 
 - ``pad_error``: Euclidean distance in PAD space between the classifier's
   final prediction (thesis Alg. 4.2) on the edited motion and the target.
@@ -12,7 +15,15 @@ and the tests.  Every number compares an edited motion with its baseline
   origins of |edited - baseline|, each pose taken relative to its own root's
   ground point (so it measures the pose, not the pelvis's height alone).
 - ``root_path_error``: metres, largest horizontal (x, z) distance between
-  the two root paths.  ``duration_error``: seconds.
+  the edited root and the baseline's root *path* (the polyline of its ground
+  positions, continued along its end directions, or periodically for a loop):
+  the lateral deviation after arc-length matching, 0 when the route is kept
+  whatever the pace.  ``duration_error``: seconds between the edit's duration
+  and the baseline's divided by the edit's tempo.
+- ``contact_order_kept``: the feet land in the same order, as many times
+  (:func:`landing_order`), in the edit as in the baseline.
+- ``tempo``: baseline duration / edited duration; ``stride``: the edited root's
+  ground distance / the baseline's.
 - feet: ``min_sole_height`` (metres above y = 0 of the lowest foot-box corner,
   over all frames), ``new_penetration`` (deepest that any sole goes below
   both the floor and its own baseline height; 0 = none), ``planted_slide``
@@ -42,8 +53,38 @@ class FootReport:
     planted_lift: float
 
 
+def tempo_of(baseline: Motion, edited: Motion) -> float:
+    """How many times as fast as ``baseline`` the edit plays (1 for the same duration)."""
+    return baseline.duration / edited.duration if edited.duration > 0 else 1.0
+
+
+def aligned_baseline(baseline: Motion, edited: Motion) -> Motion:
+    """The baseline at the edit's frames' phases: one frame per edited frame (its time times
+    the tempo), with the edit's frame durations; the baseline itself at tempo 1 and equal frames."""
+    tempo = tempo_of(baseline, edited)
+    if edited.num_frames == baseline.num_frames and np.allclose(edited.frame_durations,
+                                                                baseline.frame_durations):
+        return baseline
+    times = np.minimum(edited.frame_times * tempo, baseline.duration)
+    sampled = baseline.sample(times) if baseline.num_frames > 1 else baseline
+    root = np.array(sampled.root_positions)
+    return sampled.replace(frame_durations=edited.frame_durations, root_positions=root)
+
+
+def landing_order(motion: Motion, contact_height: float = 0.02) -> list[int]:
+    """Which foot lands (0 left, 1 right) at each touchdown, in order; a foot landing again
+    before the other one lands counts once (the contact order of the steps)."""
+    positions, orientations = foot_frames(motion)
+    planted = lowest_sole_heights(positions, orientations) <= contact_height
+    events = [(frame + 1, foot) for foot in (0, 1)
+              for frame in np.flatnonzero(~planted[:-1, foot] & planted[1:, foot])]
+    order = [foot for _, foot in sorted(events)]
+    return [foot for i, foot in enumerate(order) if i == 0 or foot != order[i - 1]]
+
+
 def foot_report(baseline: Motion, edited: Motion, contact_height: float = 0.02) -> FootReport:
     """Floor contact and foot skating of ``edited`` against ``baseline`` (see module docstring)."""
+    baseline = aligned_baseline(baseline, edited)
     base_positions, base_orientations = foot_frames(baseline)
     positions, orientations = foot_frames(edited)
     base_soles = lowest_sole_heights(base_positions, base_orientations)
@@ -62,7 +103,10 @@ def foot_report(baseline: Motion, edited: Motion, contact_height: float = 0.02) 
 
 
 def mean_joint_displacement(baseline: Motion, edited: Motion) -> float:
-    """Metres: mean |edited - baseline| of the link origins relative to the root's ground point."""
+    """Metres: mean |edited - baseline| of the link origins relative to the root's ground point
+    (at the same phase, :func:`aligned_baseline`)."""
+    baseline = aligned_baseline(baseline, edited)
+
     def relative(motion: Motion) -> np.ndarray:
         ground = np.array(motion.root_positions)
         ground[:, 1] = 0.0
@@ -71,9 +115,35 @@ def mean_joint_displacement(baseline: Motion, edited: Motion) -> float:
 
 
 def root_path_error(baseline: Motion, edited: Motion) -> float:
-    """Metres: largest horizontal distance between the two root paths."""
-    difference = edited.root_positions[:, [0, 2]] - baseline.root_positions[:, [0, 2]]
-    return float(np.linalg.norm(difference, axis=-1).max())
+    """Metres: largest horizontal distance from the edited root to the baseline's root path
+    (a polyline, extended straight past its ends, or by whole loops for a looping clip)."""
+    path = baseline.root_positions[:, [0, 2]]
+    if baseline.loop and baseline.num_frames > 2:
+        shift = path[-1] - path[0]
+        reach = np.linalg.norm(edited.root_positions[:, [0, 2]] - path[0], axis=-1).max()
+        cycles = int(np.ceil(reach / max(np.linalg.norm(shift), 1e-9))) + 1 \
+            if np.linalg.norm(shift) > 1e-6 else 0
+        path = np.concatenate([path[:-1] + n * shift for n in range(-1, cycles + 1)])
+    else:
+        far = 1e3
+        ends = []
+        for end, inner in ((path[0], path[min(1, len(path) - 1)]), (path[-1], path[max(len(path) - 2, 0)])):
+            direction = end - inner
+            norm = np.linalg.norm(direction)
+            ends.append(end + far * direction / norm if norm > 1e-9 else end)
+        path = np.concatenate([[ends[0]], path, [ends[1]]])
+    points = edited.root_positions[:, [0, 2]]
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
+    fraction = np.clip(np.einsum("fsk,sk->fs", points[:, None] - a[None], ab) / length, 0.0, 1.0)
+    nearest = a[None] + fraction[..., None] * ab[None]
+    return float(np.linalg.norm(points[:, None] - nearest, axis=-1).min(axis=1).max())
+
+
+def ground_distance(motion: Motion) -> float:
+    """Metres the root travels on the ground over the clip."""
+    return float(np.linalg.norm(np.diff(motion.root_positions[:, [0, 2]], axis=0), axis=-1).sum())
 
 
 @dataclass(frozen=True)
@@ -86,6 +156,9 @@ class EditReport:
     root_path_error: float
     duration_error: float
     feet: FootReport
+    contact_order_kept: bool = True
+    tempo: float = 1.0
+    stride: float = 1.0
 
     def hit(self, emotion: str) -> bool:
         return self.nearest == emotion
@@ -105,9 +178,14 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor=None,
         predicted = tuple(float(v) for v in final.pad)
         error = float(math.dist(predicted, target_pad))
         nearest = final.emotion
+    tempo = tempo_of(baseline, edited)
+    distance = ground_distance(baseline)
     return EditReport(
         target_pad=tuple(float(v) for v in target_pad), predicted_pad=predicted, pad_error=error,
         nearest=nearest, mean_joint_displacement=mean_joint_displacement(baseline, edited),
         root_path_error=root_path_error(baseline, edited),
-        duration_error=abs(edited.duration - baseline.duration),
-        feet=foot_report(baseline, edited, contact_height))
+        duration_error=abs(edited.duration - baseline.duration / tempo),
+        feet=foot_report(baseline, edited, contact_height),
+        contact_order_kept=landing_order(edited, contact_height) == landing_order(baseline,
+                                                                                contact_height),
+        tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0)

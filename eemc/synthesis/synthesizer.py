@@ -5,12 +5,16 @@ Pipeline of one request (:meth:`Synthesizer.synthesize`, kinematic batch mode)::
 
     baseline LMA feature sets (recorded once per baseline, eemc.lma)
     target PAD --generator--> 25 LMA features                    (thesis §4.3.1)
-    Eq. 4.1 by Powell -> rule coefficients c1 ... c6              (coefficients.py)
+    Powell on the Effort features -> tempo k and stride s         (pace.py)
+    Eq. 4.1 by Powell -> rule coefficients c1 ... c6, against the
+        baseline's features as they will be after k and s         (coefficients.py)
     rules g1-g6 on every keyframe, in its heading frame           (rules.py)
     PyBullet IK of all keyframes as one batch, then neck tilt     (ik.py)
     edit offsets interpolated (slerp) to the frames in between    (thesis §4.3.2)
     intensity: offsets scaled towards the baseline                (thesis §7.2)
+    stride: root s times as far along the same route, steps wider (pace.py)
     feet: each ankle put on its rule target in every frame        (feet.py)
+    tempo: the whole edit played k times as fast                  (pace.py)
 
 In-between frames get the *offsets* of their neighbouring keyframes (the
 rotation taking the baseline joint to the edited one, and the root's move),
@@ -45,6 +49,8 @@ from eemc.files import atomic_write
 from eemc.lma import LMAConfig, NUM_FEATURES, extract_lma_features, validate_pad
 from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
+from eemc.synthesis import pace as pace_rules
+from eemc.synthesis.pace import PaceConfig, PaceFactors
 from eemc.synthesis.coefficients import DEFAULT_BOUNDS, fit_coefficients
 from eemc.synthesis.ik import IKConfig, IKSolver, lowest_sole_heights
 from eemc.synthesis.rules import (ArmAngles, BodyStats, NeckEdit, RuleCoefficients, RuleConfig,
@@ -83,6 +89,8 @@ class SynthesisConfig:
     """m/s: how fast a lifted foot may move to a new sideways offset (a planted one holds)."""
     rules: RuleConfig = field(default_factory=RuleConfig)
     """Gains and limits of the six rules."""
+    pace: PaceConfig = field(default_factory=PaceConfig)
+    """The tempo and stride rules (pace.py)."""
     ik: IKConfig = field(default_factory=IKConfig)
     """The PyBullet IK solver's settings (its ``foot_contact_height`` also says which
     feet are planted for the rules and the foot lock)."""
@@ -103,6 +111,8 @@ class SynthesisConfig:
     def to_dict(self) -> dict:
         data = dataclasses.asdict(self)
         data["coefficient_bounds"] = list(self.coefficient_bounds)
+        for name in ("tempo_bounds", "stride_bounds"):
+            data["pace"][name] = list(data["pace"][name])
         return data
 
     @classmethod
@@ -116,6 +126,12 @@ class SynthesisConfig:
             data["rules"] = RuleConfig(**data["rules"])
         if "ik" in data:
             data["ik"] = IKConfig(**data["ik"])
+        if "pace" in data:
+            pace = dict(data["pace"])
+            for name in ("tempo_bounds", "stride_bounds"):
+                if name in pace:
+                    pace[name] = tuple(pace[name])
+            data["pace"] = PaceConfig(**pace)
         if "coefficient_bounds" in data:
             data["coefficient_bounds"] = tuple(data["coefficient_bounds"])
         return cls(**data)
@@ -242,6 +258,19 @@ class Baseline:
     """(F, 2, 3) hip joint positions, world metres."""
     stats: BodyStats
     """Per-clip numbers the rules scale about (feet's sideways distance, arms' mean swing)."""
+    gait: pace_rules.Gait
+    """Route, travel frames and foot offsets (the stride rule's view of the clip)."""
+    sensitivities: pace_rules.Sensitivities | None
+    """How the features respond to tempo and stride (None: pace off or no steps)."""
+
+    @property
+    def pace_note(self) -> str | None:
+        """Why the pace cannot change, or None when it can."""
+        if self.sensitivities is not None:
+            return None
+        if not self.gait.has_steps:
+            return "no foot lifts and lands in this motion: tempo and stride kept"
+        return "pace rules off (SynthesisConfig.pace.enabled): tempo and stride kept"
 
 
 def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig(),
@@ -249,8 +278,12 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
     """Features (extracted with ``lma_config``), heading frames, body points and contacts
     of a baseline motion.
 
+    With the pace rules on and a clip that steps, two probe edits (tempo and stride
+    ``config.pace.probe_factor``) measure how its features respond to pace.
+
     Raises:
-        InputError: a motion too short for one LMA feature window.
+        InputError: a motion too short for one LMA feature window, or one whose feet
+            change contact without completing a step (too short for a gait cycle).
     """
     features = extract_lma_features(motion, lma_config)
     if features.shape[0] == 0:
@@ -263,11 +296,24 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
     pose = rule_pose(positions, orientations, motion.hinge_angles, motion.root_positions, headings)
     foot_positions, foot_orientations = feet_ik.foot_frames(motion)
     planted = lowest_sole_heights(foot_positions, foot_orientations) <= config.ik.foot_contact_height
-    return Baseline(motion=motion, lma_config=lma_config, features=features, headings=headings,
-                    pose=pose,
-                    planted=planted, foot_positions=np.array(foot_positions),
-                    foot_orientations=np.array(foot_orientations),
-                    hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]), stats=body_stats(pose))
+    if config.pace.enabled:
+        pace_rules.check_gait_length(motion, planted)
+    gait = pace_rules.analyse_gait(motion, headings, planted, np.asarray(foot_positions),
+                                   config.pace.route_window_seconds)
+    baseline = Baseline(motion=motion, lma_config=lma_config, features=features, headings=headings,
+                        pose=pose,
+                        planted=planted, foot_positions=np.array(foot_positions),
+                        foot_orientations=np.array(foot_orientations),
+                        hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]),
+                        stats=body_stats(pose), gait=gait, sensitivities=None)
+    if not (config.pace.enabled and gait.has_steps):
+        return baseline
+    factor = config.pace.probe_factor
+    stride_probe = _finish_feet(baseline, PoseArrays.of(motion), np.zeros((motion.num_frames, 2, 3)),
+                                config, stride=factor).to_motion(motion)
+    sensitivities = pace_rules.measure_sensitivities(
+        features, pace_rules.retime(motion, factor), stride_probe, lma_config, factor)
+    return dataclasses.replace(baseline, sensitivities=sensitivities)
 
 
 def keyframe_indices(num_frames: int, step: int) -> np.ndarray:
@@ -284,7 +330,8 @@ class SynthesisResult:
     """An edited motion and how it was made."""
 
     motion: Motion
-    """The edited motion: same frames, durations and root path (x, z) as the baseline."""
+    """The edited motion: the baseline's route and steps, at its own tempo and stride
+    (duration = the baseline's / tempo)."""
     target_pad: tuple[float, float, float]
     method: str
     intensity: float
@@ -299,8 +346,17 @@ class SynthesisResult:
     """(K,) indices of the frames solved by IK."""
     timings: dict[str, float]
     """Seconds per stage ("baseline", "generate", "coefficients", "rules", "ik",
-    "interpolate", "feet") and their "total"."""
+    "interpolate", "feet", "tempo") and their "total"."""
     config: SynthesisConfig
+    pace: PaceFactors = PaceFactors()
+    """Tempo and stride of the full edit (before ``intensity`` scales them)."""
+    pace_note: str | None = None
+    """Why tempo and stride were kept (a motion without steps), or None."""
+
+    @property
+    def applied_pace(self) -> PaceFactors:
+        """Tempo and stride as applied (at :attr:`intensity`)."""
+        return self.pace.scaled(self.intensity)
 
     @property
     def synthesis_seconds(self) -> float:
@@ -317,6 +373,10 @@ class SynthesisResult:
             "generated_features": [float(v) for v in self.generated_features],
             "num_baseline_feature_sets": int(self.baseline_features.shape[0]),
             "keyframes": [int(k) for k in self.keyframes],
+            "tempo": self.applied_pace.tempo,
+            "stride_scale": self.applied_pace.stride,
+            "duration_seconds": self.motion.duration,
+            "pace_note": self.pace_note,
             "timings": dict(self.timings),
             "config": self.config.to_dict(),
         }
@@ -480,19 +540,38 @@ def _foot_offsets(baseline: Baseline, coefficients: RuleCoefficients, config: Sy
 
 
 def _finish_feet(baseline: Baseline, pose: PoseArrays, foot_offsets: np.ndarray,
-                 config: SynthesisConfig) -> PoseArrays:
-    """Keep the pelvis low enough for planted feet to reach their targets (:func:`max_pelvis_raise`;
-    below the baseline where a wider stance needs it), then lock every ankle on its target."""
+                 config: SynthesisConfig, stride: float = 1.0) -> PoseArrays:
+    """Apply the stride rule (``stride`` != 1: the root further along the same route, the
+    steps longer, :func:`pace.stride_layout`), keep the pelvis low enough for planted feet
+    to reach their targets (:func:`max_pelvis_raise`; below the baseline where a wider
+    stance or a longer step needs it), then lock every ankle on its target."""
+    base_roots = baseline.motion.root_positions
+    roots = np.array(pose.root_positions)
+    rotations = pose.root_rotations
     targets = baseline.foot_positions + foot_offsets
-    allowed = max_pelvis_raise(baseline.hip_positions, targets, baseline.foot_positions,
+    orientations = baseline.foot_orientations
+    shift = np.zeros_like(roots)
+    if stride != 1.0:
+        layout = pace_rules.stride_layout(baseline.gait, stride)
+        turn = rot.from_axis_angle(rot.UP, layout.turn)
+        moved = np.array(base_roots)
+        moved[:, [0, 2]] = layout.root
+        shift = moved - base_roots
+        roots = moved + rotate(turn, roots - base_roots)      # the edit's own root move, turned
+        rotations = rot.normalize(multiply(turn, rotations))
+        targets = np.array(baseline.foot_positions)
+        targets[..., [0, 2]] = layout.feet
+        targets = targets + rotate(turn[:, None], foot_offsets)
+        orientations = rot.normalize(multiply(turn[:, None], orientations))
+    allowed = max_pelvis_raise(baseline.hip_positions + shift[:, None], targets,
+                               baseline.foot_positions + shift[:, None],
                                leg_length(), config.rules.max_leg_extension)
     allowed = np.where(baseline.planted, allowed, np.inf).min(axis=1)
-    base_height = baseline.motion.root_positions[:, 1]
-    roots = np.array(pose.root_positions)
+    base_height = base_roots[:, 1]
     roots[:, 1] = base_height + np.minimum(roots[:, 1] - base_height, allowed)
-    quats, hinges = feet_ik.lock_leg_joints(roots, pose.root_rotations, pose.joint_quaternions,
-                                            pose.hinge_angles, targets, baseline.foot_orientations)
-    return PoseArrays(roots, pose.root_rotations, quats, hinges)
+    quats, hinges = feet_ik.lock_leg_joints(roots, rotations, pose.joint_quaternions,
+                                            pose.hinge_angles, targets, orientations)
+    return PoseArrays(roots, rotations, quats, hinges)
 
 
 def _ik_targets(targets: RuleTargets, origins: np.ndarray, headings: np.ndarray
@@ -588,25 +667,25 @@ class Synthesizer:
             raise ValueError(f"the generator returned {generated.shape} features, expected "
                              f"{NUM_FEATURES} finite values")
         lap("generate")
-        coefficients = fit_coefficients(generated, baseline.features, config.coefficient_bounds,
-                                        config.relative_coefficients)
+        pace, coefficients = fit_pace_and_coefficients(generated, baseline, config)
         lap("coefficients")
         keys = keyframe_indices(motion.num_frames, config.keyframe_step)
         if intensity == 0.0:
             edited = motion
-            for name in ("rules", "ik", "interpolate", "feet"):
+            for name in ("rules", "ik", "interpolate", "feet", "tempo"):
                 timings[name] = 0.0
         else:
-            edited = self._edit(baseline, coefficients, keys, intensity, lap)
+            edited = self._edit(baseline, coefficients, pace.scaled(intensity), keys, intensity, lap)
         timings["total"] = time.perf_counter() - start
         return SynthesisResult(motion=edited, target_pad=pad, method=method, intensity=intensity,
                                coefficients=coefficients, lma_config=baseline.lma_config,
                                generated_features=generated,
                                baseline_features=baseline.features, keyframes=keys,
-                               timings=timings, config=config)
+                               timings=timings, config=config, pace=pace,
+                               pace_note=baseline.pace_note)
 
-    def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, keys: np.ndarray,
-              intensity: float, lap) -> Motion:
+    def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, pace: PaceFactors,
+              keys: np.ndarray, intensity: float, lap) -> Motion:
         motion, config = baseline.motion, self.config
         pose = RulePose(*(values[keys] for values in baseline.pose))
         targets = apply_rules(pose, coefficients, baseline.planted[keys], baseline.stats,
@@ -621,10 +700,30 @@ class Synthesizer:
         edited = _apply_offsets(PoseArrays.of(motion), *_scale_offsets(*offsets, intensity))
         lap("interpolate")
         edited = _finish_feet(baseline, edited,
-                              _foot_offsets(baseline, coefficients, config, intensity), config)
+                              _foot_offsets(baseline, coefficients, config, intensity), config,
+                              pace.stride)
         result = edited.to_motion(motion)
         lap("feet")
+        result = pace_rules.retime(result, pace.tempo)
+        lap("tempo")
         return result
+
+
+def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline,
+                              config: SynthesisConfig) -> tuple[PaceFactors, RuleCoefficients]:
+    """Tempo and stride (Powell on the Effort features, :func:`pace.fit_pace`), then the
+    posture coefficients (Eq. 4.1 by Powell) against the baseline's feature sets as the
+    measured sensitivities predict them after that tempo and stride: the hands' speeds
+    a faster tempo already raises are not asked of the arm swing a second time."""
+    if baseline.sensitivities is None:
+        pace, features = PaceFactors(), baseline.features
+    else:
+        pace = pace_rules.fit_pace(generated, baseline.features, baseline.sensitivities,
+                                   config.pace)
+        features = baseline.sensitivities.scale(baseline.features, pace)
+    coefficients = fit_coefficients(generated, features, config.coefficient_bounds,
+                                    config.relative_coefficients)
+    return pace, coefficients
 
 
 def synthesize(motion: Motion, target_pad, method: str = "ae", intensity: float = 1.0,
@@ -826,7 +925,8 @@ class FrameSynthesizer:
                             headings=heading[None],
                             pose=local, planted=planted[None], foot_positions=foot_positions,
                             foot_orientations=foot_orientations,
-                            hip_positions=positions[:, feet_ik.HIP_LINKS], stats=self.stats)
+                            hip_positions=positions[:, feet_ik.HIP_LINKS], stats=self.stats,
+                            gait=None, sensitivities=None)
         return _finish_feet(baseline, solved, feet[None], config).to_motion(pose)
 
     def _smoothed_heading(self, pose: Motion, dt: float) -> np.ndarray:
