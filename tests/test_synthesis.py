@@ -667,3 +667,17 @@ def test_a_clip_without_steps_keeps_its_pace_and_says_so(walk, solver):
     assert result.pace == pace.PaceFactors() and "tempo and stride kept" in result.pace_note
     assert result.motion.num_frames == still.num_frames
     assert result.to_json()["pace_note"] == result.pace_note
+
+
+def test_frame_synthesizer_tells_the_caller_its_playback_rate(walk, solver):
+    """Per-frame mode: the tempo of the target, cross-faded, at the intensity, for the caller's clock."""
+    config = synth.SynthesisConfig(crossfade_seconds=0.4)
+    with synth.FrameSynthesizer(walk, config, generator=scaled_generator(walk, 0.75),
+                                solver=solver) as frames:
+        assert frames.playback_rate(0.0) == 1.0
+        frames.set_target((-0.6, -0.4, -0.3), now=0.0)
+        slow = frames.playback_rate(0.4)
+        assert slow < 0.95
+        assert slow < frames.playback_rate(0.2) < 1.0           # cross-faded, no jump
+        frames.set_intensity(0.5, now=1.0)
+        assert frames.playback_rate(1.4) == pytest.approx(frames.state(1.4).pace.tempo ** 0.5)

@@ -162,6 +162,10 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                         "feet": report.feet.__dict__,
                         "synthesis_seconds": result.synthesis_seconds,
                         "speed_ratio_asked": speeds[0], "speed_ratio_edited": speeds[1],
+                        "tempo": report.tempo, "stride": report.stride,
+                        "contact_order_kept": report.contact_order_kept,
+                        "duration_seconds": result.motion.duration,
+                        "baseline_duration_seconds": motion.duration,
                     })
                     log(f"{clip:5s} {method:6s} {emotion:9s} PAD error {report.pad_error:.2f} "
                         f"(baseline {rows[-1]['baseline_pad_error']:.2f}) -> {report.nearest}")
@@ -206,12 +210,14 @@ def results_markdown(record: dict) -> str:
              "(`" + "`, `".join(record["baselines"].values()) + "`) edited at intensity 1. "
              "How the numbers are measured: `eemc/synthesis/evaluation.py` and "
              "`docs/synthesis.md`.", "",
-             "*Speed asked / kept*: the walking-speed features (" + ", ".join(SPEED_FEATURES) +
+             "*Speed asked / reached*: the walking-speed features (" + ", ".join(SPEED_FEATURES) +
              ") of the generated target and of the edited motion, as multiples of the "
-             "baseline's. The rules keep the root path and the duration, so the edit keeps "
-             "the baseline's speed (about 1.00) whatever the target asks; the classifier reads "
-             "much of arousal from these features, which is where most of the remaining PAD "
-             "error comes from.", ""]
+             "baseline's. *Tempo / stride*: the edit's cadence (baseline duration / edited "
+             "duration) and its ground distance over the baseline's (the tempo and stride "
+             "rules, bounded to [0.6, 1.6] and [0.7, 1.3]). *Route*: the largest lateral "
+             "distance of the edited root from the baseline's root path; *contacts*: the feet "
+             "land in the same order. Every edited frame is compared with the baseline at the "
+             "same phase (`eemc/synthesis/evaluation.py`).", ""]
     if record.get("classifier_gain_shares"):
         lines += ["*The classifier's largest features* (share of each regressor's total split gain): " +
                   "; ".join(f"{name}: " + ", ".join(f"{feature} {share:.0%}" for feature, share in ranked)
@@ -232,17 +238,22 @@ def results_markdown(record: dict) -> str:
                   f"the classifier's reading closer to the target on **{closer} of "
                   f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
                   "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
-                  "mean joint displacement | root path / duration error | lowest sole (baseline's) | "
-                  "new penetration | planted slide | speed asked / kept | edit time |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "tempo / stride | duration | mean joint displacement | route | contacts | "
+                  "lowest sole (baseline's) | new penetration | planted slide | "
+                  "speed asked / reached | edit time |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+                  "--- | --- |"]
         for r in group:
             feet = r["feet"]
             mark = "**hit**" if r["hit"] else "miss"
             lines.append(
                 f"| {r['emotion']} | {_fmt_pad(r['target_pad'])} | {_fmt_pad(r['predicted_pad'])} | "
                 f"{r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | {r['nearest']} ({mark}) | "
-                f"{100 * r['mean_joint_displacement']:.1f} cm | {r['root_path_error']:.0e} m / "
-                f"{r['duration_error']:.0e} s | {100 * feet['min_sole_height']:.1f} cm "
+                f"{r['tempo']:.2f} / {r['stride']:.2f} | {r['baseline_duration_seconds']:.2f} → "
+                f"{r['duration_seconds']:.2f} s | "
+                f"{100 * r['mean_joint_displacement']:.1f} cm | {100 * r['root_path_error']:.1f} cm | "
+                f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
+                f"{100 * feet['min_sole_height']:.1f} cm "
                 f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
                 f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
                 f"{r['speed_ratio_asked']:.2f} / {r['speed_ratio_edited']:.2f} | "

@@ -778,12 +778,15 @@ class EditState(NamedTuple):
     coefficients: RuleCoefficients
     arms: ArmAngles
     intensity: float
+    pace: PaceFactors = PaceFactors()
+    """Tempo and stride of the full edit (the playback rate is its tempo at the intensity)."""
 
     def lerp(self, other: "EditState", fraction: float) -> "EditState":
         mix = lambda a, b: a + (b - a) * fraction
         return EditState(self.coefficients.lerp(other.coefficients, fraction),
                          ArmAngles(*(mix(a, b) for a, b in zip(self.arms, other.arms))),
-                         mix(self.intensity, other.intensity))
+                         mix(self.intensity, other.intensity),
+                         self.pace.lerp_log(other.pace, fraction))
 
 
 class FrameSynthesizer:
@@ -815,6 +818,7 @@ class FrameSynthesizer:
         self._recorded = baseline
         analysed = analyse_baseline(baseline, config)
         self._features = {analysed.lma_config: analysed.features}
+        self._baselines = {analysed.lma_config: analysed}
         self.stats = analysed.stats
         keys = keyframe_indices(baseline.num_frames, config.keyframe_step)
         self._keyframe_pose = RulePose(*(values[keys] for values in analysed.pose))
@@ -859,13 +863,27 @@ class FrameSynthesizer:
         method = check_method(method)
         intensity = check_intensity(intensity)
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
-        coefficients = fit_coefficients(generated, self.baseline_features(method),
-                                        self.config.coefficient_bounds,
-                                        self.config.relative_coefficients)
+        pace, coefficients = fit_pace_and_coefficients(generated, self._analysed(method),
+                                                       self.config)
         arms = calibrate_arms(self._keyframe_pose, coefficients, self.stats)
-        self._start_fade(EditState(coefficients, arms, intensity), now)
+        self._start_fade(EditState(coefficients, arms, intensity, pace), now)
         self._target = (pad, method)
         return coefficients
+
+    def playback_rate(self, now: float) -> float:
+        """The tempo the caller should play the stream at, at stream time ``now`` (1: the
+        recorded baseline's clock).  Per-frame mode edits poses; the caller owns the clock
+        (a kinematic player advances its clip this many times as fast)."""
+        state = self.state(now)
+        return state.pace.scaled(state.intensity).tempo
+
+    def _analysed(self, method: str) -> Baseline:
+        """The recorded baseline analysed with ``method``'s generator's LMA settings (cached)."""
+        lma_config = generator_lma_config(self.generator, method)
+        if lma_config not in self._baselines:
+            self.baseline_features(method)     # the too-short check, with its message
+            self._baselines[lma_config] = analyse_baseline(self._recorded, self.config, lma_config)
+        return self._baselines[lma_config]
 
     def baseline_features(self, method: str = "ae") -> np.ndarray:
         """(N, 25) the recorded baseline's feature sets, extracted as ``method``'s generator's."""
@@ -899,7 +917,7 @@ class FrameSynthesizer:
         if self._last_time is not None and now < self._last_time:
             self.reset()
         self._last_time = now
-        coefficients, arms, intensity = self.state(now)
+        coefficients, arms, intensity, _ = self.state(now)
         heading = self._smoothed_heading(pose, dt)
 
         positions, orientations = forward_kinematics(pose.root_positions, pose.root_rotations,
