@@ -71,7 +71,8 @@ def test_edit_to_blender(tmp_path):
     from eemc.motion import load_motion
 
     baseline = load_motion(FIXTURES / "converted" / "dataset-1_walk_normal_001.json")
-    assert motion.num_frames == baseline.num_frames  # the same frames, edited
+    # Sad is slower: the edit keeps its own tempo (more frames at the same rate).
+    assert motion.num_frames > baseline.num_frames
 
 
 def test_game_loop():

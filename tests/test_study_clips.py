@@ -95,7 +95,8 @@ def test_clips_differ_by_method_and_from_the_unedited_policy(tmp_path, stub_gene
     unedited = play_policy(study_clips.DEFAULT_POLICY, gui=False, seconds=1.0, seed=0).motion
     assert by_type["physics_ae"].num_frames == unedited.num_frames == 31  # 1 s at 30 Hz + start
     for a, b in [("physics_ae", "physics_direct"), ("kinematic_ae", "kinematic_direct")]:
-        assert not np.allclose(by_type[a].joint_quaternions, by_type[b].joint_quaternions)
+        qa, qb = by_type[a].joint_quaternions, by_type[b].joint_quaternions
+        assert qa.shape != qb.shape or not np.allclose(qa, qb)   # edits keep their own tempo
     # The emotion is simulated: the recorded physics differs from the unedited policy's.
     assert not np.allclose(by_type["physics_ae"].joint_quaternions, unedited.joint_quaternions)
     assert any("PD targets edited" in info.source for info in result.key.clips.values())
