@@ -515,15 +515,13 @@ class _KinematicCharacter:
         self.base_time = 0.0
         self._last_seconds: float | None = None
         self._root: np.ndarray | None = None
+        self._last_sample: tuple[Motion, Motion] | None = None   # (motion shown, its raw pose)
 
     def tempo_of(self, motion: Motion) -> float:
         """How many times as fast as the baseline ``motion`` plays (its tempo)."""
-        return self.duration / motion.duration if motion.duration > 0 and self.duration > 0 else 1.0
+        from eemc.synthesis.pace import tempo_of
 
-    @property
-    def tempo(self) -> float:
-        """The tempo of the current edit (1: the baseline's clock)."""
-        return self.tempo_of(self.current)
+        return tempo_of(self.baseline, motion)
 
     @property
     def finished(self) -> bool:
@@ -572,10 +570,12 @@ class _KinematicCharacter:
             self.base_time = min(self.base_time, self.duration)
         self._last_seconds = seconds
         pose = self.sample(shown, self.base_time, seconds)
+        last, self._last_sample = self._last_sample, (shown, pose)
         if self._root is None:
             self._root = np.array(pose.root_positions[0, [0, 2]])
         else:   # the shown motion's own step since the last frame, same blend weights
-            before = self.sample(shown, previous_base, seconds)
+            before = last[1] if last is not None and last[0] is shown \
+                else self.sample(shown, previous_base, seconds)
             self._root = self._root + pose.root_positions[0, [0, 2]] - before.root_positions[0, [0, 2]]
             root = np.array(pose.root_positions)
             root[0, [0, 2]] = self._root

@@ -42,6 +42,7 @@ import numpy as np
 from eemc.motion import Motion
 from eemc.synthesis.feet import foot_frames
 from eemc.synthesis.ik import lowest_sole_heights
+from eemc.synthesis.pace import tempo_of
 
 
 @dataclass(frozen=True)
@@ -53,11 +54,6 @@ class FootReport:
     planted_lift: float
 
 
-def tempo_of(baseline: Motion, edited: Motion) -> float:
-    """How many times as fast as ``baseline`` the edit plays (1 for the same duration)."""
-    return baseline.duration / edited.duration if edited.duration > 0 else 1.0
-
-
 def aligned_baseline(baseline: Motion, edited: Motion) -> Motion:
     """The baseline at the edit's frames' phases: one frame per edited frame (its time times
     the tempo), with the edit's frame durations; the baseline itself at tempo 1 and equal frames."""
@@ -67,8 +63,7 @@ def aligned_baseline(baseline: Motion, edited: Motion) -> Motion:
         return baseline
     times = np.minimum(edited.frame_times * tempo, baseline.duration)
     sampled = baseline.sample(times) if baseline.num_frames > 1 else baseline
-    root = np.array(sampled.root_positions)
-    return sampled.replace(frame_durations=edited.frame_durations, root_positions=root)
+    return sampled.replace(frame_durations=edited.frame_durations)
 
 
 def landing_order(motion: Motion, contact_height: float = 0.02) -> list[int]:
@@ -180,12 +175,13 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor=None,
         nearest = final.emotion
     tempo = tempo_of(baseline, edited)
     distance = ground_distance(baseline)
+    aligned = aligned_baseline(baseline, edited)      # once, for both per-frame comparisons
     return EditReport(
         target_pad=tuple(float(v) for v in target_pad), predicted_pad=predicted, pad_error=error,
-        nearest=nearest, mean_joint_displacement=mean_joint_displacement(baseline, edited),
+        nearest=nearest, mean_joint_displacement=mean_joint_displacement(aligned, edited),
         root_path_error=root_path_error(baseline, edited),
         duration_error=abs(edited.duration - baseline.duration / tempo),
-        feet=foot_report(baseline, edited, contact_height),
+        feet=foot_report(aligned, edited, contact_height),
         contact_order_kept=landing_order(edited, contact_height) == landing_order(baseline,
                                                                                 contact_height),
         tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0)

@@ -45,10 +45,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from eemc import rotations as rot
 from eemc.errors import InputError
 from eemc.lma import FEATURE_INDEX, LMAConfig, extract_lma_features
 from eemc.motion import Motion
+from eemc.synthesis.rules import windowed_mean
 
 PACE_FEATURES: tuple[str, ...] = (
     "max_stride_length",
@@ -111,10 +111,6 @@ class PaceFactors:
         mix = lambda a, b: math.exp(math.log(a) + (math.log(b) - math.log(a)) * fraction)
         return PaceFactors(mix(self.tempo, other.tempo), mix(self.stride, other.stride))
 
-    @property
-    def is_identity(self) -> bool:
-        return self.tempo == 1.0 and self.stride == 1.0
-
 
 # ------------------------------------------------------------------ gait
 class Gait(NamedTuple):
@@ -136,35 +132,6 @@ class Gait(NamedTuple):
     """(F, 2) the ankles' along-t offsets averaged over the route window."""
     loop_shift: np.ndarray
     """(2,) the loop's ground displacement (zeros for a clip that does not loop)."""
-
-
-def _windowed_mean(values: np.ndarray, times: np.ndarray, window: float, loop: bool,
-                   shift: np.ndarray | None = None) -> np.ndarray:
-    """(F, ...) centred moving mean of ``values`` (F, ...) over ``window`` seconds.
-
-    A looping clip continues periodically (its last frame is the next cycle's first),
-    each cycle moved by ``shift`` (..., the loop's displacement for positions, None
-    for periodic quantities); other clips average the frames they have.
-    """
-    values = np.asarray(values, dtype=float)
-    flat = values.reshape(values.shape[0], -1)
-    half = 0.5 * window
-    if loop and values.shape[0] > 2:
-        period = times[-1] - times[0]
-        base, base_times = flat[:-1], times[:-1]
-        copies = int(math.ceil(half / max(period, 1e-9))) + 1
-        cycles = np.arange(-copies, copies + 1)
-        step = np.zeros(flat.shape[1]) if shift is None else np.broadcast_to(
-            shift, values.shape[1:]).reshape(-1)
-        all_values = np.concatenate([base + n * step for n in cycles])
-        all_times = np.concatenate([base_times + n * period for n in cycles])
-    else:
-        all_values, all_times = flat, times
-    cumulative = np.concatenate([np.zeros((1, flat.shape[1])), np.cumsum(all_values, axis=0)])
-    lo = np.searchsorted(all_times, times - half, side="left")
-    hi = np.searchsorted(all_times, times + half, side="right")
-    mean = (cumulative[hi] - cumulative[lo]) / np.maximum(hi - lo, 1)[:, None]
-    return mean.reshape(values.shape)
 
 
 def _to_travel(vectors: np.ndarray, tangents: np.ndarray) -> np.ndarray:
@@ -205,7 +172,7 @@ def analyse_gait(motion: Motion, headings: np.ndarray, planted: np.ndarray,
     times = motion.frame_times
     root = motion.root_positions[:, [0, 2]]
     shift = root[-1] - root[0] if motion.loop else np.zeros(2)
-    route = _windowed_mean(root, times, window, motion.loop, shift)
+    route = windowed_mean(root, times, window, motion.loop, shift)
     if motion.loop:   # exactly periodic: the last frame is the first one cycle on
         route[-1] = route[0] + shift
     # Travel direction: the route's displacement over the window (central).
@@ -217,7 +184,7 @@ def analyse_gait(motion: Motion, headings: np.ndarray, planted: np.ndarray,
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=-1))])
     sway = _to_travel((root - route)[:, None], tangents)[:, 0]
     feet = _to_travel(foot_positions[..., [0, 2]] - root[:, None], tangents)
-    feet_mean = _windowed_mean(feet[..., 0], times, window, motion.loop)
+    feet_mean = windowed_mean(feet[..., 0], times, window, motion.loop)
     return Gait(has_steps=has_steps(planted), route=route, arc=arc, tangents=tangents, sway=sway,
                 feet=feet, feet_mean=feet_mean, loop_shift=shift)
 
@@ -281,8 +248,16 @@ def stride_layout(gait: Gait, stride: float) -> StrideLayout:
 
 
 # ----------------------------------------------------------------- tempo
-def retime(motion: Motion, tempo: float, fps: float | None = None) -> Motion:
-    """``motion`` played ``tempo`` times as fast, resampled to ``fps`` (default its own).
+def tempo_of(baseline: Motion, edited: Motion) -> float:
+    """How many times as fast as ``baseline`` an edit of it plays (baseline duration /
+    edited duration; 1 where either lasts no time)."""
+    if baseline.duration <= 0 or edited.duration <= 0:
+        return 1.0
+    return baseline.duration / edited.duration
+
+
+def retime(motion: Motion, tempo: float) -> Motion:
+    """``motion`` played ``tempo`` times as fast, resampled near its own frame rate.
 
     The first and the last frame are kept exactly (so a loop stays seamless); the frame
     duration is the new duration divided into a whole number of frames, as close to
@@ -292,9 +267,8 @@ def retime(motion: Motion, tempo: float, fps: float | None = None) -> Motion:
         return motion
     if not (math.isfinite(tempo) and tempo > 0):
         raise ValueError(f"tempo must be finite and > 0, not {tempo}")
-    fps = motion.fps if fps is None else fps
     duration = motion.duration / tempo
-    count = max(int(round(duration * fps)), 1) + 1
+    count = max(int(round(duration * motion.fps)), 1) + 1
     sampled = motion.sample(np.linspace(0.0, motion.duration, count))
     step = duration / (count - 1)
     durations = np.full(count, step)

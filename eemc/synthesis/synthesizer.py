@@ -274,18 +274,20 @@ class Baseline:
 
 
 def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig(),
-                     lma_config: LMAConfig = LMAConfig()) -> Baseline:
-    """Features (extracted with ``lma_config``), heading frames, body points and contacts
-    of a baseline motion.
+                     lma_config: LMAConfig = LMAConfig(), *, measure_pace: bool = True,
+                     features: np.ndarray | None = None) -> Baseline:
+    """Features (extracted with ``lma_config``, unless given as ``features`` (N, 25)),
+    heading frames, body points and contacts of a baseline motion.
 
-    With the pace rules on and a clip that steps, two probe edits (tempo and stride
-    ``config.pace.probe_factor``) measure how its features respond to pace.
+    With ``measure_pace`` also the pace sensitivities (:func:`with_pace_sensitivities`);
+    a caller that only needs the body and the contacts leaves them out.
 
     Raises:
         InputError: a motion too short for one LMA feature window, or one whose feet
             change contact without completing a step (too short for a gait cycle).
     """
-    features = extract_lma_features(motion, lma_config)
+    if features is None:
+        features = extract_lma_features(motion, lma_config)
     if features.shape[0] == 0:
         raise InputError(f"the motion ({motion.num_frames} frames) is too short for one LMA "
                          f"feature window ({lma_config.window_frames(motion.frame_durations[0])} "
@@ -306,13 +308,21 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
                         foot_orientations=np.array(foot_orientations),
                         hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]),
                         stats=body_stats(pose), gait=gait, sensitivities=None)
-    if not (config.pace.enabled and gait.has_steps):
+    return with_pace_sensitivities(baseline, config) if measure_pace else baseline
+
+
+def with_pace_sensitivities(baseline: Baseline, config: SynthesisConfig) -> Baseline:
+    """``baseline`` with its pace sensitivities: with the pace rules on and a clip that
+    steps, two probe edits (tempo and stride ``config.pace.probe_factor``) measure how its
+    features respond to pace.  Returns ``baseline`` itself when they are known or cannot apply."""
+    if baseline.sensitivities is not None or not (config.pace.enabled and baseline.gait.has_steps):
         return baseline
-    factor = config.pace.probe_factor
+    motion, factor = baseline.motion, config.pace.probe_factor
     stride_probe = _finish_feet(baseline, PoseArrays.of(motion), np.zeros((motion.num_frames, 2, 3)),
                                 config, stride=factor).to_motion(motion)
     sensitivities = pace_rules.measure_sensitivities(
-        features, pace_rules.retime(motion, factor), stride_probe, lma_config, factor)
+        baseline.features, pace_rules.retime(motion, factor), stride_probe, baseline.lma_config,
+        factor)
     return dataclasses.replace(baseline, sensitivities=sensitivities)
 
 
@@ -762,7 +772,7 @@ def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
         base, old_root + (new_root - old_root) * weight[:, None],
         rot.slerp(old_joints, new_joints, np.repeat(weight[:, None], old_joints.shape[1], 1)),
         old_hinges + (new_hinges - old_hinges) * weight[:, None])
-    analysed = analyse_baseline(baseline, config)
+    analysed = analyse_baseline(baseline, config, measure_pace=False)
     old_feet = feet_ik.foot_frames(old)[0] - analysed.foot_positions
     new_feet = feet_ik.foot_frames(new)[0] - analysed.foot_positions
     wanted = old_feet + (new_feet - old_feet) * weight[:, None, None]
@@ -816,8 +826,9 @@ class FrameSynthesizer:
         self._solver = solver if solver is not None else IKSolver(config.ik)
         self._owns_solver = solver is None
         self._recorded = baseline
-        analysed = analyse_baseline(baseline, config)
+        analysed = analyse_baseline(baseline, config, measure_pace=False)
         self._features = {analysed.lma_config: analysed.features}
+        # The recorded baseline analysed per LMA config; pace sensitivities added on first use.
         self._baselines = {analysed.lma_config: analysed}
         self.stats = analysed.stats
         keys = keyframe_indices(baseline.num_frames, config.keyframe_step)
@@ -880,10 +891,12 @@ class FrameSynthesizer:
     def _analysed(self, method: str) -> Baseline:
         """The recorded baseline analysed with ``method``'s generator's LMA settings (cached)."""
         lma_config = generator_lma_config(self.generator, method)
-        if lma_config not in self._baselines:
-            self.baseline_features(method)     # the too-short check, with its message
-            self._baselines[lma_config] = analyse_baseline(self._recorded, self.config, lma_config)
-        return self._baselines[lma_config]
+        analysed = self._baselines.get(lma_config)
+        if analysed is None:
+            analysed = analyse_baseline(self._recorded, self.config, lma_config, measure_pace=False,
+                                        features=self.baseline_features(method))
+        self._baselines[lma_config] = analysed = with_pace_sensitivities(analysed, self.config)
+        return analysed
 
     def baseline_features(self, method: str = "ae") -> np.ndarray:
         """(N, 25) the recorded baseline's feature sets, extracted as ``method``'s generator's."""
