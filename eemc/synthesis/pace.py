@@ -314,7 +314,8 @@ def measure_sensitivities(base_features: np.ndarray, tempo_probe: Motion, stride
 def fit_pace(generated: np.ndarray, baseline_features: np.ndarray, sensitivities: Sensitivities,
              config: PaceConfig = PaceConfig()) -> PaceFactors:
     """Tempo and stride minimising sum_i (log(fhat_i / m_i) - a_i log k - b_i log s)^2 over
-    :data:`PACE_FEATURES` (m the baseline's mean features), by bounded Powell from (1, 1).
+    :data:`PACE_FEATURES` (m the baseline's mean features), by bounded Powell started at
+    the least-squares answer.
 
     A target equal to the baseline's mean asks for exactly (1, 1).
     """
@@ -332,9 +333,14 @@ def fit_pace(generated: np.ndarray, baseline_features: np.ndarray, sensitivities
 
     if np.allclose(wanted, 0.0):
         return PaceFactors()
-    result = minimize(objective, x0=np.zeros(2), method="Powell", bounds=bounds,
-                      options={"xtol": 1e-10, "ftol": 1e-15, "maxiter": 200})
-    x = np.clip(result.x, [lo for lo, _ in bounds], [hi for _, hi in bounds])
+    lower, upper = [lo for lo, _ in bounds], [hi for _, hi in bounds]
+    # Started at the unbounded least-squares answer (clipped into the bounds), Powell only has
+    # to settle the bounds: the two directions are strongly correlated (speeds grow with both
+    # k and s), which from (1, 1) takes it hundreds of line searches to resolve.
+    start = np.clip(np.linalg.lstsq(np.stack([a, b], axis=1), wanted, rcond=None)[0], lower, upper)
+    result = minimize(objective, x0=start, method="Powell", bounds=bounds,
+                      options={"xtol": 1e-9, "ftol": 1e-13})
+    x = np.clip(result.x, lower, upper)
     return PaceFactors(float(math.exp(x[0])), float(math.exp(x[1])))
 
 
