@@ -1,7 +1,7 @@
 """EEMC, the application: a character walking in the PyBullet display, the emotion it reads
 and sliders to change it (thesis §4.4.2, §5.7.2, Table 6.1).
 
-    python main.py [--mocap FILE] [--ms ae|direct] [--record_lma FILE] [--record_mocap FILE]
+    python main.py [--mocap FILE] [--ms ae|direct|style] [--record_lma FILE] [--record_mocap FILE]
                    [--show_reference] [--headless] [--seconds S]
 
 A thin argument parser: every input is checked here, before any window opens
@@ -27,9 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the baseline: a DeepMimic motion (.json/.txt), a BVH file (.bvh, "
                              "converted on load) or a policy run file (.json, thesis Listing "
                              "5.4; physics mode) (default: data/motions/bandai_walk_neutral.json)")
-    parser.add_argument("--ms", choices=("ae", "direct"), default="ae",
-                        help="motion synthesis method: the AutoEncoder (ae, default) or Direct "
-                             "PAD -> LMA generator")
+    parser.add_argument("--ms", choices=("ae", "direct", "style"), default="ae",
+                        help="motion synthesis method: the rules driven by the AutoEncoder (ae, "
+                             "default) or Direct PAD -> LMA generator, or the learned style "
+                             "layers (style)")
     parser.add_argument("--record_lma", "--record-lma", metavar="FILE", default=None,
                         help="write the session's LMA feature sets here (Listing 5.1 JSON) on exit")
     parser.add_argument("--record_mocap", "--record-mocap", metavar="FILE", default=None,

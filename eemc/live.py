@@ -195,7 +195,8 @@ class LiveConfig:
     """Settings of a live session (thesis Table 6.1 plus timing)."""
 
     method: str = "ae"
-    """PAD -> LMA generator, "ae" (AutoEncoder, the default) or "direct" (``--ms``)."""
+    """Synthesis method (``--ms``): "ae" or "direct" (the rules driven by that PAD -> LMA
+    generator) or "style" (the learned style layers)."""
     show_reference: bool = False
     """Also show the orange reference character (the unedited baseline)."""
     record_lma: str | None = None
@@ -212,7 +213,7 @@ class LiveConfig:
     """The generators folder (default: the shipped ``models/generators``)."""
 
     def __post_init__(self) -> None:
-        from eemc.generators import check_method
+        from eemc.synthesis.synthesizer import check_method
 
         check_method(self.method)
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -317,10 +318,12 @@ class TickInfo:
 class _Models:
     """What the loader produces; a model that failed to load is None and its error kept."""
 
-    def __init__(self, regressor, generator, errors: tuple[str, ...]):
+    def __init__(self, regressor, generator, errors: tuple[str, ...], style_model=None):
         self.regressor = regressor
         self.generator = generator
+        """The PAD -> LMA generator (rules methods) or, for the style method, its model."""
         self.errors = errors
+        self.style_model = style_model
 
     def generate(self, pad, method: str) -> np.ndarray:
         return self.generator.generate(pad)
@@ -384,15 +387,20 @@ class SynthesisWorker:
             regressor = load_pad_regressor(self.config.classifier_folder or DEFAULT_MODEL_DIR)
         except InputError as exc:
             errors.append(f"emotion classification unavailable: {exc}")
+        style_model = None
         try:
-            if self._generator_factory is not None:
+            if self.config.method == "style":
+                from eemc.synthesis.style import load_style_model
+
+                generator = style_model = load_style_model()
+            elif self._generator_factory is not None:
                 generator = self._generator_factory()
             else:
                 generator = load_generator(self.config.method,
                                            self.config.generator_folder or GENERATORS)
         except InputError as exc:
             errors.append(f"motion synthesis unavailable: {exc}")
-        return _Models(regressor, generator, tuple(errors))
+        return _Models(regressor, generator, tuple(errors), style_model)
 
     def _run(self) -> None:
         from eemc.synthesis.synthesizer import FrameSynthesizer, Synthesizer
@@ -401,10 +409,11 @@ class SynthesisWorker:
             models = self._load()
             synthesizer = None
             if models.generator is not None:
-                synthesizer = Synthesizer(generator=models.generate)
+                synthesizer = Synthesizer(generator=models.generate,
+                                          style_model=models.style_model)
                 synthesizer.warm_up(self.config.method)
                 if self.baseline is not None:
-                    synthesizer.baseline(self.baseline)  # analysed once, before any request
+                    synthesizer.baseline(self.baseline, self.config.method)  # before any request
         except Exception as exc:  # noqa: BLE001 - reported in the window, not as a traceback
             self.inbox.put(("fatal", f"cannot load the models ({exc.__class__.__name__}: {exc})"))
             return
@@ -423,7 +432,8 @@ class SynthesisWorker:
                 if isinstance(job, tuple):
                     try:
                         frames = FrameSynthesizer(job[1], synthesizer.config,
-                                                  generator=models.generate)
+                                                  generator=models.generate,
+                                                  style_model=models.style_model)
                         self.inbox.put(("frame_synthesizer", frames))
                     except Exception as exc:  # noqa: BLE001
                         self.inbox.put(("error", 0, f"per-frame synthesis unavailable: {exc}"))

@@ -43,7 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     target.add_argument("--emotion", metavar="NAME",
                         help=f"a preset emotion (any case): {', '.join(PRESET_NAMES)}")
     parser.add_argument("--method", choices=METHODS, default="ae",
-                        help="PAD -> LMA generator: ae (autoencoder, default) or direct")
+                        help="ae (rules driven by the autoencoder generator, default), direct "
+                             "(rules driven by the direct generator) or style (learned style layers)")
     parser.add_argument("--intensity", type=_float, default=1.0,
                         help="0 = the baseline, 1 = the full edit (default 1)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT",
@@ -58,6 +59,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder holding the generators' ae/ and direct/ model folders "
                              "(default models/generators)")
+    parser.add_argument("--style-model", type=Path, default=None,
+                        help="the style method's model folder (default models/style)")
 
 
 def target_pad(args: argparse.Namespace) -> tuple[tuple[float, float, float], str | None]:
@@ -99,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     motion = load_any_motion(args.input)
     regressor = load_pad_regressor(args.classifier)
 
-    with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None) as synthesizer:
+    with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None,
+                     style_model=args.style_model) as synthesizer:
         synthesizer.warm_up(args.method)
         result = synthesizer.synthesize(motion, pad, args.method, intensity)
 
@@ -133,14 +137,18 @@ def run(args: argparse.Namespace) -> int:
             "pad_error": pad_error, "num_frames": result.motion.num_frames,
             "num_keyframes": int(result.keyframes.shape[0]),
             "tempo": result.applied_pace.tempo, "stride_scale": result.applied_pace.stride,
-            "duration_seconds": result.motion.duration, "pace_note": result.pace_note}), flush=True)
+            "duration_seconds": result.motion.duration, "pace_note": result.pace_note,
+            "style_note": result.style_note}), flush=True)
         return 0
     coefficients = "  ".join(f"{k} {v:.3f}" for k, v in result.coefficients.to_dict().items())
     print(f"wrote {output} ({result.motion.num_frames} frames, {result.keyframes.shape[0]} "
           f"keyframes) and {record}")
     print(f"  target     {emotion or 'PAD'} ({', '.join(f'{v:+.2f}' for v in pad)}), "
           f"method {result.method}, intensity {result.intensity:g}")
-    print(f"  coefficients {coefficients}")
+    if result.method != "style":
+        print(f"  coefficients {coefficients}")
+    elif result.style_note:
+        print(f"  style      {result.style_note}")
     pace = result.applied_pace
     print(f"  pace       tempo {pace.tempo:.2f}, stride {pace.stride:.2f}: {motion.duration:.2f} s -> "
           f"{result.motion.duration:.2f} s" + (f" ({result.pace_note})" if result.pace_note else ""))

@@ -14,11 +14,12 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-HELP = "Train a model: `train classifier` (LMA -> PAD regressors)."
+HELP = "Train a model: `train classifier`, `train generators` or `train style`."
 
 TARGETS: dict[str, str] = {
     "classifier": "eemc.commands.train_classifier",
     "generators": "eemc.commands.train_generators",
+    "style": "eemc.commands.train_style",
 }
 """Target name -> module implementing it."""
 

@@ -63,14 +63,18 @@ duration kept), so these are the part of the target the rules cannot reach."""
 
 def speed_ratios(result) -> tuple[float, float]:
     """(asked, edited): mean of :data:`SPEED_FEATURES` in the generated target and in the
-    edited motion's feature sets, each divided by the baseline's (1 = the baseline's speed)."""
+    edited motion's feature sets, each divided by the baseline's (1 = the baseline's speed);
+    asked is None for the style method (no generated target)."""
     from eemc.lma import FEATURE_INDEX, extract_lma_features
 
     columns = [FEATURE_INDEX[name] for name in SPEED_FEATURES]
     baseline = float(np.mean(np.asarray(result.baseline_features)[:, columns]))
     edited = np.asarray(extract_lma_features(result.motion, result.lma_config), dtype=float)
+    reached = float(np.mean(edited[:, columns])) / baseline
+    if result.generated_features is None:
+        return None, reached
     asked = float(np.mean(np.asarray(result.generated_features)[columns]))
-    return asked / baseline, float(np.mean(edited[:, columns])) / baseline
+    return asked / baseline, reached
 
 
 PACE_FEATURES = ("max_stride_length", "l_foot_speed", "r_foot_speed", "neck_speed",
@@ -114,6 +118,10 @@ def gain_shares(regressor, top: int = 4) -> dict[str, list[tuple[str, float]]]:
         shares[name] = [(regressor.feature_names[columns[int(key[1:])]], value / total)
                         for key, value in ranked]
     return shares
+
+
+def _fmt_ratio(value) -> str:
+    return "—" if value is None else f"{value:.2f}"
 
 
 def _fmt_pad(pad) -> str:
@@ -230,7 +238,7 @@ def results_markdown(record: dict) -> str:
         base_pad = group[0]["baseline_pad"]
         closer = sum(abs(p - t) < abs(b - t) for r in group
                      for p, b, t in zip(r["predicted_pad"], r["baseline_pad"], r["target_pad"]))
-        lines += [f"## Neutral {clip}, generator `{method}`", "",
+        lines += [f"## {clip.capitalize()}, method `{method}`", "",
                   f"The classifier reads the unedited baseline as {_fmt_pad(base_pad)}. "
                   f"Nearest-emotion hits: **{hits} of {len(group)}**; mean PAD error "
                   f"**{mean_error:.2f}** after the edit against {mean_base:.2f} for the "
@@ -256,8 +264,11 @@ def results_markdown(record: dict) -> str:
                 f"{100 * feet['min_sole_height']:.1f} cm "
                 f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
                 f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
-                f"{r['speed_ratio_asked']:.2f} / {r['speed_ratio_edited']:.2f} | "
+                f"{_fmt_ratio(r['speed_ratio_asked'])} / {r['speed_ratio_edited']:.2f} | "
                 f"{1000 * r['synthesis_seconds']:.0f} ms |")
+        if method == "style":
+            lines.append("")
+            continue
         lines += ["", "Coefficients (Eq. 4.1 by Powell, bounds [0.5, 1.5]):", "",
                   "| emotion | " + " | ".join(COEFFICIENT_NAMES) + " |",
                   "| --- |" + " --- |" * len(COEFFICIENT_NAMES)]

@@ -50,6 +50,7 @@ from eemc.lma import LMAConfig, NUM_FEATURES, extract_lma_features, validate_pad
 from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
 from eemc.synthesis import pace as pace_rules
+from eemc.synthesis import style as style_layers
 from eemc.synthesis.pace import PaceConfig, PaceFactors
 from eemc.synthesis.coefficients import DEFAULT_BOUNDS, fit_coefficients
 from eemc.synthesis.ik import IKConfig, IKSolver, lowest_sole_heights
@@ -60,14 +61,36 @@ from eemc.synthesis.rules import (ArmAngles, BodyStats, NeckEdit, RuleCoefficien
                                   from_heading_frame, max_pelvis_raise, multiply, rotate,
                                   rule_pose, smoothed_headings)
 
-METHODS: tuple[str, ...] = ("ae", "direct")
-"""PAD -> LMA generators (thesis §4.3.1): the autoencoder approach and the direct regressors."""
+GENERATOR_METHODS: tuple[str, ...] = ("ae", "direct")
+"""PAD -> LMA generators (thesis §4.3.1) that drive the rules: the autoencoder approach and
+the direct regressors."""
+STYLE_METHOD = "style"
+"""The learned style layers (:mod:`eemc.synthesis.style`): no LMA target, no rules."""
+METHODS: tuple[str, ...] = GENERATOR_METHODS + (STYLE_METHOD,)
+"""Every synthesis method."""
 
 Generator = Callable[[tuple[float, float, float], str], np.ndarray]
 """``generator(pad, method) -> (25,)`` LMA features for a PAD target."""
 
 
 # ------------------------------------------------------------------ config
+@dataclass(frozen=True)
+class StyleConfig:
+    """Limits of the style method (the learned layers' own tempo and stride, clamped)."""
+
+    tempo_bounds: tuple[float, float] = (0.5, 2.0)
+    """The labelled layers span 0.67 (sad, proud walks) to 1.33 (angry walk)."""
+    stride_bounds: tuple[float, float] = (0.45, 1.6)
+    """They span 0.49 (afraid walk) to 1.19; a step half as long is still a step."""
+
+    def __post_init__(self) -> None:
+        for name in ("tempo_bounds", "stride_bounds"):
+            low, high = (float(v) for v in getattr(self, name))
+            if not (0.0 < low <= 1.0 <= high and math.isfinite(high)):
+                raise ValueError(f"StyleConfig.{name} must satisfy 0 < low <= 1 <= high")
+            object.__setattr__(self, name, (low, high))
+
+
 @dataclass(frozen=True)
 class SynthesisConfig:
     """Settings of the synthesizer; saved as JSON next to what it produces."""
@@ -91,6 +114,8 @@ class SynthesisConfig:
     """Gains and limits of the six rules."""
     pace: PaceConfig = field(default_factory=PaceConfig)
     """The tempo and stride rules (pace.py)."""
+    style: "StyleConfig" = field(default_factory=lambda: StyleConfig())
+    """The style method's limits."""
     ik: IKConfig = field(default_factory=IKConfig)
     """The PyBullet IK solver's settings (its ``foot_contact_height`` also says which
     feet are planted for the rules and the foot lock)."""
@@ -111,8 +136,9 @@ class SynthesisConfig:
     def to_dict(self) -> dict:
         data = dataclasses.asdict(self)
         data["coefficient_bounds"] = list(self.coefficient_bounds)
-        for name in ("tempo_bounds", "stride_bounds"):
-            data["pace"][name] = list(data["pace"][name])
+        for part in ("pace", "style"):
+            for name in ("tempo_bounds", "stride_bounds"):
+                data[part][name] = list(data[part][name])
         return data
 
     @classmethod
@@ -132,6 +158,8 @@ class SynthesisConfig:
                 if name in pace:
                     pace[name] = tuple(pace[name])
             data["pace"] = PaceConfig(**pace)
+        if "style" in data:
+            data["style"] = StyleConfig(**{name: tuple(value) for name, value in data["style"].items()})
         if "coefficient_bounds" in data:
             data["coefficient_bounds"] = tuple(data["coefficient_bounds"])
         return cls(**data)
@@ -211,6 +239,8 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
     (``models/generators/<method>/manifest.json``), which such a function most
     likely wraps; the default :class:`LMAConfig` when there is none.
     """
+    if method == STYLE_METHOD:
+        return LMAConfig()          # no generated target to compare with; the default windows
     if generator is _shipped_generator:
         generator = _SHIPPED
     config_of = getattr(generator, "lma_config", None)
@@ -262,6 +292,9 @@ class Baseline:
     """Route, travel frames and foot offsets (the stride rule's view of the clip)."""
     sensitivities: pace_rules.Sensitivities | None
     """How the features respond to tempo and stride (None: pace off or no steps)."""
+    phase: np.ndarray | None = None
+    """(F,) gait phase in [0, 1) (:func:`style.gait_phase`), None for a motion that does
+    not step."""
 
     @property
     def pace_note(self) -> str | None:
@@ -307,7 +340,8 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
                         planted=planted, foot_positions=np.array(foot_positions),
                         foot_orientations=np.array(foot_orientations),
                         hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]),
-                        stats=body_stats(pose), gait=gait, sensitivities=None)
+                        stats=body_stats(pose), gait=gait, sensitivities=None,
+                        phase=style_layers.gait_phase(planted, motion.frame_times))
     return with_pace_sensitivities(baseline, config) if measure_pace else baseline
 
 
@@ -348,8 +382,8 @@ class SynthesisResult:
     coefficients: RuleCoefficients
     lma_config: LMAConfig
     """How the baseline's feature sets were extracted (the generator's settings)."""
-    generated_features: np.ndarray
-    """(25,) the generator's features for ``target_pad``."""
+    generated_features: np.ndarray | None
+    """(25,) the generator's features for ``target_pad``; None for the style method."""
     baseline_features: np.ndarray
     """(N, 25) the baseline's recorded feature sets."""
     keyframes: np.ndarray
@@ -362,6 +396,8 @@ class SynthesisResult:
     """Tempo and stride of the full edit (before ``intensity`` scales them)."""
     pace_note: str | None = None
     """Why tempo and stride were kept (a motion without steps), or None."""
+    style_note: str | None = None
+    """The style method's remark on its layer (parameters clamped), or None."""
 
     @property
     def applied_pace(self) -> PaceFactors:
@@ -380,13 +416,15 @@ class SynthesisResult:
             "intensity": self.intensity,
             "coefficients": self.coefficients.to_dict(),
             "lma_config": self.lma_config.to_dict(),
-            "generated_features": [float(v) for v in self.generated_features],
+            "generated_features": (None if self.generated_features is None
+                                   else [float(v) for v in self.generated_features]),
             "num_baseline_feature_sets": int(self.baseline_features.shape[0]),
             "keyframes": [int(k) for k in self.keyframes],
             "tempo": self.applied_pace.tempo,
             "stride_scale": self.applied_pace.stride,
             "duration_seconds": self.motion.duration,
             "pace_note": self.pace_note,
+            "style_note": self.style_note,
             "timings": dict(self.timings),
             "config": self.config.to_dict(),
         }
@@ -608,12 +646,20 @@ class Synthesizer:
     """
 
     def __init__(self, config: SynthesisConfig = SynthesisConfig(),
-                 generator: Generator | None = None, solver: IKSolver | None = None):
+                 generator: Generator | None = None, solver: IKSolver | None = None,
+                 style_model: "style_layers.StyleModel | str | os.PathLike | None" = None):
         self.config = config
         self.generator = generator if generator is not None else default_generator
         self._solver = solver
         self._owns_solver = solver is None
         self._baseline: Baseline | None = None
+        self._style_model = style_model
+
+    @property
+    def style_model(self) -> "style_layers.StyleModel":
+        """The style method's layers (``models/style`` unless given), loaded on first use."""
+        self._style_model = style_layers.as_style_model(self._style_model)
+        return self._style_model
 
     @property
     def solver(self) -> IKSolver:
@@ -636,7 +682,10 @@ class Synthesizer:
         """Start the IK solver and let the generator load its models (start-up costs that
         :attr:`SynthesisResult.timings` should not count)."""
         self.solver
-        self.generator(validate_pad((0.0, 0.0, 0.0)), check_method(method))
+        if check_method(method) == STYLE_METHOD:
+            self.style_model
+            return
+        self.generator(validate_pad((0.0, 0.0, 0.0)), method)
         generator_lma_config(self.generator, method)
 
     def baseline(self, motion: Motion, method: str = "ae") -> Baseline:
@@ -645,8 +694,11 @@ class Synthesizer:
         lma_config = generator_lma_config(self.generator, method)
         cached = self._baseline
         if cached is None or cached.motion is not motion or cached.lma_config != lma_config:
-            self._baseline = analyse_baseline(motion, self.config, lma_config)
-        return self._baseline
+            cached = analyse_baseline(motion, self.config, lma_config, measure_pace=False)
+        if method != STYLE_METHOD:      # the rules' pace fit needs the sensitivities
+            cached = with_pace_sensitivities(cached, self.config)
+        self._baseline = cached
+        return cached
 
     def synthesize(self, motion: Motion, target_pad, method: str = "ae",
                    intensity: float = 1.0) -> SynthesisResult:
@@ -672,6 +724,8 @@ class Synthesizer:
 
         baseline = self.baseline(motion, method)
         lap("baseline")
+        if method == STYLE_METHOD:
+            return self._synthesize_style(baseline, pad, intensity, timings, start, lap)
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
         if generated.shape != (NUM_FEATURES,) or not np.all(np.isfinite(generated)):
             raise ValueError(f"the generator returned {generated.shape} features, expected "
@@ -693,6 +747,31 @@ class Synthesizer:
                                baseline_features=baseline.features, keyframes=keys,
                                timings=timings, config=config, pace=pace,
                                pace_note=baseline.pace_note)
+
+    def _synthesize_style(self, baseline: Baseline, pad, intensity: float, timings: dict,
+                          start: float, lap) -> SynthesisResult:
+        motion, config = baseline.motion, self.config
+        layer, note = self.style_model.layer(pad, motion.root_speed())
+        pace = PaceFactors(*np.clip([layer.tempo, layer.stride],
+                                    [config.style.tempo_bounds[0], config.style.stride_bounds[0]],
+                                    [config.style.tempo_bounds[1], config.style.stride_bounds[1]]))
+        if baseline.phase is None or not config.pace.enabled:
+            pace = PaceFactors()
+        lap("generate")
+        edited = motion if intensity == 0.0 else apply_style(
+            baseline, layer.scaled(intensity), pace.scaled(intensity), config)
+        lap("feet")
+        timings["total"] = time.perf_counter() - start
+        return SynthesisResult(motion=edited, target_pad=pad, method=STYLE_METHOD,
+                               intensity=intensity, coefficients=RuleCoefficients(),
+                               lma_config=baseline.lma_config, generated_features=None,
+                               baseline_features=baseline.features,
+                               keyframes=np.zeros(0, dtype=int), timings=timings, config=config,
+                               pace=pace, pace_note=(
+                                   "no foot lifts and lands in this motion: style without phase, "
+                                   "tempo and stride kept" if baseline.phase is None
+                                   else baseline.pace_note if not config.pace.enabled else None),
+                               style_note=note)
 
     def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, pace: PaceFactors,
               keys: np.ndarray, intensity: float, lap) -> Motion:
@@ -719,6 +798,33 @@ class Synthesizer:
         return result
 
 
+def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
+               phase: np.ndarray | None) -> PoseArrays:
+    """``pose`` (F frames) with a style layer's offsets at each frame's gait ``phase`` (F,)
+    (None: the phase-independent part): the root's tilt, the joints and the hinges rotated,
+    the root raised by the layer's height."""
+    rotations, hinges = layer.offsets(phase, pose.root_positions.shape[0])
+    heading = rot.heading_quaternion(pose.root_rotations)
+    tilt = rot.multiply(rot.conjugate(heading), pose.root_rotations)
+    root_rotations = rot.normalize(multiply(heading, multiply(tilt, rot.from_exp_map(rotations[:, 0]))))
+    joints = rot.normalize(multiply(pose.joint_quaternions, rot.from_exp_map(rotations[:, 1:])))
+    roots = np.array(pose.root_positions)
+    roots[:, 1] += layer.height
+    return PoseArrays(roots, root_rotations, joints, pose.hinge_angles + hinges)
+
+
+def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: PaceFactors,
+                config: SynthesisConfig) -> Motion:
+    """The baseline with a style layer (already scaled by intensity) added at each frame's
+    gait phase (:func:`style_pose`); then the stride (the feet put back on the baseline's
+    footprints, stretched along the route) and the tempo (:func:`pace.retime`)."""
+    motion = baseline.motion
+    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase)
+    finished = _finish_feet(baseline, styled, np.zeros((motion.num_frames, 2, 3)), config,
+                            pace.stride)
+    return pace_rules.retime(finished.to_motion(motion), pace.tempo)
+
+
 def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline,
                               config: SynthesisConfig) -> tuple[PaceFactors, RuleCoefficients]:
     """Tempo and stride (Powell on the Effort features, :func:`pace.fit_pace`), then the
@@ -742,6 +848,14 @@ def synthesize(motion: Motion, target_pad, method: str = "ae", intensity: float 
     """One-off :meth:`Synthesizer.synthesize` (starts and closes its own IK solver)."""
     with Synthesizer(config, generator) as synthesizer:
         return synthesizer.synthesize(motion, target_pad, method, intensity)
+
+
+def _cycle_seconds(baseline: Baseline) -> float | None:
+    """Gait-cycle duration (s) of an analysed baseline from its phase, None without steps."""
+    if baseline.phase is None or baseline.motion.duration <= 0:
+        return None
+    cycles = np.sum(np.diff(baseline.phase) < -0.5) + (baseline.phase[-1] - baseline.phase[0])
+    return float(baseline.motion.duration / cycles) if cycles > 0 else None
 
 
 # ------------------------------------------------------------- cross-fade
@@ -782,21 +896,28 @@ def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
 
 # --------------------------------------------------------- per-frame mode
 class EditState(NamedTuple):
-    """What a per-frame edit applies: the coefficients, the arm angles calibrated for them
-    and the intensity.  Cross-fades interpolate all three."""
+    """What a per-frame edit applies: the coefficients, the arm angles calibrated for them,
+    the intensity, the pace and (style method) the style layer.  Cross-fades interpolate
+    all of them; a rules target has no layer, a style target identity coefficients."""
 
     coefficients: RuleCoefficients
     arms: ArmAngles
     intensity: float
     pace: PaceFactors = PaceFactors()
     """Tempo and stride of the full edit (the playback rate is its tempo at the intensity)."""
+    style: "style_layers.StyleLayer | None" = None
 
     def lerp(self, other: "EditState", fraction: float) -> "EditState":
         mix = lambda a, b: a + (b - a) * fraction
+        style = None
+        if self.style is not None or other.style is not None:
+            harmonics = (self.style or other.style).harmonics
+            identity = style_layers.StyleLayer.identity(harmonics)
+            style = (self.style or identity).lerp(other.style or identity, fraction)
         return EditState(self.coefficients.lerp(other.coefficients, fraction),
                          ArmAngles(*(mix(a, b) for a, b in zip(self.arms, other.arms))),
                          mix(self.intensity, other.intensity),
-                         self.pace.lerp_log(other.pace, fraction))
+                         self.pace.lerp_log(other.pace, fraction), style)
 
 
 class FrameSynthesizer:
@@ -820,11 +941,13 @@ class FrameSynthesizer:
     """
 
     def __init__(self, baseline: Motion, config: SynthesisConfig = SynthesisConfig(),
-                 generator: Generator | None = None, solver: IKSolver | None = None):
+                 generator: Generator | None = None, solver: IKSolver | None = None,
+                 style_model: "style_layers.StyleModel | str | os.PathLike | None" = None):
         self.config = config
         self.generator = generator if generator is not None else default_generator
         self._solver = solver if solver is not None else IKSolver(config.ik)
         self._owns_solver = solver is None
+        self._style_model = style_model
         self._recorded = baseline
         analysed = analyse_baseline(baseline, config, measure_pace=False)
         self._features = {analysed.lma_config: analysed.features}
@@ -833,9 +956,11 @@ class FrameSynthesizer:
         self.stats = analysed.stats
         keys = keyframe_indices(baseline.num_frames, config.keyframe_step)
         self._keyframe_pose = RulePose(*(values[keys] for values in analysed.pose))
+        self._identity_arms = calibrate_arms(self._keyframe_pose, RuleCoefficients(), self.stats)
         self._from = self._to = EditState(RuleCoefficients(), ArmAngles(0.0, 0.0), 0.0)
         self._fade_start = 0.0
         self._target: tuple[tuple[float, float, float], str] | None = None
+        self._cycle_seconds = _cycle_seconds(analysed)
         self.reset()
 
     # ---------------------------------------------------------- lifecycle
@@ -856,6 +981,14 @@ class FrameSynthesizer:
         self._heading: np.ndarray | None = None
         self._feet: np.ndarray | None = None        # (2, 3) world offsets of the feet
         self._planted: np.ndarray | None = None
+        self._phase = (style_layers.PhaseTracker(self._cycle_seconds)
+                       if self._cycle_seconds is not None else None)
+
+    @property
+    def style_model(self) -> "style_layers.StyleModel":
+        """The style method's layers (``models/style`` unless given), loaded on first use."""
+        self._style_model = style_layers.as_style_model(self._style_model)
+        return self._style_model
 
     # ------------------------------------------------------------ targets
     def state(self, now: float) -> "EditState":
@@ -873,6 +1006,19 @@ class FrameSynthesizer:
         pad = validate_pad(target_pad)
         method = check_method(method)
         intensity = check_intensity(intensity)
+        if method == STYLE_METHOD:
+            layer, _ = self.style_model.layer(pad, self._recorded.root_speed())
+            bounds = self.config.style
+            pace = PaceFactors(*np.clip([layer.tempo, layer.stride],
+                                        [bounds.tempo_bounds[0], bounds.stride_bounds[0]],
+                                        [bounds.tempo_bounds[1], bounds.stride_bounds[1]]))
+            if self._phase is None or not self.config.pace.enabled:
+                pace = PaceFactors()
+            coefficients = RuleCoefficients()
+            self._start_fade(EditState(coefficients, self._identity_arms, intensity, pace, layer),
+                             now)
+            self._target = (pad, method)
+            return coefficients
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
         pace, coefficients = fit_pace_and_coefficients(generated, self._analysed(method),
                                                        self.config)
@@ -930,7 +1076,7 @@ class FrameSynthesizer:
         if self._last_time is not None and now < self._last_time:
             self.reset()
         self._last_time = now
-        coefficients, arms, intensity, _ = self.state(now)
+        coefficients, arms, intensity, _, layer = self.state(now)
         heading = self._smoothed_heading(pose, dt)
 
         positions, orientations = forward_kinematics(pose.root_positions, pose.root_rotations,
@@ -940,18 +1086,26 @@ class FrameSynthesizer:
         planted = (lowest_sole_heights(foot_positions, foot_orientations)
                    <= config.ik.foot_contact_height)[0]
         feet = self._follow_feet(coefficients, intensity, heading, planted, dt)
+        phase = None if self._phase is None else self._phase.update(planted, dt)
         if intensity == 0.0:
             return pose
 
         local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
                           heading[None])
-        targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules, arms)
-        ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
-        solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()})
-        solved = _edit_neck(PoseArrays.of(solved), heading[None], targets.neck)
         base = PoseArrays.of(pose)
-        if intensity < 1.0:
-            solved = _apply_offsets(base, *_scale_offsets(*_offsets(base, solved), intensity))
+        if np.allclose(coefficients.as_array(), 1.0):
+            solved = base                  # no rule asks for a change (a style target): no IK
+        else:
+            targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules,
+                                  arms)
+            ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
+            solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()})
+            solved = _edit_neck(PoseArrays.of(solved), heading[None], targets.neck)
+            if intensity < 1.0:
+                solved = _apply_offsets(base, *_scale_offsets(*_offsets(base, solved), intensity))
+        if layer is not None:
+            solved = style_pose(solved, layer.scaled(intensity),
+                                None if phase is None else np.array([phase]))
         baseline = Baseline(motion=pose, lma_config=LMAConfig(), features=np.empty((0, NUM_FEATURES)),
                             headings=heading[None],
                             pose=local, planted=planted[None], foot_positions=foot_positions,

@@ -1,0 +1,39 @@
+"""``python -m eemc train style --data-dir DIR``: the style method's layers (learned style method).
+
+Runs :func:`eemc.synthesis.style_training.train_style_model` on the Bandai walks and
+runs under DIR and writes the model folder (default ``models/style``).
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+HELP = "Learn the style method's emotion layers from the Bandai walks and runs."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from eemc.synthesis.style import DEFAULT_MODEL_DIR
+    from eemc.synthesis.style_training import StyleTrainingConfig
+
+    defaults = StyleTrainingConfig()
+    parser.add_argument("--data-dir", type=Path, required=True,
+                        help="the Bandai dataset folder (searched for walk and run BVH clips)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_MODEL_DIR,
+                        help=f"model folder to write (default {DEFAULT_MODEL_DIR})")
+    parser.add_argument("--harmonics", type=int, default=defaults.harmonics,
+                        help=f"Fourier terms over the gait phase (default {defaults.harmonics})")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from eemc.commands.train import make_config
+    from eemc.synthesis.style_training import StyleTrainingConfig, train_style_model
+
+    config = make_config(StyleTrainingConfig, {"harmonics": args.harmonics})
+    command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
+    train_style_model(args.data_dir, args.out, config, jobs=args.jobs,
+                      log=lambda message: print(message, flush=True), command=command)
+    print(f"wrote {args.out}")
+    return 0
