@@ -27,10 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the baseline: a DeepMimic motion (.json/.txt), a BVH file (.bvh, "
                              "converted on load) or a policy run file (.json, thesis Listing "
                              "5.4; physics mode) (default: data/motions/bandai_walk_neutral.json)")
-    parser.add_argument("--ms", choices=("ae", "direct", "style"), default="ae",
-                        help="motion synthesis method: the rules driven by the AutoEncoder (ae, "
-                             "default) or Direct PAD -> LMA generator, or the learned style "
-                             "layers (style)")
+    parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style",
+                        help="motion synthesis method: the learned style layers (style, default: "
+                             "it measures better, docs/synthesis_results.md) or the thesis's "
+                             "rules driven by the AutoEncoder (ae) or Direct PAD -> LMA generator")
     parser.add_argument("--record_lma", "--record-lma", metavar="FILE", default=None,
                         help="write the session's LMA feature sets here (Listing 5.1 JSON) on exit")
     parser.add_argument("--record_mocap", "--record-mocap", metavar="FILE", default=None,

@@ -1,4 +1,4 @@
-"""How far the classifier can follow an edit that keeps the root path, the timing and the footprints.
+"""How far the classifier can follow an edit: the best each method's target allows, and the actors' own clips.
 
     python scripts/synthesis_ceiling.py [--method ae|direct ...]
 
@@ -16,7 +16,15 @@ cases per baseline and generator:
   spec gets at best);
 - "pace and hand speeds kept": the hands' speeds and accelerations (f16, f17,
   f21, f22) stay the baseline's too;
-- "nothing kept": every feature is the target's (an edit free to change pace).
+- "nothing kept": every feature is the target's (an edit free to change pace, as
+  the rules now are: the ceiling of the ``ae`` and ``direct`` methods).
+
+Then the ceiling of any edit that imitates the Bandai actors (the style method's
+aim): the shipped classifier on the real clips of the same content and style
+(dataset 1's sad, giant, tired, not-confident, angry and happy walks and runs;
+their feature sets from ``data/lma_dataset_15.csv.gz``, the classifier's training
+file), and whether the classifier had those clips in training (it was trained on
+most of them, so this is an optimistic ceiling).
 
 Used by docs/synthesis.md ("What the classifier says").
 """
@@ -28,7 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
 
 from eemc import emotions  # noqa: E402
 from eemc.emotions import closest_emotion  # noqa: E402
@@ -65,7 +74,35 @@ def main(argv: list[str] | None = None) -> int:
                     names.append(name)
                 print(f"{clip:4s} {method:6s} {case:26s} hits {hits}/6  error {np.mean(errors):.2f}  "
                       f"{', '.join(names)}")
+    actors_own_clips(regressor)
     return 0
+
+
+ACTOR_STYLES = {"Sad": "sad", "Confident": "giant", "Tired": "tired", "Afraid": "not-confident",
+                "Angry": "angry", "Happy": "happy"}
+"""The dataset-1 style of each user-test emotion (the Bandai README's table)."""
+
+
+def actors_own_clips(regressor) -> None:
+    from eemc.classifier import final_pad_prediction
+    from eemc.dataset import read_dataset
+    from eemc.lma import FEATURE_NAMES
+
+    table = read_dataset(REPO / "data" / "lma_dataset_15.csv.gz")
+    test_clips = set(regressor.manifest.get("extra", {}).get("test_clips") or [])
+    for content in ("walk", "run"):
+        hits, errors, names, held = 0, [], [], 0
+        for emotion, style in ACTOR_STYLES.items():
+            rows = table[(table.dataset == 1) & (table.content == content) & (table["style"] == style)]
+            pad = np.asarray(final_pad_prediction(regressor.predict(rows[list(FEATURE_NAMES)].to_numpy())))
+            name = closest_emotion(pad).name
+            target = np.asarray(emotions.PRESETS[emotion], dtype=float)
+            hits += name == emotion
+            errors.append(float(np.linalg.norm(pad - target)))
+            names.append(name)
+            held += bool(set(rows.clip_id) & test_clips)
+        print(f"{content:4s} actors' own clips (dataset 1)     hits {hits}/6  error {np.mean(errors):.2f}  "
+              f"{', '.join(names)}  ({held} of 6 held out of the classifier's training)")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ LEG_HINGES = [hum.HINGE_INDEX[name] for name in ("right_knee", "left_knee")]
     ([str(DEEPMIMIC_RUN), "--emotion", "sad", "--intensity", "-0.1"], "--intensity must be in [0, 1]"),
     ([str(DEEPMIMIC_RUN), "--emotion", "sad", "--intensity", "nan"], "--intensity must be in [0, 1]"),
     ([str(DEEPMIMIC_RUN), "--emotion", "sad", "--intensity", "lots"], "must be a number"),
-    ([str(DEEPMIMIC_RUN), "--emotion", "sad", "--method", "vae"], "--method must be ae or direct"),
+    ([str(DEEPMIMIC_RUN), "--emotion", "sad", "--method", "vae"], "--method must be ae, direct or style"),
     ([str(DEEPMIMIC_RUN), "--intensity", "0.5"], "need --emotion"),
     ([str(WALK_MOTION), "--emotion", "sad"], "--emotion applies to policy run files"),
 ])

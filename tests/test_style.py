@@ -239,3 +239,25 @@ def test_frame_synthesizer_applies_the_style_layer_pose_by_pose(walk, model, sol
     later = float(times[-1]) + 10.0
     pose = walk.slice(3, 4)
     assert frames.edit(pose, later) is pose
+
+
+def test_held_per_stance_holds_planted_feet_and_moves_during_the_swing():
+    planted = np.zeros((10, 2), dtype=bool)
+    planted[0:3, 0] = planted[7:10, 0] = True          # left: stance, swing (3-6), stance
+    wanted = np.zeros((10, 2, 3))
+    wanted[:, 0, 2] = np.arange(10) * 0.01             # a sideways offset that keeps growing
+    held = synth.held_per_stance(wanted, planted)
+    assert np.allclose(held[0:3, 0, 2], 0.01)          # the first stance's middle frame
+    assert np.allclose(held[7:10, 0, 2], 0.08)         # the second's
+    swing = held[2:8, 0, 2]
+    assert np.all(np.diff(swing) >= 0)                 # monotonic, smooth hand-over
+    assert np.allclose(held[:, 1], wanted[:, 1])       # a foot never planted follows
+
+
+def test_a_baseline_that_shows_the_target_is_left_alone(walk, model, solver):
+    layer, _ = model.layer(ANGRY, 1.3, baseline_pad=ANGRY)
+    assert np.allclose(layer.to_vector(), 0.0)
+    synthesizer = synth.Synthesizer(solver=solver, style_model=model)
+    result = synthesizer.synthesize(walk, ANGRY, "style", baseline_pad=ANGRY)
+    assert result.pace.tempo == pytest.approx(1.0) and result.baseline_pad == ANGRY
+    assert result.motion.duration == pytest.approx(walk.duration)

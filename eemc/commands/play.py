@@ -45,8 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--intensity", metavar="X",
                         help="with --emotion: the edit's intensity in [0, 1] (default 1; lowered "
                              "automatically if the character would fall)")
-    parser.add_argument("--method", metavar="ae|direct",
-                        help="with --emotion: the PAD -> LMA generator, ae (default) or direct")
+    parser.add_argument("--method", metavar="ae|direct|style",
+                        help="with --emotion: the synthesis method, ae (default), direct or style")
 
 
 def is_policy_run_file(path: str) -> bool:
@@ -85,8 +85,8 @@ def check_emotion_arguments(args: argparse.Namespace) -> None:
         if not 0.0 <= value <= 1.0:  # also refuses nan
             raise InputError(f"--intensity must be in [0, 1], not {intensity}")
         args.intensity = value
-    if method is not None and method not in ("ae", "direct"):
-        raise InputError(f"--method must be ae or direct, not {method!r}")
+    if method is not None and method not in ("ae", "direct", "style"):
+        raise InputError(f"--method must be ae, direct or style, not {method!r}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -42,9 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="target Pleasure, Arousal, Dominance, each in [-1, 1]")
     target.add_argument("--emotion", metavar="NAME",
                         help=f"a preset emotion (any case): {', '.join(PRESET_NAMES)}")
-    parser.add_argument("--method", choices=METHODS, default="ae",
-                        help="ae (rules driven by the autoencoder generator, default), direct "
-                             "(rules driven by the direct generator) or style (learned style layers)")
+    parser.add_argument("--method", choices=METHODS, default="style",
+                        help="style (learned style layers, default: it measures better, "
+                             "docs/synthesis_results.md), ae (the thesis's rules driven by the "
+                             "autoencoder generator) or direct (the rules driven by the direct "
+                             "generator)")
     parser.add_argument("--intensity", type=_float, default=1.0,
                         help="0 = the baseline, 1 = the full edit (default 1)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT",
@@ -59,6 +61,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder holding the generators' ae/ and direct/ model folders "
                              "(default models/generators)")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--from-emotion", metavar="NAME",
+                        help="style method: the preset emotion the baseline already shows "
+                             "(its layer is taken away first; default Neutral)")
+    source.add_argument("--from-pad", nargs=3, type=_float, metavar=("P", "A", "D"),
+                        help="style method: the PAD the baseline already shows")
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")
 
@@ -77,6 +85,22 @@ def target_pad(args: argparse.Namespace) -> tuple[tuple[float, float, float], st
     return pad, None
 
 
+def baseline_pad(args: argparse.Namespace) -> tuple[float, float, float] | None:
+    """What the baseline already shows (--from-emotion / --from-pad), None if not given."""
+    from eemc.emotions import preset_emotion
+    from eemc.errors import InputError
+
+    if args.from_emotion is not None:
+        return preset_emotion(args.from_emotion)[1]
+    if args.from_pad is None:
+        return None
+    pad = tuple(float(v) for v in args.from_pad)
+    if not all(math.isfinite(v) and -1.0 <= v <= 1.0 for v in pad):
+        raise InputError(f"--from-pad values must be numbers in [-1, 1], not "
+                         f"{' '.join(map(str, args.from_pad))}")
+    return pad
+
+
 def run(args: argparse.Namespace) -> int:
     from eemc.classifier import classify_motion, load_pad_regressor
     from eemc.errors import InputError
@@ -88,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
 
     # Check everything before anything is written.
     pad, emotion = target_pad(args)
+    source_pad = baseline_pad(args)
     intensity = check_intensity(args.intensity)
     output = Path(args.output)
     if output.suffix.lower() not in MOTION_OUTPUTS:
@@ -105,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None,
                      style_model=args.style_model) as synthesizer:
         synthesizer.warm_up(args.method)
-        result = synthesizer.synthesize(motion, pad, args.method, intensity)
+        result = synthesizer.synthesize(motion, pad, args.method, intensity, source_pad)
 
     if output.suffix.lower() == ".bvh":
         from eemc.export import export_motion_bvh

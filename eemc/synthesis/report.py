@@ -37,6 +37,29 @@ DEFAULT_BASELINES: dict[str, Path] = {
     "walk": REPO / "data" / "motions" / "bandai_walk_neutral.json",
     "run": REPO / "data" / "motions" / "bandai_run_neutral.json",
 }
+"""The neutral baselines, each edited to the six user-test emotions."""
+
+
+@dataclass(frozen=True)
+class OtherBaseline:
+    """A baseline that is not neutral: the emotion it shows (its Bandai label) and the
+    emotions it is edited to."""
+
+    path: Path
+    shows: str
+    targets: tuple[str, ...]
+
+
+OTHER_BASELINES: dict[str, OtherBaseline] = {
+    "elderly walk": OtherBaseline(REPO / "data" / "motions" / "bandai_walk_elderly.json",
+                                  "Exhausted", ("Happy",)),
+    "sad walk": OtherBaseline(REPO / "data" / "motions" / "bandai_walk_sad.json", "Sad",
+                              ("Confident",)),
+    "active run": OtherBaseline(REPO / "data" / "motions" / "bandai_run_active.json", "Active",
+                                ("Tired",)),
+}
+"""Baselines that are not neutral (issue: synthesis round two); the style method is told
+what each shows (``baseline_pad``), the rules compare with its own features anyway."""
 
 
 @dataclass(frozen=True)
@@ -47,6 +70,8 @@ class ReportConfig:
     methods: tuple[str, ...] = ("ae",)
     render_baseline: str = "walk"
     """Which baseline the GIFs show."""
+    other_baselines: bool = True
+    """Also edit :data:`OTHER_BASELINES` (baselines that are not neutral)."""
     render_width: int = 256
     render_height: int = 192
     render_fps: float = 15.0
@@ -186,6 +211,32 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                         rows[-1]["render"] = path.name
             rows_of_clip = [r for r in rows if r["clip"] == clip]
             rows_of_clip[0]["baseline_nearest"] = base_final.emotion
+        others = []
+        for clip, other in (OTHER_BASELINES.items() if config.other_baselines else ()):
+            motion = load_motion(other.path)
+            base_final = classify_motion(regressor, motion).final
+            for method in config.methods:
+                for emotion in other.targets:
+                    target = PRESETS[emotion]
+                    result = synthesizer.synthesize(motion, target, method, 1.0,
+                                                    baseline_pad=PRESETS[other.shows])
+                    report = evaluate_edit(motion, result.motion, target, regressor,
+                                           synthesis_config.ik.foot_contact_height)
+                    others.append({
+                        "clip": clip, "shows": other.shows, "method": method, "emotion": emotion,
+                        "target_pad": list(target), "baseline_pad": list(base_final.pad),
+                        "baseline_nearest": base_final.emotion,
+                        "baseline_pad_error": float(math.dist(base_final.pad, target)),
+                        "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
+                        "nearest": report.nearest, "hit": report.nearest == emotion,
+                        "tempo": report.tempo, "stride": report.stride,
+                        "root_path_error": report.root_path_error,
+                        "contact_order_kept": report.contact_order_kept,
+                        "mean_joint_displacement": report.mean_joint_displacement,
+                        "feet": report.feet.__dict__,
+                    })
+                    log(f"{clip:12s} {method:6s} -> {emotion:9s} PAD error {report.pad_error:.2f} "
+                        f"(baseline {others[-1]['baseline_pad_error']:.2f}) -> {report.nearest}")
     record = {
         "command": command,
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
@@ -196,6 +247,10 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
         "synthesis_config": synthesis_config.to_dict(),
         "classifier_gain_shares": gain_shares(regressor),
         "rows": rows,
+        "other_baselines": {name: {"path": str(Path(b.path).relative_to(REPO)), "shows": b.shows,
+                                   "targets": list(b.targets)}
+                            for name, b in OTHER_BASELINES.items()} if config.other_baselines else {},
+        "other_rows": others,
     }
     with atomic_write(docs / "synthesis_results.json") as handle:
         json.dump(record, handle, indent=2)
@@ -214,15 +269,19 @@ def results_markdown(record: dict) -> str:
              f"Made {record['created']} with the classifier in `models/classifier` and the "
              f"generators in `{record.get('generators', 'models/generators')}`; the "
              "synthesizer's default `SynthesisConfig` "
-             "(saved in `synthesis_results.json`). Each baseline is a neutral Bandai clip "
-             "(`" + "`, `".join(record["baselines"].values()) + "`) edited at intensity 1. "
+             "(saved in `synthesis_results.json`) and the style layers in `models/style`. "
+             "The first two baselines are neutral Bandai clips "
+             "(`" + "`, `".join(record["baselines"].values()) + "`), edited at intensity 1 to "
+             "the six emotions of the thesis's user test; three that are not neutral follow. "
              "How the numbers are measured: `eemc/synthesis/evaluation.py` and "
              "`docs/synthesis.md`.", "",
              "*Speed asked / reached*: the walking-speed features (" + ", ".join(SPEED_FEATURES) +
              ") of the generated target and of the edited motion, as multiples of the "
              "baseline's. *Tempo / stride*: the edit's cadence (baseline duration / edited "
-             "duration) and its ground distance over the baseline's (the tempo and stride "
-             "rules, bounded to [0.6, 1.6] and [0.7, 1.3]). *Route*: the largest lateral "
+             "duration) and its ground distance over the baseline's (the rules' tempo and "
+             "stride, bounded to [0.6, 1.6] and [0.7, 1.3]; the style method's own, learned "
+             "from the actors, bounded to [0.5, 2.0] and [0.45, 1.6]). The style method has "
+             "no generated target, so no speed asked. *Route*: the largest lateral "
              "distance of the edited root from the baseline's root path; *contacts*: the feet "
              "land in the same order. Every edited frame is compared with the baseline at the "
              "same phase (`eemc/synthesis/evaluation.py`).", ""]
@@ -230,6 +289,21 @@ def results_markdown(record: dict) -> str:
         lines += ["*The classifier's largest features* (share of each regressor's total split gain): " +
                   "; ".join(f"{name}: " + ", ".join(f"{feature} {share:.0%}" for feature, share in ranked)
                             for name, ranked in record["classifier_gain_shares"].items()) + ".", ""]
+    others = record.get("other_rows") or []
+    lines += ["## Summary", "",
+              "| method | neutral walk and run: hits | mean PAD error | readings toward the target | "
+              "baselines not neutral: hits | mean PAD error |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for method in dict.fromkeys(r["method"] for r in rows):
+        group = [r for r in rows if r["method"] == method]
+        other = [r for r in others if r["method"] == method]
+        closer = sum(abs(p - t) < abs(b - t) for r in group
+                     for p, b, t in zip(r["predicted_pad"], r["baseline_pad"], r["target_pad"]))
+        lines.append(f"| `{method}` | {sum(r['hit'] for r in group)} of {len(group)} | "
+                     f"{np.mean([r['pad_error'] for r in group]):.2f} | {closer} of {3 * len(group)} | "
+                     + (f"{sum(r['hit'] for r in other)} of {len(other)} | "
+                        f"{np.mean([r['pad_error'] for r in other]):.2f} |" if other else "— | — |"))
+    lines.append("")
     for (clip, method) in dict.fromkeys((r["clip"], r["method"]) for r in rows):
         group = [r for r in rows if r["clip"] == clip and r["method"] == method]
         hits = sum(r["hit"] for r in group)
@@ -275,6 +349,33 @@ def results_markdown(record: dict) -> str:
         for r in group:
             lines.append(f"| {r['emotion']} | " + " | ".join(
                 f"{r['coefficients'][name]:.2f}" for name in COEFFICIENT_NAMES) + " |")
+        lines.append("")
+    if others:
+        lines += ["## Baselines that are not neutral", "",
+                  "Each clip (`" + "`, `".join(b["path"] for b in record["other_baselines"].values())
+                  + "`) edited to an emotion it does not show. The style method is told what the "
+                  "clip shows (its Bandai label: `baseline_pad`, so that layer is taken away "
+                  "first); the rules compare the target with the clip's own features.", "",
+                  "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
+                  "PAD error (baseline's) | nearest | tempo / stride | route | contacts | "
+                  "planted slide | new penetration |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in others:
+            mark = "**hit**" if r["hit"] else "miss"
+            lines.append(
+                f"| {r['clip']} ({r['shows']}) | {r['method']} | {r['emotion']} | "
+                f"{_fmt_pad(r['baseline_pad'])} {r['baseline_nearest']} | "
+                f"{_fmt_pad(r['predicted_pad'])} | {r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | "
+                f"{r['nearest']} ({mark}) | {r['tempo']:.2f} / {r['stride']:.2f} | "
+                f"{100 * r['root_path_error']:.1f} cm | "
+                f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
+                f"{1000 * r['feet']['planted_slide']:.2f} mm | "
+                f"{1000 * r['feet']['new_penetration']:.2f} mm |")
+        for method in dict.fromkeys(r["method"] for r in others):
+            group = [r for r in others if r["method"] == method]
+            lines += ["", f"`{method}`: {sum(r['hit'] for r in group)} of {len(group)} hits, mean "
+                      f"PAD error {np.mean([r['pad_error'] for r in group]):.2f} (unedited "
+                      f"{np.mean([r['baseline_pad_error'] for r in group]):.2f})."]
         lines.append("")
     renders = [r for r in rows if r.get("render")]
     if renders:

@@ -264,9 +264,7 @@ class StyleModel:
         share = float(np.clip((speed - walk) / max(run - walk, 1e-6), 0.0, 1.0))
         return {"walk": 1.0 - share, "run": share}
 
-    def layer(self, pad, speed: float) -> tuple[StyleLayer, str | None]:
-        """The layer for ``pad`` (3,) on a baseline moving at ``speed`` m/s, and a note when
-        a parameter was clamped to the labelled range (None otherwise)."""
+    def _vector(self, pad, speed: float) -> tuple[np.ndarray, int]:
         vector = np.zeros(StyleLayer.vector_size(self.harmonics))
         clamped = 0
         for name, weight in self.content_weights(speed).items():
@@ -277,6 +275,19 @@ class StyleModel:
             bounded = np.clip(raw, model.lower, model.upper)
             clamped += int(np.sum(np.abs(raw - bounded) > 1e-9))
             vector += weight * bounded
+        return vector, clamped
+
+    def layer(self, pad, speed: float, baseline_pad=None) -> tuple[StyleLayer, str | None]:
+        """The layer for ``pad`` (3,) on a baseline moving at ``speed`` m/s, and a note when
+        a parameter was clamped to the labelled range (None otherwise).
+
+        ``baseline_pad``: what the baseline already expresses (None: neutral); its own
+        layer is taken away first, so a sad walk asked to be confident loses its sadness
+        (layer vectors subtract: offsets differ, tempo and stride divide)."""
+        vector, clamped = self._vector(pad, speed)
+        if baseline_pad is not None:
+            source, more = self._vector(baseline_pad, speed)
+            vector, clamped = vector - source, clamped + more
         note = None if clamped == 0 else (
             f"{clamped} style parameters clamped to the range of the labelled styles "
             "(a PAD beyond the presets)")

@@ -82,6 +82,10 @@ class StyleConfig:
     """The labelled layers span 0.67 (sad, proud walks) to 1.33 (angry walk)."""
     stride_bounds: tuple[float, float] = (0.45, 1.6)
     """They span 0.49 (afraid walk) to 1.19; a step half as long is still a step."""
+    max_foot_offset: float = 0.06
+    """Metres a foot may move sideways from the baseline's footprint (the giant walk's
+    legs ask for up to 18 cm, which the humanoid's legs cannot reach without the feet
+    slipping); g5's largest is 0.1."""
 
     def __post_init__(self) -> None:
         for name in ("tempo_bounds", "stride_bounds"):
@@ -89,6 +93,8 @@ class StyleConfig:
             if not (0.0 < low <= 1.0 <= high and math.isfinite(high)):
                 raise ValueError(f"StyleConfig.{name} must satisfy 0 < low <= 1 <= high")
             object.__setattr__(self, name, (low, high))
+        if not (math.isfinite(self.max_foot_offset) and self.max_foot_offset >= 0):
+            raise ValueError("StyleConfig.max_foot_offset must be a finite number >= 0")
 
 
 @dataclass(frozen=True)
@@ -159,7 +165,8 @@ class SynthesisConfig:
                     pace[name] = tuple(pace[name])
             data["pace"] = PaceConfig(**pace)
         if "style" in data:
-            data["style"] = StyleConfig(**{name: tuple(value) for name, value in data["style"].items()})
+            data["style"] = StyleConfig(**{name: tuple(value) if isinstance(value, list) else value
+                                           for name, value in data["style"].items()})
         if "coefficient_bounds" in data:
             data["coefficient_bounds"] = tuple(data["coefficient_bounds"])
         return cls(**data)
@@ -398,6 +405,8 @@ class SynthesisResult:
     """Why tempo and stride were kept (a motion without steps), or None."""
     style_note: str | None = None
     """The style method's remark on its layer (parameters clamped), or None."""
+    baseline_pad: tuple[float, float, float] | None = None
+    """The emotion the style method took the baseline to show (None: neutral)."""
 
     @property
     def applied_pace(self) -> PaceFactors:
@@ -425,6 +434,7 @@ class SynthesisResult:
             "duration_seconds": self.motion.duration,
             "pace_note": self.pace_note,
             "style_note": self.style_note,
+            "baseline_pad": None if self.baseline_pad is None else list(self.baseline_pad),
             "timings": dict(self.timings),
             "config": self.config.to_dict(),
         }
@@ -701,8 +711,12 @@ class Synthesizer:
         return cached
 
     def synthesize(self, motion: Motion, target_pad, method: str = "ae",
-                   intensity: float = 1.0) -> SynthesisResult:
+                   intensity: float = 1.0, baseline_pad=None) -> SynthesisResult:
         """The baseline ``motion`` performed with the emotion ``target_pad``.
+
+        ``baseline_pad``: the emotion the baseline already shows, for the style method
+        (None: neutral; :meth:`style.StyleModel.layer`); the rules compare features
+        with the baseline's own and need none.
 
         Raises:
             InputError: PAD outside [-1, 1], intensity outside [0, 1], an unknown
@@ -725,7 +739,8 @@ class Synthesizer:
         baseline = self.baseline(motion, method)
         lap("baseline")
         if method == STYLE_METHOD:
-            return self._synthesize_style(baseline, pad, intensity, timings, start, lap)
+            source = None if baseline_pad is None else validate_pad(baseline_pad)
+            return self._synthesize_style(baseline, pad, intensity, timings, start, lap, source)
         generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
         if generated.shape != (NUM_FEATURES,) or not np.all(np.isfinite(generated)):
             raise ValueError(f"the generator returned {generated.shape} features, expected "
@@ -749,14 +764,10 @@ class Synthesizer:
                                pace_note=baseline.pace_note)
 
     def _synthesize_style(self, baseline: Baseline, pad, intensity: float, timings: dict,
-                          start: float, lap) -> SynthesisResult:
+                          start: float, lap, baseline_pad) -> SynthesisResult:
         motion, config = baseline.motion, self.config
-        layer, note = self.style_model.layer(pad, motion.root_speed())
-        pace = PaceFactors(*np.clip([layer.tempo, layer.stride],
-                                    [config.style.tempo_bounds[0], config.style.stride_bounds[0]],
-                                    [config.style.tempo_bounds[1], config.style.stride_bounds[1]]))
-        if baseline.phase is None or not config.pace.enabled:
-            pace = PaceFactors()
+        layer, note = self.style_model.layer(pad, motion.root_speed(), baseline_pad)
+        pace = style_pace(layer, config, baseline.phase is not None)
         lap("generate")
         edited = motion if intensity == 0.0 else apply_style(
             baseline, layer.scaled(intensity), pace.scaled(intensity), config)
@@ -771,7 +782,7 @@ class Synthesizer:
                                    "no foot lifts and lands in this motion: style without phase, "
                                    "tempo and stride kept" if baseline.phase is None
                                    else baseline.pace_note if not config.pace.enabled else None),
-                               style_note=note)
+                               style_note=note, baseline_pad=baseline_pad)
 
     def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, pace: PaceFactors,
               keys: np.ndarray, intensity: float, lap) -> Motion:
@@ -798,6 +809,17 @@ class Synthesizer:
         return result
 
 
+def style_pace(layer: "style_layers.StyleLayer", config: SynthesisConfig,
+               steps: bool) -> PaceFactors:
+    """A style layer's tempo and stride within ``config.style``'s bounds; (1, 1) for a
+    motion without steps or with the pace rules off."""
+    if not (steps and config.pace.enabled):
+        return PaceFactors()
+    bounds = config.style
+    return PaceFactors(float(np.clip(layer.tempo, *bounds.tempo_bounds)),
+                       float(np.clip(layer.stride, *bounds.stride_bounds)))
+
+
 def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
                phase: np.ndarray | None) -> PoseArrays:
     """``pose`` (F frames) with a style layer's offsets at each frame's gait ``phase`` (F,)
@@ -820,9 +842,66 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     footprints, stretched along the route) and the tempo (:func:`pace.retime`)."""
     motion = baseline.motion
     styled = style_pose(PoseArrays.of(motion), layer, baseline.phase)
-    finished = _finish_feet(baseline, styled, np.zeros((motion.num_frames, 2, 3)), config,
-                            pace.stride)
+    finished = _finish_feet(baseline, styled, style_foot_offsets(baseline, styled, config),
+                            config, pace.stride)
     return pace_rules.retime(finished.to_motion(motion), pace.tempo)
+
+
+def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: SynthesisConfig
+                       ) -> np.ndarray:
+    """(F, 2, 3) world offsets of the feet that the styled legs ask for: where the styled
+    pose puts each ankle, relative to the baseline's, sideways (a wider or narrower
+    stance) and, while the foot is well off the ground, up or down (a higher or a
+    shuffling swing); not forwards (the stride rule owns that).  Planted feet hold their
+    sideways offset (:func:`held_per_stance`), so nothing slides."""
+    motion = baseline.motion
+    ankles = feet_ik.foot_frames(styled.to_motion(motion))[0]
+    local = rot.to_heading_frame(ankles, motion.root_positions, baseline.headings)
+    base = rot.to_heading_frame(baseline.foot_positions, motion.root_positions, baseline.headings)
+    change = local - base
+    change[..., 0] = 0.0                                   # forward: the stride rule's
+    # Upwards only while the foot is well off the ground: the offset fades to zero as the
+    # baseline's sole comes down to twice the contact height, so the foot lands where it
+    # did (no dragging, no landing under the floor) and never comes lower than that.
+    soles = lowest_sole_heights(baseline.foot_positions, baseline.foot_orientations)
+    contact = config.ik.foot_contact_height
+    fade = np.clip((soles - 2.0 * contact) / max(contact, 1e-6), 0.0, 1.0)
+    lift = np.maximum(change[..., 1], 2.0 * contact - soles) * fade
+    change[..., 1] = 0.0
+    limit = config.style.max_foot_offset
+    change[..., 2] = np.clip(change[..., 2], -limit, limit)
+    turn = rot.from_axis_angle(rot.UP, baseline.headings)[:, None]
+    # held wherever the foot is near the ground, not just planted: a foot about to land or
+    # just lifted moves no more than the baseline's does
+    sideways = held_per_stance(rotate(turn, change), soles <= 2.0 * contact)
+    return sideways + lift[..., None] * rot.UP
+
+
+def held_per_stance(wanted: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """(F, 2, 3) offsets that are constant while a foot is planted and move only while it
+    swings: each stance (a run of planted frames of one foot) takes the ``wanted`` offset
+    (F, 2, 3) of its middle frame; a swing goes from one stance's offset to the next's
+    along a smoothstep; before the first and after the last stance the offset holds.
+    A foot that is never planted follows ``wanted``."""
+    wanted = np.asarray(wanted, dtype=float)
+    held = np.array(wanted)
+    count = wanted.shape[0]
+    for foot in range(wanted.shape[1]):
+        column = np.asarray(planted[:, foot], dtype=bool)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], column.astype(int), [0]])))
+        runs = list(zip(edges[0::2], edges[1::2]))          # [start, stop) of every stance
+        if not runs:
+            continue
+        values = [wanted[(start + stop - 1) // 2, foot] for start, stop in runs]
+        for (start, stop), value in zip(runs, values):
+            held[start:stop, foot] = value
+        held[:runs[0][0], foot] = values[0]
+        held[runs[-1][1]:, foot] = values[-1]
+        for (_, stop), (start, _), before, after in zip(runs[:-1], runs[1:], values[:-1], values[1:]):
+            span = np.arange(stop, start)
+            weight = smoothstep((span - (stop - 1)) / max(start - (stop - 1), 1))
+            held[stop:start, foot] = before + (after - before) * weight[:, None]
+    return held
 
 
 def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline,
@@ -998,7 +1077,7 @@ class FrameSynthesizer:
         return self._from.lerp(self._to, weight)
 
     def set_target(self, target_pad, method: str = "ae", intensity: float = 1.0,
-                   now: float | None = None) -> RuleCoefficients:
+                   now: float | None = None, baseline_pad=None) -> RuleCoefficients:
         """Aim at a new emotion from stream time ``now`` (default: the last edited frame's).
 
         Returns the new coefficients.  Raises InputError for a bad PAD, method or intensity.
@@ -1007,13 +1086,9 @@ class FrameSynthesizer:
         method = check_method(method)
         intensity = check_intensity(intensity)
         if method == STYLE_METHOD:
-            layer, _ = self.style_model.layer(pad, self._recorded.root_speed())
-            bounds = self.config.style
-            pace = PaceFactors(*np.clip([layer.tempo, layer.stride],
-                                        [bounds.tempo_bounds[0], bounds.stride_bounds[0]],
-                                        [bounds.tempo_bounds[1], bounds.stride_bounds[1]]))
-            if self._phase is None or not self.config.pace.enabled:
-                pace = PaceFactors()
+            source = None if baseline_pad is None else validate_pad(baseline_pad)
+            layer, _ = self.style_model.layer(pad, self._recorded.root_speed(), source)
+            pace = style_pace(layer, self.config, self._phase is not None)
             coefficients = RuleCoefficients()
             self._start_fade(EditState(coefficients, self._identity_arms, intensity, pace, layer),
                              now)
@@ -1090,10 +1165,11 @@ class FrameSynthesizer:
         if intensity == 0.0:
             return pose
 
-        local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
-                          heading[None])
         base = PoseArrays.of(pose)
-        if np.allclose(coefficients.as_array(), 1.0):
+        rules_on = not np.allclose(coefficients.as_array(), 1.0)
+        local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
+                          heading[None]) if rules_on else None
+        if not rules_on:
             solved = base                  # no rule asks for a change (a style target): no IK
         else:
             targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules,
