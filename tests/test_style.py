@@ -123,9 +123,11 @@ def test_model_clamps_beyond_the_labels_and_blends_contents_by_speed():
     layers = np.zeros((2, size))
     layers[1, -2] = math.log(1.5)                      # tempo 1.5 at (0.5, 0.5, 0.5)
     weights = np.linalg.solve(training.kernel(pads, pads, 1.0), layers) * 3.0   # overshoots
+    names = ("Neutral", "Mid")
     walk = style.ContentModel(pads, weights, 1.0, np.minimum(layers.min(0), 0),
-                              np.maximum(layers.max(0), 0), 1.3)
-    run = style.ContentModel(pads, np.zeros_like(weights), 1.0, np.zeros(size), np.zeros(size), 2.9)
+                              np.maximum(layers.max(0), 0), 1.3, layers, 0.0, names)
+    run = style.ContentModel(pads, np.zeros_like(weights), 1.0, np.zeros(size), np.zeros(size), 2.9,
+                             np.zeros_like(layers), 0.0, names)
     model = style.StyleModel(0, {"walk": walk, "run": run}, {})
     layer, note = model.layer((0.5, 0.5, 0.5), 1.3)
     assert layer.tempo == pytest.approx(1.5) and "clamped" in note
@@ -133,6 +135,9 @@ def test_model_clamps_beyond_the_labels_and_blends_contents_by_speed():
     assert model.content_weights(5.0) == {"walk": 0.0, "run": 1.0}
     layer, _ = model.layer((0.5, 0.5, 0.5), 2.1)
     assert layer.tempo == pytest.approx(math.sqrt(1.5))
+    alone = model.without("Mid")                      # only Neutral left: no layer anywhere
+    assert alone.contents["walk"].names == ("Neutral",)
+    assert alone.layer((0.5, 0.5, 0.5), 1.3)[0].tempo == pytest.approx(1.0)
 
 
 # ------------------------------------------------------------------ training
@@ -246,7 +251,9 @@ def test_held_per_stance_holds_planted_feet_and_moves_during_the_swing():
     planted[0:3, 0] = planted[7:10, 0] = True          # left: stance, swing (3-6), stance
     wanted = np.zeros((10, 2, 3))
     wanted[:, 0, 2] = np.arange(10) * 0.01             # a sideways offset that keeps growing
-    held = synth.held_per_stance(wanted, planted)
+    from eemc.synthesis.feet import held_per_stance
+
+    held = held_per_stance(wanted, planted)
     assert np.allclose(held[0:3, 0, 2], 0.01)          # the first stance's middle frame
     assert np.allclose(held[7:10, 0, 2], 0.08)         # the second's
     swing = held[2:8, 0, 2]

@@ -103,3 +103,54 @@ _HIP_OFFSETS, _THIGH_OFFSETS, _SHIN_OFFSETS, _THIGH, _SHIN = _leg_geometry()
 _HIPS = np.array([hum.SPHERICAL_INDEX[f"{side}_hip"] for side in SIDES])
 _ANKLES = np.array([hum.SPHERICAL_INDEX[f"{side}_ankle"] for side in SIDES])
 _KNEES = np.array([hum.HINGE_INDEX[f"{side}_knee"] for side in SIDES])
+
+
+# ------------------------------------------------------------- stances and swings
+MERGED_GAP_FRAMES = 2
+"""A foot off the ground for at most this many frames between two stances has not taken a
+step (the contact test flickers as the foot rolls): the two stances count as one."""
+
+
+def stance_runs(stance: np.ndarray, merge_gap: int = MERGED_GAP_FRAMES) -> list[tuple[int, int]]:
+    """[start, stop) of every run of True in ``stance`` (F,), runs at most ``merge_gap``
+    frames apart merged."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(stance, dtype=int), [0]])))
+    runs: list[tuple[int, int]] = []
+    for start, stop in zip(edges[0::2].tolist(), edges[1::2].tolist()):
+        if runs and start - runs[-1][1] <= merge_gap:
+            runs[-1] = (runs[-1][0], stop)
+        else:
+            runs.append((start, stop))
+    return runs
+
+
+def bridge_swings(values: np.ndarray, stance: np.ndarray) -> np.ndarray:
+    """``values`` (F, 2, ...) kept on each foot's stance frames (``stance`` (F, 2) bool) and
+    carried across every swing from the last stance frame's value to the next stance's
+    first along a smoothstep; held before the first and after the last stance.  A foot
+    with no stance keeps its values."""
+    from eemc.synthesis.synthesizer import smoothstep
+
+    out = np.array(values, dtype=float)
+    for foot in range(out.shape[1]):
+        runs = stance_runs(stance[:, foot])
+        if not runs:
+            continue
+        out[:runs[0][0], foot] = out[runs[0][0], foot]
+        out[runs[-1][1]:, foot] = out[runs[-1][1] - 1, foot]
+        for (_, stop), (start, _) in zip(runs[:-1], runs[1:]):
+            before, after = out[stop - 1, foot], out[start, foot]
+            weight = smoothstep((np.arange(stop, start) - (stop - 1)) / (start - (stop - 1)))
+            out[stop:start, foot] = before + (after - before) * weight.reshape((-1,) + (1,) * before.ndim)
+    return out
+
+
+def held_per_stance(wanted: np.ndarray, stance: np.ndarray) -> np.ndarray:
+    """(F, 2, 3) offsets constant while a foot is in stance and moving only while it swings:
+    each stance (a run of ``stance`` (F, 2) frames of one foot) takes the ``wanted`` offset
+    (F, 2, 3) of its middle frame (:func:`bridge_swings` between)."""
+    held = np.array(wanted, dtype=float)
+    for foot in range(held.shape[1]):
+        for start, stop in stance_runs(stance[:, foot]):
+            held[start:stop, foot] = held[(start + stop - 1) // 2, foot]
+    return bridge_swings(held, stance)

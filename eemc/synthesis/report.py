@@ -385,20 +385,29 @@ def results_markdown(record: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``scripts/synthesis_report.py``: argument parsing around :func:`synthesis_report`."""
+def report_parser(description: str):
+    """The arguments every report script shares: ``--docs``, ``--classifier``, ``--no-render``."""
     import argparse
 
-    from eemc.classifier import DEFAULT_MODEL_DIR, load_pad_regressor
-    from eemc.errors import InputError
+    from eemc.classifier import DEFAULT_MODEL_DIR
 
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--docs", type=Path, default=REPO / "docs")
     parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR)
-    parser.add_argument("--methods", nargs="+", choices=METHODS, default=["ae"])
+    parser.add_argument("--no-render", action="store_true", help="skip the pictures")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``scripts/synthesis_report.py``: argument parsing around :func:`synthesis_report`."""
+    from eemc.classifier import load_pad_regressor
+    from eemc.errors import InputError
+
+    parser = report_parser(__doc__.split("\n\n")[0])
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=["style", "ae", "direct"],
+                        help="methods to compare (default all; the first one is rendered)")
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder with the generators' ae/ and direct/ (default models/generators)")
-    parser.add_argument("--no-render", action="store_true", help="skip the GIFs")
     args = parser.parse_args(argv)
     try:
         regressor = load_pad_regressor(args.classifier)

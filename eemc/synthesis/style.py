@@ -240,6 +240,23 @@ class ContentModel:
     """(D,) largest."""
     neutral_speed: float
     """m/s, mean root speed of the content's neutral clips (for blending contents)."""
+    layers: np.ndarray
+    """(M, D) the labelled emotions' own layers (what the weights were fitted to)."""
+    alpha: float
+    """The ridge the weights were fitted with."""
+    names: tuple[str, ...]
+    """(M,) the labelled emotions, in :attr:`pads` order."""
+
+    def without(self, name: str) -> "ContentModel":
+        """The same regression fitted without the labelled emotion ``name`` (its PAD left
+        to the others: the generalisation test)."""
+        keep = np.array([n != name for n in self.names])
+        pads, layers = self.pads[keep], self.layers[keep]
+        distance = np.sum((pads[:, None, :] - pads[None, :, :]) ** 2, axis=-1)
+        gram = np.exp(-self.gamma * distance)
+        weights = np.linalg.solve(gram + self.alpha * np.eye(gram.shape[0]), layers)
+        return ContentModel(pads, weights, self.gamma, self.lower, self.upper, self.neutral_speed,
+                            layers, self.alpha, tuple(n for n in self.names if n != name))
 
     def predict(self, pad: np.ndarray) -> np.ndarray:
         """(D,) unclamped layer vector at ``pad`` (3,)."""
@@ -254,6 +271,12 @@ class StyleModel:
     harmonics: int
     contents: Mapping[str, ContentModel]
     manifest: dict
+
+    def without(self, name: str) -> "StyleModel":
+        """Every content's regression refitted without the labelled emotion ``name``."""
+        return StyleModel(self.harmonics, {content: model.without(name) if name in model.names
+                                           else model for content, model in self.contents.items()},
+                          self.manifest)
 
     def content_weights(self, speed: float) -> dict[str, float]:
         """How much of each content's layer a baseline of root ``speed`` m/s gets: linear
@@ -304,14 +327,16 @@ def save_style_model(folder: str | os.PathLike, harmonics: int,
     for name, model in contents.items():
         arrays.update({f"{name}_pads": model.pads, f"{name}_weights": model.weights,
                        f"{name}_lower": model.lower, f"{name}_upper": model.upper,
-                       f"{name}_scalars": np.array([model.gamma, model.neutral_speed])})
+                       f"{name}_layers": model.layers,
+                       f"{name}_scalars": np.array([model.gamma, model.neutral_speed, model.alpha])})
     with artifacts.ArtifactWriter(folder) as writer:
         writer.save_npz(MODEL_FILE, **arrays)
         labels = {"inputs": ["pleasure", "arousal", "dominance"], "input_range": [-1.0, 1.0],
                   "contents": list(contents), "harmonics": int(harmonics),
                   "rotation_channels": list(ROTATION_CHANNELS),
                   "hinge_channels": list(hum.HINGE_JOINTS),
-                  "parameters": list(PARAMETER_LABELS), "model": MODEL_FILE}
+                  "parameters": list(PARAMETER_LABELS), "model": MODEL_FILE,
+                  "emotions": {name: list(model.names) for name, model in contents.items()}}
         return writer.write_manifest(kind=MODEL_KIND, feature_names=[], labels=labels,
                                      config=config, data=data, metrics=metrics, extra=extra)
 
@@ -332,11 +357,15 @@ def load_style_model(folder: str | os.PathLike = DEFAULT_MODEL_DIR) -> StyleMode
         size = StyleLayer.vector_size(harmonics)
         contents = {}
         for name in labels["contents"]:
-            gamma, speed = (float(v) for v in arrays[f"{name}_scalars"])
+            gamma, speed, alpha = (float(v) for v in arrays[f"{name}_scalars"])
             model = ContentModel(arrays[f"{name}_pads"], arrays[f"{name}_weights"], gamma,
-                                 arrays[f"{name}_lower"], arrays[f"{name}_upper"], speed)
+                                 arrays[f"{name}_lower"], arrays[f"{name}_upper"], speed,
+                                 arrays[f"{name}_layers"], alpha,
+                                 tuple(labels["emotions"][name]))
             if (model.pads.ndim != 2 or model.pads.shape[1] != 3
                     or model.weights.shape != (model.pads.shape[0], size)
+                    or model.layers.shape != model.weights.shape
+                    or len(model.names) != model.pads.shape[0]
                     or model.lower.shape != (size,) or model.upper.shape != (size,)):
                 raise ValueError(f"arrays of content {name!r} have the wrong shapes")
             contents[name] = model

@@ -239,7 +239,7 @@ def in_sample_error(pads: np.ndarray, layers: np.ndarray, scales: np.ndarray, we
 
 
 def fit_content(pads: np.ndarray, layers: np.ndarray, neutral_speed: float,
-                config: StyleTrainingConfig) -> ContentFit:
+                config: StyleTrainingConfig, names: Sequence[str] = ()) -> ContentFit:
     """Choose and fit PAD -> layer for one content (``pads`` (M, 3), ``layers`` (M, D),
     Neutral's row zero).
 
@@ -272,7 +272,9 @@ def fit_content(pads: np.ndarray, layers: np.ndarray, neutral_speed: float,
     lower = np.minimum(layers.min(axis=0), 0.0)
     upper = np.maximum(layers.max(axis=0), 0.0)
     best_linear = min((k for k in scores if k.startswith("linear")), key=scores.get)
-    return ContentFit(ContentModel(pads, weights, gamma, lower, upper, neutral_speed),
+    names = tuple(names) or tuple(f"label {i}" for i in range(pads.shape[0]))
+    return ContentFit(ContentModel(pads, weights, gamma, lower, upper, neutral_speed, layers,
+                                   alpha, names),
                       {"leave_one_emotion_out": scores, "in_sample": in_sample, "chosen": best,
                        "best_linear": best_linear})
 
@@ -339,7 +341,7 @@ def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
         layers = np.array([np.zeros(size)] + [np.mean(layers_by_emotion[n], axis=0)
                                               for n in names[1:]])
         speed = float(np.mean([p.speed for d in neutrals for p in profiles[(d, content, "Neutral")]]))
-        fit = fit_content(pads, layers, speed, config)
+        fit = fit_content(pads, layers, speed, config, names)
         contents[content] = fit.model
         metrics[content] = fit.scores
         per_emotion[content] = {

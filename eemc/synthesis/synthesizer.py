@@ -302,6 +302,16 @@ class Baseline:
     phase: np.ndarray | None = None
     """(F,) gait phase in [0, 1) (:func:`style.gait_phase`), None for a motion that does
     not step."""
+    contact_height: float = 0.02
+    """Metres: the contact height :attr:`planted` was found with."""
+
+    @property
+    def near_ground(self) -> np.ndarray:
+        """(F, 2) bool: each foot's lowest corner within twice the contact height of the
+        floor (planted, landing or lifting off): where an edited foot must move exactly
+        as the baseline's does, or it slides."""
+        soles = lowest_sole_heights(self.foot_positions, self.foot_orientations)
+        return soles <= 2.0 * self.contact_height
 
     @property
     def pace_note(self) -> str | None:
@@ -348,7 +358,8 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
                         foot_orientations=np.array(foot_orientations),
                         hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]),
                         stats=body_stats(pose), gait=gait, sensitivities=None,
-                        phase=style_layers.gait_phase(planted, motion.frame_times))
+                        phase=style_layers.gait_phase(planted, motion.frame_times),
+                        contact_height=config.ik.foot_contact_height)
     return with_pace_sensitivities(baseline, config) if measure_pace else baseline
 
 
@@ -853,7 +864,7 @@ def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: Synthesis
     pose puts each ankle, relative to the baseline's, sideways (a wider or narrower
     stance) and, while the foot is well off the ground, up or down (a higher or a
     shuffling swing); not forwards (the stride rule owns that).  Planted feet hold their
-    sideways offset (:func:`held_per_stance`), so nothing slides."""
+    sideways offset (:func:`feet.held_per_stance`), so nothing slides."""
     motion = baseline.motion
     ankles = feet_ik.foot_frames(styled.to_motion(motion))[0]
     local = rot.to_heading_frame(ankles, motion.root_positions, baseline.headings)
@@ -873,35 +884,8 @@ def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: Synthesis
     turn = rot.from_axis_angle(rot.UP, baseline.headings)[:, None]
     # held wherever the foot is near the ground, not just planted: a foot about to land or
     # just lifted moves no more than the baseline's does
-    sideways = held_per_stance(rotate(turn, change), soles <= 2.0 * contact)
+    sideways = feet_ik.held_per_stance(rotate(turn, change), baseline.near_ground)
     return sideways + lift[..., None] * rot.UP
-
-
-def held_per_stance(wanted: np.ndarray, planted: np.ndarray) -> np.ndarray:
-    """(F, 2, 3) offsets that are constant while a foot is planted and move only while it
-    swings: each stance (a run of planted frames of one foot) takes the ``wanted`` offset
-    (F, 2, 3) of its middle frame; a swing goes from one stance's offset to the next's
-    along a smoothstep; before the first and after the last stance the offset holds.
-    A foot that is never planted follows ``wanted``."""
-    wanted = np.asarray(wanted, dtype=float)
-    held = np.array(wanted)
-    count = wanted.shape[0]
-    for foot in range(wanted.shape[1]):
-        column = np.asarray(planted[:, foot], dtype=bool)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], column.astype(int), [0]])))
-        runs = list(zip(edges[0::2], edges[1::2]))          # [start, stop) of every stance
-        if not runs:
-            continue
-        values = [wanted[(start + stop - 1) // 2, foot] for start, stop in runs]
-        for (start, stop), value in zip(runs, values):
-            held[start:stop, foot] = value
-        held[:runs[0][0], foot] = values[0]
-        held[runs[-1][1]:, foot] = values[-1]
-        for (_, stop), (start, _), before, after in zip(runs[:-1], runs[1:], values[:-1], values[1:]):
-            span = np.arange(stop, start)
-            weight = smoothstep((span - (stop - 1)) / max(start - (stop - 1), 1))
-            held[stop:start, foot] = before + (after - before) * weight[:, None]
-    return held
 
 
 def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline,

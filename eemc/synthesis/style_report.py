@@ -1,0 +1,192 @@
+"""The style method's own report (``scripts/style_report.py`` -> ``docs/style_results.md``).
+
+Two tests the synthesis report does not make, each against the rules (``ae``):
+
+- **Generalisation in PAD.** For each of the six user-test emotions, the style model
+  refitted without that emotion's clips (:meth:`StyleModel.without`), asked for that
+  emotion's PAD, on the neutral walk and run: what the method makes of a PAD it was
+  not shown, from the labelled emotions around it.
+- **Baselines that are not Bandai's.** The DeepMimic ``humanoid3d_walk`` and
+  ``humanoid3d_run`` of pybullet_data (another actor, another capture, already on the
+  humanoid) edited to the six emotions.
+
+And contact sheets of the walk edited by the style method (green) beside the rules'
+edit (orange), one per emotion, ``docs/style_vs_rules_<emotion>.png``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
+from eemc.files import atomic_write
+from eemc.loading import load_any_motion
+from eemc.synthesis.evaluation import evaluate_edit
+from eemc.synthesis.report import DEFAULT_BASELINES, REPO
+from eemc.synthesis.style import as_style_model
+from eemc.synthesis.synthesizer import Synthesizer
+
+
+def deepmimic_baselines() -> dict[str, Path]:
+    """The DeepMimic walk and run of pybullet_data."""
+    import pybullet_data
+
+    motions = Path(pybullet_data.getDataPath()) / "data" / "motions"
+    return {"DeepMimic walk": motions / "humanoid3d_walk.txt",
+            "DeepMimic run": motions / "humanoid3d_run.txt"}
+
+
+def _row(clip, method, emotion, motion, result, regressor, contact_height) -> dict:
+    target = PRESETS[emotion]
+    report = evaluate_edit(motion, result.motion, target, regressor, contact_height)
+    return {"clip": clip, "method": method, "emotion": emotion, "target_pad": list(target),
+            "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
+            "nearest": report.nearest, "hit": report.nearest == emotion,
+            "tempo": report.tempo, "stride": report.stride,
+            "root_path_error": report.root_path_error,
+            "contact_order_kept": report.contact_order_kept,
+            "planted_slide": report.feet.planted_slide,
+            "new_penetration": report.feet.new_penetration,
+            "mean_joint_displacement": report.mean_joint_displacement}
+
+
+def style_report(docs: str | Path, regressor, style_model=None, render: bool = True,
+                 command: str | None = None, log: Callable[[str], None] = print) -> dict:
+    """Run both tests and write ``docs/style_results.md`` and ``.json``; returns the record."""
+    from eemc.classifier import classify_motion
+    from eemc.render import RenderConfig, render_motion
+
+    docs = Path(docs)
+    model = as_style_model(style_model)
+    with Synthesizer(style_model=model) as synthesizer:
+        contact = synthesizer.config.ik.foot_contact_height
+        held_out = []
+        for clip, path in DEFAULT_BASELINES.items():
+            motion = load_any_motion(path)
+            for emotion in USER_TEST_EMOTIONS:
+                blind = Synthesizer(synthesizer.config, style_model=model.without(emotion),
+                                    solver=synthesizer.solver)
+                result = blind.synthesize(motion, PRESETS[emotion], "style")
+                held_out.append(_row(clip, "style without it", emotion, motion, result, regressor,
+                                     contact))
+                log(f"{clip:5s} without {emotion:9s} -> {held_out[-1]['nearest']} "
+                    f"(PAD error {held_out[-1]['pad_error']:.2f})")
+        foreign, baselines = [], {}
+        for clip, path in deepmimic_baselines().items():
+            motion = load_any_motion(path)
+            baseline = classify_motion(regressor, motion).final
+            baselines[clip] = {"path": f"pybullet_data/data/motions/{path.name}",
+                               "pad": list(baseline.pad), "nearest": baseline.emotion,
+                               "duration_seconds": motion.duration}
+            for method in ("style", "ae"):
+                for emotion in USER_TEST_EMOTIONS:
+                    result = synthesizer.synthesize(motion, PRESETS[emotion], method)
+                    foreign.append(_row(clip, method, emotion, motion, result, regressor, contact))
+                    log(f"{clip:14s} {method:5s} {emotion:9s} -> {foreign[-1]['nearest']} "
+                        f"(PAD error {foreign[-1]['pad_error']:.2f})")
+        renders = []
+        if render:
+            walk = load_any_motion(DEFAULT_BASELINES["walk"])
+            for emotion in USER_TEST_EMOTIONS:
+                styled = synthesizer.synthesize(walk, PRESETS[emotion], "style").motion
+                ruled = synthesizer.synthesize(walk, PRESETS[emotion], "ae").motion
+                path = docs / f"style_vs_rules_{emotion.lower()}.png"
+                render_motion(styled, path, RenderConfig(width=256, height=192, sheet_frames=6,
+                                                         sheet_columns=6), reference=ruled)
+                renders.append(path.name)
+    record = {"command": command,
+              "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+              "classifier": regressor.manifest.get("created_utc"),
+              "style_model": model.manifest.get("created_utc"),
+              "held_out_rows": held_out, "deepmimic_baselines": baselines,
+              "deepmimic_rows": foreign, "renders": renders}
+    with atomic_write(docs / "style_results.json") as handle:
+        json.dump(record, handle, indent=2)
+        handle.write("\n")
+    with atomic_write(docs / "style_results.md") as handle:
+        handle.write(style_markdown(record))
+    return record
+
+
+def _pad(values) -> str:
+    return "(" + ", ".join(f"{v:+.2f}" for v in values) + ")"
+
+
+def _table(rows: Sequence[dict]) -> list[str]:
+    lines = ["| baseline | method | emotion | classifier on edit | PAD error | nearest | "
+             "tempo / stride | route | contacts | planted slide | new penetration |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(
+            f"| {r['clip']} | {r['method']} | {r['emotion']} | {_pad(r['predicted_pad'])} | "
+            f"{r['pad_error']:.2f} | {r['nearest']} ({'**hit**' if r['hit'] else 'miss'}) | "
+            f"{r['tempo']:.2f} / {r['stride']:.2f} | {100 * r['root_path_error']:.1f} cm | "
+            f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
+            f"{1000 * r['planted_slide']:.1f} mm | {1000 * r['new_penetration']:.1f} mm |")
+    return lines
+
+
+def _summary(rows: Sequence[dict], key: str) -> list[str]:
+    lines = []
+    for value in dict.fromkeys(r[key] for r in rows):
+        group = [r for r in rows if r[key] == value]
+        lines.append(f"- {value}: {sum(r['hit'] for r in group)} of {len(group)} hits, mean PAD "
+                     f"error {np.mean([r['pad_error'] for r in group]):.2f}")
+    return lines
+
+
+def style_markdown(record: dict) -> str:
+    held, foreign = record["held_out_rows"], record["deepmimic_rows"]
+    lines = ["# Style method results", "", "Written by `scripts/style_report.py`; the command:", "",
+             "```bash", record["command"] or "python scripts/style_report.py", "```", "",
+             f"Made {record['created']} with the classifier in `models/classifier`, the style "
+             "layers in `models/style` and the generators in `models/generators` (for the "
+             "rules' rows), default `SynthesisConfig`, intensity 1. How each number is measured: "
+             "`eemc/synthesis/evaluation.py`; the method: `docs/style.md`.", "",
+             "## Generalisation in PAD: each emotion left out", "",
+             "For each emotion the layer model is refitted without that emotion's clips and "
+             "asked for its PAD: the layer comes from the labelled emotions around it (Tired "
+             "from Tired 2 and Exhausted, Happy from Happy 2, Confident from Confident 2 and 3, "
+             "...). An emotion with no labelled neighbour gets almost no layer (the kernel "
+             "fades to no change).", ""]
+    lines += _summary(held, "clip") + [""] + _table(held) + [""]
+    lines += ["## Baselines that are not Bandai's: the DeepMimic walk and run", "",
+              "The unedited clips read as " + "; ".join(
+                  f"{name} {_pad(b['pad'])} ({b['nearest']})"
+                  for name, b in record["deepmimic_baselines"].items()) + ".", ""]
+    for clip in dict.fromkeys(r["clip"] for r in foreign):
+        lines += [f"{clip}:"] + _summary([r for r in foreign if r["clip"] == clip], "method")
+    lines += [""] + _table(foreign) + [""]
+    if record.get("renders"):
+        lines += ["## Renders", "", "The neutral walk edited by the style method (green) beside "
+                  "the rules' `ae` edit (orange), six moments of the clip, each on its own clock:", ""]
+        lines += [f"- [`{name}`]({name})" for name in record["renders"]]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from eemc.classifier import load_pad_regressor
+    from eemc.errors import InputError
+    from eemc.synthesis.report import report_parser
+
+    parser = report_parser(__doc__.split("\n\n")[0])
+    parser.add_argument("--style-model", type=Path, default=None)
+    args = parser.parse_args(argv)
+    try:
+        regressor = load_pad_regressor(args.classifier)
+        model = as_style_model(args.style_model)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    command = "python scripts/style_report.py " + shlex.join(argv if argv is not None
+                                                              else sys.argv[1:])
+    style_report(args.docs, regressor, model, render=not args.no_render, command=command.strip())
+    return 0
