@@ -301,6 +301,9 @@ class _EditRequest:
     method: str
     submitted: float
     """time.perf_counter() at the request."""
+    baseline_pad: tuple[float, float, float] | None = None
+    """Style method: what the classifier read the unedited first play-through as (its
+    layer is taken away before the target's is added); None: taken as neutral."""
 
 
 @dataclass(frozen=True)
@@ -440,7 +443,7 @@ class SynthesisWorker:
                     continue
                 try:
                     result = synthesizer.synthesize(self.baseline, job.pad, job.method,
-                                                    job.intensity)
+                                                    job.intensity, job.baseline_pad)
                 except Exception as exc:  # noqa: BLE001
                     self.inbox.put(("error", job.request, f"synthesis failed: {exc}"))
                     continue
@@ -717,6 +720,7 @@ class LiveEngine:
         self._playback = 0.0
         self._previous_frame = None               # (positions, orientations, time) not yet pushed
         self._first_pass_done = False
+        self._baseline_pad: tuple[float, float, float] | None = None   # first pass's reading
         self._finished = False
         self._fell = False
         self._replaying = False
@@ -812,12 +816,14 @@ class LiveEngine:
             raise RuntimeError("edits are possible once the animation has played through once")
         self._next_request += 1
         request = _EditRequest(self._next_request, pad, intensity, self.config.method,
-                               time.perf_counter())
+                               time.perf_counter(),
+                               self._baseline_pad if self.config.method == "style" else None)
         if self.mode == "physics":
             # Per-frame mode: the targets change here, between two control steps; the
             # generator and the Powell fit take milliseconds (thesis §4.3.2).
             frames = self.character.frames.synthesizer
-            frames.set_target(pad, request.method, intensity, now=self.character.elapsed)
+            frames.set_target(pad, request.method, intensity, now=self.character.elapsed,
+                              baseline_pad=request.baseline_pad)
             self._applied(request)
         else:
             self._synthesizing = request
@@ -961,6 +967,8 @@ class LiveEngine:
             except (TimeoutError, RuntimeError) as exc:
                 self.messages.put(Failure(f"no whole-animation prediction ({exc})"))
                 return
+            if self._baseline_pad is None:     # the unedited first play-through
+                self._baseline_pad = tuple(float(v) for v in np.clip(final.pad, -1.0, 1.0))
             self.messages.put(PadReading.of(final.pad, final.num_feature_sets, final=True))
 
         if self._final_thread is not None and self._final_thread.is_alive():

@@ -91,13 +91,17 @@ def stub_generator_factory(motion) -> Callable:
 def generator_factory_for(source, method: str, stub: bool) -> Callable | None:
     """The ``generator_factory`` to start the application with.
 
-    ``source`` is from :func:`eemc.live.load_source`, ``method`` "ae" or "direct".
-    The stand-in (:func:`stub_generator_factory` of the baseline motion) when
+    ``source`` is from :func:`eemc.live.load_source`, ``method`` "ae", "direct" or
+    "style".  The stand-in (:func:`stub_generator_factory` of the baseline motion) when
     ``stub`` is asked for or no ``method`` generator is shipped under ``models/``;
-    otherwise None, which means the shipped generator.
+    otherwise None, which means the shipped generator.  The style method has no PAD ->
+    LMA generator (it loads ``models/style``): always None.
     """
     from eemc import live
     from eemc.generators import DEFAULT_MODEL_DIR
+
+    if method == "style":
+        return None
 
     shipped = (DEFAULT_MODEL_DIR / method / "manifest.json").is_file()
     if shipped and not stub:

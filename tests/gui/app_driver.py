@@ -223,7 +223,7 @@ def main() -> int:
     parser.add_argument("result")
     parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
                                                "bandai_walk_neutral.json"))
-    parser.add_argument("--ms", choices=("ae", "direct"), default="ae")
+    parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--screenshot", default=None)
     parser.add_argument("--close", choices=("control", "none"), default="control")
