@@ -50,15 +50,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from eemc.errors import InputError
-    from eemc.live import LiveConfig, check_writable, load_source
+    from eemc.files import check_output
+    from eemc.live import LiveConfig, load_source
 
     try:
         if args.seconds is not None and not args.seconds >= 0:
             raise InputError(f"--seconds must be 0 or more, got {args.seconds}")
         if args.record_lma:
-            check_writable(args.record_lma, "--record_lma", (".json",))
+            check_output(args.record_lma, "--record_lma", (".json",), (args.mocap,))
         if args.record_mocap:
-            check_writable(args.record_mocap, "--record_mocap", (".json", ".txt"))
+            check_output(args.record_mocap, "--record_mocap", (".json", ".txt"), (args.mocap,))
         source = load_source(args.mocap)
         if not args.headless:
             from eemc.sim.playback import NO_DISPLAY_MESSAGE, display_available

@@ -1,4 +1,5 @@
-"""Atomic file writing: output files appear complete or not at all."""
+"""Output files: checked before any work (:func:`check_output`), written atomically
+(:func:`atomic_write`), so they appear complete or not at all."""
 from __future__ import annotations
 
 import contextlib
@@ -67,3 +68,43 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def check_output(path: str | os.PathLike, what: str, suffixes: tuple[str, ...] = (),
+                 inputs: tuple = ()) -> Path:
+    """``path`` if the file can be written there, checked before any work.
+
+    Refuses a suffix not in ``suffixes`` (when given), a folder as the path, a missing
+    or unwritable folder (probed by creating and removing a temporary file, which also
+    works for root, for whom ``os.access`` says yes to everything), and a path that is
+    one of the ``inputs`` (writing it would destroy the input).
+
+    Raises:
+        InputError: naming ``path`` and the problem.
+    """
+    from eemc.errors import InputError
+
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise InputError(f"{what} must end in {' or '.join(suffixes)}", path)
+    if path.is_dir():
+        raise InputError(f"{what} is a folder, not a file", path)
+    for source in inputs:
+        if source is not None and _same_file(path, Path(source)):
+            raise InputError(f"{what} is the input file; writing it would destroy the input", path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"cannot write {what}: the folder {folder} does not exist", path)
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise InputError(f"cannot write {what} there ({exc.strerror or exc})", path) from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    if a.exists() and b.exists():
+        return os.path.samefile(a, b)
+    return a.resolve() == b.resolve()

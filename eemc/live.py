@@ -164,32 +164,6 @@ def _convert_checkpoint_in_subprocess(run) -> None:
         raise InputError(f"cannot read the policy checkpoint ({last})", run.policy_path)
 
 
-def check_writable(path: str | os.PathLike, what: str, suffixes: tuple[str, ...] = ()) -> Path:
-    """``path`` if a file can be written there (its folder exists and takes a new file).
-
-    Probes by creating (and removing) a temporary file, which also works for
-    root, for whom ``os.access`` says yes to everything.
-
-    Raises:
-        InputError: a wrong suffix, a folder as the path, a missing or read-only folder.
-    """
-    path = Path(path)
-    if suffixes and path.suffix.lower() not in suffixes:
-        raise InputError(f"{what} must end in {' or '.join(suffixes)}", path)
-    if path.is_dir():
-        raise InputError(f"{what} is a folder, not a file", path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {what}: the folder {folder} does not exist", path)
-    try:
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
-    except OSError as exc:
-        raise InputError(f"cannot write {what} there ({exc.strerror or exc})", path) from None
-    os.close(fd)
-    os.unlink(probe)
-    return path
-
-
 @dataclass(frozen=True)
 class LiveConfig:
     """Settings of a live session (thesis Table 6.1 plus timing)."""

@@ -166,3 +166,14 @@ def test_headless_run_records_features_and_motion(tmp_path):
     shown = load_motion(motion)
     assert shown.duration == pytest.approx(2.5, abs=0.1)
     assert not shown.loop
+
+
+def test_record_mocap_that_is_the_input_is_refused(tmp_path):
+    import shutil
+
+    source = tmp_path / "walk.json"
+    shutil.copy(DEFAULT_MOCAP, source)
+    before = source.read_bytes()
+    line = the_error(run_main("--mocap", str(source), "--record_mocap", str(source), "--headless"))
+    assert "--record_mocap" in line and "input" in line
+    assert source.read_bytes() == before

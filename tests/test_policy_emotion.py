@@ -161,6 +161,24 @@ def _play_fake(character, intensity=1.0, seconds=1.0):
     return episode, made[0]
 
 
+class PacedSynthesizer(FakeSynthesizer):
+    """A fake synthesizer whose edit plays at 0.7 times the baseline's tempo."""
+
+    def playback_rate(self, now: float) -> float:
+        return 0.7
+
+
+@pytest.mark.parametrize("follow", [True, False])
+def test_the_editor_runs_the_policy_clock_at_the_edit_tempo(follow):
+    character = FakeCharacter()
+    character.clock_rate = 1.0
+    synthesizer = PacedSynthesizer(character.reference)
+    synthesizer.set_target(PRESETS["Sad"], "style", 1.0, now=0.0)
+    editor = pe.FrameEditor(synthesizer, character, follow_tempo=follow)
+    editor.edit_targets(np.tile(rot.IDENTITY_Q, (hum.NUM_SPHERICAL, 1)), np.zeros(hum.NUM_HINGE))
+    assert character.clock_rate == (0.7 if follow else 1.0)
+
+
 @pytest.mark.parametrize("failure", ["fall", "sink"])
 def test_a_character_failing_above_half_intensity_ends_at_half(failure):
     episode, synthesizer = _play_fake(FakeCharacter(failure))
@@ -273,6 +291,15 @@ def test_an_emotion_changes_the_pd_targets_the_simulation_gets(run_file):
                                            b.joint_quaternions[shoulders]).max()
                          for a, b in zip(edited_poses, plain_poses))
         assert difference > 0.1
+
+        # a DeepMimic policy's reference clock (its phase) runs at the rate it is given
+        # (a Spacetime character's environment keeps its own)
+        if hasattr(character, "clock_rate"):
+            character.reset(start)
+            character.clock_rate = 2.0
+            for _ in range(3):
+                assert character.control_step()
+            assert character.time - start == pytest.approx(2.0 * character.elapsed)
     finally:
         if character is not None:
             character.close()

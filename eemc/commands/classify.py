@@ -3,12 +3,14 @@
 Each FILE is a DeepMimic motion (.json/.txt), a BVH file, or LMA feature sets in
 thesis Listing 5.1 format (.json list or .jsonl lines).  The runtime classifier
 (:class:`eemc.classifier.EmotionClassifier`) predicts batches of feature sets and
-a final PAD by Algorithm 4.2, with the closest of the ten preset emotions.
+a final PAD by Algorithm 4.2, with the closest of the ten preset emotions.  A FILE
+that cannot be read is reported on stderr and the rest are read; the exit code is then 2.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from eemc.classifier import DEFAULT_BATCH_SIZE, DEFAULT_MODEL_DIR
@@ -38,8 +40,14 @@ def run(args: argparse.Namespace) -> int:
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be at least 1, not {args.batch_size}")
     regressor = load_pad_regressor(args.model)
+    failed = 0
     for path in args.files:
-        result = classify_file(regressor, path, batch_size=args.batch_size)
+        try:
+            result = classify_file(regressor, path, batch_size=args.batch_size)
+        except InputError as exc:      # report it and read the rest (as grep and linters do)
+            print(f"error: {exc}", file=sys.stderr, flush=True)
+            failed += 1
+            continue
         if args.json:
             print(json.dumps({"file": str(path), **result.to_json()}), flush=True)
             continue
@@ -53,4 +61,4 @@ def run(args: argparse.Namespace) -> int:
         final = result.final
         print(f"  final      {final.num_feature_sets:4d} sets  {_format_pad(final.pad)}"
               f"  -> {final.emotion} (SSE {final.distance:.3f}, {final.colour})", flush=True)
-    return 0
+    return 2 if failed else 0

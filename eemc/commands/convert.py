@@ -44,6 +44,9 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_SOME_FAILED if result.failed else 0
     if args.input is None or args.output is None or args.output_dir is not None:
         raise InputError("give either IN.bvh -o OUT.json, or --input-dir DIR --output-dir DIR")
+    from eemc.files import check_output
+
+    check_output(args.output, "the output", (".json", ".txt"), (args.input,))
     motion = convert_file(args.input, args.output, loop)
     kind = "looping " if motion.loop else ""
     print(f"wrote {args.output}: {kind}{motion.num_frames} frames, {motion.duration:.2f} s, "

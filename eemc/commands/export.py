@@ -21,6 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from eemc.files import check_output
+
+    check_output(args.output, "the output", (".bvh",), (args.input,))
     motion = load_any_motion(args.input)
     export_motion_bvh(motion, args.output, units=args.units)
     print(f"wrote {args.output}: {motion.num_frames} frames at {motion.fps:.3g} fps, units {args.units}")

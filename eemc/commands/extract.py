@@ -36,6 +36,10 @@ def run(args: argparse.Namespace) -> int:
                            round_values=args.round)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    if args.output:
+        from eemc.files import check_output
+
+        check_output(args.output, "the output", (".json",), (args.input,))
     motion = load_any_motion(args.input)
     try:
         records = extract_lma_records(motion, config)

@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "automatically if the character would fall)")
     parser.add_argument("--method", metavar="ae|direct|style",
                         help="with --emotion: the synthesis method, ae (default), direct or style")
+    parser.add_argument("--keep-clock", action="store_true",
+                        help="with --emotion: keep a DeepMimic policy's own phase clock instead "
+                             "of running it at the edit's tempo")
 
 
 def is_policy_run_file(path: str) -> bool:
@@ -105,6 +108,10 @@ def run(args: argparse.Namespace) -> int:
     if args.record and Path(args.record).suffix.lower() not in RECORD_SUFFIXES:
         raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
                          args.record)
+    if args.record:
+        from eemc.files import check_output
+
+        check_output(args.record, "--record", (), (args.input, args.compare))
     motion = load_any_motion(args.input)
     reference = load_any_motion(args.compare) if args.compare else None
     result = play(motion, gui=not args.headless, seconds=args.seconds, reference=reference,

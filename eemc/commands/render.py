@@ -44,7 +44,10 @@ def run(args: argparse.Namespace) -> int:
     from eemc.loading import load_any_motion
     from eemc.render import RenderConfig, output_kind, render_motion
 
+    from eemc.files import check_output
+
     output_kind(args.output)  # a wrong suffix fails before any loading
+    check_output(args.output, "the output", (), (args.input, args.compare))
     config = RenderConfig(width=args.size[0], height=args.size[1], fps=args.fps,
                           seconds=args.seconds, sheet_frames=args.frames,
                           sheet_columns=args.columns, renderer=args.renderer)

@@ -57,7 +57,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--keyframe-step", type=int, default=defaults.keyframe_step,
                         help=f"frames between IK keyframes (default {defaults.keyframe_step})")
     parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR,
-                        help=f"classifier model folder for predicted_pad (default {DEFAULT_MODEL_DIR})")
+                        help="classifier model folder for predicted_pad (default: the shipped "
+                             "models/classifier)")
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder holding the generators' ae/ and direct/ model folders "
                              "(default models/generators)")
@@ -118,8 +119,13 @@ def run(args: argparse.Namespace) -> int:
     if output.suffix.lower() not in MOTION_OUTPUTS:
         raise InputError(f"unknown output type {output.suffix or '(none)'}; expected .json "
                          "(DeepMimic) or .bvh", output)
+    from eemc.files import check_output
+
+    check_output(output, "the output", (), (args.input,))
+    check_output(synthesis_record_path(output), "the record", (), (args.input,))
     if args.render:
         output_kind(args.render)
+        check_output(args.render, "--render", (), (args.input, output))
     try:
         config = SynthesisConfig(keyframe_step=args.keyframe_step)
     except ValueError as exc:

@@ -64,6 +64,10 @@ class PolicyCharacter:
         self.start_time = 0.0
         self.num_steps = 0
         self.fell = False
+        self.clock_rate = 1.0
+        """How fast the reference clock (the policy's phase) runs against simulated time:
+        an edit's tempo (:class:`eemc.sim.policy_emotion.FrameEditor` sets it)."""
+        self._reference_elapsed = 0.0
 
     @property
     def elapsed(self) -> float:
@@ -72,8 +76,9 @@ class PolicyCharacter:
 
     @property
     def time(self) -> float:
-        """Reference time, seconds: the start time plus :attr:`elapsed`."""
-        return self.start_time + self.elapsed
+        """Reference time, seconds: the start time plus the reference clock's run since
+        :meth:`reset` (:attr:`elapsed` times :attr:`clock_rate`, integrated)."""
+        return self.start_time + self._reference_elapsed
 
     def reset(self, start_time: float) -> None:
         """Start an episode in the reference's pose and velocities at ``start_time`` seconds."""
@@ -81,6 +86,8 @@ class PolicyCharacter:
         self.start_time = float(start_time)
         self.num_steps = 0
         self.fell = False
+        self.clock_rate = 1.0
+        self._reference_elapsed = 0.0
 
     def control_step(self, edit_targets=None) -> bool:
         """One policy decision and up to 8 simulation steps; False once the character has fallen.
@@ -99,6 +106,7 @@ class PolicyCharacter:
         for _ in range(pc.SUBSTEPS_PER_CONTROL):
             self.character.step()
             self.num_steps += 1
+            self._reference_elapsed += pc.SIM_TIME_STEP * self.clock_rate
             if not self.character.ground_contacts(self.ground).isdisjoint(self.fall_contact_links):
                 self.fell = True
                 return False

@@ -76,9 +76,10 @@ class FrameEditor:
     feet): with them the DeepMimic walk falls within about a second.
     """
 
-    def __init__(self, synthesizer, character):
+    def __init__(self, synthesizer, character, follow_tempo: bool = True):
         self.synthesizer = synthesizer
         self.character = character
+        self.follow_tempo = follow_tempo
 
     def edit_targets(self, joint_quaternions: np.ndarray,
                      hinge_angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -91,6 +92,11 @@ class FrameEditor:
         pose = Motion(np.zeros(1), state.root_position[None], state.root_rotation[None],
                       np.asarray(joint_quaternions)[None], np.asarray(hinge_angles)[None])
         edited = self.synthesizer.edit(pose, self.character.elapsed)
+        rate = getattr(self.synthesizer, "playback_rate", None)
+        if self.follow_tempo and rate is not None and hasattr(self.character, "clock_rate"):
+            # the policy's phase runs at the edit's tempo (a DeepMimic character; a
+            # Spacetime character's environment keeps its own clock)
+            self.character.clock_rate = float(rate(self.character.elapsed))
         joints = np.array(joint_quaternions, dtype=float)
         hinges = np.array(hinge_angles, dtype=float)
         joints[UPPER_BODY_SPHERICAL] = edited.joint_quaternions[0, UPPER_BODY_SPHERICAL]
@@ -109,6 +115,9 @@ class EmotionPlayConfig:
     danger_height_fraction: float = 0.75
     """Danger when the root is lower than this fraction of the reference's lowest root
     height (the walks' lowest root is about 0.8 m: danger below about 0.6 m)."""
+    follow_tempo: bool = True
+    """Run a DeepMimic policy's reference clock (its phase) at the edit's tempo, so a sad
+    walk steps slower; False keeps the policy's own clock (``play --keep-clock``)."""
 
     def __post_init__(self) -> None:
         fractions = tuple(float(f) for f in self.intensity_fractions)
@@ -243,7 +252,7 @@ def play_emotion(character, target_pad, *, make_synthesizer: Callable[[Motion], 
     start_time = pchar.start_time_for_seed(seed, character.reference.duration)
     baseline, baseline_source = record_baseline(character, start_time)
     synthesizer = make_synthesizer(baseline)
-    editor = FrameEditor(synthesizer, character)
+    editor = FrameEditor(synthesizer, character, config.follow_tempo)
     danger = low_root_danger(character.reference, config.danger_height_fraction)
     levels = intensity_levels(requested, config.intensity_fractions)
     attempts: list[Attempt] = []

@@ -339,6 +339,10 @@ def play_run_file(args) -> int:
     if record and Path(record).suffix.lower() not in (".json", ".txt"):
         raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
                          record)
+    if record:
+        from eemc.files import check_output
+
+        check_output(record, "--record", (), (args.input,))
     seed = getattr(args, "seed", None)
     seed = 0 if seed is None else int(seed)
     emotion = getattr(args, "emotion", None)
@@ -389,16 +393,18 @@ def _play_emotion(args, emotion: str, gui: bool, seed: int):
                   f"{attempt.survived_seconds:.2f} s, restarting at a lower intensity",
                   file=sys.stderr, flush=True)
 
+    config = pe.EmotionPlayConfig(follow_tempo=not getattr(args, "keep_clock", False))
     episode = play_policy_emotion(args.input, pad, gui=gui, seconds=getattr(args, "seconds", None),
                                   seed=seed, method=method,
                                   intensity=1.0 if intensity is None else intensity,
-                                  on_attempt=report_restart)
+                                  config=config, on_attempt=report_restart)
     prediction = pe.classify_recording(episode.result.motion)
     extra = {
         "emotion": name, "target_pad": list(episode.target_pad), "method": episode.method,
         "requested_intensity": episode.requested_intensity, "intensity": episode.intensity,
         "intensity_reduced": episode.intensity_reduced,
         "attempts": [attempt.to_dict() for attempt in episode.attempts],
+        "follow_tempo": config.follow_tempo,
         "baseline": episode.baseline_source,
         "predicted_pad": None if prediction is None else list(prediction.pad),
         "predicted_emotion": None if prediction is None else prediction.emotion,
