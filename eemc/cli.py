@@ -61,10 +61,22 @@ def _selected_verb(argv: list[str]) -> str | None:
     return None
 
 
+def _terminated(signum, frame) -> None:
+    """SIGTERM as an exception, so that every ``finally`` and atomic writer in flight
+    removes its temporary files on the way out (exit 143, as a shell reports it)."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_selected_verb(argv))
     args = parser.parse_args(argv)
+    import signal
+    import threading
+
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         return int(args._run(args) or 0)
     except InputError as exc:
@@ -78,3 +90,6 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)

@@ -131,6 +131,9 @@ def load_source(path: str | os.PathLike) -> KinematicSource | PolicySource:
         motion = load_any_motion(path)
         if motion.num_frames < 2 or motion.duration <= 0:
             raise InputError("the motion needs at least two frames to play", path)
+        from eemc.lma import check_long_enough
+
+        check_long_enough(motion, path=path)        # the synthesizer's baseline needs one window
         return KinematicSource(path, motion)
     from eemc.sim import policy_run
 

@@ -423,6 +423,18 @@ def extract_lma_feature_sets(motion, config: LMAConfig = LMAConfig()) -> LMAFeat
     return extract_from_link_frames(positions, orientations, motion.frame_durations, config)
 
 
+def check_long_enough(motion, config: LMAConfig = LMAConfig(), path=None) -> None:
+    """Raise InputError (naming ``path``) for a motion with fewer frames after the ignored
+    ones than one feature window of ``config`` holds."""
+    from eemc.errors import InputError
+
+    window = config.window_frames(float(motion.frame_durations[0]) if motion.num_frames else 0.0)
+    frames = motion.num_frames - config.ignore_amount
+    if frames < window:
+        raise InputError(f"the motion ({motion.num_frames} frames) is too short for one LMA "
+                         f"feature window ({window} frames)", path)
+
+
 def extract_lma_features(motion, config: LMAConfig = LMAConfig()) -> np.ndarray:
     """(N, 25) feature sets of a motion, :data:`FEATURE_NAMES` order (see
     :func:`extract_lma_feature_sets` for their frame counters)."""

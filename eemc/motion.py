@@ -269,10 +269,15 @@ def load_motion(path: str | os.PathLike) -> Motion:
             width = len(frame) if isinstance(frame, list) else type(frame).__name__
             raise InputError(f"frame {i} has {width} values, expected {hum.FRAME_WIDTH} "
                              "for the humanoid3d character", path)
-    try:
-        array = np.array(frames, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError("frames contain values that are not numbers", path) from None
+        for j, value in enumerate(frame):
+            # JSON numbers only: not "0.033" (a string), not true (a bool, which Python
+            # would count as 1), not null
+            if value is None:
+                raise InputError(f"frame {i}, value {j} is null, expected a number", path)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"frame {i}, value {j} is {json.dumps(value)}, expected a "
+                                 "number", path)
+    array = np.array(frames, dtype=float)
     array = _normalise_file_quaternions(array, path)
     try:
         return Motion.from_frame_vectors(array, loop=(loop == "wrap"))

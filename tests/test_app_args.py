@@ -177,3 +177,12 @@ def test_record_mocap_that_is_the_input_is_refused(tmp_path):
     line = the_error(run_main("--mocap", str(source), "--record_mocap", str(source), "--headless"))
     assert "--record_mocap" in line and "input" in line
     assert source.read_bytes() == before
+
+
+def test_a_motion_too_short_to_edit_is_exit_2_headless(tmp_path):
+    from eemc.motion import load_motion, save_motion
+
+    short = tmp_path / "short.json"
+    save_motion(load_motion(DEFAULT_MOCAP).slice(0, 2), short)
+    line = the_error(run_main("--mocap", str(short), "--headless"))
+    assert str(short) in line and "too short" in line

@@ -110,3 +110,62 @@ def test_classify_reports_a_bad_file_and_reads_the_rest(inputs, capsys, tmp_path
     assert code == 2
     assert captured.err.count("\n") == 1 and "broken.json" in captured.err
     assert '"file": "' + str(walk_json) in captured.out      # the good file after it was read
+
+
+@pytest.mark.parametrize("value, words", [('"0.033"', '"0.033"'), ("true", "true"),
+                                          ("null", "null")])
+def test_loose_json_in_motion_frames_is_refused_with_the_right_words(value, words, tmp_path,
+                                                                     capsys):
+    import json
+
+    data = json.loads(WALK_JSON.read_text())
+    text = json.dumps(data)
+    first = json.dumps(data["Frames"][0][0])
+    broken = tmp_path / "loose.json"
+    broken.write_text(text.replace("[[" + first, "[[" + value, 1))
+    err = run_refused(capsys, ["info", str(broken)])
+    assert "frame 0, value 0" in err and words in err and "NaN" not in err
+
+
+def test_a_motion_too_short_for_one_feature_window_is_refused_by_name(tmp_path, capsys):
+    from eemc.motion import load_motion, save_motion
+
+    short = tmp_path / "short.json"
+    save_motion(load_motion(WALK_JSON).slice(0, 2), short)
+    for argv in (["extract", str(short), "-o", str(tmp_path / "features.json")],
+                 ["synthesize", str(short), "--emotion", "sad", "-o", str(tmp_path / "sad.json")]):
+        err = run_refused(capsys, argv)
+        assert str(short) in err and "too short" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.json"]
+
+
+@pytest.mark.parametrize("how", ["error", "sigterm"])
+def test_synthesize_writes_all_its_files_or_none(how, inputs, capsys, tmp_path, monkeypatch):
+    import os
+    import signal
+
+    import eemc.render
+
+    walk_json, _ = inputs
+    out = tmp_path / "out.json"
+    out.write_text("an earlier result")                 # must survive a failed run
+    before = listing(tmp_path)
+
+    def failing_render(motion, output, config=None, reference=None):
+        Path(output).write_bytes(b"GIF89a half a picture")
+        if how == "sigterm":
+            os.kill(os.getpid(), signal.SIGTERM)        # as `kill PID` during the render
+        raise OSError(28, "No space left on device", str(output))
+
+    monkeypatch.setattr(eemc.render, "render_motion", failing_render)
+    argv = ["synthesize", str(walk_json), "--emotion", "sad", "-o", str(out),
+            "--render", str(tmp_path / "out.gif")]
+    if how == "sigterm":
+        original = signal.getsignal(signal.SIGTERM)
+        with pytest.raises(SystemExit) as stopped:
+            main(argv)
+        assert stopped.value.code == 128 + signal.SIGTERM
+        assert signal.getsignal(signal.SIGTERM) is original   # the CLI put it back
+    else:
+        run_refused(capsys, argv)
+    assert listing(tmp_path) == before                  # no new file, no temporary, out.json kept

@@ -41,6 +41,9 @@ def run(args: argparse.Namespace) -> int:
 
         check_output(args.output, "the output", (".json",), (args.input,))
     motion = load_any_motion(args.input)
+    from eemc.lma import check_long_enough
+
+    check_long_enough(motion, config, args.input)
     try:
         records = extract_lma_records(motion, config)
     except ValueError as exc:

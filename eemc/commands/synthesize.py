@@ -12,6 +12,7 @@ anything is written.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     if output.suffix.lower() not in MOTION_OUTPUTS:
         raise InputError(f"unknown output type {output.suffix or '(none)'}; expected .json "
                          "(DeepMimic) or .bvh", output)
-    from eemc.files import check_output
+    from eemc.files import atomic_path, check_output
 
     check_output(output, "the output", (), (args.input,))
     check_output(synthesis_record_path(output), "the record", (), (args.input,))
@@ -136,26 +137,39 @@ def run(args: argparse.Namespace) -> int:
     with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None,
                      style_model=args.style_model) as synthesizer:
         synthesizer.warm_up(args.method)
-        result = synthesizer.synthesize(motion, pad, args.method, intensity, source_pad)
+        try:
+            result = synthesizer.synthesize(motion, pad, args.method, intensity, source_pad)
+        except InputError as exc:
+            if exc.path is not None:
+                raise
+            raise InputError(str(exc), args.input) from None   # the motion's fault: name it
 
-    if output.suffix.lower() == ".bvh":
-        from eemc.export import export_motion_bvh
-
-        export_motion_bvh(result.motion, output)
-    else:
-        from eemc.motion import save_motion
-
-        save_motion(result.motion, output)
     classification = classify_motion(regressor, result.motion).final
     predicted = [float(v) for v in classification.pad]
     pad_error = float(math.dist(predicted, pad))
     record = synthesis_record_path(output)
-    save_synthesis_record(result, record, extra={
-        "input": str(args.input), "output": str(output), "emotion": emotion,
-        "predicted_pad": predicted, "predicted_emotion": classification.emotion})
     rendered = None
-    if args.render:
-        rendered = render_motion(result.motion, args.render, RenderConfig(), reference=motion).path
+    # All or nothing: every file goes to a temporary beside it, and all are renamed into
+    # place only once the last one is written (a failed or interrupted render leaves the
+    # earlier outputs as they were, and no temporary behind).
+    with contextlib.ExitStack() as stack:
+        motion_tmp = stack.enter_context(atomic_path(output))
+        record_tmp = stack.enter_context(atomic_path(record))
+        if output.suffix.lower() == ".bvh":
+            from eemc.export import export_motion_bvh
+
+            export_motion_bvh(result.motion, motion_tmp)
+        else:
+            from eemc.motion import save_motion
+
+            save_motion(result.motion, motion_tmp)
+        save_synthesis_record(result, record_tmp, extra={
+            "input": str(args.input), "output": str(output), "emotion": emotion,
+            "predicted_pad": predicted, "predicted_emotion": classification.emotion})
+        if args.render:
+            render_tmp = stack.enter_context(atomic_path(args.render))
+            render_motion(result.motion, render_tmp, RenderConfig(), reference=motion)
+            rendered = str(args.render)
 
     if args.json:
         print(json.dumps({
