@@ -113,7 +113,9 @@ def _windows(args, source, config) -> int:
 def _print_readings(latest, final) -> None:
     for name, reading in (("latest batch", latest), ("whole animation", final)):
         if reading is not None:
-            pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", reading.pad))
+            # rounded first, so that -0.001 prints as +0.00 like +0.001 does
+            pad = " ".join(f"{axis} {round(float(value), 2) + 0.0:+.2f}"
+                           for axis, value in zip("PAD", reading.pad))
             print(f"emotion ({name}): {reading.emotion} [{reading.colour}], {pad}")
     sys.stdout.flush()
 

@@ -491,11 +491,14 @@ class EmotionClassifier:
                 if current and result is not None:
                     self._accumulator.add(predictions)
                     self._history.append(result)
-                if current:
-                    self._num_outstanding -= 1
-                    self._idle.notify_all()
+            # the callback runs before the batch counts as done, so that whoever wait()s
+            # (finish()) sees every batch's callback: the same messages on every run
             if current and result is not None and self._on_batch is not None:
                 self._on_batch(result)
+            with self._lock:
+                if generation == self._generation:
+                    self._num_outstanding -= 1
+                    self._idle.notify_all()
 
     # -- results --------------------------------------------------------------
     @property

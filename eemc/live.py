@@ -1124,10 +1124,15 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
                            "the models did not load in time")
             raise InputError(message)
         limit = seconds if seconds is not None else engine.character.duration
-        deadline = time.perf_counter()
+        # the first tick after the one that started playback, one period later
+        deadline = (engine._play_start + period if engine._play_start is not None
+                    else time.perf_counter())
         last = None
         while True:
-            now = time.perf_counter()
+            # The engine's clock is the schedule, not the wall: tick k is at exactly
+            # k / rate_hz (paced in real time by the sleep below), so the frames the
+            # classifier reads, and what is printed, are the same on every run.
+            now = deadline
             info = engine.tick(now)
             if last is not None:
                 frames.append(now - last)

@@ -95,6 +95,15 @@ class RenderReport:
     """Rendered frames per wall-clock second (camera images, not file frames)."""
 
 
+def gif_delays(num_frames: int, fps: float) -> list[int]:
+    """Per-frame GIF delays, milliseconds in whole hundredths (GIF stores 1/100 s), that add
+    up to real time: frame i ends at round(100 (i + 1) / fps) hundredths, so 30 fps
+    alternates 30, 40 and 30 ms instead of playing every frame in 30 ms (11 % fast)."""
+    ends = np.round(100.0 * np.arange(1, num_frames + 1) / fps).astype(int)
+    hundredths = np.diff(np.concatenate([[0], ends]))
+    return [int(10 * max(h, 1)) for h in hundredths]
+
+
 def output_kind(path: str | os.PathLike) -> str:
     """"gif", "mp4" or "sheet" from the output suffix; InputError for any other suffix."""
     suffix = Path(path).suffix.lower()
@@ -264,9 +273,9 @@ def render_motion(motion: Motion, output: str | os.PathLike,
         elif kind == "gif":
             import imageio.v3 as iio
 
-            # Pillow stores GIF delays in 1/100 s, so frame timing is rounded to 10 ms.
-            iio.imwrite(tmp, np.stack(list(frames)), extension=".gif",
-                        duration=1000.0 / config.fps, loop=0)
+            images = np.stack(list(frames))
+            iio.imwrite(tmp, images, extension=".gif",
+                        duration=gif_delays(images.shape[0], config.fps), loop=0)
             shape = (config.height, config.width)
         else:
             from PIL import Image

@@ -54,6 +54,19 @@ def test_headless_plays_and_summarises(deepmimic_walk_path):
     assert result.stdout.startswith(f"played {deepmimic_walk_path} (headless): 3.00 s, 2 cycles")
 
 
+def test_headless_prints_the_same_readings_on_every_run():
+    """The engine's clock is the tick schedule, not the wall clock, and every classifier
+    batch is reported before the final prediction: same input, same printed result."""
+    outputs = []
+    for _ in range(3):
+        result = run([str(MAIN), "--headless"], {"DISPLAY": None})
+        assert result.returncode == 0, result.stderr
+        outputs.append([line for line in result.stdout.splitlines() if line.startswith("emotion")])
+    assert len(outputs[0]) == 2                       # the latest batch and the whole animation
+    assert outputs[1] == outputs[0] and outputs[2] == outputs[0]
+    assert "-0.00" not in "".join(outputs[0])
+
+
 def test_missing_mocap_is_one_line_error(tmp_path):
     missing = tmp_path / "nope.json"
     result = run([str(MAIN), "--mocap", str(missing), "--headless"], {})

@@ -169,7 +169,15 @@ def test_cli_render_writes_gif_and_reports(tmp_path, deepmimic_walk_path, monkey
                    "--fps", "5", "--compare", str(deepmimic_walk_path))
     assert code == 0
     assert out.exists()
-    assert "6 frames, 64x48 px" in capsys.readouterr().out
+    assert "6 frames of 64x48 px, 1.20 s of animation at 5 fps" in capsys.readouterr().out
+    from PIL import Image
+
+    with Image.open(out) as gif:                       # real time: 6 frames x 200 ms
+        delays = []
+        for index in range(gif.n_frames):
+            gif.seek(index)
+            delays.append(gif.info["duration"])
+    assert sum(delays) == 1200
 
 
 def test_egl_renderer_draws_the_character_where_available(deepmimic_walk_path, tmp_path):
@@ -201,3 +209,12 @@ def test_unavailable_egl_is_one_clear_error(deepmimic_walk, monkeypatch):
     monkeypatch.setattr(render, "egl_available", lambda: False)
     with pytest.raises(InputError, match="EGL rendering is not available"):
         iter_frames(deepmimic_walk, np.array([0.0]), RenderConfig(renderer="egl"))
+
+
+def test_gif_delays_add_up_to_real_time():
+    from eemc.render import gif_delays
+
+    delays = gif_delays(30, 30.0)
+    assert set(delays) <= {30, 40} and sum(delays) == 1000          # one second, not 0.9 s
+    assert sum(gif_delays(15, 15.0)) == 1000 and set(gif_delays(15, 15.0)) == {60, 70}
+    assert sum(gif_delays(10, 10.0)) == 1000 and set(gif_delays(10, 10.0)) == {100}

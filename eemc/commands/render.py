@@ -55,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
     motion = load_any_motion(args.input)
     reference = load_any_motion(args.compare) if args.compare else None
     report = render_motion(motion, args.output, config, reference)
-    print(f"wrote {report.path}: {report.num_frames} frames, {report.image_width}x"
-          f"{report.image_height} px, {report.wall_seconds:.1f} s "
-          f"({report.frames_per_second:.0f} frames/s)")
+    length = ("" if report.kind == "sheet"
+              else f", {report.num_frames / config.fps:.2f} s of animation at {config.fps:g} fps")
+    print(f"wrote {report.path}: {report.num_frames} frames of {report.image_width}x"
+          f"{report.image_height} px{length}; rendering took {report.wall_seconds:.1f} s")
     return 0
