@@ -108,3 +108,22 @@ def _same_file(a: Path, b: Path) -> bool:
     if a.exists() and b.exists():
         return os.path.samefile(a, b)
     return a.resolve() == b.resolve()
+
+
+def read_text_file(path: str | os.PathLike) -> str:
+    """The text of a UTF-8 file; InputError naming it when it is missing, unreadable or not
+    text (every reader of user files starts here)."""
+    from eemc.errors import InputError
+
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except IsADirectoryError:
+        raise InputError("is a folder, not a file", path) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not a text file (byte {exc.start} is not UTF-8)", path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read the file ({exc.strerror or exc.__class__.__name__})",
+                         path) from None

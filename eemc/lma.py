@@ -610,11 +610,10 @@ def load_records(path: str | os.PathLike) -> list[LMARecord]:
     Raises:
         InputError: a missing file or one that does not hold LMA records.
     """
+    from eemc.files import read_text_file
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
+    text = read_text_file(path)
     try:
         stripped = text.lstrip()
         if stripped.startswith("["):

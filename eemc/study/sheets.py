@@ -212,7 +212,12 @@ def load_answers(path: str | os.PathLike, key: StudyKey) -> AnswerSheet:
     unanswered = 0
     with handle:
         reader = csv.DictReader(handle)
-        fields = [f.strip().lower() for f in (reader.fieldnames or [])]
+        try:                                   # the header is read here
+            fields = [f.strip().lower() for f in (reader.fieldnames or [])]
+        except csv.Error as exc:
+            raise InputError(f"malformed CSV ({exc})", path) from None
+        except UnicodeDecodeError:
+            raise InputError("not a UTF-8 text file", path) from None
         missing = [c for c in SHEET_COLUMNS if c not in fields]
         if missing:
             raise InputError(f"missing column(s) {', '.join(missing)}; an answer sheet has "
