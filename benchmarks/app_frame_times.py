@@ -15,7 +15,8 @@ DIRECT client instead (no rendering: the engine's own cost).  Either way:
   (Sad, Happy, Angry, Afraid, Confident, Tired) is confirmed at intensity 1;
 - printed: median, 99th-percentile and worst frame time (time between
   consecutive display ticks; target 33 ms median, p99 <= 50 ms); start-up to the
-  first frame and to the animation starting (target <= 10 s); and per edit the
+  first frame, to the character moving (target <= 3 s) and to the models being ready
+  (the controls on); and per edit the
   time from Confirm to the synthesis being applied and to the edit being
   *visible* -- a link of the main character more than 1 cm from where the
   previous motion would have put it (target <= 0.5 s).
@@ -106,6 +107,8 @@ def run_windows(source, config, seconds: float, clock: EditClock, factory) -> di
         def tick(now):
             info = original(now)
             marks.setdefault("first_frame", time.perf_counter())
+            if app.engine._playback > 0:
+                marks.setdefault("first_moving_frame", time.perf_counter())
             if app.engine.ready:
                 marks.setdefault("animation_start", time.perf_counter())
                 clock.on_tick(app.engine, now)
@@ -135,7 +138,7 @@ def run_headless(source, config, seconds: float, clock: EditClock, factory) -> d
 
     summary = live.run_headless(source, config, seconds=seconds, on_tick=on_tick,
                                 generator_factory=factory)
-    marks["first_frame"] = marks["animation_start"]
+    marks["first_frame"] = marks["first_moving_frame"] = marks["animation_start"]
     return {"frames": np.array(summary.frame_seconds), "marks": marks, "error": None,
             "load_seconds": summary.load_seconds}
 
@@ -147,7 +150,7 @@ def main() -> int:
     parser.add_argument("--headless", action="store_true")
     parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
                                                "bandai_walk_neutral.json"))
-    parser.add_argument("--ms", choices=("ae", "direct"), default="ae")
+    parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style")
     parser.add_argument("--stub-generator", action="store_true",
                         help="replace the PAD -> LMA generator (automatic when it is not shipped)")
     parser.add_argument("--json", default=None, help="also write the figures here")
@@ -188,6 +191,7 @@ def main() -> int:
         "frame_max_ms": float(frames_ms.max()),
         "frames_over_50ms": int(np.sum(frames_ms > 50.0)),
         "startup_first_frame_s": marks["first_frame"] - PROCESS_START,
+        "startup_moving_s": marks.get("first_moving_frame", marks["animation_start"]) - PROCESS_START,
         "startup_animation_s": marks["animation_start"] - PROCESS_START,
         "model_load_s": outcome["load_seconds"],
         "edits": len(clock.edits),
@@ -205,9 +209,9 @@ def main() -> int:
     print(f"  frames: {figures['frames']}, median {figures['frame_median_ms']:.1f} ms, "
           f"p99 {figures['frame_p99_ms']:.1f} ms, max {figures['frame_max_ms']:.1f} ms, "
           f"{figures['frames_over_50ms']} over 50 ms   (target: 33 ms, p99 <= 50 ms)")
-    print(f"  start-up: first frame {figures['startup_first_frame_s']:.2f} s, animation "
-          f"{figures['startup_animation_s']:.2f} s (models {figures['model_load_s']:.2f} s)"
-          "   (target <= 10 s)")
+    print(f"  start-up: first frame {figures['startup_first_frame_s']:.2f} s, character "
+          f"moving {figures['startup_moving_s']:.2f} s (target <= 3 s), models ready and "
+          f"controls on {figures['startup_animation_s']:.2f} s (models {figures['model_load_s']:.2f} s)")
     if applied:
         print(f"  edits: {len(clock.edits)}; Confirm -> applied median "
               f"{figures['edit_applied_median_s']:.3f} s, max {figures['edit_applied_max_s']:.3f} s;"

@@ -14,7 +14,9 @@ runs in workers that never touch the scene:
   :class:`eemc.classifier.EmotionClassifier` (whose own worker predicts each
   batch of 10), pick up finished syntheses and cross-fade them in.
 - **synthesis worker** (``eemc-live-synthesis``) -- loads the models (thesis
-  Fig. 4.8: nothing plays until they are loaded), then serves edit requests one
+  Fig. 4.8 waits for them before anything plays; here a motion file plays at once and
+  the frames shown meanwhile are classified when the classifier is ready; a policy
+  character still waits), then serves edit requests one
   at a time with :class:`eemc.synthesis.synthesizer.Synthesizer` (kinematic
   batch mode).  Requests do not queue: a new one replaces a waiting one, and
   the result of one that was overtaken while it ran is dropped.
@@ -199,10 +201,16 @@ class LiveConfig:
             raise ValueError(f"crossfade_seconds must be >= 0, not {self.crossfade_seconds}")
 
 
+MAX_EARLY_FRAMES = 3600
+"""At most this many frames (two minutes at 30 Hz) are kept for the classifier while the
+models load; a longer load classifies from where the buffer ends."""
+
+
 # ==================================================================== messages
 @dataclass(frozen=True)
 class ModelsReady:
-    """The classifier and the generator are loaded; the animation starts (Fig. 4.8)."""
+    """The classifier and the generator are loaded: classification and the controls start
+    (a policy character's animation too; a motion file is already playing)."""
 
     seconds: float
     """Wall-clock seconds the loading took."""
@@ -669,13 +677,18 @@ class LiveEngine:
         config: the session's settings.
         generator_factory: tests and benchmarks may replace the shipped PAD -> LMA
             generator (a callable returning an object with ``generate(pad)``).
+        play_while_loading: a motion file plays while the models load (its frames are
+            classified once the classifier is ready); False waits, as Fig. 4.8 does (the
+            headless runner, whose readings must not depend on how long the load took).
     """
 
     def __init__(self, client: int, source: KinematicSource | PolicySource,
-                 config: LiveConfig = LiveConfig(), generator_factory: Callable | None = None):
+                 config: LiveConfig = LiveConfig(), generator_factory: Callable | None = None,
+                 play_while_loading: bool = True):
         self.client = client
         self.source = source
         self.config = config
+        self.play_while_loading = play_while_loading
         self.messages: queue.Queue = queue.Queue()
         """Messages for the window (see the module docstring); drain it often."""
         self._inbox: queue.Queue = queue.Queue()
@@ -691,6 +704,9 @@ class LiveEngine:
         self._models: _Models | None = None
         self._classifier = None
         self._extractor = None
+        self._early: list[tuple[Motion, float]] = []
+        """Kinematic frames shown while the models load, fed to the classifier once it is
+        ready (the animation does not wait for the models)."""
         self._final_thread: threading.Thread | None = None
         self._load_start = time.perf_counter()
         self._play_start: float | None = None     # display clock when playback started
@@ -819,7 +835,16 @@ class LiveEngine:
         self._drain_inbox(now)
         self.num_ticks += 1
         if not self.ready:
-            return self._info(*self._show(0.0))
+            if self.mode == "physics" or self._fatal or not self.play_while_loading:
+                return self._info(*self._show(0.0))
+            # A motion file plays at once; its frames wait here for the classifier.
+            if self._play_start is None:
+                self._play_start = now
+            self._playback = now - self._play_start
+            pose, reference = self._show(self._playback)
+            if len(self._early) < MAX_EARLY_FRAMES:
+                self._early.append((pose, self._playback))
+            return self._info(pose, reference)
         if self._play_start is None:
             self._play_start = now
         if self.mode == "physics":
@@ -1015,6 +1040,9 @@ class LiveEngine:
         self._extractor = LMAExtractor(lma_config)
         if models.regressor is not None:
             self._classifier = EmotionClassifier(models.regressor, on_batch=self._on_batch)
+        early, self._early = self._early, []
+        for pose, seconds in early:          # what played while the models loaded
+            self._feed(pose, seconds)
         for error in models.errors:
             self.messages.put(Failure(error))
         self.load_seconds = time.perf_counter() - self._load_start
@@ -1024,7 +1052,8 @@ class LiveEngine:
     # --------------------------------------------------------------- state
     def state(self) -> SystemState:
         if not self.ready:
-            animation = "loading"
+            animation = ("first play" if self.mode == "kinematic" and self.play_while_loading
+                         and not self._fatal else "loading")
         elif self._fell:
             animation = "fell"
         elif self._finished:
@@ -1105,7 +1134,7 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
     pb = scene.import_pybullet()
     with scene.native_stdout_silenced():
         client = scene.connect(gui=False)
-    engine = LiveEngine(client, source, config, generator_factory)
+    engine = LiveEngine(client, source, config, generator_factory, play_while_loading=False)
     latest = final = None
     edits = 0
     failures: list[str] = []

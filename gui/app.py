@@ -21,10 +21,17 @@ from eemc import live
 from eemc.emotions import PRESETS
 
 WINDOW_TITLE = "EEMC - Motion Controller & Emotion Classifier"
-LOADING_TEXT = ("Loading the emotion classification and LMA feature generation models...\n"
-                "The animation starts when they are ready.")
+LOADING_TEXT = ("Loading the emotion classification and motion synthesis models...\n"
+                "The emotion reading and the controls start when they are ready.")
+READY_TEXT = ("Models loaded in {seconds:.1f} s.\n"
+              "Choose an emotion (sliders or a preset), then Confirm.")
+"""Takes the loading notice's place (same two lines: the window keeps its size)."""
 LOADING_TICK_MS = 250
-"""Display loop interval while the models load (milliseconds)."""
+"""Display loop interval while the models load and nothing moves (a policy character),
+milliseconds."""
+LOADING_PLAY_TICK_MS = 66
+"""The same while a motion file plays during the load: 15 frames a second, smooth enough
+to see the character walk, few enough to leave the loading worker the GIL."""
 COLOURS = {"green": "#168a2e", "yellow": "#b38f00", "red": "#c62020"}
 """Text colours of the closest emotion (thesis §5.7.2); darker than pure yellow to stay readable."""
 
@@ -42,8 +49,11 @@ class ControlWindow:
         frame = ttk.Frame(root, padding=10)
         frame.grid(sticky="nsew")
 
+        widest = max(len(line) for text in (LOADING_TEXT, READY_TEXT.format(seconds=99.9))
+                     for line in text.splitlines())
         self.loading_label = ttk.Label(frame, text=LOADING_TEXT, foreground="#444",
-                                       justify="center", padding=(0, 4, 0, 8))
+                                       justify="center", anchor="center", width=widest,
+                                       padding=(0, 4, 0, 8))
         self.loading_label.grid(row=0, column=0, columnspan=3)
 
         ttk.Label(frame, text="Emotion Classifier", font=("TkDefaultFont", 11, "bold")).grid(
@@ -118,7 +128,7 @@ class ControlWindow:
     # ------------------------------------------------------------ messages
     def show(self, message) -> None:
         if isinstance(message, live.ModelsReady):
-            self.loading_label.grid_remove()
+            self.loading_label.configure(text=READY_TEXT.format(seconds=message.seconds))
             self.set_interactive(True)
         elif isinstance(message, live.SystemState):
             self.state_label.configure(text=message.line())
@@ -229,7 +239,7 @@ class Application:
             raise
         self.tick_times.append(now)
         self.drain()
-        if self.engine.ready and not self._playing:
+        if (self.engine.ready or self.engine.mode != "physics") and not self._playing:
             self._playing = True
             if self._on_playing is not None:
                 self._on_playing()
@@ -237,11 +247,13 @@ class Application:
             self.close("seconds")
             return
         if not self.engine.ready:
-            # Nothing moves while the models load.  PyBullet holds the GIL while a GUI
-            # command waits for the window's render loop, so a 30 Hz loop here would
-            # starve the loading worker: look at the window four times a second instead.
+            # PyBullet holds the GIL while a GUI command waits for the window's render
+            # loop, so a 30 Hz loop here would starve the loading worker: a motion file
+            # plays at 15 frames a second meanwhile, a policy character (which waits for
+            # the models) is looked at four times a second.
             self._deadline = time.perf_counter()
-            self._after_id = self.root.after(LOADING_TICK_MS, self._tick)
+            interval = LOADING_TICK_MS if self.engine.mode == "physics" else LOADING_PLAY_TICK_MS
+            self._after_id = self.root.after(interval, self._tick)
             return
         self._deadline += self.period
         if self._deadline < now - self.period:

@@ -100,6 +100,11 @@ class Scenario:
                                    ["disabled"]),
                                "slider_state": str(window.sliders["Pleasure"].cget("state")),
                                "state_line": self.state_line()})
+            self.app.root.update_idletasks()
+            self.note(control_size_loading=[self.app.root.winfo_width(),
+                                            self.app.root.winfo_height()])
+        if "first_moving_frame_seconds" not in self.results and self.app.engine._playback > 0:
+            self.note(first_moving_frame_seconds=time.perf_counter() - PROCESS_START)
         if not self.app.engine.ready:
             return None
         self.marks["ready"] = time.perf_counter()
@@ -111,6 +116,8 @@ class Scenario:
         window = self.app.window
         if not self.app.tick_times or self.app.tick_times[-1] < self.marks["ready"]:
             return None
+        self.app.root.update_idletasks()
+        self.note(control_size_ready=[self.app.root.winfo_width(), self.app.root.winfo_height()])
         self.note(first_frame_seconds=self.app.tick_times[-1] - PROCESS_START,
                   first_play={"state_line": self.state_line(),
                               "confirm_enabled": self.confirm_enabled(),

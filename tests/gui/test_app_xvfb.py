@@ -41,19 +41,27 @@ def test_widgets_drive_the_running_app(xvfb_display, tmp_path):
     assert child.returncode == 0, (result.get("error"), child.stderr[-3000:])
     assert "Traceback" not in child.stderr
 
-    # Fig. 4.8: the loading screen, nothing usable until the models are loaded.
+    # Fig. 4.8's loading notice, no control usable until the models are loaded; but the
+    # motion file already plays (it does not wait for the models) ...
     loading = result["loading"]
     assert loading["label_shown"] and "Loading" in loading["label"]
     assert not loading["confirm_enabled"] and not loading["presets_enabled"]
     assert loading["slider_state"] == "disabled"
-    assert loading["state_line"].startswith("Animation: loading")
+    assert loading["state_line"].startswith("Animation: first play")
+    assert "Emotion prediction: waiting" in loading["state_line"]
+    # ... and the first animated frame comes well before the models are ready
+    assert result["first_moving_frame_seconds"] < result["startup_seconds"]
+    # the notice is replaced, not removed: the control window keeps its size
+    assert result["control_size_ready"] == result["control_size_loading"]
     # Both windows exist on the X server, side by side.
     assert result["windows"]["control"] and result["windows"]["display"]
     # The first play-through: predicting, Confirm disabled, main = reference (no edit yet).
     first = result["first_play"]
-    assert "Animation: first play" in first["state_line"]
-    assert "Emotion prediction: predicting" in first["state_line"]
-    assert not first["confirm_enabled"] and first["presets_enabled"]
+    assert "Emotion prediction: predicting" in first["state_line"] and first["presets_enabled"]
+    if "Animation: first play" in first["state_line"]:
+        assert not first["confirm_enabled"]
+    else:   # the first play-through ended while the models loaded: it was classified then
+        assert "Animation: looping" in first["state_line"]
     assert first["difference_m"] < 1e-6
     # Confirm becomes available once the baseline has looped (thesis §5.5).
     loop = result["after_loop"]
