@@ -169,3 +169,18 @@ def test_synthesize_writes_all_its_files_or_none(how, inputs, capsys, tmp_path, 
     else:
         run_refused(capsys, argv)
     assert listing(tmp_path) == before                  # no new file, no temporary, out.json kept
+
+
+@pytest.mark.skipif(shutil.which("eemc") is None or shutil.which("eemc-app") is None,
+                    reason="the package is not installed (pip install --no-deps -e .)")
+def test_the_installed_commands_work_from_another_folder(tmp_path):
+    import subprocess
+
+    env = {key: value for key, value in __import__("os").environ.items() if key != "DISPLAY"}
+    info = subprocess.run(["eemc", "info", str(WALK_JSON)], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120, env=env)
+    assert info.returncode == 0 and "humanoid3d" in info.stdout, info.stderr
+    app = subprocess.run(["eemc-app", "--headless", "--seconds", "0.5"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300, env=env)
+    assert app.returncode == 0, app.stderr
+    assert "bandai_walk_neutral.json (headless)" in app.stdout   # the bundled motion, found

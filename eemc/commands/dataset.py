@@ -29,8 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="only the first N clips (a quick check)")
     build.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    analyse = actions.add_parser("analyse", help="correlation of features with P, A, D "
-                                                 "(table + heat map)")
+    analyse = actions.add_parser("analyse", aliases=["analyze"],
+                                 help="correlation of features with P, A, D (table + heat map; "
+                                      "`analyze` works too, as in `study analyze`)")
     analyse.add_argument("dataset", nargs="?", default="data/lma_dataset.csv.gz")
     analyse.add_argument("--table", default="docs/feature_correlation.csv")
     analyse.add_argument("--image", default="docs/feature_correlation.png")

@@ -56,7 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     make.add_argument("--renderer", choices=("tiny", "egl"), default="tiny",
                       help="PyBullet renderer (default tiny, the CPU one)")
 
-    analyze = sub.add_parser("analyze", help="statistics and figures of the answer sheets",
+    analyze = sub.add_parser("analyze", aliases=["analyse"],
+                             help="statistics and figures of the answer sheets (`analyse` "
+                                  "works too, as in `dataset analyse`)",
                              description="Analyse a study's answers (thesis §6.2).")
     analyze.add_argument("answers", type=Path, metavar="ANSWERS.csv",
                          help="long-format answers: participant, clip, task, answer")
@@ -71,7 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from eemc.errors import InputError
 
-    if args.study_command == "analyze":
+    if args.study_command in ("analyze", "analyse"):
         from eemc.study.analysis import analyze_files
 
         if not 0.0 < args.alpha < 1.0:
