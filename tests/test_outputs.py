@@ -184,3 +184,15 @@ def test_the_installed_commands_work_from_another_folder(tmp_path):
                          capture_output=True, text=True, timeout=300, env=env)
     assert app.returncode == 0, app.stderr
     assert "bandai_walk_neutral.json (headless)" in app.stdout   # the bundled motion, found
+
+
+def test_overwrite_input_lets_a_verb_replace_its_input(inputs, capsys):
+    from eemc.motion import load_motion
+
+    walk_json, _ = inputs
+    code = main(["extract", str(walk_json), "-o", str(walk_json.with_name("f.json"))])
+    assert code == 0
+    code = main(["synthesize", str(walk_json), "--emotion", "sad", "-o", str(walk_json),
+                 "--overwrite-input"])
+    assert code == 0, capsys.readouterr().err
+    assert load_motion(walk_json).duration > load_motion(WALK_JSON).duration   # sad is slower

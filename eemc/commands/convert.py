@@ -11,6 +11,7 @@ import sys
 from eemc.conversion import convert_directory, convert_file
 from eemc.cycles import LoopConfig
 from eemc.errors import InputError
+from eemc.commands import add_overwrite_input, guarded_inputs
 
 HELP = "convert Bandai BVH clips to humanoid3d DeepMimic motion files (one file or a folder)"
 EXIT_SOME_FAILED = 2
@@ -29,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-loop-seconds", type=float, default=LoopConfig.min_duration,
                         metavar="S", help="shortest loop to cut with --loop (default %(default)s s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_overwrite_input(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give either IN.bvh -o OUT.json, or --input-dir DIR --output-dir DIR")
     from eemc.files import check_output
 
-    check_output(args.output, "the output", (".json", ".txt"), (args.input,))
+    check_output(args.output, "the output", (".json", ".txt"), guarded_inputs(args, args.input))
     motion = convert_file(args.input, args.output, loop)
     kind = "looping " if motion.loop else ""
     print(f"wrote {args.output}: {kind}{motion.num_frames} frames, {motion.duration:.2f} s, "

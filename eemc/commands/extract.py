@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from eemc.commands import add_overwrite_input, guarded_inputs
 
 HELP = "extract the 25 LMA feature sets of a motion (.json/.txt DeepMimic or .bvh)"
 
@@ -22,6 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="frames skipped at the start (ignore_amount)")
     parser.add_argument("--round", action="store_true",
                         help="round feature values (round_values)")
+    add_overwrite_input(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         from eemc.files import check_output
 
-        check_output(args.output, "the output", (".json",), (args.input,))
+        check_output(args.output, "the output", (".json",), guarded_inputs(args, args.input))
     motion = load_any_motion(args.input)
     from eemc.lma import check_long_enough
 

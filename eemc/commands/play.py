@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 from eemc.errors import InputError
+from eemc.commands import add_overwrite_input, guarded_inputs
 
 HELP = "play a motion (DeepMimic or BVH) or a policy run file, in a window or headless"
 
@@ -39,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the played motion as a DeepMimic motion file")
     parser.add_argument("--json", action="store_true",
                         help="print a JSON summary object on stdout")
+    add_overwrite_input(parser)
     parser.add_argument("--emotion", metavar="NAME",
                         help="policy runs: perform this preset emotion (Neutral, Tired, Exhausted, "
                              "Angry, Happy, Sad, Proud, Confident, Afraid, Active; any case)")
@@ -111,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         from eemc.files import check_output
 
-        check_output(args.record, "--record", (), (args.input, args.compare))
+        check_output(args.record, "--record", (), guarded_inputs(args, args.input, args.compare))
     motion = load_any_motion(args.input)
     reference = load_any_motion(args.compare) if args.compare else None
     result = play(motion, gui=not args.headless, seconds=args.seconds, reference=reference,

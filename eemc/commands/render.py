@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from eemc.commands import add_overwrite_input, guarded_inputs
 
 HELP = "render a motion (DeepMimic or BVH) headlessly to a GIF, an MP4 or a PNG contact sheet"
 
@@ -17,6 +18,7 @@ def _size(text: str) -> tuple[int, int]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from eemc.render import RENDERERS, RenderConfig
 
+    add_overwrite_input(parser)
     defaults = RenderConfig()
     parser.add_argument("input", metavar="IN", help="motion file: DeepMimic .json/.txt or .bvh")
     parser.add_argument("-o", "--output", required=True, metavar="OUT",
@@ -47,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from eemc.files import check_output
 
     output_kind(args.output)  # a wrong suffix fails before any loading
-    check_output(args.output, "the output", (), (args.input, args.compare))
+    check_output(args.output, "the output", (), guarded_inputs(args, args.input, args.compare))
     config = RenderConfig(width=args.size[0], height=args.size[1], fps=args.fps,
                           seconds=args.seconds, sheet_frames=args.frames,
                           sheet_columns=args.columns, renderer=args.renderer)

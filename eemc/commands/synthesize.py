@@ -17,6 +17,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from eemc.commands import add_overwrite_input, guarded_inputs
 
 HELP = "perform a motion with an emotion (PAD or a preset name): rules, coefficients, IK"
 
@@ -69,6 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(its layer is taken away first; default Neutral)")
     source.add_argument("--from-pad", nargs=3, type=_float, metavar=("P", "A", "D"),
                         help="style method: the PAD the baseline already shows")
+    add_overwrite_input(parser)
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")
 
@@ -122,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
                          "(DeepMimic) or .bvh", output)
     from eemc.files import atomic_path, check_output
 
-    check_output(output, "the output", (), (args.input,))
+    check_output(output, "the output", (), guarded_inputs(args, args.input))
     check_output(synthesis_record_path(output), "the record", (), (args.input,))
     if args.render:
         output_kind(args.render)

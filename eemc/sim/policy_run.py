@@ -342,7 +342,9 @@ def play_run_file(args) -> int:
     if record:
         from eemc.files import check_output
 
-        check_output(record, "--record", (), (args.input,))
+        from eemc.commands import guarded_inputs
+
+        check_output(record, "--record", (), guarded_inputs(args, args.input))
     seed = getattr(args, "seed", None)
     seed = 0 if seed is None else int(seed)
     emotion = getattr(args, "emotion", None)
