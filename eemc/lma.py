@@ -315,31 +315,17 @@ def lma_points(link_positions: np.ndarray, link_orientations: np.ndarray
     # values of the whole array: streaming and batch agree exactly.
     points = link_positions[:, _POINT_LINKS]
     centred = link_orientations[:, _CENTRED_LINKS]
-    points[:, _CENTRED_POINTS] += _rotate(centred, _CENTRE_OFFSETS)
+    points[:, _CENTRED_POINTS] += rot.rotate(centred, _CENTRE_OFFSETS)
     root = link_orientations[:, hum.LINK_INDEX["root"]]
-    forward = _rotate(root, rot.FORWARD)[:, [0, 2]]
+    forward = rot.rotate(root, rot.FORWARD)[:, [0, 2]]
     norm = np.sqrt(forward[:, :1] * forward[:, :1] + forward[:, 1:] * forward[:, 1:])
     vertical = norm < _MIN_HEADING_NORM
     if np.any(vertical):
-        up = _rotate(root, rot.UP)[:, [0, 2]]
+        up = rot.rotate(root, rot.UP)[:, [0, 2]]
         up_norm = np.sqrt(up[:, :1] * up[:, :1] + up[:, 1:] * up[:, 1:])
         forward = np.where(vertical, up, forward)
         norm = np.where(vertical, up_norm, norm)
     return points, forward / norm
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products of vectors (..., 3); np.cross does the same, 10x slower on small arrays."""
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """:func:`eemc.rotations.rotate` (same formula) with the fast cross product."""
-    u = q[..., :3]
-    t = 2.0 * _cross(u, np.broadcast_to(v, u.shape))
-    return v + q[..., 3:4] * t + _cross(u, t)
 
 
 def _norms(vectors: np.ndarray) -> np.ndarray:
@@ -387,7 +373,7 @@ def window_features(points: np.ndarray, headings: np.ndarray, durations: np.ndar
     # f14-f15: triangle areas as half the cross-product norm (never Heron's
     # formula, whose square root goes complex when rounding makes it negative).
     corners = pose[:, _TRIANGLES]                                          # (W, 2, 3, 3)
-    areas = 0.5 * _norms(_cross(corners[:, :, 1] - corners[:, :, 0],
+    areas = 0.5 * _norms(rot.cross(corners[:, :, 1] - corners[:, :, 0],
                                 corners[:, :, 2] - corners[:, :, 0]))      # (W, 2)
     # f16-f25: speeds and accelerations of the moving points, real frame durations.
     moving = points[:, _MOVING]

@@ -241,37 +241,12 @@ def smoothed_headings(root_rotations: np.ndarray, frame_times: np.ndarray, windo
 
 
 # ------------------------------------------------------------------ helpers
-# The same formulas as eemc.rotations (and eemc.lma's private _rotate), written
-# out per component: np.cross and np.moveaxis cost more than the arithmetic on
-# the small arrays of one frame, and per-frame synthesis has a 5 ms budget.
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products of vectors (..., 3)."""
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
-
-
-def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """:func:`eemc.rotations.rotate`: vectors v (..., 3) turned by unit quaternions q (..., 4)."""
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
-    u = q[..., :3]
-    t = 2.0 * cross(u, np.broadcast_to(v, np.broadcast_shapes(u.shape, v.shape)))
-    return v + q[..., 3:4] * t + cross(u, t)
-
-
-def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """:func:`eemc.rotations.multiply`: the Hamilton product a * b of quaternions (..., 4)."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ], axis=-1)
+cross = rot.cross
+rotate = rot.rotate
+multiply = rot.multiply
+to_heading_frame = rot.to_heading_frame
+from_heading_frame = rot.from_heading_frame
+"""The shared kernels of :mod:`eemc.rotations`, under the names this module's users import."""
 
 
 def forward_kinematics(root_positions: np.ndarray, root_rotations: np.ndarray,
@@ -293,24 +268,6 @@ def forward_kinematics(root_positions: np.ndarray, root_rotations: np.ndarray,
         positions[:, link] = positions[:, parent] + matrices[:, parent] @ skel.offsets[link]
         matrices[:, link] = matrices[:, parent] @ local[:, link]
     return positions, rot.from_matrix(matrices)
-
-
-def to_heading_frame(points: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """:func:`eemc.rotations.to_heading_frame` with the fast :func:`rotate`."""
-    points = np.asarray(points, dtype=float)
-    offset = points - np.asarray(origin, dtype=float)[..., None, :]
-    offset[..., 1] = points[..., 1]
-    return rotate(rot.from_axis_angle(rot.UP, -np.asarray(heading, dtype=float))[..., None, :],
-                  offset)
-
-
-def from_heading_frame(local: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """:func:`eemc.rotations.from_heading_frame` with the fast :func:`rotate`."""
-    local = np.asarray(local, dtype=float)
-    world = rotate(rot.from_axis_angle(rot.UP, np.asarray(heading, dtype=float))[..., None, :], local)
-    world = world + np.asarray(origin, dtype=float)[..., None, :]
-    world[..., 1] = local[..., 1]
-    return world
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

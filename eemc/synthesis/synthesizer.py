@@ -1058,6 +1058,8 @@ class FrameSynthesizer:
         """The edit in effect at stream time ``now`` seconds."""
         seconds = self.config.crossfade_seconds
         weight = 1.0 if seconds <= 0 else float(smoothstep((now - self._fade_start) / seconds))
+        if weight >= 1.0:              # the fade is over: no interpolation per frame
+            return self._to
         return self._from.lerp(self._to, weight)
 
     def set_target(self, target_pad, method: str = "ae", intensity: float = 1.0,
@@ -1150,7 +1152,7 @@ class FrameSynthesizer:
             return pose
 
         base = PoseArrays.of(pose)
-        rules_on = not np.allclose(coefficients.as_array(), 1.0)
+        rules_on = any(abs(c - 1.0) > 1e-9 for c in coefficients.as_array().tolist())
         local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
                           heading[None]) if rules_on else None
         if not rules_on:
