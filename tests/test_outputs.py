@@ -196,3 +196,14 @@ def test_overwrite_input_lets_a_verb_replace_its_input(inputs, capsys):
                  "--overwrite-input"])
     assert code == 0, capsys.readouterr().err
     assert load_motion(walk_json).duration > load_motion(WALK_JSON).duration   # sad is slower
+
+
+def test_help_texts_name_every_target_and_both_spellings(capsys):
+    for argv in (["train", "--help"], ["dataset", "analyze", "--help"],
+                 ["dataset", "analyse", "--help"], ["study", "analyse", "--help"],
+                 ["study", "analyze", "--help"]):
+        with pytest.raises(SystemExit) as done:
+            main(argv)
+        assert done.value.code == 0
+    text = capsys.readouterr().out
+    assert "classifier" in text and "generators" in text and "style" in text
