@@ -457,8 +457,8 @@ def blend_poses(old: Motion, new: Motion, weight: float) -> Motion:
 
 
 def smoothstep(x: float) -> float:
-    x = min(max(x, 0.0), 1.0)
-    return x * x * (3.0 - 2.0 * x)
+    """:func:`eemc.rotations.smoothstep` of a number, as a float."""
+    return float(rot.smoothstep(x))
 
 
 def stack_poses(poses: list[Motion], times: list[float]) -> Motion:

@@ -414,8 +414,10 @@ def check_long_enough(motion, config: LMAConfig = LMAConfig(), path=None) -> Non
     ones than one feature window of ``config`` holds."""
     from eemc.errors import InputError
 
-    window = config.window_frames(float(motion.frame_durations[0]) if motion.num_frames else 0.0)
     frames = motion.num_frames - config.ignore_amount
+    # the window is fixed by the first frame after the ignored ones, as the extractor's
+    first = float(motion.frame_durations[config.ignore_amount]) if frames > 0 else 0.0
+    window = config.window_frames(first)
     if frames < window:
         raise InputError(f"the motion ({motion.num_frames} frames) is too short for one LMA "
                          f"feature window ({window} frames)", path)

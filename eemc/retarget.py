@@ -138,11 +138,6 @@ def rotate_about(vectors: np.ndarray, axes: np.ndarray, angle: float) -> np.ndar
     return vectors * cos + np.cross(axes, vectors) * sin + along * (1.0 - cos)
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
 # --------------------------------------------------------------- skeleton
 def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>") -> BandaiPose:
     """World positions (metres) and orientations of a Bandai-skeleton BVH.
@@ -210,7 +205,7 @@ def _solve_limb(pose: BandaiPose, upper: str, lower: str, end: str, flexion_sign
     lateral = unit(lateral - np.sum(lateral * upper_bone, -1, keepdims=True) * upper_bone)
     bend_axis = flexion_sign * unit(np.cross(upper_bone, lower_bone))
     bend = np.degrees(np.arccos(np.clip(np.sum(upper_bone * lower_bone, -1), -1.0, 1.0)))
-    weight = _smoothstep((bend - config.straight_limb_degrees)
+    weight = rot.smoothstep((bend - config.straight_limb_degrees)
                          / (config.bent_limb_degrees - config.straight_limb_degrees))
     # A limb bent against its joint (hyperextension) keeps the joint's own axis.
     weight = np.where(np.sum(bend_axis * lateral, -1) > 0.0, weight, 0.0)[:, None]

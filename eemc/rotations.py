@@ -123,6 +123,13 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))
 
 
+def smoothstep(fraction):
+    """3x^2 - 2x^3 of ``fraction`` (a number or an array) clipped to [0, 1]: a blend weight
+    with zero slope at both ends (cross-fades, slerp weights)."""
+    x = np.clip(fraction, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
 def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spherical interpolation between unit quaternions a, b (..., 4) at fractions t (...)."""
     a = np.asarray(a, dtype=float)

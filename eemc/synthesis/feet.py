@@ -129,8 +129,6 @@ def bridge_swings(values: np.ndarray, stance: np.ndarray) -> np.ndarray:
     carried across every swing from the last stance frame's value to the next stance's
     first along a smoothstep; held before the first and after the last stance.  A foot
     with no stance keeps its values."""
-    from eemc.synthesis.synthesizer import smoothstep
-
     out = np.array(values, dtype=float)
     for foot in range(out.shape[1]):
         runs = stance_runs(stance[:, foot])
@@ -140,7 +138,7 @@ def bridge_swings(values: np.ndarray, stance: np.ndarray) -> np.ndarray:
         out[runs[-1][1]:, foot] = out[runs[-1][1] - 1, foot]
         for (_, stop), (start, _) in zip(runs[:-1], runs[1:]):
             before, after = out[stop - 1, foot], out[start, foot]
-            weight = smoothstep((np.arange(stop, start) - (stop - 1)) / (start - (stop - 1)))
+            weight = rot.smoothstep((np.arange(stop, start) - (stop - 1)) / (start - (stop - 1)))
             out[stop:start, foot] = before + (after - before) * weight.reshape((-1,) + (1,) * before.ndim)
     return out
 

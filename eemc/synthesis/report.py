@@ -130,6 +130,25 @@ def best_case_reading(regressor, baseline_sets: np.ndarray, target_features: np.
     return np.asarray(final_pad_prediction(regressor.predict(sets)), dtype=float)   # predict clips
 
 
+def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
+             contact_height: float) -> dict:
+    """One edit's figures (:func:`evaluate_edit` against its target emotion) as a report row;
+    each report adds what only it shows."""
+    target = PRESETS[emotion]
+    report = evaluate_edit(motion, result.motion, target, regressor, contact_height)
+    return {
+        "clip": clip, "method": method, "emotion": emotion, "target_pad": list(target),
+        "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
+        "nearest": report.nearest, "hit": report.nearest == emotion,
+        "mean_joint_displacement": report.mean_joint_displacement,
+        "root_path_error": report.root_path_error, "duration_error": report.duration_error,
+        "feet": report.feet.__dict__, "synthesis_seconds": result.synthesis_seconds,
+        "tempo": report.tempo, "stride": report.stride,
+        "contact_order_kept": report.contact_order_kept,
+        "duration_seconds": result.motion.duration, "baseline_duration_seconds": motion.duration,
+    }
+
+
 def gain_shares(regressor, top: int = 4) -> dict[str, list[tuple[str, float]]]:
     """Per PAD coordinate, the ``top`` features with the largest share of the classifier's
     total split gain (XGBoost ``total_gain``), as (feature name, share in [0, 1])."""
@@ -177,31 +196,16 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                 for emotion in config.emotions:
                     target = PRESETS[emotion]
                     result = synthesizer.synthesize(motion, target, method, 1.0)
-                    report = evaluate_edit(motion, result.motion, target, regressor,
-                                           synthesis_config.ik.foot_contact_height)
+                    row = edit_row(clip, method, emotion, motion, result, regressor,
+                                   synthesis_config.ik.foot_contact_height)
                     speeds = speed_ratios(result)
-                    rows.append({
-                        "clip": clip, "method": method, "emotion": emotion,
-                        "target_pad": list(target),
-                        "baseline_pad": list(base_final.pad),
-                        "baseline_pad_error": float(math.dist(base_final.pad, target)),
-                        "predicted_pad": list(report.predicted_pad),
-                        "pad_error": report.pad_error, "nearest": report.nearest,
-                        "hit": report.nearest == emotion,
-                        "coefficients": result.coefficients.to_dict(),
-                        "mean_joint_displacement": report.mean_joint_displacement,
-                        "root_path_error": report.root_path_error,
-                        "duration_error": report.duration_error,
-                        "feet": report.feet.__dict__,
-                        "synthesis_seconds": result.synthesis_seconds,
-                        "speed_ratio_asked": speeds[0], "speed_ratio_edited": speeds[1],
-                        "tempo": report.tempo, "stride": report.stride,
-                        "contact_order_kept": report.contact_order_kept,
-                        "duration_seconds": result.motion.duration,
-                        "baseline_duration_seconds": motion.duration,
-                    })
-                    log(f"{clip:5s} {method:6s} {emotion:9s} PAD error {report.pad_error:.2f} "
-                        f"(baseline {rows[-1]['baseline_pad_error']:.2f}) -> {report.nearest}")
+                    row.update(baseline_pad=list(base_final.pad),
+                               baseline_pad_error=float(math.dist(base_final.pad, target)),
+                               coefficients=result.coefficients.to_dict(),
+                               speed_ratio_asked=speeds[0], speed_ratio_edited=speeds[1])
+                    rows.append(row)
+                    log(f"{clip:5s} {method:6s} {emotion:9s} PAD error {row['pad_error']:.2f} "
+                        f"(baseline {row['baseline_pad_error']:.2f}) -> {row['nearest']}")
                     if render and clip == config.render_baseline and method == config.methods[0]:
                         path = docs / f"synthesis_{emotion.lower()}.gif"
                         camera = CameraConfig(azimuth=math.radians(config.render_azimuth_degrees))
@@ -220,23 +224,14 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                     target = PRESETS[emotion]
                     result = synthesizer.synthesize(motion, target, method, 1.0,
                                                     baseline_pad=PRESETS[other.shows])
-                    report = evaluate_edit(motion, result.motion, target, regressor,
-                                           synthesis_config.ik.foot_contact_height)
-                    others.append({
-                        "clip": clip, "shows": other.shows, "method": method, "emotion": emotion,
-                        "target_pad": list(target), "baseline_pad": list(base_final.pad),
-                        "baseline_nearest": base_final.emotion,
-                        "baseline_pad_error": float(math.dist(base_final.pad, target)),
-                        "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
-                        "nearest": report.nearest, "hit": report.nearest == emotion,
-                        "tempo": report.tempo, "stride": report.stride,
-                        "root_path_error": report.root_path_error,
-                        "contact_order_kept": report.contact_order_kept,
-                        "mean_joint_displacement": report.mean_joint_displacement,
-                        "feet": report.feet.__dict__,
-                    })
-                    log(f"{clip:12s} {method:6s} -> {emotion:9s} PAD error {report.pad_error:.2f} "
-                        f"(baseline {others[-1]['baseline_pad_error']:.2f}) -> {report.nearest}")
+                    row = edit_row(clip, method, emotion, motion, result, regressor,
+                                   synthesis_config.ik.foot_contact_height)
+                    row.update(shows=other.shows, baseline_pad=list(base_final.pad),
+                               baseline_nearest=base_final.emotion,
+                               baseline_pad_error=float(math.dist(base_final.pad, target)))
+                    others.append(row)
+                    log(f"{clip:12s} {method:6s} -> {emotion:9s} PAD error {row['pad_error']:.2f} "
+                        f"(baseline {row['baseline_pad_error']:.2f}) -> {row['nearest']}")
     record = {
         "command": command,
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),

@@ -64,6 +64,24 @@ PARAMETER_LABELS = ("height_m", "log_tempo", "log_stride")
 
 
 # ------------------------------------------------------------------ phase
+def alternating_landings(planted: np.ndarray) -> list[tuple[int, int]]:
+    """(frame, foot) of each landing (a foot's contact starting; foot 0 left, 1 right), in
+    time order, keeping the first of every run of landings of the same foot (a foot that
+    bounces): the feet alternate.
+
+    Args:
+        planted: (F, 2) bool, left and right foot on the ground.
+    """
+    planted = np.asarray(planted, dtype=bool)
+    events = sorted((int(i), foot) for foot in (0, 1)
+                    for i in np.flatnonzero(planted[1:, foot] & ~planted[:-1, foot]) + 1)
+    kept: list[tuple[int, int]] = []
+    for event in events:
+        if not kept or event[1] != kept[-1][1]:
+            kept.append(event)
+    return kept
+
+
 def gait_phase(planted: np.ndarray, times: np.ndarray) -> np.ndarray | None:
     """(F,) phase in [0, 1) from foot contacts (module docs), or None without alternating
     landings.
@@ -72,25 +90,13 @@ def gait_phase(planted: np.ndarray, times: np.ndarray) -> np.ndarray | None:
         planted: (F, 2) bool, left and right foot on the ground.
         times: (F,) seconds, increasing.
     """
-    planted = np.asarray(planted, dtype=bool)
     times = np.asarray(times, dtype=float)
-    events = []
-    for foot, value in ((0, 0.0), (1, 0.5)):
-        column = planted[:, foot]
-        events += [(int(i), value) for i in np.flatnonzero(column[1:] & ~column[:-1]) + 1]
-    events.sort()
-    # keep the first of every run of landings of the same foot (a foot that bounces)
-    alternating = [events[0]] if events else []
-    for event in events[1:]:
-        if event[1] != alternating[-1][1]:
-            alternating.append(event)
-    if len(alternating) < 2:
+    landings = alternating_landings(planted)
+    if len(landings) < 2:
         return None
-    frames = np.array([i for i, _ in alternating])
-    values = np.array([v for _, v in alternating])
-    unwrapped = values.copy()
-    for i in range(1, len(unwrapped)):           # each landing half a cycle after the last
-        unwrapped[i] = unwrapped[i - 1] + 0.5
+    frames = np.array([frame for frame, _ in landings])
+    # the first landing at 0 (left) or 0.5 (right), each next one half a cycle later
+    unwrapped = 0.5 * landings[0][1] + 0.5 * np.arange(len(landings))
     event_times = times[frames]
     half = float(np.median(np.diff(event_times)))
     if half <= 0:

@@ -28,8 +28,7 @@ import numpy as np
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
 from eemc.files import atomic_write
 from eemc.loading import load_any_motion
-from eemc.synthesis.evaluation import evaluate_edit
-from eemc.synthesis.report import DEFAULT_BASELINES, REPO
+from eemc.synthesis.report import DEFAULT_BASELINES, REPO, edit_row
 from eemc.synthesis.style import as_style_model
 from eemc.synthesis.synthesizer import Synthesizer
 
@@ -41,20 +40,6 @@ def deepmimic_baselines() -> dict[str, Path]:
     motions = Path(pybullet_data.getDataPath()) / "data" / "motions"
     return {"DeepMimic walk": motions / "humanoid3d_walk.txt",
             "DeepMimic run": motions / "humanoid3d_run.txt"}
-
-
-def _row(clip, method, emotion, motion, result, regressor, contact_height) -> dict:
-    target = PRESETS[emotion]
-    report = evaluate_edit(motion, result.motion, target, regressor, contact_height)
-    return {"clip": clip, "method": method, "emotion": emotion, "target_pad": list(target),
-            "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
-            "nearest": report.nearest, "hit": report.nearest == emotion,
-            "tempo": report.tempo, "stride": report.stride,
-            "root_path_error": report.root_path_error,
-            "contact_order_kept": report.contact_order_kept,
-            "planted_slide": report.feet.planted_slide,
-            "new_penetration": report.feet.new_penetration,
-            "mean_joint_displacement": report.mean_joint_displacement}
 
 
 def style_report(docs: str | Path, regressor, style_model=None, render: bool = True,
@@ -74,7 +59,7 @@ def style_report(docs: str | Path, regressor, style_model=None, render: bool = T
                 blind = Synthesizer(synthesizer.config, style_model=model.without(emotion),
                                     solver=synthesizer.solver)
                 result = blind.synthesize(motion, PRESETS[emotion], "style")
-                held_out.append(_row(clip, "style without it", emotion, motion, result, regressor,
+                held_out.append(edit_row(clip, "style without it", emotion, motion, result, regressor,
                                      contact))
                 log(f"{clip:5s} without {emotion:9s} -> {held_out[-1]['nearest']} "
                     f"(PAD error {held_out[-1]['pad_error']:.2f})")
@@ -88,7 +73,7 @@ def style_report(docs: str | Path, regressor, style_model=None, render: bool = T
             for method in ("style", "ae"):
                 for emotion in USER_TEST_EMOTIONS:
                     result = synthesizer.synthesize(motion, PRESETS[emotion], method)
-                    foreign.append(_row(clip, method, emotion, motion, result, regressor, contact))
+                    foreign.append(edit_row(clip, method, emotion, motion, result, regressor, contact))
                     log(f"{clip:14s} {method:5s} {emotion:9s} -> {foreign[-1]['nearest']} "
                         f"(PAD error {foreign[-1]['pad_error']:.2f})")
         renders = []
@@ -129,7 +114,8 @@ def _table(rows: Sequence[dict]) -> list[str]:
             f"{r['pad_error']:.2f} | {r['nearest']} ({'**hit**' if r['hit'] else 'miss'}) | "
             f"{r['tempo']:.2f} / {r['stride']:.2f} | {100 * r['root_path_error']:.1f} cm | "
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
-            f"{1000 * r['planted_slide']:.1f} mm | {1000 * r['new_penetration']:.1f} mm |")
+            f"{1000 * r['feet']['planted_slide']:.1f} mm | "
+            f"{1000 * r['feet']['new_penetration']:.1f} mm |")
     return lines
 
 

@@ -45,8 +45,8 @@ from eemc import rotations as rot
 from eemc.attribution import BANDAI_NAMCO
 from eemc.errors import InputError
 from eemc.motion import Motion
-from eemc.synthesis.style import (CONTENTS, ContentModel, StyleLayer, fit_fourier, gait_phase,
-                                  save_style_model)
+from eemc.synthesis.style import (CONTENTS, ContentModel, StyleLayer, alternating_landings,
+                                  fit_fourier, gait_phase, save_style_model)
 
 
 @dataclass(frozen=True)
@@ -119,9 +119,7 @@ def clip_profile(motion: Motion, config: StyleTrainingConfig = StyleTrainingConf
     phase = gait_phase(planted, motion.frame_times)
     if phase is None:
         return None
-    landings = _landings(planted)
-    if len(landings) < 2:
-        return None
+    landings = [frame for frame, _ in alternating_landings(planted)]
     first, last = landings[0], landings[-1]
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[first:last] = True                       # frames between the first and last landing
@@ -145,17 +143,6 @@ def clip_profile(motion: Motion, config: StyleTrainingConfig = StyleTrainingConf
     half_metres = np.linalg.norm(np.diff(ground[landings], axis=0), axis=1)
     return Profile(mean_rot, mean_hinge, heights, 2.0 * float(np.median(half_seconds)),
                    2.0 * float(np.median(half_metres)), motion.root_speed())
-
-
-def _landings(planted: np.ndarray) -> list[int]:
-    """Frames where a foot lands, alternating feet (as :func:`gait_phase` counts them)."""
-    events = sorted((int(i), foot) for foot in (0, 1)
-                    for i in np.flatnonzero(planted[1:, foot] & ~planted[:-1, foot]) + 1)
-    kept: list[tuple[int, int]] = []
-    for event in events:
-        if not kept or event[1] != kept[-1][1]:
-            kept.append(event)
-    return [frame for frame, _ in kept]
 
 
 def _nearest_filled(filled: np.ndarray, b: int) -> int:

@@ -46,7 +46,8 @@ from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.errors import InputError
 from eemc.files import atomic_write
-from eemc.lma import LMAConfig, NUM_FEATURES, extract_lma_features, validate_pad
+from eemc.lma import (LMAConfig, NUM_FEATURES, check_long_enough, extract_lma_features,
+                      validate_pad)
 from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
 from eemc.synthesis import pace as pace_rules
@@ -302,16 +303,9 @@ class Baseline:
     phase: np.ndarray | None = None
     """(F,) gait phase in [0, 1) (:func:`style.gait_phase`), None for a motion that does
     not step."""
-    contact_height: float = 0.02
-    """Metres: the contact height :attr:`planted` was found with."""
-
-    @property
-    def near_ground(self) -> np.ndarray:
-        """(F, 2) bool: each foot's lowest corner within twice the contact height of the
-        floor (planted, landing or lifting off): where an edited foot must move exactly
-        as the baseline's does, or it slides."""
-        soles = lowest_sole_heights(self.foot_positions, self.foot_orientations)
-        return soles <= 2.0 * self.contact_height
+    sole_heights: np.ndarray | None = None
+    """(F, 2) metres of each foot's lowest corner above the floor (:attr:`planted` is these
+    at most the contact height)."""
 
     @property
     def pace_note(self) -> str | None:
@@ -336,18 +330,16 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
         InputError: a motion too short for one LMA feature window, or one whose feet
             change contact without completing a step (too short for a gait cycle).
     """
+    check_long_enough(motion, lma_config)
     if features is None:
         features = extract_lma_features(motion, lma_config)
-    if features.shape[0] == 0:
-        raise InputError(f"the motion ({motion.num_frames} frames) is too short for one LMA "
-                         f"feature window ({lma_config.window_frames(motion.frame_durations[0])} "
-                         "frames)")
     positions, orientations = motion.link_frames
     headings = smoothed_headings(motion.root_rotations, motion.frame_times,
                                  config.heading_window_seconds, motion.loop)
     pose = rule_pose(positions, orientations, motion.hinge_angles, motion.root_positions, headings)
     foot_positions, foot_orientations = feet_ik.foot_frames(motion)
-    planted = lowest_sole_heights(foot_positions, foot_orientations) <= config.ik.foot_contact_height
+    soles = lowest_sole_heights(foot_positions, foot_orientations)
+    planted = soles <= config.ik.foot_contact_height
     if config.pace.enabled:
         pace_rules.check_gait_length(motion, planted)
     gait = pace_rules.analyse_gait(motion, headings, planted, np.asarray(foot_positions),
@@ -359,7 +351,7 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
                         hip_positions=np.array(positions[:, feet_ik.HIP_LINKS]),
                         stats=body_stats(pose), gait=gait, sensitivities=None,
                         phase=style_layers.gait_phase(planted, motion.frame_times),
-                        contact_height=config.ik.foot_contact_height)
+                        sole_heights=soles)
     return with_pace_sensitivities(baseline, config) if measure_pace else baseline
 
 
@@ -789,10 +781,7 @@ class Synthesizer:
                                lma_config=baseline.lma_config, generated_features=None,
                                baseline_features=baseline.features,
                                keyframes=np.zeros(0, dtype=int), timings=timings, config=config,
-                               pace=pace, pace_note=(
-                                   "no foot lifts and lands in this motion: style without phase, "
-                                   "tempo and stride kept" if baseline.phase is None
-                                   else baseline.pace_note if not config.pace.enabled else None),
+                               pace=pace, pace_note=_style_pace_note(baseline, config),
                                style_note=note, baseline_pad=baseline_pad)
 
     def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, pace: PaceFactors,
@@ -829,6 +818,13 @@ def style_pace(layer: "style_layers.StyleLayer", config: SynthesisConfig,
     bounds = config.style
     return PaceFactors(float(np.clip(layer.tempo, *bounds.tempo_bounds)),
                        float(np.clip(layer.stride, *bounds.stride_bounds)))
+
+
+def _style_pace_note(baseline: Baseline, config: SynthesisConfig) -> str | None:
+    """Why the style method kept the baseline's tempo and stride (:func:`style_pace`), or None."""
+    if baseline.phase is None:
+        return "no foot lifts and lands in this motion: style without phase, tempo and stride kept"
+    return None if config.pace.enabled else baseline.pace_note
 
 
 def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
@@ -874,8 +870,7 @@ def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: Synthesis
     # Upwards only while the foot is well off the ground: the offset fades to zero as the
     # baseline's sole comes down to twice the contact height, so the foot lands where it
     # did (no dragging, no landing under the floor) and never comes lower than that.
-    soles = lowest_sole_heights(baseline.foot_positions, baseline.foot_orientations)
-    contact = config.ik.foot_contact_height
+    soles, contact = baseline.sole_heights, config.ik.foot_contact_height
     fade = np.clip((soles - 2.0 * contact) / max(contact, 1e-6), 0.0, 1.0)
     lift = np.maximum(change[..., 1], 2.0 * contact - soles) * fade
     change[..., 1] = 0.0
@@ -884,7 +879,7 @@ def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: Synthesis
     turn = rot.from_axis_angle(rot.UP, baseline.headings)[:, None]
     # held wherever the foot is near the ground, not just planted: a foot about to land or
     # just lifted moves no more than the baseline's does
-    sideways = feet_ik.held_per_stance(rotate(turn, change), baseline.near_ground)
+    sideways = feet_ik.held_per_stance(rotate(turn, change), soles <= 2.0 * contact)
     return sideways + lift[..., None] * rot.UP
 
 
@@ -922,10 +917,7 @@ def _cycle_seconds(baseline: Baseline) -> float | None:
 
 
 # ------------------------------------------------------------- cross-fade
-def smoothstep(fraction):
-    """3x^2 - 2x^3 of ``fraction`` clipped to [0, 1]: a blend weight with zero slope at both ends."""
-    x = np.clip(fraction, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
+smoothstep = rot.smoothstep
 
 
 def crossfade(baseline: Motion, old: Motion, new: Motion, start_time: float,
@@ -1109,11 +1101,8 @@ class FrameSynthesizer:
         """(N, 25) the recorded baseline's feature sets, extracted as ``method``'s generator's."""
         lma_config = generator_lma_config(self.generator, method)
         if lma_config not in self._features:
-            features = extract_lma_features(self._recorded, lma_config)
-            if features.shape[0] == 0:
-                raise InputError(f"the recorded baseline ({self._recorded.num_frames} frames) "
-                                 "is too short for one LMA feature window")
-            self._features[lma_config] = features
+            check_long_enough(self._recorded, lma_config)
+            self._features[lma_config] = extract_lma_features(self._recorded, lma_config)
         return self._features[lma_config]
 
     def set_intensity(self, intensity: float, now: float | None = None) -> None:
@@ -1151,13 +1140,12 @@ class FrameSynthesizer:
         if intensity == 0.0:
             return pose
 
-        base = PoseArrays.of(pose)
-        rules_on = any(abs(c - 1.0) > 1e-9 for c in coefficients.as_array().tolist())
-        local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
-                          heading[None]) if rules_on else None
-        if not rules_on:
-            solved = base                  # no rule asks for a change (a style target): no IK
-        else:
+        base = solved = PoseArrays.of(pose)
+        local = None
+        # a rule asks for a change (not a style target, whose coefficients are all 1): IK
+        if any(abs(c - 1.0) > 1e-9 for c in coefficients.as_array().tolist()):
+            local = rule_pose(positions, orientations, pose.hinge_angles, pose.root_positions,
+                              heading[None])
             targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules,
                                   arms)
             ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
