@@ -834,26 +834,23 @@ class LiveEngine:
         """One display frame at display-clock time ``now`` seconds (any monotonic clock)."""
         self._drain_inbox(now)
         self.num_ticks += 1
-        if not self.ready:
-            if self.mode == "physics" or self._fatal or not self.play_while_loading:
-                return self._info(*self._show(0.0))
-            # A motion file plays at once; its frames wait here for the classifier.
-            if self._play_start is None:
-                self._play_start = now
-            self._playback = now - self._play_start
-            pose, reference = self._show(self._playback)
-            if len(self._early) < MAX_EARLY_FRAMES:
-                self._early.append((pose, self._playback))
-            return self._info(pose, reference)
+        if not self.ready and (self.mode == "physics" or self._fatal
+                               or not self.play_while_loading):
+            return self._info(*self._show(0.0))
         if self._play_start is None:
             self._play_start = now
         if self.mode == "physics":
             return self._tick_physics(now)
         self._playback = now - self._play_start
         pose, reference = self._show(self._playback)
-        if not self._finished:
-            self._feed(pose, self._playback)
-        self._check_pass_end()
+        if not self.ready:
+            # A motion file plays at once; its frames wait here for the classifier.
+            if len(self._early) < MAX_EARLY_FRAMES:
+                self._early.append((pose, self._playback))
+        else:
+            if not self._finished:
+                self._feed(pose, self._playback)
+            self._check_pass_end()
         return self._info(pose, reference)
 
     def _tick_physics(self, now: float) -> TickInfo:
