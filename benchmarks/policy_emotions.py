@@ -1,12 +1,13 @@
 """Emotion on a physics character: the thesis's user-test emotions on a policy run file.
 
-    python benchmarks/policy_emotions.py [RUN.json] [--seconds 20] [--seed 0] [--method ae]
+    python benchmarks/policy_emotions.py [RUN.json] [--seconds 20] [--seed 0]
+                                         [--method ae|direct|style] [--keep-clock]
                                          [--json OUT.json]
 
 For the unedited policy and for each emotion of the thesis's user test (Sad,
 Confident, Tired, Afraid, Angry, Happy, :data:`eemc.emotions.USER_TEST_EMOTIONS`)
 one headless episode of ``--seconds`` runs from the seed's start, as
-``python -m eemc play RUN.json --headless --emotion NAME --method M`` does:
+``python -m eemc play RUN.json --headless --emotion NAME --method M [--keep-clock]`` does:
 per-frame synthesis of the PD targets, the intensity lowered (episode
 rewound) on danger (:mod:`eemc.sim.policy_emotion`).  The table gives the
 intensity finally used, the attempts that failed (intensity, fall or low root,
@@ -48,8 +49,10 @@ def _row(name: str, target, summary, prediction, *, intensity=None, failed=(), w
     }
 
 
-def measure(run_file: Path, seconds: float, seed: int, method: str) -> list[dict]:
+def measure(run_file: Path, seconds: float, seed: int, method: str,
+            keep_clock: bool = False) -> list[dict]:
     regressor = load_pad_regressor()
+    config = pe.EmotionPlayConfig(follow_tempo=not keep_clock)
     started = time.perf_counter()
     result = policy_run.play_policy(run_file, gui=False, seconds=seconds, seed=seed)
     rows = [_row("(unedited)", None, result.summary,
@@ -59,7 +62,8 @@ def measure(run_file: Path, seconds: float, seed: int, method: str) -> list[dict
     for name in USER_TEST_EMOTIONS:
         started = time.perf_counter()
         episode = policy_run.play_policy_emotion(run_file, PRESETS[name], gui=False,
-                                                 seconds=seconds, seed=seed, method=method)
+                                                 seconds=seconds, seed=seed, method=method,
+                                                 config=config)
         rows.append(_row(name, PRESETS[name], episode.result.summary,
                          pe.classify_recording(episode.result.motion, regressor),
                          intensity=episode.intensity,
@@ -94,18 +98,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_file", nargs="?", type=Path, default=DEFAULT_RUN)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--method", choices=("ae", "direct"), default="ae")
+    parser.add_argument("--method", choices=("ae", "direct", "style"), default="ae")
+    parser.add_argument("--keep-clock", action="store_true",
+                        help="keep the policy's own reference clock (default: it follows the tempo)")
     parser.add_argument("--json", type=Path, metavar="OUT.json", help="also write the rows here")
     args = parser.parse_args(argv)
-    rows = measure(args.run_file, args.seconds, args.seed, args.method)
-    print(f"{args.run_file}, {args.seconds:g} s, seed {args.seed}, method {args.method}")
+    rows = measure(args.run_file, args.seconds, args.seed, args.method, args.keep_clock)
+    clock = "the policy's own clock" if args.keep_clock else "clock following the tempo"
+    print(f"{args.run_file}, {args.seconds:g} s, seed {args.seed}, method {args.method}, {clock}")
     print(HEADER)
     for row in rows:
         print(_format(row))
     if args.json:
         with atomic_write(args.json) as handle:
             json.dump({"run_file": str(args.run_file), "seconds": args.seconds, "seed": args.seed,
-                       "method": args.method, "rows": rows}, handle, indent=2)
+                       "method": args.method, "keep_clock": args.keep_clock, "rows": rows}, handle, indent=2)
     return 0
 
 

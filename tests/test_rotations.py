@@ -47,3 +47,14 @@ def test_to_heading_frame_keeps_height():
     assert np.allclose(local, [[0.0, 2.0, 0.0]])
     local = rot.to_heading_frame(np.array([[0.0, 1.0, -1.0]]), np.zeros(3), np.array(np.pi / 2))
     assert np.allclose(local, [[1.0, 1.0, 0.0]])  # -Z is forward for heading 90°
+
+
+def test_from_matrix_of_exact_rotations_agrees_with_the_orthogonalising_path():
+    quaternions = rot.normalize(np.random.default_rng(3).normal(size=(200, 4)))
+    # half turns about each axis: the cases where w is 0 and another component must lead
+    half_turns = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+    matrices = rot.to_matrix(np.concatenate([quaternions, half_turns]))
+    exact = rot.from_matrix(matrices, exact=True)
+    assert np.allclose(exact, rot.from_matrix(matrices), atol=1e-12)
+    assert np.allclose(np.abs(np.sum(exact[-4:] * half_turns, axis=-1)), 1.0)
+    assert rot.from_matrix(matrices.reshape(2, 102, 3, 3), exact=True).shape == (2, 102, 4)

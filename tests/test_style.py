@@ -14,10 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from eemc import humanoid as hum
 from eemc.cli import main
 from eemc.errors import InputError
 from eemc.motion import load_motion, save_motion
 from eemc.synthesis import style
+from eemc.synthesis import style_calibration as calibration
 from eemc.synthesis import style_training as training
 from eemc.synthesis import synthesizer as synth
 from eemc.synthesis.evaluation import foot_report
@@ -31,7 +33,9 @@ ANGRY = (-0.5, 0.8, 0.9)
 @pytest.fixture(scope="module")
 def model_dir(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("style") / "model"
-    training.train_style_model(FIXTURES, folder, jobs=1, log=lambda message: None,
+    config = training.StyleTrainingConfig(
+        calibration=calibration.CalibrationConfig(enabled=False))
+    training.train_style_model(FIXTURES, folder, config, jobs=1, log=lambda message: None,
                                command="test")
     return folder
 
@@ -268,3 +272,84 @@ def test_a_baseline_that_shows_the_target_is_left_alone(walk, model, solver):
     result = synthesizer.synthesize(walk, ANGRY, "style", baseline_pad=ANGRY)
     assert result.pace.tempo == pytest.approx(1.0) and result.baseline_pad == ANGRY
     assert result.motion.duration == pytest.approx(walk.duration)
+
+
+# ------------------------------------------------------------------ calibration
+def test_gains_scale_their_own_parts_of_a_layer():
+    layer = style.StyleLayer.identity(1)
+    rotations = np.zeros_like(layer.rotations)
+    rotations[:, style.ROTATION_CHANNELS.index("right_shoulder")] = 0.1   # arms
+    rotations[:, style.ROTATION_CHANNELS.index("chest")] = 0.2            # trunk
+    hinges = np.zeros_like(layer.hinges)
+    hinges[:, 0] = 0.3                                                    # right knee: legs
+    vector = style.StyleLayer(rotations, hinges, 0.01, math.exp(0.2), math.exp(-0.1)).to_vector()
+    scaled = style.StyleLayer.from_vector(
+        calibration.scale_layer(vector, (2.0, 3.0, 0.5, 2.0, 0.5), 1), 1)
+    assert np.allclose(scaled.rotations[:, style.ROTATION_CHANNELS.index("right_shoulder")], 0.3)
+    assert np.allclose(scaled.rotations[:, style.ROTATION_CHANNELS.index("chest")], 0.4)
+    assert np.allclose(scaled.hinges[:, 0], 0.15) and scaled.height == pytest.approx(0.02)
+    assert math.log(scaled.tempo) == pytest.approx(0.4)
+    assert math.log(scaled.stride) == pytest.approx(-0.05)
+
+
+def test_split_gains_scale_a_limbs_posture_and_swing_apart():
+    rotations = np.zeros((3, len(style.ROTATION_CHANNELS), 3))
+    rotations[:, style.ROTATION_CHANNELS.index("left_shoulder")] = 0.1   # posture, cos, sin
+    hinges = np.full((3, 4), 0.2)
+    vector = style.StyleLayer(rotations, hinges, 0.01, math.exp(0.2), math.exp(-0.1)).to_vector()
+    gains = (1.0, 2.0, 1.0, 1.0, 0.5, 3.0, 2.0, 1.0)     # arms posture 2, arms swing 0.5, legs swing 3
+    scaled = style.StyleLayer.from_vector(calibration.scale_layer(vector, gains, 1), 1)
+    shoulder = scaled.rotations[:, style.ROTATION_CHANNELS.index("left_shoulder")]
+    assert np.allclose(shoulder[0], 0.2) and np.allclose(shoulder[1:], 0.05)
+    knee = hum.HINGE_JOINTS.index("left_knee")
+    assert np.allclose(scaled.hinges[0, knee], 0.2) and np.allclose(scaled.hinges[1:, knee], 0.6)
+    assert math.log(scaled.tempo) == pytest.approx(0.4) and scaled.height == pytest.approx(0.01)
+
+
+def test_calibration_clips_spread_over_each_datasets_neutrals():
+    from eemc.dataset import Clip
+
+    clips = [Clip(Path(f"{d}_{i}.bvh"), f"dataset-{d}_walk_normal_{i:03d}", d, "walk", "normal",
+                  "Neutral") for d in (1, 2) for i in range(1, 11 if d == 2 else 2)]
+    clips.append(Clip(Path("x.bvh"), "dataset-2_walk_angry_001", 2, "walk", "angry", "Angry"))
+    chosen = calibration.calibration_clips(
+        clips, "walk", calibration.CalibrationConfig(exclude=("dataset-2_walk_normal_010",)))
+    assert [c.clip_id for c in chosen] == ["dataset-1_walk_normal_001", "dataset-2_walk_normal_001",
+                                           "dataset-2_walk_normal_005", "dataset-2_walk_normal_009"]
+    assert calibration.calibration_clips(clips, "run", calibration.CalibrationConfig()) == []
+
+
+def test_fit_gains_finds_the_bottom_of_a_known_bowl():
+    bottom = np.array([0.3, 0.0, -0.2, 0.1, 0.5])
+
+    class Bowl:
+        best = (np.inf, np.zeros(5))
+
+        def __call__(self, x):
+            value = float(np.sum((np.asarray(x) - bottom) ** 2))
+            if value < self.best[0]:
+                self.best = (value, np.array(x, dtype=float))
+            return value
+
+    gains, before, after = calibration.fit_gains(Bowl(), calibration.CalibrationConfig())
+    assert before == pytest.approx(np.sum(bottom ** 2))
+    assert np.allclose(np.log(gains), bottom, atol=0.03) and after < 1e-3
+
+
+def test_training_calibrates_the_layers_against_the_classifier(tmp_path):
+    config = training.StyleTrainingConfig(calibration=calibration.CalibrationConfig(
+        clips_per_dataset=1, starts=4, evaluations=6))
+    manifest = training.train_style_model(FIXTURES, tmp_path / "model", config, jobs=1,
+                                          log=lambda message: None, command="test")
+    record = manifest["extra"]["calibration"]
+    assert record["clips"] == {"walk": ["dataset-1_walk_normal_001"]}
+    assert set(record["emotions"]["walk"]) == {"Angry"}
+    for entry in record["emotions"]["walk"].values():
+        assert entry["cost_after"] <= entry["cost_before"]
+        assert all(0.5 <= g <= 3.0 for g in entry["gains"].values())
+    model = style.load_style_model(tmp_path / "model")
+    gains = record["emotions"]["walk"]["Angry"]["gains"]
+    angry_tempo = manifest["extra"]["per_emotion"]["walk"]["Angry"]["tempo"]
+    assert model.layer(ANGRY, 1.3)[0].tempo == pytest.approx(angry_tempo, rel=0.02)
+    assert manifest["config"]["calibration"]["starts"] == 4 and gains.keys() == set(
+        calibration.GAIN_NAMES)

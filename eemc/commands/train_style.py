@@ -25,15 +25,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--harmonics", type=int, default=defaults.harmonics,
                         help=f"Fourier terms over the gait phase (default {defaults.harmonics})")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    parser.add_argument("--classifier", type=Path, default=None,
+                        help="the classifier the layers are calibrated against "
+                             "(default models/classifier)")
+    parser.add_argument("--no-calibration", action="store_true",
+                        help="keep the actors' mean layers (no closed-loop gains)")
+    parser.add_argument("--calibration-clips", type=int,
+                        default=defaults.calibration.clips_per_dataset,
+                        help="neutral clips per dataset and content edited to calibrate "
+                             f"(default {defaults.calibration.clips_per_dataset})")
+    parser.add_argument("--exclude", nargs="*", default=[], metavar="CLIP_ID",
+                        help="clip ids never used to calibrate (e.g. a report's baselines)")
 
 
 def run(args: argparse.Namespace) -> int:
     from eemc.commands.train import make_config
+    from eemc.synthesis.style_calibration import CalibrationConfig
     from eemc.synthesis.style_training import StyleTrainingConfig, train_style_model
 
-    config = make_config(StyleTrainingConfig, {"harmonics": args.harmonics})
+    calibration = make_config(CalibrationConfig, {
+        "enabled": not args.no_calibration, "clips_per_dataset": args.calibration_clips,
+        "exclude": tuple(args.exclude)})
+    config = make_config(StyleTrainingConfig, {"harmonics": args.harmonics,
+                                               "calibration": calibration})
     command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
     train_style_model(args.data_dir, args.out, config, jobs=args.jobs,
-                      log=lambda message: print(message, flush=True), command=command)
+                      log=lambda message: print(message, flush=True), command=command,
+                      classifier_dir=args.classifier)
     print(f"wrote {args.out}")
     return 0

@@ -267,7 +267,7 @@ def forward_kinematics(root_positions: np.ndarray, root_rotations: np.ndarray,
         parent = skel.parents[link]
         positions[:, link] = positions[:, parent] + matrices[:, parent] @ skel.offsets[link]
         matrices[:, link] = matrices[:, parent] @ local[:, link]
-    return positions, rot.from_matrix(matrices)
+    return positions, rot.from_matrix(matrices, exact=True)
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -18,6 +18,9 @@ For every labelled walk and run (:func:`eemc.dataset.find_clips`):
    run is a single pre-cut cycle), the other dataset's neutral is used and the
    manifest says so.
 4. Per emotion and content, the mean layer of its clips; Neutral's is zero.
+5. Unless switched off, the layers are calibrated closed loop against the project's
+   classifier on edits of neutral clips by several actors
+   (:mod:`eemc.synthesis.style_calibration`): five gains per emotion.
 
 Then per content a Gaussian-kernel ridge regression PAD -> layer, its width and
 ridge chosen by leaving one emotion out at a time (:func:`leave_one_emotion_out`)
@@ -45,6 +48,7 @@ from eemc import rotations as rot
 from eemc.attribution import BANDAI_NAMCO
 from eemc.errors import InputError
 from eemc.motion import Motion
+from eemc.synthesis.style_calibration import CalibrationConfig, calibrate
 from eemc.synthesis.style import (CONTENTS, ContentModel, StyleLayer, alternating_landings,
                                   fit_fourier, gait_phase, save_style_model)
 
@@ -68,6 +72,8 @@ class StyleTrainingConfig:
     max_in_sample_error: float = 0.001
     """Largest relative squared error with which a chosen kernel may reproduce a labelled
     emotion's own layer (:func:`fit_content`)."""
+    calibration: CalibrationConfig = CalibrationConfig()
+    """The closed-loop gains (:mod:`eemc.synthesis.style_calibration`)."""
 
     def __post_init__(self) -> None:
         if self.harmonics < 0 or self.phase_bins < 2 * self.harmonics + 2:
@@ -276,9 +282,11 @@ def _profile_job(task) -> tuple[str, Profile | None]:
 
 def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
                       config: StyleTrainingConfig = StyleTrainingConfig(), jobs: int | None = None,
-                      log: Callable[[str], None] = print, command: str | None = None) -> dict:
+                      log: Callable[[str], None] = print, command: str | None = None,
+                      classifier_dir: str | os.PathLike | None = None) -> dict:
     """Learn the layers from the Bandai clips under ``data_dir`` and write the model folder
-    ``output``; returns its manifest."""
+    ``output``; returns its manifest.  ``classifier_dir``: the classifier the layers are
+    calibrated against (default the shipped ``models/classifier``)."""
     from eemc.dataset import find_clips
 
     clips = find_clips(data_dir, contents=CONTENTS)
@@ -303,7 +311,7 @@ def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
         profiles.setdefault((clip.dataset, clip.content, clip.emotion), []).append(profile)
     log(f"skipped {len(skipped)} clips without a clean gait cycle: {', '.join(skipped) or 'none'}")
 
-    contents, metrics, references, per_emotion = {}, {}, {}, {}
+    labelled, speeds, counts, references = {}, {}, {}, {}
     for content in CONTENTS:
         neutrals = {d: mean_profile(profiles[(d, content, "Neutral")])
                     for d in (1, 2) if (d, content, "Neutral") in profiles}
@@ -323,17 +331,30 @@ def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
             log(f"{content}: no usable styled clip, no {content} layers")
             continue
         names = ["Neutral"] + sorted(layers_by_emotion)
-        pads = np.array([emotions.pad_of(name) for name in names], dtype=float)
         size = StyleLayer.vector_size(config.harmonics)
-        layers = np.array([np.zeros(size)] + [np.mean(layers_by_emotion[n], axis=0)
-                                              for n in names[1:]])
-        speed = float(np.mean([p.speed for d in neutrals for p in profiles[(d, content, "Neutral")]]))
-        fit = fit_content(pads, layers, speed, config, names)
+        labelled[content] = (names, np.array([np.zeros(size)] + [
+            np.mean(layers_by_emotion[n], axis=0) for n in names[1:]]))
+        counts[content] = {name: len(layers_by_emotion[name]) for name in names[1:]}
+        counts[content]["Neutral"] = sum(len(profiles[(d, content, "Neutral")]) for d in neutrals)
+        speeds[content] = float(np.mean([p.speed for d in neutrals
+                                         for p in profiles[(d, content, "Neutral")]]))
+    calibration = None
+    if labelled and config.calibration.enabled:
+        from eemc.classifier import DEFAULT_MODEL_DIR as CLASSIFIER_DIR
+
+        labelled, calibration = calibrate(
+            labelled, config.harmonics, clips,
+            CLASSIFIER_DIR if classifier_dir is None else classifier_dir,
+            config.calibration, jobs=jobs, log=log)
+
+    contents, metrics, per_emotion = {}, {}, {}
+    for content, (names, layers) in labelled.items():
+        pads = np.array([emotions.pad_of(name) for name in names], dtype=float)
+        fit = fit_content(pads, layers, speeds[content], config, names)
         contents[content] = fit.model
         metrics[content] = fit.scores
         per_emotion[content] = {
-            name: {"clips": len(layers_by_emotion.get(name, [])) if name != "Neutral"
-                   else sum(len(profiles[(d, content, "Neutral")]) for d in neutrals),
+            name: {"clips": counts[content][name],
                    "tempo": math.exp(layer[-2]), "stride": math.exp(layer[-1]),
                    "height_cm": 100.0 * layer[-3]}
             for name, layer in zip(names, layers)}
@@ -349,5 +370,6 @@ def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
     return save_style_model(
         output, config.harmonics, contents, config=asdict(config), metrics=metrics, data=data,
         extra={"command": command, "skipped_clips": skipped, "neutral_references": references,
-               "per_emotion": per_emotion, "clips_used": len(clips) - len(skipped)})
+               "per_emotion": per_emotion, "clips_used": len(clips) - len(skipped),
+               "calibration": calibration})
 
