@@ -16,15 +16,18 @@ from eemc.errors import InputError
 from eemc.motion import Motion, save_motion
 
 
-def convert_motion(path: str | os.PathLike, loop: LoopConfig | None = None) -> Motion:
-    """The humanoid3d Motion of a BVH file, cut to a seamless loop when ``loop`` is given.
+def convert_motion(path: str | os.PathLike, loop: LoopConfig | None = None,
+                   skeleton_map=None) -> Motion:
+    """The humanoid3d Motion of a BVH file, cut to a seamless loop when ``loop`` is given;
+    ``skeleton_map`` (an :class:`eemc.skeletons.SkeletonMap`) says which joints play which
+    part (None: the first built-in map that fits).
 
     Raises:
         InputError: naming the file, for anything that cannot be converted.
     """
     from eemc.retarget import bvh_file_to_motion
 
-    motion = bvh_file_to_motion(path)
+    motion = bvh_file_to_motion(path, skeleton_map)
     if loop is not None:
         try:
             motion, _ = loop_motion(motion, loop)
@@ -34,9 +37,9 @@ def convert_motion(path: str | os.PathLike, loop: LoopConfig | None = None) -> M
 
 
 def convert_file(source: str | os.PathLike, target: str | os.PathLike,
-                 loop: LoopConfig | None = None) -> Motion:
+                 loop: LoopConfig | None = None, skeleton_map=None) -> Motion:
     """Convert BVH ``source`` to DeepMimic motion JSON ``target`` (written atomically)."""
-    motion = convert_motion(source, loop)
+    motion = convert_motion(source, loop, skeleton_map)
     save_motion(motion, target)
     return motion
 
@@ -61,11 +64,11 @@ class BatchResult:
         return "\n".join(lines)
 
 
-def _convert_job(job: tuple[str, str, LoopConfig | None]) -> tuple[str, str | None]:
+def _convert_job(job: tuple) -> tuple[str, str | None]:
     """Worker: convert one file; (source, None) on success, (source, reason) on failure."""
-    source, target, loop = job
+    source, target, loop, skeleton_map = job
     try:
-        convert_file(source, target, loop)
+        convert_file(source, target, loop, skeleton_map)
     except InputError as exc:
         return source, str(exc)
     except Exception as exc:  # noqa: BLE001 - a batch reports every failure and goes on
@@ -90,7 +93,7 @@ def find_bvh_files(input_dir: str | os.PathLike) -> list[Path]:
 
 def convert_directory(input_dir: str | os.PathLike, output_dir: str | os.PathLike,
                       jobs: int | None = None, loop: LoopConfig | None = None,
-                      progress: bool = True) -> BatchResult:
+                      progress: bool = True, skeleton_map=None) -> BatchResult:
     """Convert every BVH under ``input_dir`` to ``output_dir`` (same relative paths, ``.json``).
 
     Runs ``jobs`` worker processes (default: every CPU core) with a tqdm progress
@@ -102,8 +105,8 @@ def convert_directory(input_dir: str | os.PathLike, output_dir: str | os.PathLik
     start = time.perf_counter()
     input_dir, output_dir = Path(input_dir), Path(output_dir)
     sources = find_bvh_files(input_dir)
-    work = [(str(s), str(output_dir / s.relative_to(input_dir).with_suffix(".json")), loop)
-            for s in sources]
+    work = [(str(s), str(output_dir / s.relative_to(input_dir).with_suffix(".json")), loop,
+             skeleton_map) for s in sources]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(work)))
     result = BatchResult()
     bar = tqdm(total=len(work), unit="clip", desc="convert", disable=not progress)
@@ -123,7 +126,7 @@ def convert_directory(input_dir: str | os.PathLike, output_dir: str | os.PathLik
 
 
 def _collect(outcomes, work, result: BatchResult, bar) -> None:
-    target_of = {source: Path(target) for source, target, _ in work}
+    target_of = {source: Path(target) for source, target, *_ in work}
     for source, reason in outcomes:
         if reason is None:
             result.converted.append(target_of[source])

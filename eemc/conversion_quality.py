@@ -121,9 +121,16 @@ def lowest_sole_point(motion: Motion) -> float:
     return lowest
 
 
-def measure(bvh: Bvh, motion: Motion, config: RetargetConfig = RetargetConfig()) -> ConversionQuality:
-    """Quality figures of ``motion``, the conversion of Bandai clip ``bvh``."""
-    pose = bandai_pose(bvh)
+def measure(bvh: Bvh, motion: Motion, config: RetargetConfig = RetargetConfig(),
+            skeleton_map=None) -> ConversionQuality:
+    """Quality figures of ``motion``, the conversion of clip ``bvh`` read through
+    ``skeleton_map`` (None: the built-in map that fits, :mod:`eemc.skeletons`); a
+    conversion resampled to another frame rate is compared at the BVH's frames."""
+    pose = bandai_pose(bvh, skeleton_map=skeleton_map)
+    if motion.num_frames != bvh.num_frames:
+        times = np.arange(bvh.num_frames) * bvh.frame_time    # same duration as the motion's
+        times[-1] = min(times[-1], motion.duration)
+        motion = motion.sample(times)
     positions, orientations = motion.link_frames
     link = hum.LINK_INDEX
     bandai_h, humanoid_h = bandai_heading(pose), motion.headings
@@ -188,8 +195,10 @@ def clip_group(path: str) -> str:
     return parts[1] if len(parts) == 4 and parts[0].startswith("dataset-") else "other"
 
 
-def measure_files(paths: list[str | os.PathLike], progress: bool = True) -> list[ClipQuality]:
-    """Convert and measure every BVH file; a file that fails is kept with its reason."""
+def measure_files(paths: list[str | os.PathLike], progress: bool = True,
+                  skeleton_map=None) -> list[ClipQuality]:
+    """Convert and measure every BVH file (read through ``skeleton_map``, None: the built-in
+    map that fits); a file that fails is kept with its reason."""
     from tqdm import tqdm
 
     from eemc.bvh import read_bvh
@@ -199,7 +208,8 @@ def measure_files(paths: list[str | os.PathLike], progress: bool = True) -> list
     for path in tqdm([str(p) for p in paths], unit="clip", desc="measure", disable=not progress):
         try:
             bvh = read_bvh(path)
-            results.append(ClipQuality(path, measure(bvh, bvh_to_motion(bvh, path))))
+            motion = bvh_to_motion(bvh, path, skeleton_map=skeleton_map)
+            results.append(ClipQuality(path, measure(bvh, motion, skeleton_map=skeleton_map)))
         except InputError as exc:
             results.append(ClipQuality(path, None, str(exc)))
     return results

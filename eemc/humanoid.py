@@ -60,6 +60,8 @@ HINGE_JOINTS: tuple[str, ...] = ("right_knee", "right_elbow", "left_knee", "left
 SPHERICAL_JOINTS: tuple[str, ...] = tuple(j for j in MOTION_JOINTS if j not in HINGE_JOINTS)
 SPHERICAL_INDEX = {name: i for i, name in enumerate(SPHERICAL_JOINTS)}
 HINGE_INDEX = {name: i for i, name in enumerate(HINGE_JOINTS)}
+_SPHERICAL_LINKS = np.array([LINK_INDEX[name] for name in SPHERICAL_JOINTS])
+_HINGE_LINKS = np.array([LINK_INDEX[name] for name in HINGE_JOINTS])
 NUM_SPHERICAL = len(SPHERICAL_JOINTS)
 NUM_HINGE = len(HINGE_JOINTS)
 
@@ -178,10 +180,8 @@ def local_rotations(joint_quaternions: np.ndarray, hinge_angles: np.ndarray) -> 
     """
     num_frames = joint_quaternions.shape[0]
     local = np.tile(rot.IDENTITY_Q, (num_frames, NUM_LINKS, 1))
-    for name, i in SPHERICAL_INDEX.items():
-        local[:, LINK_INDEX[name]] = joint_quaternions[:, i]
-    for name, i in HINGE_INDEX.items():
-        local[:, LINK_INDEX[name]] = rot.from_axis_angle(HINGE_AXIS, hinge_angles[:, i])
+    local[:, _SPHERICAL_LINKS] = joint_quaternions
+    local[:, _HINGE_LINKS] = rot.from_axis_angle(HINGE_AXIS, np.asarray(hinge_angles))
     return local
 
 
@@ -207,16 +207,27 @@ def forward_kinematics(
     num_frames = local.shape[0]
     positions = np.empty((num_frames, NUM_LINKS, 3))
     orientations = np.empty((num_frames, NUM_LINKS, 4))
-    for link in range(NUM_LINKS):
-        parent = skel.parents[link]
-        if parent < 0:
-            positions[:, link] = root_positions
-            orientations[:, link] = root_rotations
-            continue
-        positions[:, link] = positions[:, parent] + rot.rotate(
-            orientations[:, parent], skel.offsets[link])
-        orientations[:, link] = rot.multiply(orientations[:, parent], local[:, link])
+    positions[:, 0] = root_positions
+    orientations[:, 0] = root_rotations
+    for links, parents in tree_levels():     # one tree level at a time: 4 steps, not 14
+        above = orientations[:, parents]
+        positions[:, links] = positions[:, parents] + rot.rotate(above, skel.offsets[links])
+        orientations[:, links] = rot.multiply(above, local[:, links])
     return positions, orientations
+
+
+@functools.cache
+def tree_levels() -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """The links below the root grouped by depth, top down: (links, their parents) per
+    level (a link's parent is always on the level above)."""
+    parents = skeleton().parents
+    if parents[0] >= 0 or np.any(parents[1:] >= np.arange(1, NUM_LINKS)):
+        raise ValueError("the skeleton's links must come after their parents, root first")
+    depth = np.zeros(NUM_LINKS, dtype=int)
+    for link in range(1, NUM_LINKS):
+        depth[link] = depth[parents[link]] + 1
+    return tuple((np.flatnonzero(depth == level), parents[depth == level])
+                 for level in range(1, depth.max() + 1))
 
 
 @functools.cache

@@ -47,6 +47,7 @@ import numpy as np
 
 from eemc import humanoid as hum
 from eemc import rotations as rot
+from eemc import skeletons
 from eemc.bvh import Bvh, read_bvh
 from eemc.errors import InputError
 from eemc.motion import Motion
@@ -54,14 +55,14 @@ from eemc.motion import Motion
 BANDAI_UNITS_TO_METRES = 0.01
 """The Bandai clips are in centimetres."""
 
-BANDAI_JOINTS: tuple[str, ...] = (
-    "Hips", "Spine", "Chest", "Neck", "Head",
-    "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",
-    "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",
-    "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L",
-    "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R",
-)
-"""Bandai joints the retargeting reads; a BVH missing any of them is refused."""
+BANDAI_JOINTS: tuple[str, ...] = skeletons.ROLES
+"""The roles the retargeting reads, named after the Bandai joints that play them in the
+training data; another rig's joints play them through a skeleton map
+(:mod:`eemc.skeletons`)."""
+
+HUMANOID_FPS = 30.0
+"""Frames per second a converted clip is resampled to when its BVH has another rate
+(DeepMimic's humanoid3d reference motions and the Bandai clips are 30 fps)."""
 
 X_AXIS, Y_AXIS, Z_AXIS = np.eye(3)
 
@@ -83,14 +84,20 @@ class RetargetConfig:
 
 
 class BandaiPose(NamedTuple):
-    """World pose of a Bandai clip: positions (F, J, 3) metres, orientations (F, J, 4)."""
+    """World pose of a source clip by role (:data:`BANDAI_JOINTS`): positions (F, J, 3)
+    metres, Y up; orientations (F, J, 4); ``index`` role -> joint column.
+
+    ``joint_axes``: the rig's joint axes are the Bandai rig's, so twist is read from them
+    (module docs); otherwise every direction comes from joint positions: a limb's and
+    the head's right from the hip or shoulder line, a foot's from its toes and up."""
 
     positions: np.ndarray
     orientations: np.ndarray
     index: dict[str, int]
+    joint_axes: bool = True
 
     def position(self, joint: str) -> np.ndarray:
-        """(F, 3) world position of ``joint``, metres."""
+        """(F, 3) world position of the joint playing role ``joint``, metres."""
         return self.positions[:, self.index[joint]]
 
     def axis(self, joint: str, local_axis: np.ndarray) -> np.ndarray:
@@ -101,9 +108,38 @@ class BandaiPose(NamedTuple):
         """(F, 3) midpoint of the two hip joints, metres."""
         return 0.5 * (self.position("UpperLeg_L") + self.position("UpperLeg_R"))
 
+    def _line(self, role: str) -> np.ndarray:
+        return unit(self.position(f"{role}_R") - self.position(f"{role}_L"))
+
+    def head_up(self) -> np.ndarray:
+        """(F, 3) the head's up direction."""
+        if self.joint_axes:
+            return self.axis("Head", X_AXIS)
+        return unit(self.position("Head") - self.position("Neck"))
+
+    def head_right(self) -> np.ndarray:
+        """(F, 3) a direction to the head's right (the shoulder line without joint axes)."""
+        return -self.axis("Head", Z_AXIS) if self.joint_axes else self._line("UpperArm")
+
+    def limb_right(self, upper: str) -> np.ndarray:
+        """(F, 3) the lateral axis, to the actor's right, of the limb starting at ``upper``."""
+        if self.joint_axes:
+            return -self.axis(upper, Y_AXIS)
+        return self._line("UpperLeg" if upper.startswith("UpperLeg") else "UpperArm")
+
+    def foot_right(self, side: str) -> np.ndarray:
+        """(F, 3) the foot's right (``side`` "L" or "R")."""
+        if self.joint_axes:
+            return -self.axis(f"Foot_{side}", Y_AXIS)
+        toes = self.position(f"Toes_{side}") - self.position(f"Foot_{side}")
+        right = np.cross(toes, Y_AXIS)
+        small = np.linalg.norm(right, axis=-1) < 1e-9          # toes straight down or up
+        return np.where(small[:, None], self._line("UpperLeg"), unit(np.where(
+            small[:, None], 1.0, right)))
+
     def head_centre(self, config: RetargetConfig) -> np.ndarray:
         """(F, 3) estimated centre of the head, metres (see RetargetConfig)."""
-        return self.position("Head") + config.head_centre_above_head_joint * self.axis("Head", X_AXIS)
+        return self.position("Head") + config.head_centre_above_head_joint * self.head_up()
 
 
 # --------------------------------------------------------------- helpers
@@ -139,19 +175,39 @@ def rotate_about(vectors: np.ndarray, axes: np.ndarray, angle: float) -> np.ndar
 
 
 # --------------------------------------------------------------- skeleton
-def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>") -> BandaiPose:
-    """World positions (metres) and orientations of a Bandai-skeleton BVH.
+def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>",
+                skeleton_map: "skeletons.SkeletonMap | None" = None) -> BandaiPose:
+    """World positions (metres, Y up) and orientations of a BVH's joints by role.
+
+    ``skeleton_map``: which joints play which role (None: the first built-in map that
+    fits, :func:`eemc.skeletons.choose_map`).  Units and up axis come from the map or,
+    where it leaves them open, from the clip (:func:`eemc.skeletons.detect_units`,
+    :func:`eemc.skeletons.detect_up_axis`).
 
     Raises:
-        InputError: naming ``source``, when joints the retargeting needs are missing.
+        InputError: naming ``source``, when no map fits or the given one misses joints.
     """
-    missing = [name for name in BANDAI_JOINTS if name not in bvh.joint_names]
-    if missing:
-        raise InputError(f"not a Bandai-skeleton BVH: joints {', '.join(missing)} are missing "
-                         f"(the converter maps {', '.join(BANDAI_JOINTS)})", source)
+    if skeleton_map is None:
+        skeleton_map, roles = skeletons.choose_map(bvh.joint_names, source)
+    else:
+        roles = skeletons.resolve_map(skeleton_map, bvh.joint_names, source)
     positions, orientations = bvh.global_transforms()
-    index = {name: i for i, name in enumerate(bvh.joint_names)}
-    return BandaiPose(positions * BANDAI_UNITS_TO_METRES, orientations, index)
+    columns = {name: i for i, name in enumerate(bvh.joint_names)}
+    index = {role: columns[joint] for role, joint in roles.items()}
+    pose = BandaiPose(positions, orientations, index, skeleton_map.joint_axes)
+    up = skeleton_map.up_axis or skeletons.detect_up_axis(pose.hip_centre()[0],
+                                                          pose.position("Head")[0])
+    if up == "z":
+        turn = skeletons.Z_UP_TO_Y_UP
+        positions = rot.rotate(turn, positions)
+        orientations = rot.normalize(rot.multiply(turn, orientations))
+    units = skeleton_map.units_to_metres
+    if units is None:
+        try:
+            units = skeletons.detect_units(_leg_length(pose))[1]
+        except ValueError as exc:
+            raise InputError(f"cannot convert this clip: {exc}", source) from None
+    return BandaiPose(positions * units, orientations, index, skeleton_map.joint_axes)
 
 
 def humanoid_leg_length() -> float:
@@ -162,6 +218,11 @@ def humanoid_leg_length() -> float:
 
 def bandai_leg_length(pose: BandaiPose) -> float:
     """Mean hip-to-ankle length, metres, of both Bandai legs over the clip."""
+    return _leg_length(pose)
+
+
+def _leg_length(pose: BandaiPose) -> float:
+    """Mean hip-to-ankle length of both legs over the clip, in the pose's units."""
     lengths = [
         np.linalg.norm(pose.position(f"LowerLeg_{s}") - pose.position(f"UpperLeg_{s}"), axis=-1)
         + np.linalg.norm(pose.position(f"Foot_{s}") - pose.position(f"LowerLeg_{s}"), axis=-1)
@@ -200,8 +261,8 @@ def _solve_limb(pose: BandaiPose, upper: str, lower: str, end: str, flexion_sign
     """
     upper_bone = unit(pose.position(lower) - pose.position(upper))
     lower_bone = unit(pose.position(end) - pose.position(lower))
-    # -(Bandai +Y) is the limb's lateral axis pointing to the actor's right.
-    lateral = -pose.axis(upper, Y_AXIS)
+    # the limb's lateral axis pointing to the actor's right (-(Bandai +Y) on the Bandai rig)
+    lateral = pose.limb_right(upper)
     lateral = unit(lateral - np.sum(lateral * upper_bone, -1, keepdims=True) * upper_bone)
     bend_axis = flexion_sign * unit(np.cross(upper_bone, lower_bone))
     bend = np.degrees(np.arccos(np.clip(np.sum(upper_bone * lower_bone, -1), -1.0, 1.0)))
@@ -250,7 +311,7 @@ def retarget_pose(pose: BandaiPose, frame_time: float,
     chest_up = _chest_up(root[:, :, 1], pose.position("Neck") - hip_centre)
     chest = frame_from_axes(chest_up, 1, pose.position("Shoulder_R") - pose.position("Shoulder_L"), 2)
     neck = frame_from_axes(pose.head_centre(config) - pose.position("Neck"), 1,
-                           -pose.axis("Head", Z_AXIS), 2)
+                           pose.head_right(), 2)
     world = {"chest": chest, "neck": neck}
     hinges = {}
     for side, bandai in (("right", "R"), ("left", "L")):
@@ -258,7 +319,7 @@ def retarget_pose(pose: BandaiPose, frame_time: float,
                             -1.0, config)
         arm = _solve_limb(pose, f"UpperArm_{bandai}", f"LowerArm_{bandai}", f"Hand_{bandai}",
                           +1.0, config)
-        foot_right = -pose.axis(f"Foot_{bandai}", Y_AXIS)
+        foot_right = pose.foot_right(bandai)
         toes = unit(pose.position(f"Toes_{bandai}") - pose.position(f"Foot_{bandai}"))
         forward = rotate_about(toes, unit(foot_right), np.radians(config.foot_pitch_at_flat_degrees))
         world[f"{side}_hip"] = thigh.frame
@@ -296,22 +357,31 @@ def place_on_ground(motion: Motion) -> Motion:
 
 
 def bvh_to_motion(bvh: Bvh, source: str | os.PathLike = "<bvh>",
-                  config: RetargetConfig = RetargetConfig()) -> Motion:
-    """Retarget a parsed Bandai-skeleton BVH onto humanoid3d (see the module docstring).
+                  config: RetargetConfig = RetargetConfig(),
+                  skeleton_map: "skeletons.SkeletonMap | None" = None) -> Motion:
+    """Retarget a parsed BVH onto humanoid3d (see the module docstring): its joints read
+    through ``skeleton_map`` (None: the first built-in map that fits), a clip at another
+    frame rate resampled to about :data:`HUMANOID_FPS` (exactly the same duration).
 
     Raises:
-        InputError: naming ``source``, for a skeleton without the Bandai joints or a
-            clip that yields no valid motion.
+        InputError: naming ``source``, for a skeleton no map fits or a clip that
+            yields no valid motion.
     """
-    pose = bandai_pose(bvh, source)
+    pose = bandai_pose(bvh, source, skeleton_map)
     try:
-        return retarget_pose(pose, bvh.frame_time, config)
+        motion = retarget_pose(pose, bvh.frame_time, config)
     except ValueError as exc:
         raise InputError(f"cannot convert this clip: {exc}", source) from None
+    if motion.num_frames > 1 and abs(bvh.frame_time * HUMANOID_FPS - 1.0) > 1e-3:
+        # as near 30 fps as keeps the clip's duration exactly
+        count = int(round(motion.duration * HUMANOID_FPS)) + 1
+        motion = motion.sample(np.linspace(0.0, motion.duration, count))
+    return motion
 
 
-def bvh_file_to_motion(path: str | os.PathLike) -> Motion:
-    """Read a Bandai BVH file and retarget it onto humanoid3d.
+def bvh_file_to_motion(path: str | os.PathLike,
+                       skeleton_map: "skeletons.SkeletonMap | None" = None) -> Motion:
+    """Read a BVH file and retarget it onto humanoid3d (:func:`bvh_to_motion`).
 
     A BVH with the humanoid3d skeleton (what ``python -m eemc export`` writes)
     is read back directly instead (:func:`eemc.export.humanoid_bvh_to_motion`).
@@ -322,6 +392,6 @@ def bvh_file_to_motion(path: str | os.PathLike) -> Motion:
     from eemc.export import humanoid_bvh_to_motion, is_humanoid_bvh
 
     bvh = read_bvh(path)
-    if is_humanoid_bvh(bvh):
+    if skeleton_map is None and is_humanoid_bvh(bvh):
         return humanoid_bvh_to_motion(bvh, path)
-    return bvh_to_motion(bvh, path)
+    return bvh_to_motion(bvh, path, skeleton_map=skeleton_map)

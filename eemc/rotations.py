@@ -33,9 +33,41 @@ def normalize(q: np.ndarray) -> np.ndarray:
     return np.where(q[..., 3:4] < 0.0, -q, q)
 
 
-# The kernels below are written out per component: np.cross and np.moveaxis cost
-# more than the arithmetic on the small arrays of one frame (per-frame synthesis has
-# a few milliseconds), and every module uses these same implementations.
+# The kernels below have two paths.  On the small arrays of one frame (per-frame
+# synthesis has a few milliseconds) numpy's cost is per call, not per element, so up to
+# SMALL quaternions a kernel is one fancy index and one small matrix product; beyond it
+# the arithmetic is written out per component (a few passes over big arrays, where a
+# stack of tiny matrix products would be slower).  Both paths give the same rotations;
+# every module uses these implementations.
+SMALL = 64
+"""Quaternions up to which the kernels take their small-array path."""
+
+_MUL_INDEX = np.array([[3, 2, 1, 0], [2, 3, 0, 1], [1, 0, 3, 2], [0, 1, 2, 3]])
+_MUL_SIGN = np.array([[1.0, -1.0, 1.0, 1.0], [1.0, 1.0, -1.0, 1.0],
+                      [-1.0, 1.0, 1.0, 1.0], [-1.0, -1.0, -1.0, 1.0]])
+"""``a * b == L(a) @ b`` with ``L(a) = a[_MUL_INDEX] * _MUL_SIGN`` (x, y, z, w order)."""
+
+
+def _outer_to_matrix() -> np.ndarray:
+    """(16, 9): the rotation matrix entries minus the identity's, as a linear map of the
+    flattened outer product q q^T (the formula of :func:`to_matrix`)."""
+    x, y, z, w = range(4)
+    terms = {(0, 0): [(-2, y, y), (-2, z, z)], (0, 1): [(2, x, y), (-2, z, w)],
+             (0, 2): [(2, x, z), (2, y, w)], (1, 0): [(2, x, y), (2, z, w)],
+             (1, 1): [(-2, x, x), (-2, z, z)], (1, 2): [(2, y, z), (-2, x, w)],
+             (2, 0): [(2, x, z), (-2, y, w)], (2, 1): [(2, y, z), (2, x, w)],
+             (2, 2): [(-2, x, x), (-2, y, y)]}
+    table = np.zeros((16, 9))
+    for (row, column), entries in terms.items():
+        for coefficient, i, j in entries:
+            table[4 * i + j, 3 * row + column] += coefficient
+    return table
+
+
+_OUTER_TO_MATRIX = _outer_to_matrix()
+_IDENTITY_FLAT = np.eye(3).reshape(9)
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products of vectors (..., 3) (what np.cross gives, ~10x faster on small arrays)."""
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
@@ -47,6 +79,8 @@ def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of quaternions (..., 4): apply b first, then a."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
+    if a.size + b.size <= 8 * SMALL:
+        return np.matmul(a[..., _MUL_INDEX] * _MUL_SIGN, b[..., None])[..., 0]
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack([
@@ -67,6 +101,8 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
+    if q.size <= 4 * SMALL and v.size <= 3 * SMALL:
+        return np.matmul(to_matrix(q), v[..., None])[..., 0]
     u = q[..., :3]
     t = 2.0 * cross(u, np.broadcast_to(v, np.broadcast_shapes(u.shape, v.shape)))
     return v + q[..., 3:4] * t + cross(u, t)
@@ -74,7 +110,11 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
-    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    q = np.asarray(q, dtype=float)
+    if q.size <= 4 * SMALL:
+        outer = (q[..., :, None] * q[..., None, :]).reshape(q.shape[:-1] + (16,))
+        return (outer @ _OUTER_TO_MATRIX + _IDENTITY_FLAT).reshape(q.shape[:-1] + (3, 3))
+    x, y, z, w = np.moveaxis(q, -1, 0)
     return np.stack([
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),

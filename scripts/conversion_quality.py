@@ -29,6 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, default=None, help="measure at most N clips (every k-th)")
     parser.add_argument("--markdown", type=Path, help="also write the table to this Markdown file")
     parser.add_argument("--json", type=Path, help="also write per-clip figures and the summary as JSON")
+    parser.add_argument("--skeleton-map", type=Path, metavar="MAP.json",
+                        help="which joints play which part (default: the built-in map that fits)")
     args = parser.parse_args(argv)
     patterns = args.pattern or list(DEFAULT_PATTERNS)
     paths = sorted({p for pattern in patterns for p in args.data_dir.rglob(pattern)})
@@ -37,7 +39,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.limit is not None and args.limit < len(paths):
         paths = paths[:: max(1, len(paths) // args.limit)][: args.limit]
-    results = measure_files(paths)
+    skeleton_map = None
+    if args.skeleton_map is not None:
+        from eemc.errors import InputError
+        from eemc.skeletons import load_map
+
+        try:
+            skeleton_map = load_map(args.skeleton_map)
+        except InputError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    results = measure_files(paths, skeleton_map=skeleton_map)
     rows = summarise(results)
     table = markdown_table(rows)
     print(table, end="")

@@ -78,7 +78,7 @@ def test_bad_input_exits_2_and_writes_nothing(run_cli, tmp_path, truncated, case
               "too_short_loop": RUN}[case]
     if case == "not_bvh_text":
         source.write_text("these are my notes\n")
-    expected = {"truncated": "truncated BVH", "not_bandai": "not a Bandai-skeleton BVH",
+    expected = {"truncated": "truncated BVH", "not_bandai": "no skeleton map fits this BVH",
                 "missing": "file not found", "not_bvh_text": "not a BVH file",
                 "too_short_loop": "too short for a loop"}[case]
     out_dir = tmp_path / "out"
@@ -127,7 +127,7 @@ def test_batch_converts_the_good_and_reports_the_bad(run_cli, tmp_path, truncate
                                 "--jobs", "2", "--quiet")
     assert code == 2
     assert "converted 2 of 4 BVH files" in err and "2 failed" in err
-    assert "truncated.bvh: truncated BVH" in err and "tiny.bvh: not a Bandai-skeleton BVH" in err
+    assert "truncated.bvh: truncated BVH" in err and "tiny.bvh: no skeleton map fits this BVH" in err
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()) == [
         WALK.with_suffix(".json").name, f"sub/{RUN.with_suffix('.json').name}"]
     assert load_motion(out / "sub" / RUN.with_suffix(".json").name).num_frames == 24

@@ -235,8 +235,10 @@ def test_streaming_equals_batch(deepmimic_walk, config):
     records = stream(*walk_frames(deepmimic_walk), config=config)
     assert [r.frame_counter for r in records] == list(batch.frame_counters)
     assert len(records) > 0
+    # equal up to rounding: one frame at a time takes the rotation kernels' small-array
+    # path, the batch their large-array path (eemc.rotations), which round differently
     np.testing.assert_allclose(np.array([r.lma_features for r in records]), batch.features,
-                               rtol=1e-13, atol=0)
+                               rtol=1e-12, atol=0)
     assert all(r.label == config.label for r in records)
 
 
@@ -304,8 +306,8 @@ def test_append_to_outfile_and_write_mocap(deepmimic_walk, tmp_path):
                                                               "lma_features"}
     assert lma.load_config(lma.config_path_for(outfile)) == config
     read = lma.load_records(outfile)
-    np.testing.assert_allclose([r.lma_features for r in read],
-                               lma.extract_lma_features(deepmimic_walk), rtol=1e-15)
+    np.testing.assert_allclose([r.lma_features for r in read],      # rounding: see above
+                               lma.extract_lma_features(deepmimic_walk), rtol=1e-12)
     seen = load_motion(mocap)
     np.testing.assert_allclose(seen.link_positions, deepmimic_walk.link_positions, atol=1e-6)
 

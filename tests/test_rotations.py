@@ -58,3 +58,15 @@ def test_from_matrix_of_exact_rotations_agrees_with_the_orthogonalising_path():
     assert np.allclose(exact, rot.from_matrix(matrices), atol=1e-12)
     assert np.allclose(np.abs(np.sum(exact[-4:] * half_turns, axis=-1)), 1.0)
     assert rot.from_matrix(matrices.reshape(2, 102, 3, 3), exact=True).shape == (2, 102, 4)
+
+
+def test_small_and_large_array_paths_of_the_kernels_agree(monkeypatch):
+    a = rot.normalize(RNG.normal(size=(6, 5, 4)))
+    b = rot.normalize(RNG.normal(size=(5, 4)))           # broadcast against a
+    v = RNG.normal(size=(6, 1, 3))
+    results = []
+    for small in (0, 10 ** 9):                            # every call large, every call small
+        monkeypatch.setattr(rot, "SMALL", small)
+        results.append((rot.multiply(a, b), rot.to_matrix(a), rot.rotate(a, v), rot.rotate(a[0, 0], v)))
+    for large, small in zip(*results):
+        assert large.shape == small.shape and np.allclose(large, small, atol=1e-12)

@@ -331,7 +331,8 @@ def test_fit_gains_finds_the_bottom_of_a_known_bowl():
                 self.best = (value, np.array(x, dtype=float))
             return value
 
-    gains, before, after = calibration.fit_gains(Bowl(), calibration.CalibrationConfig())
+    gains, before, after = calibration.fit_gains(
+        Bowl(), calibration.CalibrationConfig(split_swing=False))
     assert before == pytest.approx(np.sum(bottom ** 2))
     assert np.allclose(np.log(gains), bottom, atol=0.03) and after < 1e-3
 
@@ -352,4 +353,4 @@ def test_training_calibrates_the_layers_against_the_classifier(tmp_path):
     angry_tempo = manifest["extra"]["per_emotion"]["walk"]["Angry"]["tempo"]
     assert model.layer(ANGRY, 1.3)[0].tempo == pytest.approx(angry_tempo, rel=0.02)
     assert manifest["config"]["calibration"]["starts"] == 4 and gains.keys() == set(
-        calibration.GAIN_NAMES)
+        calibration.SPLIT_GAIN_NAMES)

@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default models/classifier)")
     parser.add_argument("--no-calibration", action="store_true",
                         help="keep the actors' mean layers (no closed-loop gains)")
+    parser.add_argument("--one-gain-per-limb", action="store_true",
+                        help="calibrate five gains (trunk, arms, legs, tempo, stride) instead of "
+                             "eight (each limb's posture and swing apart)")
     parser.add_argument("--calibration-clips", type=int,
                         default=defaults.calibration.clips_per_dataset,
                         help="neutral clips per dataset and content edited to calibrate "
@@ -45,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     calibration = make_config(CalibrationConfig, {
         "enabled": not args.no_calibration, "clips_per_dataset": args.calibration_clips,
-        "exclude": tuple(args.exclude)})
+        "exclude": tuple(args.exclude), "split_swing": not args.one_gain_per_limb})
     config = make_config(StyleTrainingConfig, {"harmonics": args.harmonics,
                                                "calibration": calibration})
     command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])

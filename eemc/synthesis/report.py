@@ -177,8 +177,11 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                      synthesis_config: SynthesisConfig = SynthesisConfig(),
                      generator: Callable | None = None, render: bool = True,
                      command: str | None = None, log: Callable[[str], None] = print,
-                     generators: str | os.PathLike | None = None) -> dict:
-    """Run the edits, write the report files into ``docs``; returns the JSON record."""
+                     generators: str | os.PathLike | None = None,
+                     style_model=None) -> dict:
+    """Run the edits, write the report files into ``docs``; returns the JSON record.
+    ``style_model``: the style method's model (a loaded one or its folder; None: the
+    shipped ``models/style``)."""
     from eemc.classifier import classify_motion
     from eemc.render import RenderConfig, render_motion
     from eemc.sim.camera import CameraConfig
@@ -187,7 +190,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
     baselines = dict(baselines or DEFAULT_BASELINES)
     motions = {name: load_motion(path) for name, path in baselines.items()}
     rows = []
-    with Synthesizer(synthesis_config, generator) as synthesizer:
+    with Synthesizer(synthesis_config, generator, style_model=style_model) as synthesizer:
         for method in config.methods:
             synthesizer.warm_up(method)
         for clip, motion in motions.items():
@@ -237,6 +240,10 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "classifier": regressor.manifest.get("created_utc"),
         "generators": str(generators) if generators is not None else "models/generators",
+        "style_model": (synthesizer.style_model.manifest.get("created_utc")
+                        if "style" in config.methods else None),
+        "style_folder": None if style_model is None or not isinstance(style_model, (str, Path))
+        else str(style_model),
         "baselines": {name: str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO)
                       else str(path) for name, path in baselines.items()},
         "synthesis_config": synthesis_config.to_dict(),
@@ -264,7 +271,8 @@ def results_markdown(record: dict) -> str:
              f"Made {record['created']} with the classifier in `models/classifier` and the "
              f"generators in `{record.get('generators', 'models/generators')}`; the "
              "synthesizer's default `SynthesisConfig` "
-             "(saved in `synthesis_results.json`) and the style layers in `models/style`. "
+             "(saved in `synthesis_results.json`) and the style layers in "
+             f"`{record.get('style_folder') or 'models/style'}`. "
              "The first two baselines are neutral Bandai clips "
              "(`" + "`, `".join(record["baselines"].values()) + "`), edited at intensity 1 to "
              "the six emotions of the thesis's user test; three that are not neutral follow. "
@@ -403,6 +411,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="methods to compare (default all; the first one is rendered)")
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder with the generators' ae/ and direct/ (default models/generators)")
+    parser.add_argument("--style-model", type=Path, default=None,
+                        help="the style method's model folder (default models/style)")
     args = parser.parse_args(argv)
     try:
         regressor = load_pad_regressor(args.classifier)
@@ -413,5 +423,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                                   else sys.argv[1:])
     synthesis_report(args.docs, regressor, config=ReportConfig(methods=tuple(args.methods)),
                      generator=ModelGenerator(args.generators) if args.generators else None, render=not args.no_render,
-                     command=command.strip(), generators=args.generators)
+                     command=command.strip(), generators=args.generators,
+                     style_model=args.style_model)
     return 0

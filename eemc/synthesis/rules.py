@@ -252,22 +252,12 @@ from_heading_frame = rot.from_heading_frame
 def forward_kinematics(root_positions: np.ndarray, root_rotations: np.ndarray,
                        joint_quaternions: np.ndarray, hinge_angles: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`eemc.humanoid.forward_kinematics` (same arguments, same poses) done with
-    rotation matrices, a few times faster for one frame: link positions (F, 15, 3) metres
-    and orientations (F, 15, 4) (w >= 0; a quaternion and its negative are the same turn)."""
-    skel = hum.skeleton()
-    local = rot.to_matrix(hum.local_rotations(np.asarray(joint_quaternions),
-                                              np.asarray(hinge_angles)))
-    num_frames = local.shape[0]
-    matrices = np.empty((num_frames, hum.NUM_LINKS, 3, 3))
-    positions = np.empty((num_frames, hum.NUM_LINKS, 3))
-    matrices[:, 0] = rot.to_matrix(root_rotations)
-    positions[:, 0] = root_positions
-    for link in range(1, hum.NUM_LINKS):
-        parent = skel.parents[link]
-        positions[:, link] = positions[:, parent] + matrices[:, parent] @ skel.offsets[link]
-        matrices[:, link] = matrices[:, parent] @ local[:, link]
-    return positions, rot.from_matrix(matrices, exact=True)
+    """:func:`eemc.humanoid.forward_kinematics` with canonical orientations: link
+    positions (F, 15, 3) metres and orientations (F, 15, 4) with w >= 0 (a quaternion and
+    its negative are the same turn)."""
+    positions, orientations = hum.forward_kinematics(root_positions, root_rotations,
+                                                     joint_quaternions, hinge_angles)
+    return positions, rot.normalize(orientations)
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -8,17 +8,21 @@ another's.  The thesis fits its rules open loop (Eq. 4.1 compares the target's
 features with the baseline's); the synthesis round-two issue allows the fit to read
 the edited motion instead, and this module does that, once, at training time:
 
-- per labelled emotion and content, five **gains** scale the emotion's layer: the
-  rotation offsets of the trunk (root tilt, chest, neck, with the root height), of
-  the arms (shoulders, elbows) and of the legs (hips, knees, ankles), the log tempo
-  and the log stride (:data:`GAIN_NAMES`);
+- per labelled emotion and content, eight **gains** scale the emotion's layer: for
+  the trunk (root tilt, chest, neck, with the root height), the arms (shoulders,
+  elbows) and the legs (hips, knees, ankles) one for the posture (the offsets' mean
+  over the cycle) and one for the swing (their change over the cycle), then the log
+  tempo and the log stride (:data:`SPLIT_GAIN_NAMES`; or five, one per limb,
+  :data:`GAIN_NAMES`);
 - the **cost** of a set of gains is read from edits of a few neutral clips by
   several actors (:func:`calibration_clips`): each clip edited with the scaled layer
   exactly as ``synthesize --method style`` would (:func:`~eemc.synthesis.synthesizer.apply_style`),
   the classifier's final reading (thesis Alg. 4.2) compared with the emotion's PAD:
   squared distance, plus, for a preset, how far the reading is from being nearer
-  the target than every other preset by ``margin`` (squared), plus ``penalty`` times
-  the squared log gains (stay near what the actors did);
+  the target than every other preset by ``margin`` (squared), plus ``slide_weight``
+  times the squared planted-foot slide beyond ``slide_limit`` (the round-two issue's
+  "planted feet stay planted": a stronger leg swing must not buy its reading with
+  skating), plus ``penalty`` times the squared log gains (stay near what the actors did);
 - the classifier is boosted trees, so the cost is piecewise constant in the gains:
   a scrambled Sobol set of ``starts`` points in the gain box, then SciPy's Powell from
   the best, and the best point seen is kept.  Deterministic given ``seed``.
@@ -67,6 +71,11 @@ class CalibrationConfig:
     """Weight of the squared log gains in the cost."""
     margin: float = 0.05
     """PAD units by which a reading should be nearer its preset than any other preset."""
+    slide_limit: float = 0.01
+    """Metres of planted-foot slide (:func:`eemc.synthesis.evaluation.foot_report`) an
+    edit may have before the cost counts it."""
+    slide_weight: float = 300.0
+    """Cost per squared metre of slide beyond the limit (3 cm beyond: 0.27)."""
     starts: int = 128
     """Sobol points tried before Powell (a power of two)."""
     evaluations: int = 60
@@ -74,8 +83,9 @@ class CalibrationConfig:
     seed: int = 0
     exclude: tuple[str, ...] = ()
     """Clip ids never used for calibration (e.g. a report's baselines)."""
-    split_swing: bool = False
-    """Separate posture and swing gains per limb (:data:`SPLIT_GAIN_NAMES`)."""
+    split_swing: bool = True
+    """Separate posture and swing gains per limb (:data:`SPLIT_GAIN_NAMES`, eight gains);
+    False: one gain per limb (:data:`GAIN_NAMES`, five)."""
 
     @property
     def gain_names(self) -> tuple[str, ...]:
@@ -89,8 +99,8 @@ class CalibrationConfig:
         object.__setattr__(self, "exclude", tuple(self.exclude))
         if self.clips_per_dataset < 1 or self.starts < 1 or self.evaluations < 0:
             raise ValueError("clips_per_dataset and starts must be >= 1, evaluations >= 0")
-        if self.penalty < 0 or self.margin < 0:
-            raise ValueError("penalty and margin must be >= 0")
+        if min(self.penalty, self.margin, self.slide_limit, self.slide_weight) < 0:
+            raise ValueError("penalty, margin, slide_limit and slide_weight must be >= 0")
 
 
 def gain_index(harmonics: int, split_swing: bool = False) -> np.ndarray:
@@ -151,25 +161,29 @@ class GainCost:
         self.config = config
         self.best: tuple[float, np.ndarray] = (np.inf, np.zeros(len(config.gain_names)))
 
-    def readings(self, gains: Sequence[float]) -> np.ndarray:
-        """(C, 3) the classifier's final PAD on each baseline edited with these gains."""
+    def readings(self, gains: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """The classifier's final PAD (C, 3) on each baseline edited with these gains, and
+        each edit's planted-foot slide (C,) metres."""
         from eemc.classifier import classify_motion
+        from eemc.synthesis.evaluation import foot_report
         from eemc.synthesis.synthesizer import apply_style, style_pace
 
         layer = StyleLayer.from_vector(scale_layer(self.layer, gains, self.harmonics),
                                        self.harmonics)
-        out = []
+        pads, slides = [], []
         for baseline in self.baselines:
             pace = style_pace(layer, self.synthesis, baseline.phase is not None)
             edited = apply_style(baseline, layer, pace, self.synthesis)
-            out.append(classify_motion(self.classifier, edited, lma_config=self.lma_config).final.pad)
-        return np.array(out, dtype=float)
+            pads.append(classify_motion(self.classifier, edited, lma_config=self.lma_config).final.pad)
+            slides.append(foot_report(baseline.motion, edited).planted_slide)
+        return np.array(pads, dtype=float), np.array(slides, dtype=float)
 
     def __call__(self, log_gains: np.ndarray) -> float:
         log_gains = np.asarray(log_gains, dtype=float)
-        readings = self.readings(np.exp(log_gains))
+        readings, slides = self.readings(np.exp(log_gains))
         distance = np.linalg.norm(readings - self.target, axis=1)
-        cost = distance ** 2
+        cost = distance ** 2 + self.config.slide_weight * np.maximum(
+            slides - self.config.slide_limit, 0.0) ** 2
         if self.others is not None:
             nearest_other = np.min(np.linalg.norm(readings[:, None] - self.others[None], axis=2),
                                    axis=1)

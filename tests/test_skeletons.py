@@ -1,0 +1,196 @@
+"""Other people's rigs (eemc.skeletons, eemc.retarget): one Bandai clip rebuilt as a CMU, a
+Mixamo (with and without its namespace, as LaFAN1 names it) and a Rigify skeleton, in inches,
+CMU units, Z-up and at 120 fps.
+
+Each variant holds the same motion, so its conversion must equal the original's
+converted the same way (from joint positions, without the Bandai joint axes);
+that conversion must in turn stay close to the Bandai one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eemc import rotations as rot
+from eemc import skeletons
+from eemc.bvh import Bvh, quaternions_to_euler_degrees, read_bvh, write_bvh
+from eemc.cli import main
+from eemc.errors import InputError
+from eemc.motion import load_motion
+from eemc.retarget import bvh_file_to_motion, bvh_to_motion
+
+WALK = Path(__file__).parent / "fixtures" / "bandai" / "dataset-1_walk_normal_001.bvh"
+POSITIONS_ONLY = skeletons.SkeletonMap(
+    "bandai positions", {**skeletons.MAPS_BY_NAME["bandai"].roles,
+                         "Shoulder_L": ("UpperArm_L",), "Shoulder_R": ("UpperArm_R",)},
+    units_to_metres=0.01, up_axis="y")
+"""The Bandai rig read the way every other rig is: from joint positions only, the shoulder
+line between the upper arms."""
+
+
+@pytest.fixture(scope="module")
+def walk() -> Bvh:
+    return read_bvh(WALK)
+
+
+@pytest.fixture(scope="module")
+def reference(walk):
+    return bvh_to_motion(walk, skeleton_map=POSITIONS_ONLY)
+
+
+def renamed(bvh: Bvh, skeleton_map: skeletons.SkeletonMap, prefix: str = "") -> Bvh:
+    """``bvh`` with each Bandai joint renamed to the first name ``skeleton_map`` gives its
+    role; where two roles share a name (CMU's and Mixamo's shoulder line runs between the
+    upper arms) the upper arm takes it and the Bandai clavicle keeps its own name."""
+    bandai = skeletons.MAPS_BY_NAME["bandai"].roles
+    by_joint, taken = {}, set()
+    for role in sorted(skeletons.ROLES, key=lambda r: r.startswith("Shoulder")):
+        name = prefix + skeleton_map.roles[role][0].rsplit(":", 1)[-1]
+        if name not in taken:
+            by_joint[bandai[role][0]] = name
+            taken.add(name)
+    return dataclasses.replace(bvh, joint_names=tuple(by_joint.get(n, n) for n in bvh.joint_names))
+
+
+def assert_same_motion(a, b, atol=1e-6):
+    assert a.num_frames == b.num_frames
+    assert np.allclose(a.link_positions, b.link_positions, atol=atol)
+
+
+@pytest.mark.parametrize("name,prefix", [("cmu", ""), ("mixamo", "mixamorig:"), ("mixamo", ""),
+                                         ("rigify", "DEF-")])
+def test_a_renamed_rig_is_recognised_and_converts_the_same(walk, reference, name, prefix):
+    bvh = renamed(walk, skeletons.MAPS_BY_NAME[name], prefix)
+    chosen, _ = skeletons.choose_map(bvh.joint_names)
+    assert chosen.name == name
+    assert_same_motion(bvh_to_motion(bvh), reference)
+
+
+def test_inches_and_cmu_units_are_found_from_the_leg_length(walk, reference):
+    for unit in (2.54, 5.6444):                 # centimetres per file unit: inches, CMU's
+        scaled = dataclasses.replace(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]),
+                                     offsets=walk.offsets / unit,
+                                     end_site_offsets=walk.end_site_offsets / unit,
+                                     motion=_scale_positions(walk, 1.0 / unit))
+        assert_same_motion(bvh_to_motion(scaled), reference, atol=1e-5)
+    assert skeletons.detect_units(85.0)[0] == "centimetres"
+    assert skeletons.detect_units(0.9)[0] == "metres"
+    assert skeletons.detect_units(33.0)[0] == "inches"
+
+
+def test_a_z_up_rig_is_turned_upright(walk, reference):
+    turn = rot.conjugate(skeletons.Z_UP_TO_Y_UP)          # Y-up -> Z-up
+    bvh = renamed(walk, skeletons.MAPS_BY_NAME["mixamo"])
+    translations, rotations = bvh.local_transforms()
+    root = int(np.flatnonzero(bvh.parents < 0)[0])
+    columns = bvh.channel_columns(root)
+    motion = np.array(bvh.motion)
+    moved = rot.rotate(turn, translations[:, root])
+    for axis, channel in enumerate(("Xposition", "Yposition", "Zposition")):
+        motion[:, columns[channel]] = moved[:, axis]
+    order = "".join(c[0] for c in bvh.channels[root] if c.endswith("rotation"))
+    angles = quaternions_to_euler_degrees(rot.multiply(turn, rotations[:, root]), order)
+    for axis, channel in enumerate(c for c in bvh.channels[root] if c.endswith("rotation")):
+        motion[:, columns[channel]] = angles[:, axis]
+    z_up = dataclasses.replace(bvh, motion=motion)
+    positions, _ = z_up.global_transforms()
+    head = positions[0, z_up.joint_names.index("Head")] - positions[0, z_up.joint_names.index("Hips")]
+    assert abs(head[2]) > abs(head[1])                       # really lying along Z
+    assert_same_motion(bvh_to_motion(z_up), reference, atol=1e-5)
+
+
+def test_a_120_fps_clip_is_resampled_to_30_keeping_its_duration(walk, reference):
+    fine = np.arange((walk.num_frames - 1) * 4 + 1) / 4.0
+    coarse = np.arange(walk.num_frames)
+    motion = np.stack([np.interp(fine, coarse, column) for column in walk.motion.T], axis=1)
+    fast = dataclasses.replace(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]),
+                               frame_time=walk.frame_time / 4, motion=motion)
+    converted = bvh_to_motion(fast)
+    assert converted.duration == pytest.approx(reference.duration, abs=1e-9)
+    # the in-between frames reach a little lower, so the clip sits up to 0.5 mm higher
+    assert_same_motion(converted, reference, atol=5e-4)
+
+
+def test_positions_only_stays_close_to_the_bandai_conversion(walk, reference):
+    bandai = bvh_to_motion(walk)
+    gap = np.linalg.norm(bandai.link_positions - reference.link_positions, axis=-1)
+    assert gap.max() < 0.05                                  # metres, every link and frame
+    # the same root path; only the ground placement (by the lowest ankle) moves it a little
+    assert np.allclose(bandai.root_positions, reference.root_positions, atol=0.005)
+
+
+def test_a_user_map_file_converts_any_names(walk, reference, tmp_path):
+    names = {role: f"bone{i}" for i, role in enumerate(skeletons.ROLES)}
+    bandai = skeletons.MAPS_BY_NAME["bandai"].roles
+    by_joint = {bandai[role][0]: names[role] for role in skeletons.ROLES}
+    names.update(Shoulder_L=names["UpperArm_L"], Shoulder_R=names["UpperArm_R"])
+    odd = dataclasses.replace(walk, joint_names=tuple(by_joint.get(n, n) for n in walk.joint_names))
+    source = tmp_path / "odd.bvh"
+    write_bvh(odd, source)
+    with pytest.raises(InputError, match="no skeleton map fits this BVH"):
+        bvh_file_to_motion(source)
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"name": "odd", "units_to_metres": 0.01,
+                                   "roles": {role: [name] for role, name in names.items()}}))
+    out = tmp_path / "odd.json"
+    assert main(["convert", str(source), "-o", str(out), "--skeleton-map", str(mapping)]) == 0
+    assert_same_motion(load_motion(out), reference, atol=1e-5)
+
+
+def test_bad_map_files_are_one_line_errors(tmp_path):
+    cases = {"broken.json": "{", "no_roles.json": json.dumps({"name": "x"}),
+             "bad_role.json": json.dumps({"roles": {"Tail": "tail"}}),
+             "bad_units.json": json.dumps({"roles": {}, "units_to_metres": -1})}
+    for name, text in cases.items():
+        path = tmp_path / name
+        path.write_text(text)
+        with pytest.raises(InputError, match=name):
+            skeletons.load_map(path)
+    with pytest.raises(InputError, match="not found"):
+        skeletons.load_map(tmp_path / "missing.json")
+
+
+def test_a_map_that_misses_a_joint_names_the_role(walk):
+    cmu = skeletons.MAPS_BY_NAME["cmu"]
+    with pytest.raises(InputError, match=r"finds no joint for Hips \(Hips\)"):
+        skeletons.resolve_map(cmu, [n for n in renamed(walk, cmu).joint_names if n != "Hips"],
+                              "x.bvh")
+
+
+def test_names_compare_without_namespace_prefix_or_case():
+    assert skeletons.normalise_name("mixamorig:LeftUpLeg") == "leftupleg"
+    assert skeletons.normalise_name("DEF-thigh.L") == "thigh.l"
+    assert skeletons.detect_up_axis(np.zeros(3), np.array([0.0, 0.1, 1.6])) == "z"
+    assert skeletons.detect_up_axis(np.zeros(3), np.array([0.2, 0.7, 0.1])) == "y"
+
+
+def _scale_positions(bvh: Bvh, factor: float) -> np.ndarray:
+    motion = np.array(bvh.motion)
+    for joint in range(bvh.num_joints):
+        for channel, column in bvh.channel_columns(joint).items():
+            if channel.endswith("position"):
+                motion[:, column] *= factor
+    return motion
+
+
+def test_the_conversion_quality_measure_works_for_another_rig(walk, reference):
+    from eemc.conversion_quality import measure
+
+    original = measure(walk, bvh_to_motion(walk))
+    fine = np.arange((walk.num_frames - 1) * 4 + 1) / 4.0
+    coarse = np.arange(walk.num_frames)
+    motion = np.stack([np.interp(fine, coarse, column) for column in walk.motion.T], axis=1)
+    fast = dataclasses.replace(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]),
+                               frame_time=walk.frame_time / 4, motion=motion)
+    cmu = renamed(walk, skeletons.MAPS_BY_NAME["cmu"])
+    quality = measure(cmu, bvh_to_motion(cmu))
+    assert quality.failures() == [] and original.failures() == []
+    assert quality.as_dict().keys() == original.as_dict().keys()
+    # a resampled conversion is compared at the BVH's own 120 fps frames
+    resampled = measure(fast, bvh_to_motion(fast))
+    assert resampled.speed_ratio == pytest.approx(original.speed_ratio, abs=0.01)
+    assert resampled.bandai_duration == pytest.approx(original.bandai_duration)
