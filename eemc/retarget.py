@@ -187,13 +187,25 @@ def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>",
     Raises:
         InputError: naming ``source``, when no map fits or the given one misses joints.
     """
+    owners = [bvh.joint_names[j] for j in bvh.end_site_parents]
     if skeleton_map is None:
-        skeleton_map, roles = skeletons.choose_map(bvh.joint_names, source)
+        skeleton_map, roles = skeletons.choose_map(bvh.joint_names, source, owners)
     else:
-        roles = skeletons.resolve_map(skeleton_map, bvh.joint_names, source)
+        roles = skeletons.resolve_map(skeleton_map, bvh.joint_names, source, owners)
     positions, orientations = bvh.global_transforms()
     columns = {name: i for i, name in enumerate(bvh.joint_names)}
-    index = {role: columns[joint] for role, joint in roles.items()}
+    index = {role: columns[joint] for role, joint in roles.items() if joint != skeletons.END_SITE}
+    ends = [role for role, joint in roles.items() if joint == skeletons.END_SITE]
+    if ends:        # toes from the foot's End Site: extra columns after the joints
+        sites = bvh.end_site_positions()
+        extra = []
+        for role in ends:
+            owner = index[skeletons.END_SITE_ROLES[role]]
+            extra.append(sites[:, int(np.flatnonzero(bvh.end_site_parents == owner)[0])])
+            index[role] = positions.shape[1] + len(extra) - 1
+        positions = np.concatenate([positions, np.stack(extra, axis=1)], axis=1)
+        owners_of = [index[skeletons.END_SITE_ROLES[role]] for role in ends]
+        orientations = np.concatenate([orientations, orientations[:, owners_of]], axis=1)
     pose = BandaiPose(positions, orientations, index, skeleton_map.joint_axes)
     up = skeleton_map.up_axis or skeletons.detect_up_axis(pose.hip_centre()[0],
                                                           pose.position("Head")[0])

@@ -18,9 +18,12 @@ joints that may play it, first match wins.  Built-in maps (:data:`BUILT_IN_MAPS`
 - ``rigify``: Blender's Rigify deform bones (``DEF-thigh.L``, ``DEF-spine.003``, ...).
 
 Names are compared case-blind after dropping a ``namespace:`` prefix and a Blender
-``DEF-``/``ORG-`` prefix (:func:`normalise_name`).  A map is chosen automatically:
-the first built-in map whose every role finds a joint (:func:`choose_map`); none
-fitting is one error listing, per map, what was missing.  Anything else takes a
+``DEF-``/``ORG-`` prefix (:func:`normalise_name`).  A rig without a chest/spine split
+or without clavicles lends one role's joint to the other (:data:`FALLBACKS`); one
+without toe joints takes the toes from the foot's End Site.  A map is chosen automatically:
+a built-in map whose every role finds a joint (:func:`choose_map`); none
+fitting is one error listing, per map, what was missing; of several that fit, the one
+needing the fewest stand-ins wins.  Anything else takes a
 user map file (``--skeleton-map MAP.json``, :func:`load_map`)::
 
     {"name": "my rig", "units_to_metres": 0.01,
@@ -58,6 +61,16 @@ UNIT_CANDIDATES: dict[str, float] = {"metres": 1.0, "centimetres": 0.01, "inches
 """Metres per file unit that :func:`detect_units` chooses from (the CMU conversion's unit is
 (1 / 0.45) inches x 2.54 cm, about 0.056 m)."""
 
+FALLBACKS: dict[str, str] = {"Chest": "Spine", "Spine": "Chest",
+                              **{f"Shoulder_{s}": f"UpperArm_{s}" for s in ("L", "R")}}
+"""A role no joint plays may be played by the joint of another role: a rig without a
+chest/spine split, or without clavicles.  (A missing toe joint is taken from the foot's
+End Site instead: :data:`END_SITE_ROLES`.)"""
+END_SITE_ROLES: dict[str, str] = {f"Toes_{s}": f"Foot_{s}" for s in ("L", "R")}
+"""A role that, with no joint for it, is the End Site of another role's joint."""
+END_SITE = "<end site>"
+"""What :meth:`SkeletonMap.resolve` gives for a role played by an End Site."""
+
 TYPICAL_LEG_METRES = 0.85
 """An adult's hip-to-ankle length, metres: the leg length the unit detection aims at."""
 
@@ -92,18 +105,33 @@ class SkeletonMap:
             raise ValueError(f"skeleton map {self.name!r}: up_axis must be 'y' or 'z'")
         object.__setattr__(self, "roles", {role: tuple(self.roles[role]) for role in ROLES})
 
-    def resolve(self, joint_names: Sequence[str]) -> dict[str, str] | list[str]:
-        """Role -> the joint playing it, or the list of roles no joint plays."""
+    def resolve(self, joint_names: Sequence[str], end_site_owners: Sequence[str] = ()
+                ) -> dict[str, str] | list[str]:
+        """Role -> the joint playing it, or the list of roles no joint plays.
+
+        A role without a joint takes its :data:`FALLBACKS` role's joint, or, for the toes,
+        :data:`END_SITE` when the foot's joint owns an End Site (``end_site_owners``: the
+        joints that do)."""
+        found = self.resolve_direct(joint_names)
+        for role, other in FALLBACKS.items():
+            if role not in found and other in found:
+                found[role] = found[other]
+        for role, owner in END_SITE_ROLES.items():
+            if role not in found and found.get(owner) in set(end_site_owners):
+                found[role] = END_SITE
+        missing = [role for role in ROLES if role not in found]
+        return missing or found
+
+    def resolve_direct(self, joint_names: Sequence[str]) -> dict[str, str]:
+        """Role -> joint for the roles a joint of ``joint_names`` plays by name."""
         by_name = {normalise_name(name): name for name in joint_names}
-        found, missing = {}, []
+        found = {}
         for role, candidates in self.roles.items():
             joint = next((by_name[normalise_name(c)] for c in candidates
                           if normalise_name(c) in by_name), None)
-            if joint is None:
-                missing.append(role)
-            else:
+            if joint is not None:
                 found[role] = joint
-        return missing or found
+        return found
 
 
 def normalise_name(name: str) -> str:
@@ -161,33 +189,41 @@ BUILT_IN_MAPS: tuple[SkeletonMap, ...] = (
 MAPS_BY_NAME = {skeleton_map.name: skeleton_map for skeleton_map in BUILT_IN_MAPS}
 
 
-def choose_map(joint_names: Sequence[str], source: str | os.PathLike = "<bvh>"
-               ) -> tuple[SkeletonMap, dict[str, str]]:
-    """The first built-in map every role of which finds a joint, and its role -> joint.
+def choose_map(joint_names: Sequence[str], source: str | os.PathLike = "<bvh>",
+               end_site_owners: Sequence[str] = ()) -> tuple[SkeletonMap, dict[str, str]]:
+    """The built-in map every role of which finds a joint, and its role -> joint
+    (:meth:`SkeletonMap.resolve`); of several, the one that needs the fewest stand-ins
+    (:data:`FALLBACKS`, End Sites), then the first.
 
     Raises:
         InputError: naming ``source``, listing per map the roles it could not fill.
     """
-    misses = []
-    for skeleton_map in BUILT_IN_MAPS:
-        found = skeleton_map.resolve(joint_names)
+    misses, fits = [], []
+    for order, skeleton_map in enumerate(BUILT_IN_MAPS):
+        found = skeleton_map.resolve(joint_names, end_site_owners)
         if isinstance(found, dict):
-            return skeleton_map, found
+            direct = skeleton_map.resolve_direct(joint_names)
+            fits.append((len(ROLES) - len(direct), order, skeleton_map, found))
+            continue
         shown = ", ".join(f"{role} ({'/'.join(skeleton_map.roles[role])})" for role in found[:3])
         more = f" and {len(found) - 3} more" if len(found) > 3 else ""
         misses.append(f"{skeleton_map.name}: no {shown}{more}")
+    if fits:                  # the map needing the fewest stand-ins, then the first
+        _, _, skeleton_map, found = min(fits, key=lambda fit: fit[:2])
+        return skeleton_map, found
     raise InputError("no skeleton map fits this BVH (" + "; ".join(misses)
                      + "); give one with --skeleton-map MAP.json", source)
 
 
 def resolve_map(skeleton_map: SkeletonMap, joint_names: Sequence[str],
-                source: str | os.PathLike = "<bvh>") -> dict[str, str]:
-    """Role -> joint of a given map.
+                source: str | os.PathLike = "<bvh>", end_site_owners: Sequence[str] = ()
+                ) -> dict[str, str]:
+    """Role -> joint of a given map (:meth:`SkeletonMap.resolve`).
 
     Raises:
         InputError: naming ``source`` and the roles the map could not fill.
     """
-    found = skeleton_map.resolve(joint_names)
+    found = skeleton_map.resolve(joint_names, end_site_owners)
     if isinstance(found, list):
         raise InputError(f"skeleton map {skeleton_map.name!r} finds no joint for "
                          + ", ".join(f"{role} ({'/'.join(skeleton_map.roles[role])})"

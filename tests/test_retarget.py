@@ -134,7 +134,7 @@ def test_shipped_converted_fixtures_match_the_converter(name):
 def test_a_skeleton_without_bandai_joints_is_refused():
     tiny = Path(__file__).parent / "fixtures" / "tiny.bvh"
     with pytest.raises(InputError, match=r"tiny\.bvh: no skeleton map fits this BVH \(bandai: "
-                                         r"no Spine \(Spine\).*cmu: no .*--skeleton-map"):
+                                         r"no .*cmu: no .*--skeleton-map"):
         bvh_file_to_motion(tiny)
 
 

@@ -194,3 +194,87 @@ def test_the_conversion_quality_measure_works_for_another_rig(walk, reference):
     resampled = measure(fast, bvh_to_motion(fast))
     assert resampled.speed_ratio == pytest.approx(original.speed_ratio, abs=0.01)
     assert resampled.bandai_duration == pytest.approx(original.bandai_duration)
+
+
+def without_leaf_joints(bvh: Bvh, names: set[str]) -> Bvh:
+    """``bvh`` without some leaf joints, each replaced by an End Site of its parent at the
+    joint's first-frame position (their own End Sites dropped)."""
+    translations, _ = bvh.local_transforms()
+    drop = [bvh.joint_names.index(name) for name in names]
+    assert all(j not in bvh.parents for j in drop), "only leaf joints"
+    keep = [j for j in range(bvh.num_joints) if j not in drop]
+    new_index = {old: new for new, old in enumerate(keep)}
+    columns = [c for j in keep for c in sorted(bvh.channel_columns(j).values())]
+    sites = [(new_index[int(p)], o) for p, o in zip(bvh.end_site_parents, bvh.end_site_offsets)
+             if int(p) not in drop]
+    sites += [(new_index[int(bvh.parents[j])], translations[0, j]) for j in drop]
+    return Bvh(joint_names=tuple(bvh.joint_names[j] for j in keep),
+               parents=np.array([new_index.get(int(bvh.parents[j]), -1) for j in keep]),
+               offsets=bvh.offsets[keep], channels=tuple(bvh.channels[j] for j in keep),
+               end_site_parents=np.array([p for p, _ in sites]),
+               end_site_offsets=np.array([o for _, o in sites]), frame_time=bvh.frame_time,
+               motion=bvh.motion[:, columns])
+
+
+def test_a_rig_without_toe_joints_takes_the_toes_from_the_feet_end_sites(walk, reference):
+    cmu = renamed(walk, skeletons.MAPS_BY_NAME["cmu"])
+    toeless = without_leaf_joints(cmu, {"LeftToeBase", "RightToeBase"})
+    assert "LeftToeBase" not in toeless.joint_names
+    chosen, roles = skeletons.choose_map(toeless.joint_names,
+                                         end_site_owners=[toeless.joint_names[j]
+                                                          for j in toeless.end_site_parents])
+    assert chosen.name == "cmu" and roles["Toes_L"] == skeletons.END_SITE
+    assert_same_motion(bvh_to_motion(toeless), reference, atol=1e-5)
+
+
+def test_a_rig_without_a_chest_joint_lends_the_spine(walk, reference):
+    bvh = renamed(walk, skeletons.MAPS_BY_NAME["mixamo"])
+    names = tuple("Spine2x" if name == "Spine2" else name for name in bvh.joint_names)
+    found = skeletons.MAPS_BY_NAME["mixamo"].resolve(names)
+    assert found["Chest"] == found["Spine"] == "Spine"
+    converted = bvh_to_motion(dataclasses.replace(bvh, joint_names=names),
+                              skeleton_map=skeletons.MAPS_BY_NAME["mixamo"])
+    gap = np.linalg.norm(converted.link_positions - reference.link_positions, axis=-1)
+    assert np.all(np.isfinite(gap)) and gap.max() < 0.15      # metres: the chest bends less
+
+
+def with_rest_turn(bvh: Bvh, joint: str, turn: np.ndarray) -> Bvh:
+    """``bvh`` with ``joint``'s rest pose turned by ``turn`` (a quaternion, in its own frame)
+    and its channels compensating, so every world position stays: the joint's rotation
+    R becomes R turn^-1, and each child's translation t and rotation C become turn t and
+    turn C (an A-pose instead of a T-pose when ``joint`` is an upper arm)."""
+    translations, rotations = bvh.local_transforms()
+    motion = np.array(bvh.motion)
+    offsets = np.array(bvh.offsets)
+
+    def write(j, rotation=None, translation=None):
+        columns = bvh.channel_columns(j)
+        if rotation is not None:
+            names = [c for c in bvh.channels[j] if c.endswith("rotation")]
+            angles = quaternions_to_euler_degrees(rotation, "".join(n[0] for n in names))
+            for axis, name in enumerate(names):
+                motion[:, columns[name]] = angles[:, axis]
+        if translation is not None:
+            offsets[j] = translation[0]
+            for axis, name in enumerate(("Xposition", "Yposition", "Zposition")):
+                if name in columns:
+                    motion[:, columns[name]] = translation[:, axis]
+
+    index = bvh.joint_names.index(joint)
+    write(index, rotation=rot.multiply(rotations[:, index], rot.conjugate(turn)))
+    for child in np.flatnonzero(bvh.parents == index):
+        write(child, rotation=rot.multiply(turn, rotations[:, child]),
+              translation=rot.rotate(turn, translations[:, child]))
+    sites = np.flatnonzero(bvh.end_site_parents == index)
+    ends = np.array(bvh.end_site_offsets)
+    ends[sites] = rot.rotate(turn, ends[sites])
+    return dataclasses.replace(bvh, motion=motion, offsets=offsets, end_site_offsets=ends)
+
+
+def test_the_rest_pose_does_not_matter(walk, reference):
+    down = rot.from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(40.0))
+    a_pose = with_rest_turn(with_rest_turn(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]),
+                                           "LeftArm", down), "RightArm", rot.conjugate(down))
+    rest_before = renamed(walk, skeletons.MAPS_BY_NAME["cmu"]).offsets
+    assert not np.allclose(a_pose.offsets, rest_before)         # the rest pose did change
+    assert_same_motion(bvh_to_motion(a_pose), reference, atol=1e-5)
