@@ -115,6 +115,8 @@ class BandaiPose(NamedTuple):
         """(F, 3) the head's up direction."""
         if self.joint_axes:
             return self.axis("Head", X_AXIS)
+        if self.index["Neck"] == self.index["Head"]:     # no neck joint: the chest stands in
+            return unit(self.position("Head") - self.position("Chest"))
         return unit(self.position("Head") - self.position("Neck"))
 
     def head_right(self) -> np.ndarray:

@@ -18,8 +18,8 @@ joints that may play it, first match wins.  Built-in maps (:data:`BUILT_IN_MAPS`
 - ``rigify``: Blender's Rigify deform bones (``DEF-thigh.L``, ``DEF-spine.003``, ...).
 
 Names are compared case-blind after dropping a ``namespace:`` prefix and a Blender
-``DEF-``/``ORG-`` prefix (:func:`normalise_name`).  A rig without a chest/spine split
-or without clavicles lends one role's joint to the other (:data:`FALLBACKS`); one
+``DEF-``/``ORG-`` prefix (:func:`normalise_name`).  A rig without a chest/spine split,
+a neck joint or clavicles lends one role's joint to the other (:data:`FALLBACKS`); one
 without toe joints takes the toes from the foot's End Site.  A map is chosen automatically:
 a built-in map whose every role finds a joint (:func:`choose_map`); none
 fitting is one error listing, per map, what was missing; of several that fit, the one
@@ -61,10 +61,10 @@ UNIT_CANDIDATES: dict[str, float] = {"metres": 1.0, "centimetres": 0.01, "inches
 """Metres per file unit that :func:`detect_units` chooses from (the CMU conversion's unit is
 (1 / 0.45) inches x 2.54 cm, about 0.056 m)."""
 
-FALLBACKS: dict[str, str] = {"Chest": "Spine", "Spine": "Chest",
+FALLBACKS: dict[str, str] = {"Chest": "Spine", "Spine": "Chest", "Neck": "Head",
                               **{f"Shoulder_{s}": f"UpperArm_{s}" for s in ("L", "R")}}
 """A role no joint plays may be played by the joint of another role: a rig without a
-chest/spine split, or without clavicles.  (A missing toe joint is taken from the foot's
+chest/spine split, without a neck joint, or without clavicles.  (A missing toe joint is taken from the foot's
 End Site instead: :data:`END_SITE_ROLES`.)"""
 END_SITE_ROLES: dict[str, str] = {f"Toes_{s}": f"Foot_{s}" for s in ("L", "R")}
 """A role that, with no joint for it, is the End Site of another role's joint."""

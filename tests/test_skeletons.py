@@ -235,7 +235,7 @@ def test_a_rig_without_a_chest_joint_lends_the_spine(walk, reference):
     converted = bvh_to_motion(dataclasses.replace(bvh, joint_names=names),
                               skeleton_map=skeletons.MAPS_BY_NAME["mixamo"])
     gap = np.linalg.norm(converted.link_positions - reference.link_positions, axis=-1)
-    assert np.all(np.isfinite(gap)) and gap.max() < 0.15      # metres: the chest bends less
+    assert np.all(np.isfinite(gap)) and gap.max() < 1e-6      # the chest joint is never read
 
 
 def with_rest_turn(bvh: Bvh, joint: str, turn: np.ndarray) -> Bvh:
@@ -278,3 +278,14 @@ def test_the_rest_pose_does_not_matter(walk, reference):
     rest_before = renamed(walk, skeletons.MAPS_BY_NAME["cmu"]).offsets
     assert not np.allclose(a_pose.offsets, rest_before)         # the rest pose did change
     assert_same_motion(bvh_to_motion(a_pose), reference, atol=1e-5)
+
+
+def test_a_rig_without_a_neck_joint_lends_the_head(walk, reference):
+    bvh = renamed(walk, skeletons.MAPS_BY_NAME["mixamo"])
+    names = tuple("Neckx" if name == "Neck" else name for name in bvh.joint_names)
+    found = skeletons.MAPS_BY_NAME["mixamo"].resolve(names)
+    assert found["Neck"] == found["Head"] == "Head"
+    converted = bvh_to_motion(dataclasses.replace(bvh, joint_names=names),
+                              skeleton_map=skeletons.MAPS_BY_NAME["mixamo"])
+    gap = np.linalg.norm(converted.link_positions - reference.link_positions, axis=-1)
+    assert np.all(np.isfinite(gap)) and gap.max() < 0.03      # metres: the neck and head only
