@@ -227,17 +227,6 @@ def test_a_rig_without_toe_joints_takes_the_toes_from_the_feet_end_sites(walk, r
     assert_same_motion(bvh_to_motion(toeless), reference, atol=1e-5)
 
 
-def test_a_rig_without_a_chest_joint_lends_the_spine(walk, reference):
-    bvh = renamed(walk, skeletons.MAPS_BY_NAME["mixamo"])
-    names = tuple("Spine2x" if name == "Spine2" else name for name in bvh.joint_names)
-    found = skeletons.MAPS_BY_NAME["mixamo"].resolve(names)
-    assert found["Chest"] == found["Spine"] == "Spine"
-    converted = bvh_to_motion(dataclasses.replace(bvh, joint_names=names),
-                              skeleton_map=skeletons.MAPS_BY_NAME["mixamo"])
-    gap = np.linalg.norm(converted.link_positions - reference.link_positions, axis=-1)
-    assert np.all(np.isfinite(gap)) and gap.max() < 1e-6      # the chest joint is never read
-
-
 def with_rest_turn(bvh: Bvh, joint: str, turn: np.ndarray) -> Bvh:
     """``bvh`` with ``joint``'s rest pose turned by ``turn`` (a quaternion, in its own frame)
     and its channels compensating, so every world position stays: the joint's rotation
@@ -280,12 +269,16 @@ def test_the_rest_pose_does_not_matter(walk, reference):
     assert_same_motion(bvh_to_motion(a_pose), reference, atol=1e-5)
 
 
-def test_a_rig_without_a_neck_joint_lends_the_head(walk, reference):
+@pytest.mark.parametrize("joint,role,lender,tolerance", [
+    ("Spine2", "Chest", "Spine", 1e-6),      # the chest joint is never read
+    ("Neck", "Neck", "Head", 0.03),          # metres: the neck and head move a little
+])
+def test_a_rig_without_a_joint_lends_another_roles(walk, reference, joint, role, lender, tolerance):
     bvh = renamed(walk, skeletons.MAPS_BY_NAME["mixamo"])
-    names = tuple("Neckx" if name == "Neck" else name for name in bvh.joint_names)
+    names = tuple(f"{name}x" if name == joint else name for name in bvh.joint_names)
     found = skeletons.MAPS_BY_NAME["mixamo"].resolve(names)
-    assert found["Neck"] == found["Head"] == "Head"
+    assert found[role] == found[lender] == lender
     converted = bvh_to_motion(dataclasses.replace(bvh, joint_names=names),
                               skeleton_map=skeletons.MAPS_BY_NAME["mixamo"])
     gap = np.linalg.norm(converted.link_positions - reference.link_positions, axis=-1)
-    assert np.all(np.isfinite(gap)) and gap.max() < 0.03      # metres: the neck and head only
+    assert np.all(np.isfinite(gap)) and gap.max() < tolerance
