@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from eemc.sim import physics_character as pc  # noqa: E402
 from eemc.sim import policy_character as pchar  # noqa: E402
 from eemc.sim import policy_run, scene  # noqa: E402
-from eemc.sim.deepmimic_policy import blas_single_thread  # noqa: E402
+from eemc.blas import single_threaded_blas  # noqa: E402
 
 RUN_FILE = ROOT / "data" / "policies" / "deepmimic_walk.json"
 
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     results: dict[str, list[dict]] = {name: [] for name in variants}
     load_before = os.getloadavg()
-    with blas_single_thread():  # both sides evaluate the same numpy actor
+    with single_threaded_blas():  # both sides evaluate the same numpy actor
         for _ in range(args.repeats):
             for name, variant in variants.items():  # interleaved: load changes hit all alike
                 results[name].append(variant())

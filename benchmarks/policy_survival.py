@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from eemc.sim import physics_character as pc  # noqa: E402
 from eemc.sim import policy_run  # noqa: E402
-from eemc.sim.deepmimic_policy import blas_single_thread  # noqa: E402
+from eemc.blas import single_threaded_blas  # noqa: E402
 from policy_speed import RUN_FILE, our_character  # noqa: E402
 
 
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     policy, reference = policy_run.load_policy(policy_run.load_run_file(RUN_FILE))
     start_times = (np.arange(args.phases) + 0.5) / args.phases * reference.duration
-    with blas_single_thread():
+    with single_threaded_blas():
         survived = {
             "ours": survival_ours(policy, reference, start_times, args.seconds, False),
             "ours_self_collision": survival_ours(policy, reference, start_times, args.seconds,

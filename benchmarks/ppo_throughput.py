@@ -54,8 +54,9 @@ def env_steps_per_second(sim_hz: int, steps: int, seed: int) -> float:
 def sampler_steps_per_second(num_workers: int, envs_per_worker: int, samples: int,
                              repeats: int) -> list[float]:
     from spacetime.env import make_env
+    from eemc.blas import single_threaded_blas
     from spacetime.ppo import (PPOConfig, PPOLearner, RolloutState, RolloutStorage,
-                               collect_rollout, single_threaded_blas)
+                               collect_rollout)
     from spacetime.workers import VectorEnv
 
     num_envs = max(1, num_workers) * envs_per_worker

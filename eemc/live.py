@@ -456,11 +456,6 @@ def blend_poses(old: Motion, new: Motion, weight: float) -> Motion:
     )
 
 
-def smoothstep(x: float) -> float:
-    """:func:`eemc.rotations.smoothstep` of a number, as a float."""
-    return float(rot.smoothstep(x))
-
-
 def stack_poses(poses: list[Motion], times: list[float]) -> Motion:
     """One non-looping Motion from one-frame poses shown at increasing ``times`` seconds."""
     durations = np.append(np.diff(np.asarray(times, dtype=float)), 0.0)
@@ -597,7 +592,9 @@ class _Fade:
     seconds: float
 
     def weight(self, seconds: float) -> float:
-        return 1.0 if self.seconds <= 0 else smoothstep((seconds - self.start) / self.seconds)
+        if self.seconds <= 0:
+            return 1.0
+        return float(rot.smoothstep((seconds - self.start) / self.seconds))
 
     def pose(self, seconds: float, sample) -> Motion:
         """The blend at display time ``seconds``; ``sample(motion)`` poses one motion."""

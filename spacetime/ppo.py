@@ -45,6 +45,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
+from eemc.blas import single_threaded_blas
 from spacetime.networks import RunningNormalizer, build_mlp, mlp_forward, mlp_weights
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -594,22 +595,6 @@ def evaluate(vec_env, learner: PPOLearner, config: PPOConfig, seed: int,
         if not alive.any():
             break
     return returns, lengths
-
-
-def single_threaded_blas():
-    """A context in which numpy's BLAS uses one thread (a no-op without threadpoolctl).
-
-    The rollout's small matrix products are fastest on one thread, and BLAS
-    threads spinning in the learner would compete with the workers for the
-    cores they simulate on.
-    """
-    import contextlib
-
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir: str | Path, *,

@@ -72,7 +72,7 @@ def run_episode(snapshot: PolicySnapshot, env_args: dict, with_ffc: bool, *, sec
     from eemc.sim.policy_character import (EpisodeSummary, joint_errors, sample_times,
                                            start_time_for_seed)
     from spacetime.env import CONTROL_HZ, SpacetimeEnv
-    from spacetime.ppo import single_threaded_blas
+    from eemc.blas import single_threaded_blas
 
     if not seconds > 0:
         raise InputError(f"--seconds must be positive for a policy run, got {seconds}")

@@ -35,7 +35,6 @@ Actor network (PPO actor of DeepMimic, ``fc_2layers_1024units``)
 """
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
@@ -134,7 +133,7 @@ class DeepMimicActor:
     def act(self, state: np.ndarray) -> np.ndarray:
         """Mean action (..., 36) for states (..., 197) (see the module docstring).
 
-        Call it inside :func:`blas_single_thread` in a control loop.
+        Call it inside :func:`eemc.blas.single_threaded_blas` in a control loop.
         """
         hidden = (np.asarray(state, dtype=float) - self.state_mean) / self.state_std
         for kernel, bias in zip(self.kernels[:-1], self.biases[:-1]):
@@ -163,21 +162,6 @@ class DeepMimicActor:
             biases=tuple(arrays[f"bias_{i}"] for i in range(NUM_LAYERS)),
             state_mean=arrays["state_mean"], state_std=arrays["state_std"],
             action_mean=arrays["action_mean"], action_std=arrays["action_std"])
-
-
-def blas_single_thread() -> contextlib.AbstractContextManager:
-    """A context in which numpy's BLAS uses one thread (a no-op without threadpoolctl).
-
-    The actor's matrix-vector products take about 0.3 ms on one thread; with
-    OpenBLAS's default thread pool they take 6-25 ms on two busy cores (the
-    threads wait for each other), which made the simulation slower than real
-    time.  Run control loops inside this context.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

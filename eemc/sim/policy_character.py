@@ -28,7 +28,8 @@ from eemc.errors import InputError
 from eemc.motion import Motion
 from eemc.sim import physics_character as pc
 from eemc.sim import scene
-from eemc.sim.deepmimic_policy import DeepMimicPolicy, blas_single_thread
+from eemc.blas import single_threaded_blas
+from eemc.sim.deepmimic_policy import DeepMimicPolicy
 
 REFERENCE_SPACING = 1.0
 """Metres between the policy character and the kinematic reference in the window."""
@@ -236,7 +237,7 @@ def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: b
     wall_start = time.perf_counter()
     stopped: list[str] = []
     try:
-        with blas_single_thread():
+        with single_threaded_blas():
             _loop(pb, character, num_control, frames, gui, camera, reference_body, offset,
                   wall_start, edit_targets, danger, stopped)
     except pb.error:
