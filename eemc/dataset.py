@@ -23,10 +23,8 @@ timestamp, so the same input gives the same bytes) next to a manifest JSON
 """
 from __future__ import annotations
 
-import concurrent.futures
 import gzip
 import json
-import multiprocessing
 import os
 import re
 import sys
@@ -42,6 +40,7 @@ from eemc.errors import InputError
 from eemc.attribution import BANDAI_NAMCO
 from eemc.files import atomic_write, sha256_of_file
 from eemc.lma import FEATURE_NAMES, FEATURE_UNITS, LMAConfig, extract_lma_feature_sets
+from eemc.parallel import process_map
 
 CORE_CONTENTS: tuple[str, ...] = ("walk", "run", "dash")
 """Locomotion the thesis trained on (§5.1)."""
@@ -196,17 +195,9 @@ def extract_clips(clips: Sequence[Clip], config: LMAConfig = LMAConfig(), jobs: 
     bar = _progress_bar(len(tasks), progress)
     results = []
     try:
-        if jobs <= 1 or len(tasks) <= 1:
-            for task in tasks:
-                results.append(_extract_task(task))
-                bar.update(1)
-        else:
-            # spawn, not fork: the parent may hold threads (tqdm, a GUI, TensorFlow).
-            context = multiprocessing.get_context("spawn")
-            with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
-                for result in pool.map(_extract_task, tasks, chunksize=4):
-                    results.append(result)
-                    bar.update(1)
+        for result in process_map(_extract_task, tasks, jobs, chunksize=4):
+            results.append(result)
+            bar.update(1)
     finally:
         bar.close()
     return results

@@ -199,15 +199,12 @@ def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>",
     index = {role: columns[joint] for role, joint in roles.items() if joint != skeletons.END_SITE}
     ends = [role for role, joint in roles.items() if joint == skeletons.END_SITE]
     if ends:        # toes from the foot's End Site: extra columns after the joints
-        sites = bvh.end_site_positions()
-        extra = []
-        for role in ends:
-            owner = index[skeletons.END_SITE_ROLES[role]]
-            extra.append(sites[:, int(np.flatnonzero(bvh.end_site_parents == owner)[0])])
-            index[role] = positions.shape[1] + len(extra) - 1
-        positions = np.concatenate([positions, np.stack(extra, axis=1)], axis=1)
-        owners_of = [index[skeletons.END_SITE_ROLES[role]] for role in ends]
-        orientations = np.concatenate([orientations, orientations[:, owners_of]], axis=1)
+        feet = [index[skeletons.END_SITE_ROLES[role]] for role in ends]
+        sites = [int(np.flatnonzero(bvh.end_site_parents == foot)[0]) for foot in feet]
+        tips = positions[:, feet] + rot.rotate(orientations[:, feet], bvh.end_site_offsets[sites])
+        index.update({role: positions.shape[1] + k for k, role in enumerate(ends)})
+        positions = np.concatenate([positions, tips], axis=1)
+        orientations = np.concatenate([orientations, orientations[:, feet]], axis=1)
     pose = BandaiPose(positions, orientations, index, skeleton_map.joint_axes)
     up = skeleton_map.up_axis or skeletons.detect_up_axis(pose.hip_centre()[0],
                                                           pose.position("Head")[0])

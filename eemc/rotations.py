@@ -122,32 +122,13 @@ def to_matrix(q: np.ndarray) -> np.ndarray:
     ], axis=-2)
 
 
-def from_matrix(m: np.ndarray, exact: bool = False) -> np.ndarray:
-    """Unit quaternions (..., 4) of rotation matrices (..., 3, 3).
+def from_matrix(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation matrices (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
 
-    ``exact``: the caller guarantees proper rotation matrices (products of matrices
-    made by :func:`to_matrix`), so the conversion is done directly (Shepperd's method:
-    built on whichever of w, x, y, z is largest, as SciPy does, several times faster for
-    a few matrices); otherwise SciPy first orthogonalises each matrix."""
     m = np.asarray(m, dtype=float)
-    if not exact:
-        from scipy.spatial.transform import Rotation
-
-        flat = Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat()
-        return normalize(flat.reshape(m.shape[:-2] + (4,)))
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    trace = m00 + m11 + m22
-    zyx = (m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1])
-    pairs = (m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1])
-    candidates = np.stack([
-        np.stack([1.0 + m00 - m11 - m22, pairs[0], pairs[1], zyx[0]], -1),   # x largest
-        np.stack([pairs[0], 1.0 - m00 + m11 - m22, pairs[2], zyx[1]], -1),   # y largest
-        np.stack([pairs[1], pairs[2], 1.0 - m00 - m11 + m22, zyx[2]], -1),   # z largest
-        np.stack([zyx[0], zyx[1], zyx[2], 1.0 + trace], -1),                 # w largest
-    ], axis=-2)
-    choice = np.argmax(np.stack([m00, m11, m22, trace], -1), axis=-1)
-    picked = np.take_along_axis(candidates, choice[..., None, None], axis=-2)[..., 0, :]
-    return normalize(picked)
+    flat = Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat()
+    return normalize(flat.reshape(m.shape[:-2] + (4,)))
 
 
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:

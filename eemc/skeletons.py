@@ -47,8 +47,8 @@ import numpy as np
 
 from eemc.errors import InputError
 
-SIDES = (("L", "Left", "l", "L"), ("R", "Right", "r", "R"))
-"""(role suffix, CMU/Mixamo word, rigify suffix, one-letter CMU prefix) per side."""
+SIDES = (("L", "Left"), ("R", "Right"))
+"""(role and Rigify suffix, CMU/Mixamo word) per side."""
 
 _CENTRE_ROLES = ("Hips", "Spine", "Chest", "Neck", "Head")
 _SIDE_ROLES = ("Shoulder", "UpperArm", "LowerArm", "Hand", "UpperLeg", "LowerLeg", "Foot", "Toes")
@@ -112,15 +112,7 @@ class SkeletonMap:
         A role without a joint takes its :data:`FALLBACKS` role's joint, or, for the toes,
         :data:`END_SITE` when the foot's joint owns an End Site (``end_site_owners``: the
         joints that do)."""
-        found = self.resolve_direct(joint_names)
-        for role, other in FALLBACKS.items():
-            if role not in found and other in found:
-                found[role] = found[other]
-        for role, owner in END_SITE_ROLES.items():
-            if role not in found and found.get(owner) in set(end_site_owners):
-                found[role] = END_SITE
-        missing = [role for role in ROLES if role not in found]
-        return missing or found
+        return with_stand_ins(self.resolve_direct(joint_names), end_site_owners)
 
     def resolve_direct(self, joint_names: Sequence[str]) -> dict[str, str]:
         """Role -> joint for the roles a joint of ``joint_names`` plays by name."""
@@ -134,6 +126,27 @@ class SkeletonMap:
         return found
 
 
+def with_stand_ins(found: Mapping[str, str], end_site_owners: Sequence[str] = ()
+                   ) -> dict[str, str] | list[str]:
+    """``found`` (role -> joint by name) completed with stand-ins (:meth:`SkeletonMap.resolve`),
+    or the list of roles still without a joint."""
+    found = dict(found)
+    for role, other in FALLBACKS.items():
+        if role not in found and other in found:
+            found[role] = found[other]
+    owners = set(end_site_owners)
+    for role, owner in END_SITE_ROLES.items():
+        if role not in found and found.get(owner) in owners:
+            found[role] = END_SITE
+    missing = [role for role in ROLES if role not in found]
+    return missing or found
+
+
+def _describe(skeleton_map: SkeletonMap, roles: Sequence[str]) -> str:
+    """``Role (candidate/candidate)``, ... for an error message."""
+    return ", ".join(f"{role} ({'/'.join(skeleton_map.roles[role])})" for role in roles)
+
+
 def normalise_name(name: str) -> str:
     """A joint name as maps compare it: no ``namespace:`` prefix, no Blender ``DEF-``/``ORG-``/
     ``MCH-`` prefix, lower case."""
@@ -145,16 +158,13 @@ def normalise_name(name: str) -> str:
 
 
 def _sided(table: Mapping[str, Sequence[str]]) -> dict[str, tuple[str, ...]]:
-    """Per-side roles from templates with {side} (Left/Right), {s} (l/r), {S} (L/R), {c}
-    (CMU's L/R)."""
-    roles = {}
-    for suffix, word, lower, letter in SIDES:
-        for role, templates in table.items():
-            roles[f"{role}_{suffix}"] = tuple(t.format(side=word, s=lower, S=suffix, c=letter)
-                                              for t in templates)
-    return roles
+    """Per-side roles from templates with {side} (Left/Right) and {S} (L/R)."""
+    return {f"{role}_{suffix}": tuple(t.format(side=word, S=suffix) for t in templates)
+            for suffix, word in SIDES for role, templates in table.items()}
 
 
+# Mixamo's clavicle joint and CMU's LeftShoulder (which starts where the neck does, on both
+# sides) make a poor shoulder line: it is taken between the upper arms
 _MIXAMO_SIDES = {"Shoulder": ("{side}Arm",), "UpperArm": ("{side}Arm",),
                  "LowerArm": ("{side}ForeArm",), "Hand": ("{side}Hand",),
                  "UpperLeg": ("{side}UpLeg",), "LowerLeg": ("{side}Leg",),
@@ -171,12 +181,7 @@ BUILT_IN_MAPS: tuple[SkeletonMap, ...] = (
     SkeletonMap("cmu", dict(
         Hips=("Hips",), Spine=("Spine", "LowerBack"), Chest=("Spine1", "Spine"),
         Neck=("Neck", "Neck1"), Head=("Head",),
-        # CMU's LeftShoulder starts where the neck does, on both sides: the shoulder line
-        # is taken between the upper arms
-        **_sided({"Shoulder": ("{side}Arm",), "UpperArm": ("{side}Arm",),
-                  "LowerArm": ("{side}ForeArm",), "Hand": ("{side}Hand",),
-                  "UpperLeg": ("{side}UpLeg",), "LowerLeg": ("{side}Leg",),
-                  "Foot": ("{side}Foot",), "Toes": ("{side}ToeBase",)}))),
+        **_sided({**_MIXAMO_SIDES, "Toes": ("{side}ToeBase",)}))),
     SkeletonMap("rigify", dict(
         Hips=("spine",), Spine=("spine.001",), Chest=("spine.003", "spine.002"),
         Neck=("spine.004",), Head=("spine.006", "spine.005"),
@@ -200,12 +205,12 @@ def choose_map(joint_names: Sequence[str], source: str | os.PathLike = "<bvh>",
     """
     misses, fits = [], []
     for order, skeleton_map in enumerate(BUILT_IN_MAPS):
-        found = skeleton_map.resolve(joint_names, end_site_owners)
+        direct = skeleton_map.resolve_direct(joint_names)
+        found = with_stand_ins(direct, end_site_owners)
         if isinstance(found, dict):
-            direct = skeleton_map.resolve_direct(joint_names)
             fits.append((len(ROLES) - len(direct), order, skeleton_map, found))
             continue
-        shown = ", ".join(f"{role} ({'/'.join(skeleton_map.roles[role])})" for role in found[:3])
+        shown = _describe(skeleton_map, found[:3])
         more = f" and {len(found) - 3} more" if len(found) > 3 else ""
         misses.append(f"{skeleton_map.name}: no {shown}{more}")
     if fits:                  # the map needing the fewest stand-ins, then the first
@@ -226,8 +231,7 @@ def resolve_map(skeleton_map: SkeletonMap, joint_names: Sequence[str],
     found = skeleton_map.resolve(joint_names, end_site_owners)
     if isinstance(found, list):
         raise InputError(f"skeleton map {skeleton_map.name!r} finds no joint for "
-                         + ", ".join(f"{role} ({'/'.join(skeleton_map.roles[role])})"
-                                     for role in found), source)
+                         + _describe(skeleton_map, found), source)
     return found
 
 

@@ -49,17 +49,6 @@ def test_to_heading_frame_keeps_height():
     assert np.allclose(local, [[1.0, 1.0, 0.0]])  # -Z is forward for heading 90°
 
 
-def test_from_matrix_of_exact_rotations_agrees_with_the_orthogonalising_path():
-    quaternions = rot.normalize(np.random.default_rng(3).normal(size=(200, 4)))
-    # half turns about each axis: the cases where w is 0 and another component must lead
-    half_turns = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
-    matrices = rot.to_matrix(np.concatenate([quaternions, half_turns]))
-    exact = rot.from_matrix(matrices, exact=True)
-    assert np.allclose(exact, rot.from_matrix(matrices), atol=1e-12)
-    assert np.allclose(np.abs(np.sum(exact[-4:] * half_turns, axis=-1)), 1.0)
-    assert rot.from_matrix(matrices.reshape(2, 102, 3, 3), exact=True).shape == (2, 102, 4)
-
-
 def test_small_and_large_array_paths_of_the_kernels_agree(monkeypatch):
     a = rot.normalize(RNG.normal(size=(6, 5, 4)))
     b = rot.normalize(RNG.normal(size=(5, 4)))           # broadcast against a

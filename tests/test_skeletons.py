@@ -56,6 +56,14 @@ def renamed(bvh: Bvh, skeleton_map: skeletons.SkeletonMap, prefix: str = "") -> 
     return dataclasses.replace(bvh, joint_names=tuple(by_joint.get(n, n) for n in bvh.joint_names))
 
 
+def at_120_fps(bvh: Bvh) -> Bvh:
+    """A 30 fps ``bvh`` with three frames interpolated between each two (channels linearly)."""
+    fine = np.arange((bvh.num_frames - 1) * 4 + 1) / 4.0
+    motion = np.stack([np.interp(fine, np.arange(bvh.num_frames), column)
+                       for column in bvh.motion.T], axis=1)
+    return dataclasses.replace(bvh, frame_time=bvh.frame_time / 4, motion=motion)
+
+
 def assert_same_motion(a, b, atol=1e-6):
     assert a.num_frames == b.num_frames
     assert np.allclose(a.link_positions, b.link_positions, atol=atol)
@@ -104,11 +112,7 @@ def test_a_z_up_rig_is_turned_upright(walk, reference):
 
 
 def test_a_120_fps_clip_is_resampled_to_30_keeping_its_duration(walk, reference):
-    fine = np.arange((walk.num_frames - 1) * 4 + 1) / 4.0
-    coarse = np.arange(walk.num_frames)
-    motion = np.stack([np.interp(fine, coarse, column) for column in walk.motion.T], axis=1)
-    fast = dataclasses.replace(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]),
-                               frame_time=walk.frame_time / 4, motion=motion)
+    fast = at_120_fps(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]))
     converted = bvh_to_motion(fast)
     assert converted.duration == pytest.approx(reference.duration, abs=1e-9)
     # the in-between frames reach a little lower, so the clip sits up to 0.5 mm higher
@@ -181,11 +185,7 @@ def test_the_conversion_quality_measure_works_for_another_rig(walk, reference):
     from eemc.conversion_quality import measure
 
     original = measure(walk, bvh_to_motion(walk))
-    fine = np.arange((walk.num_frames - 1) * 4 + 1) / 4.0
-    coarse = np.arange(walk.num_frames)
-    motion = np.stack([np.interp(fine, coarse, column) for column in walk.motion.T], axis=1)
-    fast = dataclasses.replace(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]),
-                               frame_time=walk.frame_time / 4, motion=motion)
+    fast = at_120_fps(renamed(walk, skeletons.MAPS_BY_NAME["cmu"]))
     cmu = renamed(walk, skeletons.MAPS_BY_NAME["cmu"])
     quality = measure(cmu, bvh_to_motion(cmu))
     assert quality.failures() == [] and original.failures() == []

@@ -242,8 +242,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
         "generators": str(generators) if generators is not None else "models/generators",
         "style_model": (synthesizer.style_model.manifest.get("created_utc")
                         if "style" in config.methods else None),
-        "style_folder": None if style_model is None or not isinstance(style_model, (str, Path))
-        else str(style_model),
+        "style_folder": str(style_model) if isinstance(style_model, (str, Path)) else None,
         "baselines": {name: str(Path(path).relative_to(REPO)) if Path(path).is_relative_to(REPO)
                       else str(path) for name, path in baselines.items()},
         "synthesis_config": synthesis_config.to_dict(),

@@ -33,8 +33,6 @@ and its cost before and after, and which clips and classifier were used.
 """
 from __future__ import annotations
 
-import concurrent.futures
-import multiprocessing
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +42,7 @@ import numpy as np
 
 from eemc import emotions
 from eemc import humanoid as hum
+from eemc.parallel import process_map
 from eemc.synthesis.style import ROTATION_CHANNELS, StyleLayer
 
 GAIN_NAMES: tuple[str, ...] = ("trunk", "arms", "legs", "tempo", "stride")
@@ -107,16 +106,13 @@ def gain_index(harmonics: int, split_swing: bool = False) -> np.ndarray:
     """(D,) which gain (index into :data:`GAIN_NAMES`, or :data:`SPLIT_GAIN_NAMES` with
     ``split_swing``) scales each entry of a layer vector."""
     group = {joint: GAIN_NAMES.index(limb) for limb, joints in _LIMBS.items() for joint in joints}
-    terms = 2 * harmonics + 1
     rotations = np.repeat([group[name] for name in ROTATION_CHANNELS], 3)
     hinges = np.array([group[name] for name in hum.HINGE_JOINTS])
-    swing = len(_LIMBS) if split_swing else 0          # the swing gains follow the posture's
-    per_term = [np.concatenate([rotations, hinges]) + (swing if term else 0)
-                for term in range(terms)]
-    stacked = np.stack(per_term)                       # (terms, rotations + hinges)
-    count = rotations.size
+    # Fourier term 0 is the posture; the others, the swing, take the gains after the posture's
+    shift = np.where(np.arange(2 * harmonics + 1) > 0, len(_LIMBS) if split_swing else 0, 0)
     names = SPLIT_GAIN_NAMES if split_swing else GAIN_NAMES
-    return np.concatenate([stacked[:, :count].reshape(-1), stacked[:, count:].reshape(-1),
+    return np.concatenate([(rotations + shift[:, None]).reshape(-1),
+                           (hinges + shift[:, None]).reshape(-1),
                            [0, names.index("tempo"), names.index("stride")]]).astype(int)
 
 
@@ -278,15 +274,7 @@ def calibrate(layers: Mapping[str, tuple[Sequence[str], np.ndarray]], harmonics:
         log(f"{content} {name}: cost {before:.3f} -> {after:.3f}, gains "
             + ", ".join(f"{g} {v:.2f}" for g, v in zip(config.gain_names, gains)))
 
-    if jobs == 1:
-        _start_worker(str(classifier_dir), paths)
-        for task in tasks:
-            keep(_gain_job(task))
-    else:
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(
-                jobs, mp_context=context, initializer=_start_worker,
-                initargs=(str(classifier_dir), paths)) as pool:
-            for outcome in pool.map(_gain_job, tasks):
-                keep(outcome)
+    for outcome in process_map(_gain_job, tasks, jobs, initializer=_start_worker,
+                               initargs=(str(classifier_dir), paths)):
+        keep(outcome)
     return calibrated, record

@@ -20,7 +20,7 @@ For every labelled walk and run (:func:`eemc.dataset.find_clips`):
 4. Per emotion and content, the mean layer of its clips; Neutral's is zero.
 5. Unless switched off, the layers are calibrated closed loop against the project's
    classifier on edits of neutral clips by several actors
-   (:mod:`eemc.synthesis.style_calibration`): five gains per emotion.
+   (:mod:`eemc.synthesis.style_calibration`): eight gains per emotion.
 
 Then per content a Gaussian-kernel ridge regression PAD -> layer, its width and
 ridge chosen by leaving one emotion out at a time (:func:`leave_one_emotion_out`)
@@ -32,10 +32,8 @@ the labels the method is an interpolation, not a prediction.
 """
 from __future__ import annotations
 
-import concurrent.futures
 import itertools
 import math
-import multiprocessing
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -48,9 +46,10 @@ from eemc import rotations as rot
 from eemc.attribution import BANDAI_NAMCO
 from eemc.errors import InputError
 from eemc.motion import Motion
-from eemc.synthesis.style_calibration import CalibrationConfig, calibrate
+from eemc.parallel import process_map
 from eemc.synthesis.style import (CONTENTS, ContentModel, StyleLayer, alternating_landings,
                                   fit_fourier, gait_phase, save_style_model)
+from eemc.synthesis.style_calibration import CalibrationConfig, calibrate
 
 
 @dataclass(frozen=True)
@@ -295,12 +294,7 @@ def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
     jobs = (os.cpu_count() or 1) if jobs is None else max(1, int(jobs))
     tasks = [(str(clip.path), config) for clip in clips]
     log(f"profiling {len(clips)} clips with {jobs} processes")
-    if jobs == 1:
-        outcomes = dict(map(_profile_job, tasks))
-    else:
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
-            outcomes = dict(pool.map(_profile_job, tasks, chunksize=4))
+    outcomes = dict(process_map(_profile_job, tasks, jobs, chunksize=4))
     profiles: dict[tuple[int, str, str], list[Profile]] = {}
     skipped = []
     for clip in clips:
