@@ -160,7 +160,11 @@ class Motion:
         """The pose at arbitrary times (seconds), interpolated (lerp/slerp).
 
         Times outside [0, duration] wrap for looping motions (adding the
-        root displacement of each completed cycle) and clamp otherwise.
+        root displacement of each completed cycle) and clamp otherwise.  A time
+        on the end of a cycle (``duration``, ``2 * duration``, ...) is that
+        cycle's last frame, not the next cycle's first: the two differ where a
+        looping clip's last frame is not exactly its first moved on (a resampled
+        or retimed loop ends on its own last pose).
         Returns a motion whose frame durations are the gaps between ``times``.
         """
         times = np.atleast_1d(np.asarray(times, dtype=float))
@@ -170,6 +174,7 @@ class Motion:
         cycle_offset = np.zeros((times.shape[0], 3))
         if self.loop and self.duration > 0:
             cycles = np.floor(times / self.duration)
+            cycles -= (cycles > 0) & (times == cycles * self.duration)
             times = times - cycles * self.duration
             shift = self.root_positions[-1] - self.root_positions[0]
             shift[1] = 0.0

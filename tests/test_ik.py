@@ -149,6 +149,24 @@ def test_moving_a_wrist_moves_only_that_arm(solver, deepmimic_walk):
         assert moved[hum.LINK_INDEX["right_elbow"]] < 2.0 * np.linalg.norm(offset)
 
 
+def test_a_warm_start_follows_a_moving_target_in_fewer_steps(solver, deepmimic_walk):
+    """Per-frame mode: each frame starts from the last frame's solution (three steps at most,
+    not ten) and still reaches a target that moves with the hand."""
+    offset = np.array([0.04, 0.03, 0.02])
+    start, errors = None, []
+    for frame in range(0, 12):
+        pose = deepmimic_walk.slice(frame, frame + 1)
+        target = _point(pose, "right_hand") + offset
+        result = solver.solve(pose, {"right_wrist": target}, start=start)
+        start = (pose, result)
+        errors.append(np.linalg.norm(_point(result, "right_hand") - target))
+        moved = np.linalg.norm(result.link_positions[0] - pose.link_positions[0], axis=-1)
+        arm = [hum.LINK_INDEX["right_elbow"], hum.LINK_INDEX["right_wrist"]]
+        assert np.all(np.delete(moved, arm) < 1e-6)  # the warm start moves only what the solve may
+    assert solver.config.warm_iterations < solver.config.max_iterations
+    assert max(errors[1:]) < 0.01 and errors[-1] < 0.005
+
+
 def test_chest_and_neck_targets(solver, deepmimic_walk):
     pose = deepmimic_walk.slice(5, 6)
     forward = rot.rotate(pose.root_rotations[0], rot.FORWARD)

@@ -141,3 +141,15 @@ def test_zero_quaternion_in_file_is_rejected(tmp_path, deepmimic_walk_path):
     bad = _write_frames(tmp_path / "zero.json", frames)
     with pytest.raises(InputError, match="non-unit quaternion at frame 3"):
         load_motion(bad)
+
+
+def test_a_loop_sampled_at_its_end_is_its_last_frame_not_the_next_cycles_first():
+    motion = still_motion(num_frames=3).replace(loop=True)
+    roots = np.array(motion.root_positions)
+    roots[:, 0] = [0.0, 1.0, 3.0]             # the last frame is not the first moved on by 3
+    motion = motion.replace(root_positions=roots)
+    end = motion.duration
+    sampled = motion.sample([0.0, end, 1.5 * end, 2 * end])
+    # t = end: the last frame (x = 3); 1.5 end: cycle 2's middle frame (3 + 1);
+    # 2 end: cycle 2's last frame (3 + 3)
+    assert np.allclose(sampled.root_positions[:, 0], [0.0, 3.0, 4.0, 6.0])

@@ -18,7 +18,9 @@ the baseline sampled at the edited frame's time times the tempo
   the edited root and the baseline's root *path* (the polyline of its ground
   positions, continued along its end directions, or periodically for a loop):
   the lateral deviation after arc-length matching, 0 when the route is kept
-  whatever the pace.  ``duration_error``: seconds between the edit's duration
+  whatever the pace.  ``route_error``: the same between the two routes, each
+  root path averaged over a second of the baseline's clock (:func:`route_error`:
+  the steps' sway taken out).  ``duration_error``: seconds between the edit's duration
   and the baseline's divided by the edit's tempo.
 - ``contact_order_kept``: the feet land in the same order, as many times
   (:func:`landing_order`), in the edit as in the baseline.
@@ -30,7 +32,11 @@ the baseline sampled at the edited frame's time times the tempo
   (metres, the largest extra horizontal ankle movement between two
   consecutive frames in which the baseline foot was planted, beyond what
   the baseline itself moved) and ``planted_lift`` (the largest rise of a
-  planted ankle above its baseline height).
+  planted ankle above its baseline height).  A baseline foot is *planted*
+  where the lowest corner of its box is within the contact height of the
+  floor and its ankle moves slower than :data:`feet.STILL_SPEED` on the ground:
+  a foot that grazes the floor at 2-4 m/s as it swings through is not
+  planted, and a longer stride rightly moves it further.
 """
 from __future__ import annotations
 
@@ -40,9 +46,15 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from eemc.motion import Motion
-from eemc.synthesis.feet import foot_frames
+from eemc.synthesis.feet import STILL_SPEED, foot_frames, still_feet
 from eemc.synthesis.ik import lowest_sole_heights
-from eemc.synthesis.pace import tempo_of
+from eemc.synthesis.pace import PaceConfig, tempo_of
+from eemc.synthesis.rules import windowed_mean
+
+
+ROUTE_WINDOW = PaceConfig.route_window_seconds
+"""Seconds over which :func:`route_error` averages a root path into a route (the stride
+rule's own route window)."""
 
 
 @dataclass(frozen=True)
@@ -77,15 +89,19 @@ def landing_order(motion: Motion, contact_height: float = 0.02) -> list[int]:
     return [foot for i, foot in enumerate(order) if i == 0 or foot != order[i - 1]]
 
 
-def foot_report(baseline: Motion, edited: Motion, contact_height: float = 0.02) -> FootReport:
+def foot_report(baseline: Motion, edited: Motion, contact_height: float = 0.02,
+                planted_speed: float = STILL_SPEED) -> FootReport:
     """Floor contact and foot skating of ``edited`` against ``baseline`` (see module docstring)."""
+    tempo = tempo_of(baseline, edited)
     baseline = aligned_baseline(baseline, edited)
     base_positions, base_orientations = foot_frames(baseline)
     positions, orientations = foot_frames(edited)
     base_soles = lowest_sole_heights(base_positions, base_orientations)
     soles = lowest_sole_heights(positions, orientations)
     penetration = np.maximum(np.minimum(base_soles, 0.0) - soles, 0.0)
-    planted = base_soles <= contact_height
+    # the baseline's own time between two edited frames is their duration times the tempo
+    planted = still_feet(base_positions, base_soles <= contact_height,
+                         edited.frame_durations * tempo, planted_speed)
     both = planted[1:] & planted[:-1]
     step = lambda p: np.linalg.norm(np.diff(p[..., [0, 2]], axis=0), axis=-1)
     slide = np.where(both, step(positions) - step(base_positions), 0.0)
@@ -136,6 +152,25 @@ def root_path_error(baseline: Motion, edited: Motion) -> float:
     return float(np.linalg.norm(points[:, None] - nearest, axis=-1).min(axis=1).max())
 
 
+def route_error(baseline: Motion, edited: Motion, window: float = ROUTE_WINDOW) -> float:
+    """Metres: :func:`root_path_error` between the two *routes*: each root's ground path
+    averaged over ``window`` seconds of the baseline's clock (the edit's window is that over
+    its tempo), which takes out the sway of each step.  An edit with shorter steps sways
+    at a shorter spacing along the same route, so its root leaves the baseline's swaying
+    root path by up to twice the sway while its route stays on the baseline's."""
+    tempo = tempo_of(baseline, edited)
+
+    def route(motion: Motion, seconds: float) -> Motion:
+        if motion.num_frames < 3:
+            return motion
+        roots = np.array(motion.root_positions)
+        shift = roots[-1] - roots[0] if motion.loop else None
+        roots[:, [0, 2]] = windowed_mean(roots[:, [0, 2]], motion.frame_times, seconds,
+                                         motion.loop, None if shift is None else shift[[0, 2]])
+        return motion.replace(root_positions=roots)
+    return root_path_error(route(baseline, window), route(edited, window / tempo))
+
+
 def ground_distance(motion: Motion) -> float:
     """Metres the root travels on the ground over the clip."""
     return float(np.linalg.norm(np.diff(motion.root_positions[:, [0, 2]], axis=0), axis=-1).sum())
@@ -152,6 +187,7 @@ class EditReport:
     duration_error: float
     feet: FootReport
     contact_order_kept: bool = True
+    route_error: float = 0.0
     tempo: float = 1.0
     stride: float = 1.0
 
@@ -180,8 +216,9 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor=None,
         target_pad=tuple(float(v) for v in target_pad), predicted_pad=predicted, pad_error=error,
         nearest=nearest, mean_joint_displacement=mean_joint_displacement(aligned, edited),
         root_path_error=root_path_error(baseline, edited),
+        route_error=route_error(baseline, edited),
         duration_error=abs(edited.duration - baseline.duration / tempo),
-        feet=foot_report(aligned, edited, contact_height),
+        feet=foot_report(baseline, edited, contact_height),
         contact_order_kept=landing_order(edited, contact_height) == landing_order(baseline,
                                                                                 contact_height),
         tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0)

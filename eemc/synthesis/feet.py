@@ -152,3 +152,53 @@ def held_per_stance(wanted: np.ndarray, stance: np.ndarray) -> np.ndarray:
         for start, stop in stance_runs(stance[:, foot]):
             held[start:stop, foot] = held[(start + stop - 1) // 2, foot]
     return bridge_swings(held, stance)
+
+
+STILL_SPEED = 0.5
+"""m/s: the fastest an ankle in contact moves over the ground and still counts as planted
+(a rolling heel or toe moves up to about 0.4 m/s in the bundled walks; a swinging foot that
+grazes the floor moves at 1-4 m/s)."""
+
+
+def still_feet(foot_positions: np.ndarray, contact: np.ndarray, durations: np.ndarray,
+               max_speed: float = STILL_SPEED) -> np.ndarray:
+    """(F, 2) bool: the foot is in ``contact`` (F, 2) and its ankle (``foot_positions``
+    (F, 2, 3) metres) moves over the ground slower than ``max_speed`` m/s to and from
+    this frame (``durations`` (F,) seconds)."""
+    contact = np.asarray(contact, dtype=bool)
+    if contact.shape[0] < 2:
+        return contact.copy()
+    step = np.linalg.norm(np.diff(np.asarray(foot_positions)[..., [0, 2]], axis=0), axis=-1)
+    slow = step <= max_speed * np.maximum(np.asarray(durations, dtype=float)[:-1, None], 1e-9)
+    before = np.concatenate([slow[:1], slow])
+    after = np.concatenate([slow, slow[-1:]])
+    return contact & before & after
+
+
+def pin_stances(targets: np.ndarray, reference: np.ndarray, still: np.ndarray,
+                contact: np.ndarray) -> np.ndarray:
+    """Ground targets (F, 2, 2) with every stance pinned.
+
+    A stance is a run of ``contact`` (F, 2) frames that holds ``still`` (F, 2) frames.
+    Through its still frames the foot moves exactly as its ``reference`` (F, 2, 2) did
+    (the baseline's heel or toe roll, millimetres), from where ``targets`` put it at the
+    middle still frame; the correction this makes is interpolated through the stance's
+    other frames (a heel landing or a toe pushing off moves as the targets say, shifted)
+    and carried across the swings, where the foot is in the air (:func:`bridge_swings`)."""
+    targets = np.asarray(targets, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    correction = np.zeros_like(targets)
+    held = np.zeros(still.shape, dtype=bool)
+    for foot in range(targets.shape[1]):
+        for start, stop in stance_runs(contact[:, foot], merge_gap=0):
+            frames = start + np.flatnonzero(still[start:stop, foot])
+            if frames.size == 0:
+                continue
+            middle = frames[(frames.size - 1) // 2]
+            pinned = targets[middle, foot] + reference[frames, foot] - reference[middle, foot]
+            inside = np.arange(start, stop)
+            for axis in range(correction.shape[-1]):
+                correction[start:stop, foot, axis] = np.interp(
+                    inside, frames, pinned[:, axis] - targets[frames, foot, axis])
+            held[start:stop, foot] = True
+    return targets + bridge_swings(correction, held)

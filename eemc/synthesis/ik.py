@@ -322,6 +322,10 @@ class IKConfig:
     locked_damping: float = 1e3
     """Damping of every other joint; so large that they do not move (and their
     angles are restored exactly afterwards)."""
+    warm_iterations: int = 3
+    """Steps at most when a solve starts from a given guess (:meth:`IKSolver.solve`'s
+    ``start``: per-frame mode starts each frame from the previous frame's solution, which is
+    a few millimetres from this frame's, so the solve follows its targets over frames)."""
     convergence_angle: float = 1e-4
     """Steps stop once no joint angle changes by more than this, radians (a limb
     tip then moves less than about 0.05 mm a step)."""
@@ -332,8 +336,8 @@ class IKConfig:
     the pelvis is moved only as far as planted feet can still reach the ground."""
 
     def __post_init__(self) -> None:
-        if self.max_iterations < 1:
-            raise ValueError("IKConfig.max_iterations must be at least 1")
+        if self.max_iterations < 1 or self.warm_iterations < 1:
+            raise ValueError("IKConfig.max_iterations and warm_iterations must be at least 1")
         for name in ("active_damping", "locked_damping", "convergence_angle",
                      "foot_contact_height", "max_leg_extension"):
             if not getattr(self, name) > 0.0:
@@ -446,13 +450,18 @@ class IKSolver:
         self.close()
 
     # ----------------------------------------------------------- public API
-    def solve(self, pose: Motion, targets: Mapping[str, np.ndarray]) -> Motion:
+    def solve(self, pose: Motion, targets: Mapping[str, np.ndarray],
+              start: tuple[Motion, Motion] | None = None) -> Motion:
         """The one-frame pose ``pose`` with body points moved to ``targets``.
 
         Args:
             pose: a one-frame :class:`~eemc.motion.Motion` (e.g. ``motion.slice(f, f + 1)``).
             targets: {target name (:data:`TARGET_NAMES` or an alias): (3,) world
                 position, metres}.  Missing targets keep their baseline.
+            start: (an earlier one-frame pose, its solution): the steps start from ``pose``
+                changed as that solution changed its pose (the joint angles' difference),
+                for at most ``config.warm_iterations`` steps; None: from ``pose`` itself, for
+                at most ``config.max_iterations``.
         Returns:
             A one-frame motion: the new pose.
         Raises:
@@ -463,10 +472,16 @@ class IKSolver:
             raise ValueError(f"solve takes a one-frame pose, got {pose.num_frames} frames; "
                              "use solve_motion")
         per_frame = {name: np.asarray(value, dtype=float)[None] for name, value in targets.items()}
-        return self.solve_motion(pose, per_frame, [0])
+        guess = None
+        if start is not None:
+            before, after = start
+            guess = (self._pose_to_q(after.joint_quaternions, after.hinge_angles)
+                     - self._pose_to_q(before.joint_quaternions, before.hinge_angles))
+        return self.solve_motion(pose, per_frame, [0], _guess=guess)
 
     def solve_motion(self, motion: Motion, targets: Mapping[str, np.ndarray],
-                     frames: Sequence[int] | np.ndarray | None = None) -> Motion:
+                     frames: Sequence[int] | np.ndarray | None = None, *,
+                     _guess: np.ndarray | None = None) -> Motion:
         """``motion`` with the poses of some frames (keyframes) solved for targets.
 
         Args:
@@ -502,7 +517,7 @@ class IKSolver:
                 effector_targets, feet, root_positions, root_rotations, q0, new_roots)
         solved = self._solve_joints(motion.joint_quaternions[frames], motion.hinge_angles[frames],
                                     q0, new_roots, root_rotations, effector_targets,
-                                    feet, foot_orientations)
+                                    feet, foot_orientations, _guess)
 
         all_roots = np.array(motion.root_positions)
         all_quats = np.array(motion.joint_quaternions)
@@ -588,8 +603,9 @@ class IKSolver:
         return root_positions + fraction[:, None] * displacement, orientations[:, :len(feet)]
 
     def _solve_joints(self, joint_quaternions, hinge_angles, q0, roots, root_rotations,
-                      effector_targets, feet, foot_orientations):
-        """New (K, 8, 4) quaternions and (K, 4) hinge angles; see the class docstring."""
+                      effector_targets, feet, foot_orientations, guess=None):
+        """New (K, 8, 4) quaternions and (K, 4) hinge angles; see the class docstring.
+        ``guess`` (K, num_dofs): joint-angle changes the steps start from (a warm start)."""
         quats = np.array(joint_quaternions)
         hinges = np.array(hinge_angles)
         if not effector_targets:
@@ -612,8 +628,10 @@ class IKSolver:
         for k in range(q0.shape[0]):
             for slot, point in zip(slots, points[k].tolist()):
                 slot[:] = point
+            start = None if guess is None else np.clip(
+                np.where(active, q0[k] + guess[k], q0[k]), lower[k], upper[k])
             q[k] = self._solve_keyframe(roots[k], root_rotations[k], q0[k], lower[k], upper[k],
-                                        active, links, slots)
+                                        active, links, slots, start)
         spherical = [hum.SPHERICAL_INDEX[j] for j in moved_joints if j in hum.SPHERICAL_INDEX]
         hinge = [hum.HINGE_INDEX[j] for j in moved_joints if j in hum.HINGE_INDEX]
         quats[:, spherical] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[spherical]])
@@ -623,8 +641,10 @@ class IKSolver:
                                          lower, upper)
         return quats, hinges
 
-    def _solve_keyframe(self, root, root_rotation, q0, lower, upper, active, links, points):
-        """(num_dofs,) joint angles placing ``links`` at ``points`` [[x, y, z], ...], metres.
+    def _solve_keyframe(self, root, root_rotation, q0, lower, upper, active, links, points,
+                        start=None):
+        """(num_dofs,) joint angles placing ``links`` at ``points`` [[x, y, z], ...], metres,
+        stepping from ``start`` (``config.warm_iterations`` steps at most) or from ``q0``.
 
         Projected damped least squares: PyBullet takes one DLS step at a time
         (it knows nothing of joint limits), and after each step the moved
@@ -635,9 +655,10 @@ class IKSolver:
         config = self.config
         free = np.where(active, config.active_damping, config.locked_damping)
         free_list = free.tolist()
-        self._set_state(root, root_rotation, q0)
-        q = q0
-        for step_number in range(config.max_iterations):
+        q = q0 if start is None else start
+        self._set_state(root, root_rotation, q)
+        steps = config.max_iterations if start is None else config.warm_iterations
+        for step_number in range(steps):
             start, damping = q, free_list
             if step_number:
                 self._set_joints(start)

@@ -130,6 +130,11 @@ def best_case_reading(regressor, baseline_sets: np.ndarray, target_features: np.
     return np.asarray(final_pad_prediction(regressor.predict(sets)), dtype=float)   # predict clips
 
 
+def fmt_route(row: dict) -> str:
+    """A report row's route deviation and, in brackets, its root path's (with the sway)."""
+    return f"{100 * row['route_error']:.1f} cm ({100 * row['root_path_error']:.1f})"
+
+
 def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
              contact_height: float) -> dict:
     """One edit's figures (:func:`evaluate_edit` against its target emotion) as a report row;
@@ -141,7 +146,8 @@ def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
         "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
         "nearest": report.nearest, "hit": report.nearest == emotion,
         "mean_joint_displacement": report.mean_joint_displacement,
-        "root_path_error": report.root_path_error, "duration_error": report.duration_error,
+        "root_path_error": report.root_path_error, "route_error": report.route_error,
+        "duration_error": report.duration_error,
         "feet": report.feet.__dict__, "synthesis_seconds": result.synthesis_seconds,
         "tempo": report.tempo, "stride": report.stride,
         "contact_order_kept": report.contact_order_kept,
@@ -322,7 +328,7 @@ def results_markdown(record: dict) -> str:
                   f"the classifier's reading closer to the target on **{closer} of "
                   f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
                   "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
-                  "tempo / stride | duration | mean joint displacement | route | contacts | "
+                  "tempo / stride | duration | mean joint displacement | route (root path) | contacts | "
                   "lowest sole (baseline's) | new penetration | planted slide | "
                   "speed asked / reached | edit time |",
                   "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
@@ -335,7 +341,7 @@ def results_markdown(record: dict) -> str:
                 f"{r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | {r['nearest']} ({mark}) | "
                 f"{r['tempo']:.2f} / {r['stride']:.2f} | {r['baseline_duration_seconds']:.2f} → "
                 f"{r['duration_seconds']:.2f} s | "
-                f"{100 * r['mean_joint_displacement']:.1f} cm | {100 * r['root_path_error']:.1f} cm | "
+                f"{100 * r['mean_joint_displacement']:.1f} cm | {fmt_route(r)} | "
                 f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
                 f"{100 * feet['min_sole_height']:.1f} cm "
                 f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
@@ -359,7 +365,7 @@ def results_markdown(record: dict) -> str:
                   "clip shows (its Bandai label: `baseline_pad`, so that layer is taken away "
                   "first); the rules compare the target with the clip's own features.", "",
                   "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
-                  "PAD error (baseline's) | nearest | tempo / stride | route | contacts | "
+                  "PAD error (baseline's) | nearest | tempo / stride | route (root path) | contacts | "
                   "planted slide | new penetration |",
                   "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for r in others:
@@ -369,7 +375,7 @@ def results_markdown(record: dict) -> str:
                 f"{_fmt_pad(r['baseline_pad'])} {r['baseline_nearest']} | "
                 f"{_fmt_pad(r['predicted_pad'])} | {r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | "
                 f"{r['nearest']} ({mark}) | {r['tempo']:.2f} / {r['stride']:.2f} | "
-                f"{100 * r['root_path_error']:.1f} cm | "
+                f"{fmt_route(r)} | "
                 f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
                 f"{1000 * r['feet']['planted_slide']:.2f} mm | "
                 f"{1000 * r['feet']['new_penetration']:.2f} mm |")

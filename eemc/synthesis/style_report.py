@@ -28,7 +28,7 @@ import numpy as np
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
 from eemc.files import atomic_write
 from eemc.loading import load_any_motion
-from eemc.synthesis.report import DEFAULT_BASELINES, REPO, edit_row
+from eemc.synthesis.report import DEFAULT_BASELINES, REPO, edit_row, fmt_route
 from eemc.synthesis.style import as_style_model
 from eemc.synthesis.synthesizer import Synthesizer
 
@@ -106,13 +106,13 @@ def _pad(values) -> str:
 
 def _table(rows: Sequence[dict]) -> list[str]:
     lines = ["| baseline | method | emotion | classifier on edit | PAD error | nearest | "
-             "tempo / stride | route | contacts | planted slide | new penetration |",
+             "tempo / stride | route (root path) | contacts | planted slide | new penetration |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(
             f"| {r['clip']} | {r['method']} | {r['emotion']} | {_pad(r['predicted_pad'])} | "
             f"{r['pad_error']:.2f} | {r['nearest']} ({'**hit**' if r['hit'] else 'miss'}) | "
-            f"{r['tempo']:.2f} / {r['stride']:.2f} | {100 * r['root_path_error']:.1f} cm | "
+            f"{r['tempo']:.2f} / {r['stride']:.2f} | {fmt_route(r)} | "
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
             f"{1000 * r['feet']['planted_slide']:.1f} mm | "
             f"{1000 * r['feet']['new_penetration']:.1f} mm |")

@@ -621,7 +621,13 @@ def _finish_feet(baseline: Baseline, pose: PoseArrays, foot_offsets: np.ndarray,
         roots = moved + rotate(turn, roots - base_roots)      # the edit's own root move, turned
         rotations = rot.normalize(multiply(turn, rotations))
         targets = np.array(baseline.foot_positions)
-        targets[..., [0, 2]] = layout.feet
+        # A planted foot stays put: the layout's feet drift a few millimetres a frame where
+        # the route curves or the step is uneven, so each still stance is pinned.
+        still = feet_ik.still_feet(baseline.foot_positions, baseline.planted,
+                                   baseline.motion.frame_durations)
+        targets[..., [0, 2]] = feet_ik.pin_stances(layout.feet,
+                                                   baseline.foot_positions[..., [0, 2]], still,
+                                                   baseline.planted)
         targets = targets + rotate(turn[:, None], foot_offsets)
         orientations = rot.normalize(multiply(turn[:, None], orientations))
     allowed = max_pelvis_raise(baseline.hip_positions + shift[:, None], targets,
@@ -1035,6 +1041,7 @@ class FrameSynthesizer:
         self._last_time: float | None = None
         self._heading: np.ndarray | None = None
         self._feet: np.ndarray | None = None        # (2, 3) world offsets of the feet
+        self._ik_start: tuple[Motion, Motion] | None = None   # last (pose, IK solution)
         self._planted: np.ndarray | None = None
         self._phase = (style_layers.PhaseTracker(self._cycle_seconds)
                        if self._cycle_seconds is not None else None)
@@ -1149,7 +1156,9 @@ class FrameSynthesizer:
             targets = apply_rules(local, coefficients, planted[None], self.stats, config.rules,
                                   arms)
             ik_targets = _ik_targets(targets, pose.root_positions, heading[None])
-            solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()})
+            solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()},
+                                        start=self._ik_start)
+            self._ik_start = (pose, solved)         # the next frame starts from this solution
             solved = _edit_neck(PoseArrays.of(solved), heading[None], targets.neck)
             if intensity < 1.0:
                 solved = _apply_offsets(base, *_scale_offsets(*_offsets(base, solved), intensity))
