@@ -95,6 +95,10 @@ class BandaiPose(NamedTuple):
     orientations: np.ndarray
     index: dict[str, int]
     joint_axes: bool = True
+    up_axis: str = "y"
+    """The file's up axis ("y" or "z"; a Z-up clip was turned by :data:`skeletons.Z_UP_TO_Y_UP`)."""
+    units_to_metres: float = 1.0
+    """Metres per file unit (positions are in metres)."""
 
     def position(self, joint: str) -> np.ndarray:
         """(F, 3) world position of the joint playing role ``joint``, metres."""
@@ -218,7 +222,7 @@ def bandai_pose(bvh: Bvh, source: str | os.PathLike = "<bvh>",
             units = skeletons.detect_units(_leg_length(pose))[1]
         except ValueError as exc:
             raise InputError(f"cannot convert this clip: {exc}", source) from None
-    return BandaiPose(positions * units, orientations, index, skeleton_map.joint_axes)
+    return BandaiPose(positions * units, orientations, index, skeleton_map.joint_axes, up, units)
 
 
 def humanoid_leg_length() -> float:

@@ -57,10 +57,14 @@ def renamed(bvh: Bvh, skeleton_map: skeletons.SkeletonMap, prefix: str = "") -> 
 
 
 def at_120_fps(bvh: Bvh) -> Bvh:
-    """A 30 fps ``bvh`` with three frames interpolated between each two (channels linearly)."""
+    """A 30 fps ``bvh`` with three frames interpolated between each two (channels linearly,
+    angles unwrapped first: a channel going from 179 to -179 degrees turns by 2, not 358)."""
     fine = np.arange((bvh.num_frames - 1) * 4 + 1) / 4.0
+    names = [name for channels in bvh.channels for name in channels]
+    columns = [np.degrees(np.unwrap(np.radians(column))) if name.endswith("rotation") else column
+               for name, column in zip(names, bvh.motion.T)]
     motion = np.stack([np.interp(fine, np.arange(bvh.num_frames), column)
-                       for column in bvh.motion.T], axis=1)
+                       for column in columns], axis=1)
     return dataclasses.replace(bvh, frame_time=bvh.frame_time / 4, motion=motion)
 
 
