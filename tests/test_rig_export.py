@@ -123,3 +123,14 @@ def test_a_motion_that_is_not_an_edit_of_the_source_is_refused(walk):
     short = bvh_to_motion(walk).slice(0, 10)
     with pytest.raises(InputError, match="not an edit of this source"):
         export_like(short, walk, "walk.bvh")
+
+
+def test_synthesize_writes_a_bvh_input_back_on_its_own_rig(walk, tmp_path):
+    out, humanoid = tmp_path / "sad.bvh", tmp_path / "sad_humanoid.bvh"
+    assert main(["synthesize", str(WALK), "--emotion", "sad", "-o", str(out)]) == 0
+    written = read_bvh(out)
+    assert written.joint_names == walk.joint_names and written.channels == walk.channels
+    assert written.num_frames > walk.num_frames          # Sad walks slower: a longer clip
+    assert main(["synthesize", str(WALK), "--emotion", "sad", "-o", str(humanoid),
+                 "--humanoid-skeleton"]) == 0
+    assert set(read_bvh(humanoid).joint_names) == set(hum.LINK_NAMES)

@@ -3,7 +3,8 @@ with an emotion (thesis §4.3, §5.5-5.6).
 
 Loads the baseline (DeepMimic JSON/.txt or BVH), edits it with
 :class:`eemc.synthesis.synthesizer.Synthesizer`, writes the edited motion
-(.json DeepMimic or .bvh), its record ``NAME.synthesis.json`` (target,
+(.json DeepMimic or .bvh: for a BVH input on another rig, on that rig,
+:mod:`eemc.rig_export`), its record ``NAME.synthesis.json`` (target,
 coefficients, timings, the :class:`SynthesisConfig`), and optionally a
 side-by-side render (edited green, baseline orange).  The project's classifier
 then reads the edited motion's emotion back.  Every input is checked before
@@ -52,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--intensity", type=_float, default=1.0,
                         help="0 = the baseline, 1 = the full edit (default 1)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT",
-                        help="edited motion to write: .json (DeepMimic) or .bvh")
+                        help="edited motion to write: .json (DeepMimic) or .bvh (for a BVH "
+                             "input, on its own rig)")
     parser.add_argument("--render", metavar="OUT.gif",
                         help="also render edited (green) beside baseline (orange): .gif, .mp4 or .png")
     parser.add_argument("--json", action="store_true", help="print one JSON object with the results")
@@ -73,6 +75,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_overwrite_input(parser)
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")
+    parser.add_argument("--humanoid-skeleton", action="store_true",
+                        help="a .bvh output on the humanoid3d skeleton even when IN is a BVH on "
+                             "another rig (default: on IN's own rig, as export --like writes it)")
 
 
 def target_pad(args: argparse.Namespace) -> tuple[tuple[float, float, float], str | None]:
@@ -105,6 +110,18 @@ def baseline_pad(args: argparse.Namespace) -> tuple[float, float, float] | None:
     return pad
 
 
+def _source_rig(source: str, output: Path, humanoid: bool):
+    """The input's own BVH when the edit goes back onto its rig (a .bvh output of a BVH
+    input that is not humanoid3d-shaped, without ``--humanoid-skeleton``), else None."""
+    if humanoid or output.suffix.lower() != ".bvh" or Path(source).suffix.lower() != ".bvh":
+        return None
+    from eemc.bvh import read_bvh
+    from eemc.export import is_humanoid_bvh
+
+    bvh = read_bvh(source)
+    return None if is_humanoid_bvh(bvh) else bvh
+
+
 def run(args: argparse.Namespace) -> int:
     from eemc.classifier import classify_motion, load_pad_regressor
     from eemc.errors import InputError
@@ -134,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise InputError(f"bad option: {exc}") from None
     motion = load_any_motion(args.input)
+    source_rig = _source_rig(args.input, output, args.humanoid_skeleton)
     regressor = load_pad_regressor(args.classifier)
 
     with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None,
@@ -157,7 +175,12 @@ def run(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         motion_tmp = stack.enter_context(atomic_path(output))
         record_tmp = stack.enter_context(atomic_path(record))
-        if output.suffix.lower() == ".bvh":
+        if source_rig is not None:
+            from eemc.bvh import write_bvh
+            from eemc.rig_export import export_like
+
+            write_bvh(export_like(result.motion, source_rig, args.input).bvh, motion_tmp)
+        elif output.suffix.lower() == ".bvh":
             from eemc.export import export_motion_bvh
 
             export_motion_bvh(result.motion, motion_tmp)
