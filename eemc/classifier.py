@@ -589,13 +589,7 @@ def lma_config_of(regressor: PadRegressor):
     """The :class:`eemc.lma.LMAConfig` the regressor's training data was extracted with."""
     from eemc.lma import LMAConfig
 
-    stored = regressor.manifest.get("extra", {}).get("lma_config")
-    if not stored:
-        return LMAConfig()
-    try:
-        return LMAConfig.from_dict(stored)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"the model's LMA config does not fit this EEMC version ({exc})") from None
+    return LMAConfig.from_manifest(regressor.manifest)
 
 
 def classify_motion(regressor: PadRegressor, motion, batch_size: int = DEFAULT_BATCH_SIZE,

@@ -62,6 +62,7 @@ from eemc import artifacts, emotions, reports
 from eemc import generators as gen
 from eemc.classifier import PAD_NAMES, PadRegressor, Standardizer, load_pad_regressor
 from eemc.errors import InputError
+from eemc.lma import LMAConfig
 
 DEFAULT_DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 """Where the classifier's training file (named in its manifest) is looked up."""
@@ -706,7 +707,7 @@ def train_generators(classifier_dir: str | os.PathLike, model_dir: str | os.Path
                     "baselines": baseline_metrics(classifier, data), "methods": {}}
     data_block = _data_block(data_path, classifier, data)
     base_extra = {"test_clips": sorted(np.unique(dataset.clip_ids[data.is_test]).tolist()),
-                  "lma_config": classifier.manifest.get("extra", {}).get("lma_config"),
+                  "lma_config": LMAConfig.from_manifest(classifier.manifest, "the classifier").to_dict(),
                   "window_frames": dataset.window_frames}
     recovered: dict[str, np.ndarray] = {}
     model_dir = Path(model_dir)

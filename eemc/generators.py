@@ -117,9 +117,11 @@ def method_folder(folder: str | os.PathLike, method: str) -> Path:
     return folder / method
 
 
-def check_method(method: str) -> str:
-    if method not in METHODS:
-        raise InputError(f"unknown generation method {method!r}; choose one of {', '.join(METHODS)}")
+def check_method(method: str, choices: Sequence[str] = METHODS,
+                 what: str = "generation method") -> str:
+    """``method`` if it is one of ``choices``; else InputError naming them."""
+    if method not in choices:
+        raise InputError(f"unknown {what} {method!r}; choose one of {', '.join(choices)}")
     return method
 
 

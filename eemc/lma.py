@@ -225,6 +225,20 @@ class LMAConfig:
             data["label"] = tuple(data["label"])
         return cls(**data)
 
+    @classmethod
+    def from_manifest(cls, manifest, what: str = "the model") -> "LMAConfig":
+        """The settings a model's training features were extracted with: its manifest's
+        ``extra.lma_config`` (the default settings when it records none).
+
+        Raises:
+            InputError: the recorded settings do not fit this version (naming ``what``).
+        """
+        stored = manifest.get("extra", {}).get("lma_config") if isinstance(manifest, dict) else None
+        try:
+            return cls.from_dict(stored) if stored else cls()
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{what}'s LMA config does not fit this EEMC version ({exc})") from None
+
 
 def validate_pad(pad, source: str | None = None) -> tuple[float, float, float]:
     """PAD coordinates as a tuple of 3 floats in [-1, 1]; InputError otherwise."""

@@ -42,6 +42,7 @@ from typing import Callable, Mapping, NamedTuple
 
 import numpy as np
 
+from eemc import generators
 from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.errors import InputError
@@ -62,7 +63,7 @@ from eemc.synthesis.rules import (ArmAngles, BodyStats, NeckEdit, RuleCoefficien
                                   from_heading_frame, max_pelvis_raise, multiply, rotate,
                                   rule_pose, smoothed_headings)
 
-GENERATOR_METHODS: tuple[str, ...] = ("ae", "direct")
+GENERATOR_METHODS: tuple[str, ...] = generators.METHODS
 """PAD -> LMA generators (thesis §4.3.1) that drive the rules: the autoencoder approach and
 the direct regressors."""
 STYLE_METHOD = "style"
@@ -175,10 +176,8 @@ class SynthesisConfig:
 
 # ----------------------------------------------------------------- inputs
 def check_method(method: str) -> str:
-    if method not in METHODS:
-        raise InputError(f"unknown generator method {method!r}; expected one of "
-                         f"{', '.join(METHODS)}")
-    return method
+    """``method`` if it is a synthesis method (:data:`METHODS`); else InputError."""
+    return generators.check_method(method, METHODS, "synthesis method")
 
 
 def check_intensity(intensity) -> float:
@@ -217,12 +216,7 @@ class ModelGenerator:
         return np.asarray(self._model(method).generate(np.asarray(pad, dtype=float)), dtype=float)
 
     def lma_config(self, method: str) -> LMAConfig:
-        stored = self._model(method).manifest.get("extra", {}).get("lma_config")
-        try:
-            return LMAConfig.from_dict(stored) if stored else LMAConfig()
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"the {method} generator's LMA config does not fit this EEMC "
-                             f"version ({exc})") from None
+        return LMAConfig.from_manifest(self._model(method).manifest, f"the {method} generator")
 
 
 _SHIPPED = ModelGenerator()
@@ -256,19 +250,12 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
         return config_of(method)
     manifest = getattr(generator, "manifest", None)
     if manifest is None:
-        from eemc import generators
-
         path = Path(generators.DEFAULT_MODEL_DIR) / method / "manifest.json"
         try:
             manifest = json.loads(path.read_text())
         except (OSError, ValueError):
             manifest = {}
-    stored = manifest.get("extra", {}).get("lma_config") if isinstance(manifest, dict) else None
-    try:
-        return LMAConfig.from_dict(stored) if stored else LMAConfig()
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"the {method} generator's LMA config does not fit this EEMC "
-                         f"version ({exc})") from None
+    return LMAConfig.from_manifest(manifest, f"the {method} generator")
 
 
 # --------------------------------------------------------------- baseline
