@@ -2,8 +2,10 @@
 
 Reads the emotion (Pleasure, Arousal, Dominance) a walking or running
 humanoid3d character expresses and edits its motion towards another emotion.
-Package layers, in dependency order: rotations/humanoid/motion (data) ->
-bvh/retarget (formats) -> features -> models -> synthesis -> sim.
+Imports run one way, down the layers of docs/architecture.md (base -> motion
+data -> features -> models -> synthesis -> simulation -> motion learning
+(spacetime) -> reports -> application -> front end (gui)); tests/test_layers.py
+checks every import.
 """
 
 __version__ = "0.1.0"

@@ -1,6 +1,7 @@
 """What a training run writes beside its models: figures, a JSON report and a Markdown results table.
 
-Shared by :mod:`eemc.classifier_training` and :mod:`eemc.generator_training`.
+Shared by :mod:`eemc.classifier_training`, :mod:`eemc.generator_training` and the
+results reports (:mod:`eemc.results`).
 Every file is written to a temporary name and renamed (STYLE.md §9), so a
 failed run leaves the previous figures and report in place.
 """
@@ -33,12 +34,14 @@ def save_figure(figure, path: str | os.PathLike, dpi: int = 110) -> None:
 
 
 def write_report(docs_dir: Path, report: Mapping, report_file: str, results_file: str,
-                 results_markdown: Callable[[Mapping], str], log: Callable[[str], None]) -> None:
-    """``docs_dir/report_file`` (the report as JSON) and ``docs_dir/results_file``
-    (``results_markdown(report)``); then say so in ``log``."""
+                 results_markdown: Callable[[Mapping], str],
+                 log: Callable[[str], None] | None = None, *, indent: int = 1) -> None:
+    """``docs_dir/report_file`` (the report as JSON, ``indent`` spaces a level) and
+    ``docs_dir/results_file`` (``results_markdown(report)``); then say so in ``log``."""
     with atomic_write(docs_dir / report_file, encoding="utf-8") as handle:
-        json.dump(artifacts.jsonable(report), handle, indent=1)
+        json.dump(artifacts.jsonable(report), handle, indent=indent)
         handle.write("\n")
     with atomic_write(docs_dir / results_file, encoding="utf-8") as handle:
         handle.write(results_markdown(report))
-    log(f"report, results table and figures written under {docs_dir}")
+    if log is not None:
+        log(f"report, results table and figures written under {docs_dir}")

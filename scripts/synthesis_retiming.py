@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from eemc import emotions  # noqa: E402
 from eemc.classifier import classify_motion, load_pad_regressor  # noqa: E402
 from eemc.motion import load_motion  # noqa: E402
-from eemc.synthesis.report import DEFAULT_BASELINES, speed_ratios  # noqa: E402
+from eemc.results.synthesis_report import DEFAULT_BASELINES, speed_ratios  # noqa: E402
 from eemc.synthesis.synthesizer import Synthesizer  # noqa: E402
 
 

@@ -8,6 +8,7 @@
 - :mod:`spacetime.bounds`    bounds and contact files
 - :mod:`spacetime.runner`    loading a trained policy from a run file and playing it
 - :mod:`spacetime.character` a trained policy as a stepping character (the app, per-frame emotion edits)
+- :mod:`spacetime.policy_format` the run files' ``spacetime_ppo`` format, registered with :mod:`eemc.sim.policy_run`
 
 Nothing here imports TensorFlow at module top level: TF is imported inside the
 functions that build or train networks, so simulation workers and unrelated

@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +63,22 @@ def _replace_dir(tmp: Path, target: Path) -> None:
     tmp.rename(target)
     if trash is not None:
         shutil.rmtree(trash, ignore_errors=True)
+
+
+# ------------------------------------------------------------------ state
+@dataclass
+class TrainerState:
+    """Progress that a checkpoint restores besides the learner (JSON-serialisable; the
+    manifest's ``"trainer"``)."""
+
+    iteration: int = 0
+    total_samples: int = 0
+    wall_seconds: float = 0.0
+    best_eval: float = -math.inf
+    milestones: dict = field(default_factory=dict)
+    """Survival milestone (seconds, as a string) -> {"iteration", "samples", "wall_seconds", "eval_seconds"}."""
+    rng_state: dict | None = None
+    sampler_values: list | None = None
 
 
 # ------------------------------------------------------------------ saving
@@ -211,14 +228,12 @@ def _normalizer_from(arrays: dict[str, np.ndarray]) -> RunningNormalizer:
         {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)})
 
 
-def load_into(path: str | Path, learner, config):
-    """Restore ``learner`` from a checkpoint; return the saved :class:`spacetime.ppo.TrainerState`.
+def load_into(path: str | Path, learner, config) -> TrainerState:
+    """Restore ``learner`` from a checkpoint; return the saved :class:`TrainerState`.
 
     Raises:
         InputError: a missing or corrupted checkpoint, or one whose networks do not fit ``learner``.
     """
-    from spacetime.ppo import TrainerState
-
     folder = resolve(path)
     manifest = read_manifest(folder)
     spaces = manifest["spaces"]

@@ -39,13 +39,14 @@ import dataclasses
 import math
 import random
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
 from eemc.blas import single_threaded_blas
+from spacetime import checkpoints
 from spacetime.networks import RunningNormalizer, build_mlp, mlp_forward, mlp_weights
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -535,20 +536,6 @@ class PPOLearner:
 # ============================================================================
 # 8. Update loop
 # ============================================================================
-@dataclass
-class TrainerState:
-    """Progress that a checkpoint restores besides the learner (JSON-serialisable)."""
-
-    iteration: int = 0
-    total_samples: int = 0
-    wall_seconds: float = 0.0
-    best_eval: float = -math.inf
-    milestones: dict = field(default_factory=dict)
-    """Survival milestone (seconds, as a string) -> {"iteration", "samples", "wall_seconds", "eval_seconds"}."""
-    rng_state: dict | None = None
-    sampler_values: list | None = None
-
-
 def batch_from_rollout(learner: PPOLearner, storage: RolloutStorage,
                        config: PPOConfig) -> dict[str, np.ndarray]:
     """Values, GAE advantages and value targets of a filled rollout, flattened to (T*N, ...)."""
@@ -624,7 +611,6 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
     """
     import os
 
-    from spacetime import checkpoints
     from spacetime.logger import TrainingLogger
     from spacetime.workers import VectorEnv
 
@@ -646,7 +632,7 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
         act_dim = int(np.prod(vec_env.action_space.shape))
         learner = PPOLearner(config, obs_dim, act_dim, vec_env.action_space.low,
                              vec_env.action_space.high)
-        state = TrainerState()
+        state = checkpoints.TrainerState()
         if resume_from is not None:
             state = checkpoints.load_into(resume_from, learner, config)
             if state.rng_state is not None:

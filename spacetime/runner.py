@@ -12,7 +12,8 @@ The environment is rebuilt with the ``env_args`` the policy was trained with
 ``env_args``, in test mode: the episode ends when a body other than the
 allowed contacts touches the ground, or after the requested seconds.
 ``python -m eemc play RUN.json`` reaches :func:`play_policy_run` through
-:func:`eemc.sim.policy_run.play_policy` (``policy_format`` "spacetime_ppo").
+:func:`eemc.sim.policy_run.play_policy` and the format that
+:mod:`spacetime.policy_format` registers.
 
 The start phase comes from the seed exactly as for the DeepMimic policies
 (:func:`eemc.sim.policy_character.start_time_for_seed`), so seeds 0, 1, 2
@@ -30,7 +31,6 @@ from eemc.errors import InputError
 from eemc.motion import Motion
 from spacetime.checkpoints import PolicySnapshot, load_policy
 
-POLICY_FORMAT = "spacetime_ppo"
 GUI_SECONDS = 1e9
 """A window plays until it is closed."""
 DEFAULT_HEADLESS_SECONDS = 20.0
@@ -181,7 +181,8 @@ def play_policy_run(run, *, gui: bool, seconds: float | None = None, seed: int =
     ``run`` is an :class:`eemc.sim.policy_run.RunFile` (validated, paths
     resolved).  ``seconds`` None: 20 s headless, until the window closes in a
     window.  This is what :func:`eemc.sim.policy_run.play_policy` (and so
-    ``python -m eemc play RUN.json``) calls for this policy format.
+    ``python -m eemc play RUN.json``) calls for this policy format
+    (:mod:`spacetime.policy_format`).
     """
     from eemc.sim import scene
     from eemc.sim.policy_character import EpisodeResult

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import sys
-import types
 
 import numpy as np
 import pytest
@@ -160,10 +159,10 @@ def test_cli_without_display_asks_for_headless(deepmimic_walk_path, monkeypatch,
 def test_cli_dispatches_policy_run_files(tmp_path, monkeypatch):
     run_file = tmp_path / "run.json"
     run_file.write_text(json.dumps({"env_name": "spacetime", "model": "humanoid3d"}))
+    from eemc.commands import play as play_verb
+
     calls = []
-    fake = types.ModuleType("eemc.sim.policy_run")
-    fake.play_run_file = lambda args: calls.append(args) or 0
-    monkeypatch.setitem(sys.modules, "eemc.sim.policy_run", fake)
+    monkeypatch.setattr(play_verb, "play_run_file", lambda args: calls.append(args) or 0)
     assert run_cli(monkeypatch, str(run_file), "--headless", "--seed", "7",
                    "--record", "out.json", "--json") == 0
     (args,) = calls

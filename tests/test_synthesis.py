@@ -463,7 +463,7 @@ def test_cli_motion_too_short_is_exit_2(cli_env, capsys, walk):
 def test_report_writes_tables_for_each_emotion(walk, tiny_classifier, tmp_path):
     from eemc.classifier import load_pad_regressor
     from eemc.motion import save_motion
-    from eemc.synthesis.report import ReportConfig, synthesis_report
+    from eemc.results.synthesis_report import ReportConfig, synthesis_report
 
     save_motion(walk, tmp_path / "walk.json")
     record = synthesis_report(tmp_path / "docs", load_pad_regressor(tiny_classifier),
@@ -552,7 +552,7 @@ def test_generator_lma_config_is_read_from_a_model_manifest():
 def test_best_case_reading_moves_only_the_features_not_kept(tiny_classifier):
     from eemc.classifier import final_pad_prediction, load_pad_regressor
     from eemc.lma import FEATURE_NAMES
-    from eemc.synthesis.report import best_case_reading
+    from eemc.results.synthesis_report import best_case_reading
 
     regressor = load_pad_regressor(tiny_classifier)
     sets = np.random.default_rng(5).uniform(0.5, 1.5, (12, NUM_FEATURES))

@@ -2,7 +2,7 @@
 
 IN is a DeepMimic motion or a BVH file (retargeted on load).  A JSON file
 with an ``"env_name"`` key is a policy run file instead and is handed to
-:func:`eemc.sim.policy_run.play_run_file` with the same arguments.
+:func:`play_run_file` with the same arguments.
 
 ``play RUN.json --emotion NAME [--intensity X] [--method ae|direct]`` plays
 the policy character performing one of the ten preset emotions, physically
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from eemc.errors import InputError
@@ -94,11 +95,23 @@ def check_emotion_arguments(args: argparse.Namespace) -> None:
         raise InputError(f"--method must be ae, direct or style, not {method!r}")
 
 
+def check_record(args: argparse.Namespace, *inputs) -> None:
+    """Refuse a ``--record`` destination before the work: not a DeepMimic motion file
+    (.json/.txt), one of ``inputs`` (unless ``--overwrite-input``), or not writable."""
+    record = getattr(args, "record", None)
+    if not record:
+        return
+    if Path(record).suffix.lower() not in RECORD_SUFFIXES:
+        raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
+                         record)
+    from eemc.files import check_output
+
+    check_output(record, "--record", (), guarded_inputs(args, *inputs))
+
+
 def run(args: argparse.Namespace) -> int:
     check_emotion_arguments(args)
     if is_policy_run_file(args.input):
-        from eemc.sim.policy_run import play_run_file
-
         return play_run_file(args)
     if getattr(args, "emotion", None) is not None:
         raise InputError("--emotion applies to policy run files; edit a motion with "
@@ -107,13 +120,7 @@ def run(args: argparse.Namespace) -> int:
     from eemc.motion import save_motion
     from eemc.sim.playback import announce_viewer, play
 
-    if args.record and Path(args.record).suffix.lower() not in RECORD_SUFFIXES:
-        raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
-                         args.record)
-    if args.record:
-        from eemc.files import check_output
-
-        check_output(args.record, "--record", (), guarded_inputs(args, args.input, args.compare))
+    check_record(args, args.input, args.compare)
     motion = load_any_motion(args.input)
     reference = load_any_motion(args.compare) if args.compare else None
     result = play(motion, gui=not args.headless, seconds=args.seconds, reference=reference,
@@ -130,3 +137,110 @@ def run(args: argparse.Namespace) -> int:
               f"{summary.ticks} ticks, {summary.distance_m:.2f} m at "
               f"{summary.mean_speed_m_s:.2f} m/s, {summary.ticks_per_second:.0f} ticks/s")
     return 0
+
+
+def play_run_file(args) -> int:
+    """``python -m eemc play RUN.json``: :func:`eemc.sim.policy_run.play_policy`, then record
+    and report.
+
+    ``args`` has ``input`` (the run file), ``headless``, ``seconds``, ``seed``,
+    ``record`` (a DeepMimic motion file to write: the simulated character at
+    30 Hz) and ``json`` (print one JSON object on stdout); optionally ``emotion``
+    (a preset name: :func:`eemc.sim.policy_run.play_policy_emotion`, then the
+    classifier's reading of the recorded motion), ``intensity`` and ``method``.
+    """
+    from eemc.motion import save_motion
+    from eemc.sim.policy_run import load_run_file, play_policy
+
+    check_record(args, args.input)
+    record = getattr(args, "record", None)
+    seed = getattr(args, "seed", None)
+    seed = 0 if seed is None else int(seed)
+    emotion = getattr(args, "emotion", None)
+    run = load_run_file(args.input)
+    gui = not getattr(args, "headless", False)
+    extra: dict = {}
+    if emotion is None:
+        result = play_policy(args.input, gui=gui, seconds=getattr(args, "seconds", None),
+                             seed=seed)
+    else:
+        result, extra = _play_emotion(args, emotion, gui, seed)
+    if record:
+        save_motion(result.motion, record)
+    summary = result.summary
+    if getattr(args, "json", False):
+        print(json.dumps({"file": str(args.input), "kind": "policy",
+                          "policy": str(run.policy_path), "reference": str(run.motion_path),
+                          "self_collision": run.self_collision, **summary.to_dict(),
+                          "record": record, **extra}, indent=2))
+    else:
+        state = (f"fell after {summary.survived_seconds:.2f} s" if summary.fell
+                 else f"walked {summary.survived_seconds:.2f} s without falling")
+        print(f"played {args.input} (seed {seed}, start {summary.start_time:.3f} s, "
+              f"{summary.mode}): {state}, {summary.distance_m:.2f} m at "
+              f"{summary.root_speed_mps:.2f} m/s, joint error {summary.mean_joint_error_rad:.3f} "
+              f"rad, {summary.real_time_factor:.1f}x real time")
+        if extra:
+            for line in _emotion_lines(extra):
+                print(line)
+    sys.stdout.flush()
+    return 0
+
+
+def _play_emotion(args, emotion: str, gui: bool, seed: int):
+    """``play RUN.json --emotion NAME``: the final attempt's EpisodeResult and the
+    emotion fields of the report (``--json`` keys)."""
+    from eemc.emotions import preset_emotion
+    from eemc.sim import policy_emotion as pe
+    from eemc.sim.policy_run import play_policy_emotion
+
+    name, pad = preset_emotion(emotion)
+    intensity = getattr(args, "intensity", None)
+    method = getattr(args, "method", None) or "ae"
+
+    def report_restart(attempt: pe.Attempt) -> None:
+        if gui and attempt.failed:  # in a window the restart is visible: say why
+            why = attempt.danger or "fell"
+            print(f"intensity {attempt.intensity:.2f}: {why} after "
+                  f"{attempt.survived_seconds:.2f} s, restarting at a lower intensity",
+                  file=sys.stderr, flush=True)
+
+    config = pe.EmotionPlayConfig(follow_tempo=not getattr(args, "keep_clock", False))
+    episode = play_policy_emotion(args.input, pad, gui=gui, seconds=getattr(args, "seconds", None),
+                                  seed=seed, method=method,
+                                  intensity=1.0 if intensity is None else intensity,
+                                  config=config, on_attempt=report_restart)
+    prediction = pe.classify_recording(episode.result.motion)
+    extra = {
+        "emotion": name, "target_pad": list(episode.target_pad), "method": episode.method,
+        "requested_intensity": episode.requested_intensity, "intensity": episode.intensity,
+        "intensity_reduced": episode.intensity_reduced,
+        "attempts": [attempt.to_dict() for attempt in episode.attempts],
+        "follow_tempo": config.follow_tempo,
+        "baseline": episode.baseline_source,
+        "predicted_pad": None if prediction is None else list(prediction.pad),
+        "predicted_emotion": None if prediction is None else prediction.emotion,
+        "predicted_sse": None if prediction is None else prediction.distance,
+    }
+    return episode.result, extra
+
+
+def _emotion_lines(extra: dict) -> list[str]:
+    pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", extra["target_pad"]))
+    lines = [f"emotion {extra['emotion']} ({pad}, {extra['method']}, baseline: "
+             f"{extra['baseline']})"]
+    if extra["intensity_reduced"]:
+        failed = ", ".join(f"{a['intensity']:.2f} ({a['danger'] or 'fell'} after "
+                           f"{a['survived_seconds']:.2f} s)"
+                           for a in extra["attempts"] if a["fell"] or a["danger"])
+        lines.append(f"intensity reduced from {extra['requested_intensity']:.2f} to "
+                     f"{extra['intensity']:.2f} to avoid a fall; tried {failed}")
+    else:
+        lines.append(f"intensity {extra['intensity']:.2f} (as requested)")
+    if extra["predicted_pad"] is None:
+        lines.append("classifier: the recorded motion is shorter than one LMA feature window")
+    else:
+        pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", extra["predicted_pad"]))
+        lines.append(f"classifier on the recorded motion: {pad} -> {extra['predicted_emotion']} "
+                     f"(SSE {extra['predicted_sse']:.3f})")
+    return lines

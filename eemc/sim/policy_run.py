@@ -1,4 +1,4 @@
-"""Policy run files (thesis Listing 5.4) and ``python -m eemc play RUN.json``.
+"""Policy run files (thesis Listing 5.4): reading them, loading and playing their policies.
 
 A run file names a trained policy and the reference motion it imitates::
 
@@ -19,14 +19,15 @@ Fields
     ``env_args.fall_contact_bodies``
                        optional list of link indices whose ground contact is a fall;
                        default all links but the feet.
-    ``policy_format``  how ``ckpt`` is stored (:data:`POLICY_FORMATS`):
+    ``policy_format``  how ``ckpt`` is stored, a :class:`PolicyFormat` of the registry
+                       (:func:`policy_format_names`):
                        ``"deepmimic_tf_checkpoint"`` a DeepMimic TensorFlow checkpoint
                        prefix (read once with TensorFlow, then cached as .npz), or
                        ``"deepmimic_npz"`` a folder written by
                        :func:`eemc.sim.deepmimic_policy.save_actor` (no TensorFlow), or
                        ``"spacetime_ppo"`` a checkpoint folder of the Spacetime Bounds
-                       trainer (:mod:`spacetime.checkpoints`), played by
-                       :func:`spacetime.runner.play_policy_run`.
+                       trainer (:mod:`spacetime.checkpoints`), registered by
+                       :mod:`spacetime.policy_format`.
     ``ckpt``           the policy.
 
 Relative paths are looked up, in order, beside the run file, in the
@@ -34,25 +35,33 @@ repository, and in ``pybullet_data`` (where pybullet's own policies and
 DeepMimic motions live).  Bad run files raise :class:`InputError` naming the
 file and the problem (exit code 2 from the CLI).
 
-Both formats give a stepping character (:func:`load_policy`, then
+Every format gives a stepping character (:func:`load_policy`, then
 :func:`make_character`), which the application drives and
 :func:`play_policy_emotion` (``play RUN.json --emotion NAME``) edits per
-frame (:mod:`eemc.sim.policy_emotion`).  :mod:`spacetime` is imported only
-inside the functions that meet a ``"spacetime_ppo"`` run file.
+frame (:mod:`eemc.sim.policy_emotion`).  ``python -m eemc play RUN.json`` is
+:func:`eemc.commands.play.play_run_file`.
+
+The formats are a registry keyed by the run file's ``policy_format``
+(:func:`register_policy_format`).  This module registers DeepMimic's two; a package
+above :mod:`eemc` registers its own, and :data:`PLUGINS` names the module that does
+so, entry-point style: the first run file naming such a format imports that module,
+wherever the file is played (the command line, the application, the study).  So
+:mod:`spacetime` imports this module and never the other way round
+(docs/architecture.md).
 """
 from __future__ import annotations
 
+import importlib
 import json
 import os
-import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable
 
 from eemc import humanoid as hum
 from eemc.errors import InputError
 
-POLICY_FORMATS: tuple[str, ...] = ("deepmimic_tf_checkpoint", "deepmimic_npz", "spacetime_ppo")
 DEFAULT_SECONDS = 20.0
 """Episode length of a headless run without --seconds (DeepMimic's episode limit)."""
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -74,6 +83,67 @@ class RunFile:
     """The reference motion."""
     self_collision: bool
     fall_contact_links: frozenset[int]
+
+
+@dataclass(frozen=True)
+class PolicyFormat:
+    """How the policies of one ``policy_format`` are found, loaded and played."""
+
+    name: str
+    """The run file's ``"policy_format"``."""
+    what: str
+    """What ``ckpt`` names, for the message when it is not found ("TensorFlow checkpoint")."""
+    exists: Callable[[Path], bool]
+    """Whether a candidate ``ckpt`` path holds a policy of this format."""
+    load: Callable[[RunFile], tuple[Any, Any]]
+    """``load(run) -> (policy, reference Motion)`` (:func:`load_policy`); raises
+    :class:`InputError` for an unreadable policy or a reference that does not loop
+    (:func:`check_reference_loops`)."""
+    make_character: Callable[..., Any]
+    """``make_character(run, policy, reference, client, ground, show=...)``: a stepping
+    character (:func:`make_character`)."""
+    play: Callable[..., Any] | None = None
+    """``play(run, gui=, seconds=, seed=) -> EpisodeResult`` for a format that plays an
+    episode its own way; None: :func:`play_policy` steps :attr:`make_character`'s
+    character in a scene of its own."""
+
+
+_FORMATS: dict[str, PolicyFormat] = {}
+
+PLUGINS: dict[str, str] = {"spacetime_ppo": "spacetime.policy_format"}
+"""Policy formats that a package above :mod:`eemc` registers: format name -> the module
+that registers it when imported (entry-point style).  :func:`find_policy_format` imports
+it the first time a run file names the format; nothing here imports its code."""
+
+
+def register_policy_format(policy_format: PolicyFormat) -> None:
+    """Add (or replace) a format of the registry, under ``policy_format.name``."""
+    _FORMATS[policy_format.name] = policy_format
+
+
+def policy_format_names() -> tuple[str, ...]:
+    """Every format a run file may name: the registered ones, then :data:`PLUGINS`'s others."""
+    return tuple(_FORMATS) + tuple(name for name in PLUGINS if name not in _FORMATS)
+
+
+def find_policy_format(name, path: str | os.PathLike | None = None) -> PolicyFormat:
+    """The registered format ``name``, importing its :data:`PLUGINS` module first if need be.
+
+    Raises:
+        InputError: an unknown format (naming ``path``, the run file).
+    """
+    is_name = isinstance(name, str)   # a run file may hold any JSON value here
+    if is_name and name not in _FORMATS and name in PLUGINS:
+        importlib.import_module(PLUGINS[name])
+    if not is_name or name not in _FORMATS:
+        raise InputError(f'unknown "policy_format" {name!r}; expected one of '
+                         f'{", ".join(policy_format_names())}', path)
+    return _FORMATS[name]
+
+
+def has_manifest(path: Path) -> bool:
+    """Whether ``path`` is a policy folder with its ``manifest.json``."""
+    return (path / "manifest.json").is_file()
 
 
 def pybullet_data_path() -> Path:
@@ -98,12 +168,6 @@ def _candidates(run_dir: Path, name: str, extra_dirs: tuple[Path, ...] = ()) -> 
     return [root / path for root in roots]
 
 
-def _policy_exists(path: Path, policy_format: str) -> bool:
-    if policy_format == "deepmimic_tf_checkpoint":
-        return path.with_name(path.name + ".index").is_file()
-    return (path / "manifest.json").is_file()
-
-
 def load_run_file(path: str | os.PathLike) -> RunFile:
     """Read and validate a run file (see the module docstring)."""
     path = Path(path)
@@ -125,10 +189,9 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
         raise InputError('"env_args" must be an object', path)
     policy_format = data.get("policy_format")
     if policy_format is None:
-        raise InputError(f'no "policy_format"; expected one of {", ".join(POLICY_FORMATS)}', path)
-    if policy_format not in POLICY_FORMATS:
-        raise InputError(f'unknown "policy_format" {policy_format!r}; expected one of '
-                         f'{", ".join(POLICY_FORMATS)}', path)
+        raise InputError(f'no "policy_format"; expected one of '
+                         f'{", ".join(policy_format_names())}', path)
+    stored = find_policy_format(policy_format, path)
     ckpt = data.get("ckpt")
     if not isinstance(ckpt, str) or not ckpt:
         raise InputError('"ckpt" must name the policy (a path)', path)
@@ -155,12 +218,10 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
 
     run_dir = path.resolve().parent
     policy_candidates = _candidates(run_dir, ckpt)
-    policy_path = next((p for p in policy_candidates if _policy_exists(p, policy_format)), None)
+    policy_path = next((p for p in policy_candidates if stored.exists(p)), None)
     if policy_path is None:
-        what = "TensorFlow checkpoint" if policy_format == "deepmimic_tf_checkpoint" else \
-            "converted policy folder (with manifest.json)"
-        raise InputError(f'the {what} "ckpt": {ckpt!r} was not found beside the run file, in '
-                         "the repository or in pybullet_data", path)
+        raise InputError(f'the {stored.what} "ckpt": {ckpt!r} was not found beside the run file, '
+                         "in the repository or in pybullet_data", path)
     motion_name = env_args.get("motion_file") or f"{model}_{task}.txt"
     if not isinstance(motion_name, str):
         raise InputError('"env_args.motion_file" must be a path', path)
@@ -179,30 +240,15 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
 def load_policy(run: RunFile):
     """The run's policy and its reference :class:`Motion` (which must loop).
 
-    The policy is a :class:`~eemc.sim.deepmimic_policy.DeepMimicPolicy`, or for
-    ``"spacetime_ppo"`` a :class:`spacetime.character.SpacetimePolicy` (imported
-    here only: :mod:`eemc` does not depend on :mod:`spacetime`).  Either goes to
-    :func:`make_character`.
+    The policy is its format's (:attr:`PolicyFormat.load`): a
+    :class:`~eemc.sim.deepmimic_policy.DeepMimicPolicy`, or for ``"spacetime_ppo"`` a
+    :class:`spacetime.character.SpacetimePolicy`.  Either goes to :func:`make_character`.
     """
-    from eemc.motion import load_motion
-    from eemc.sim import deepmimic_policy as dmp
-
-    if run.policy_format == "spacetime_ppo":
-        from spacetime.character import load_spacetime_policy
-
-        policy = load_spacetime_policy(run)
-        _check_loops(policy.reference, run.motion_path)
-        return policy, policy.reference
-    reference = load_motion(run.motion_path)
-    _check_loops(reference, run.motion_path)
-    if run.policy_format == "deepmimic_tf_checkpoint":
-        actor = dmp.load_checkpoint_cached(run.policy_path, cache_root() / "policies")
-    else:
-        actor = dmp.load_actor(run.policy_path)
-    return dmp.DeepMimicPolicy(actor, reference.duration), reference
+    return find_policy_format(run.policy_format, run.path).load(run)
 
 
-def _check_loops(reference, path: Path) -> None:
+def check_reference_loops(reference, path: Path) -> None:
+    """Refuse a policy's reference motion that does not loop (InputError naming ``path``)."""
     if not reference.loop:
         raise InputError("the reference motion of a policy must loop (\"Loop\": \"wrap\")", path)
 
@@ -218,13 +264,8 @@ def make_character(run: RunFile, policy, reference, client: int, ground: int, *,
     settings); a Spacetime policy's in its own environment, and with ``show`` a
     kinematic copy is posed in ``client`` after every step.
     """
-    from eemc.sim import policy_character as pchar
-
-    if run.policy_format == "spacetime_ppo":
-        return policy.character(display_client=client if show else None)
-    return pchar.PolicyCharacter(client, ground, policy, reference,
-                                 self_collision=run.self_collision,
-                                 fall_contact_links=run.fall_contact_links)
+    return find_policy_format(run.policy_format, run.path).make_character(
+        run, policy, reference, client, ground, show=show)
 
 
 def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None = None,
@@ -242,10 +283,9 @@ def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None
     from eemc.sim import policy_character as pchar
 
     run = _open_run(run_file, gui)
-    if run.policy_format == "spacetime_ppo":
-        from spacetime.runner import play_policy_run
-
-        return play_policy_run(run, gui=gui, seconds=seconds, seed=seed)
+    stored = find_policy_format(run.policy_format, run.path)
+    if stored.play is not None:
+        return stored.play(run, gui=gui, seconds=seconds, seed=seed)
     with _policy_scene(run, gui) as (character, reference_body):
         return pchar.run_episode(character, seconds=_episode_seconds(seconds, gui), seed=seed,
                                  gui=gui, reference_body=reference_body)
@@ -324,113 +364,47 @@ def play_policy_emotion(run_file: str | os.PathLike, target_pad, *, gui: bool,
             on_attempt=on_attempt)
 
 
-def play_run_file(args) -> int:
-    """``python -m eemc play RUN.json``: :func:`play_policy`, then record and report.
+# ------------------------------------------------------------------ DeepMimic's formats
+def _deepmimic_format(name: str, what: str, exists: Callable[[Path], bool],
+                      read_actor: Callable[[Path], Any]) -> PolicyFormat:
+    """A DeepMimic policy format whose actor ``read_actor(policy_path)`` reads."""
 
-    ``args`` has ``input`` (the run file), ``headless``, ``seconds``, ``seed``,
-    ``record`` (a DeepMimic motion file to write: the simulated character at
-    30 Hz) and ``json`` (print one JSON object on stdout); optionally ``emotion``
-    (a preset name: :func:`play_policy_emotion`, then the classifier's reading of
-    the recorded motion), ``intensity`` and ``method``.
-    """
-    from eemc.motion import save_motion
+    def load(run: RunFile):
+        from eemc.motion import load_motion
+        from eemc.sim import deepmimic_policy as dmp
 
-    record = getattr(args, "record", None)
-    if record and Path(record).suffix.lower() not in (".json", ".txt"):
-        raise InputError("a recording is a DeepMimic motion file: use a .json or .txt suffix",
-                         record)
-    if record:
-        from eemc.files import check_output
+        reference = load_motion(run.motion_path)
+        check_reference_loops(reference, run.motion_path)
+        return dmp.DeepMimicPolicy(read_actor(run.policy_path), reference.duration), reference
 
-        from eemc.commands import guarded_inputs
-
-        check_output(record, "--record", (), guarded_inputs(args, args.input))
-    seed = getattr(args, "seed", None)
-    seed = 0 if seed is None else int(seed)
-    emotion = getattr(args, "emotion", None)
-    run = load_run_file(args.input)
-    gui = not getattr(args, "headless", False)
-    extra: dict = {}
-    if emotion is None:
-        result = play_policy(args.input, gui=gui, seconds=getattr(args, "seconds", None),
-                             seed=seed)
-    else:
-        result, extra = _play_emotion(args, emotion, gui, seed)
-    if record:
-        save_motion(result.motion, record)
-    summary = result.summary
-    if getattr(args, "json", False):
-        print(json.dumps({"file": str(args.input), "kind": "policy",
-                          "policy": str(run.policy_path), "reference": str(run.motion_path),
-                          "self_collision": run.self_collision, **summary.to_dict(),
-                          "record": record, **extra}, indent=2))
-    else:
-        state = (f"fell after {summary.survived_seconds:.2f} s" if summary.fell
-                 else f"walked {summary.survived_seconds:.2f} s without falling")
-        print(f"played {args.input} (seed {seed}, start {summary.start_time:.3f} s, "
-              f"{summary.mode}): {state}, {summary.distance_m:.2f} m at "
-              f"{summary.root_speed_mps:.2f} m/s, joint error {summary.mean_joint_error_rad:.3f} "
-              f"rad, {summary.real_time_factor:.1f}x real time")
-        if extra:
-            for line in _emotion_lines(extra):
-                print(line)
-    sys.stdout.flush()
-    return 0
+    return PolicyFormat(name, what, exists, load, _deepmimic_character)
 
 
-def _play_emotion(args, emotion: str, gui: bool, seed: int):
-    """``play RUN.json --emotion NAME``: the final attempt's EpisodeResult and the
-    emotion fields of the report (``--json`` keys)."""
-    from eemc.emotions import preset_emotion
-    from eemc.sim import policy_emotion as pe
+def _deepmimic_character(run: RunFile, policy, reference, client: int, ground: int, *,
+                         show: bool):
+    """DeepMimic's character, simulated in ``client`` itself (seen there whatever ``show``)."""
+    from eemc.sim import policy_character as pchar
 
-    name, pad = preset_emotion(emotion)
-    intensity = getattr(args, "intensity", None)
-    method = getattr(args, "method", None) or "ae"
-
-    def report_restart(attempt: pe.Attempt) -> None:
-        if gui and attempt.failed:  # in a window the restart is visible: say why
-            why = attempt.danger or "fell"
-            print(f"intensity {attempt.intensity:.2f}: {why} after "
-                  f"{attempt.survived_seconds:.2f} s, restarting at a lower intensity",
-                  file=sys.stderr, flush=True)
-
-    config = pe.EmotionPlayConfig(follow_tempo=not getattr(args, "keep_clock", False))
-    episode = play_policy_emotion(args.input, pad, gui=gui, seconds=getattr(args, "seconds", None),
-                                  seed=seed, method=method,
-                                  intensity=1.0 if intensity is None else intensity,
-                                  config=config, on_attempt=report_restart)
-    prediction = pe.classify_recording(episode.result.motion)
-    extra = {
-        "emotion": name, "target_pad": list(episode.target_pad), "method": episode.method,
-        "requested_intensity": episode.requested_intensity, "intensity": episode.intensity,
-        "intensity_reduced": episode.intensity_reduced,
-        "attempts": [attempt.to_dict() for attempt in episode.attempts],
-        "follow_tempo": config.follow_tempo,
-        "baseline": episode.baseline_source,
-        "predicted_pad": None if prediction is None else list(prediction.pad),
-        "predicted_emotion": None if prediction is None else prediction.emotion,
-        "predicted_sse": None if prediction is None else prediction.distance,
-    }
-    return episode.result, extra
+    return pchar.PolicyCharacter(client, ground, policy, reference,
+                                 self_collision=run.self_collision,
+                                 fall_contact_links=run.fall_contact_links)
 
 
-def _emotion_lines(extra: dict) -> list[str]:
-    pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", extra["target_pad"]))
-    lines = [f"emotion {extra['emotion']} ({pad}, {extra['method']}, baseline: "
-             f"{extra['baseline']})"]
-    if extra["intensity_reduced"]:
-        failed = ", ".join(f"{a['intensity']:.2f} ({a['danger'] or 'fell'} after "
-                           f"{a['survived_seconds']:.2f} s)"
-                           for a in extra["attempts"] if a["fell"] or a["danger"])
-        lines.append(f"intensity reduced from {extra['requested_intensity']:.2f} to "
-                     f"{extra['intensity']:.2f} to avoid a fall; tried {failed}")
-    else:
-        lines.append(f"intensity {extra['intensity']:.2f} (as requested)")
-    if extra["predicted_pad"] is None:
-        lines.append("classifier: the recorded motion is shorter than one LMA feature window")
-    else:
-        pad = " ".join(f"{axis} {value:+.2f}" for axis, value in zip("PAD", extra["predicted_pad"]))
-        lines.append(f"classifier on the recorded motion: {pad} -> {extra['predicted_emotion']} "
-                     f"(SSE {extra['predicted_sse']:.3f})")
-    return lines
+def _read_checkpoint(path: Path):
+    from eemc.sim import deepmimic_policy as dmp
+
+    return dmp.load_checkpoint_cached(path, cache_root() / "policies")
+
+
+def _read_converted(path: Path):
+    from eemc.sim import deepmimic_policy as dmp
+
+    return dmp.load_actor(path)
+
+
+register_policy_format(_deepmimic_format(
+    "deepmimic_tf_checkpoint", "TensorFlow checkpoint",
+    lambda path: path.with_name(path.name + ".index").is_file(), _read_checkpoint))
+register_policy_format(_deepmimic_format(
+    "deepmimic_npz", "converted policy folder (with manifest.json)", has_manifest,
+    _read_converted))

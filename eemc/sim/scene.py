@@ -6,18 +6,19 @@ DeepMimic motions are; the ground plane is pybullet_data's ``plane_implicit.urdf
 turned so that its normal is +Y.  Characters are loaded with
 ``URDF_MAINTAIN_LINK_ORDER`` so that PyBullet link indices equal
 :data:`eemc.humanoid.LINK_NAMES` indices.
+
+``scene.import_pybullet`` and ``scene.native_stdout_silenced`` are the PyBullet
+process helpers of :mod:`eemc.bullet` (the bottom layer, which the inverse
+kinematics uses too), re-exported for the simulation and the application.
 """
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import math
-import os
-import sys
 
 import numpy as np
 
 from eemc import humanoid as hum
+from eemc.bullet import import_pybullet, native_stdout_silenced  # also re-exported (see above)
 from eemc.motion import Motion
 
 GREEN = (0.30, 0.80, 0.35, 1.0)
@@ -27,37 +28,6 @@ ORANGE = (1.00, 0.55, 0.10, 1.0)
 
 GRAVITY = -9.81
 """m/s² along Y."""
-
-_LIBC = ctypes.CDLL(None)
-
-
-@contextlib.contextmanager
-def native_stdout_silenced():
-    """Send C-level stdout to /dev/null for the block.
-
-    PyBullet prints its build time on import and URDF warnings on load with
-    printf; they would corrupt machine-readable output such as ``--json``.
-    """
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        _LIBC.fflush(None)  # C stdio buffers what it printed; drop it while fd 1 is /dev/null
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
-def import_pybullet():
-    """The ``pybullet`` module, imported without its stdout banner."""
-    if "pybullet" not in sys.modules:
-        with native_stdout_silenced():
-            import pybullet  # noqa: F401
-    return sys.modules["pybullet"]
 
 
 def connect(gui: bool = False, options: str = "") -> int:

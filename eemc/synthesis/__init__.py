@@ -9,5 +9,6 @@ Modules, in pipeline order:
 - :mod:`eemc.synthesis.feet` -- analytic leg IK that keeps the feet on their targets.
 - :mod:`eemc.synthesis.synthesizer` -- the pipeline: kinematic batch mode,
   per-frame mode, intensity, cross-fades.
-- :mod:`eemc.synthesis.evaluation`, :mod:`eemc.synthesis.report` -- how good an edit is.
+- :mod:`eemc.synthesis.evaluation` -- how good an edit is (the reports that run it over
+  the baselines and render the edits are :mod:`eemc.results`, a layer above).
 """

@@ -43,11 +43,11 @@ from pathlib import Path
 
 import numpy as np
 
+from eemc import bullet
 from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.files import atomic_write
 from eemc.motion import Motion
-from eemc.sim import scene
 
 # --------------------------------------------------------------- Euler angles
 EULER_AXES: tuple[str, ...] = ("z", "y", "x")
@@ -403,8 +403,8 @@ class IKSolver:
 
     def __init__(self, config: IKConfig = IKConfig()):
         self.config = config
-        self._pb = pb = scene.import_pybullet()
-        with scene.native_stdout_silenced():
+        self._pb = pb = bullet.import_pybullet()
+        with bullet.native_stdout_silenced():
             self._client = pb.connect(pb.DIRECT)
             self._body = pb.loadURDF(str(ik_urdf_path()), [0.0, 0.0, 0.0], useFixedBase=True,
                                      globalScaling=hum.SCALE, flags=pb.URDF_MAINTAIN_LINK_ORDER,

@@ -12,7 +12,6 @@ evaluates it (:func:`~eemc.synthesis.evaluation.evaluate_edit`) and writes
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 import shlex
@@ -25,8 +24,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
-from eemc.files import atomic_write
 from eemc.motion import load_motion
+from eemc.reports import write_report
 from eemc.synthesis.evaluation import evaluate_edit
 from eemc.synthesis.rules import COEFFICIENT_NAMES
 from eemc.synthesis.synthesizer import METHODS, ModelGenerator, SynthesisConfig, Synthesizer
@@ -259,11 +258,8 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                             for name, b in OTHER_BASELINES.items()} if config.other_baselines else {},
         "other_rows": others,
     }
-    with atomic_write(docs / "synthesis_results.json") as handle:
-        json.dump(record, handle, indent=2)
-        handle.write("\n")
-    with atomic_write(docs / "synthesis_results.md") as handle:
-        handle.write(results_markdown(record))
+    write_report(docs, record, "synthesis_results.json", "synthesis_results.md", results_markdown,
+                 indent=2)
     return record
 
 
@@ -406,10 +402,27 @@ def report_parser(description: str):
     return parser
 
 
+def report_main(script: str, parser, argv: Sequence[str] | None, load: Callable,
+                report: Callable) -> int:
+    """A report script: parse ``argv``, ``loaded = load(args)`` (its models; an
+    :class:`~eemc.errors.InputError` there is one ``error:`` line and exit code 2), then
+    ``report(args, loaded, command)`` with the command line that ran ``scripts/<script>``."""
+    from eemc.errors import InputError
+
+    args = parser.parse_args(argv)
+    try:
+        loaded = load(args)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    command = f"python scripts/{script} " + shlex.join(argv if argv is not None else sys.argv[1:])
+    report(args, loaded, command.strip())
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``scripts/synthesis_report.py``: argument parsing around :func:`synthesis_report`."""
     from eemc.classifier import load_pad_regressor
-    from eemc.errors import InputError
 
     parser = report_parser(__doc__.split("\n\n")[0])
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=["style", "ae", "direct"],
@@ -418,16 +431,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="folder with the generators' ae/ and direct/ (default models/generators)")
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")
-    args = parser.parse_args(argv)
-    try:
-        regressor = load_pad_regressor(args.classifier)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    command = "python scripts/synthesis_report.py " + shlex.join(argv if argv is not None
-                                                                  else sys.argv[1:])
-    synthesis_report(args.docs, regressor, config=ReportConfig(methods=tuple(args.methods)),
-                     generator=ModelGenerator(args.generators) if args.generators else None, render=not args.no_render,
-                     command=command.strip(), generators=args.generators,
-                     style_model=args.style_model)
-    return 0
+
+    def report(args, regressor, command: str) -> None:
+        synthesis_report(args.docs, regressor, config=ReportConfig(methods=tuple(args.methods)),
+                         generator=ModelGenerator(args.generators) if args.generators else None,
+                         render=not args.no_render, command=command, generators=args.generators,
+                         style_model=args.style_model)
+
+    return report_main("synthesis_report.py", parser, argv,
+                       lambda args: load_pad_regressor(args.classifier), report)

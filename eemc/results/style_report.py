@@ -15,10 +15,6 @@ edit (orange), one per emotion, ``docs/style_vs_rules_<emotion>.png``.
 """
 from __future__ import annotations
 
-import json
-import math
-import shlex
-import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -26,9 +22,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
-from eemc.files import atomic_write
 from eemc.loading import load_any_motion
-from eemc.synthesis.report import DEFAULT_BASELINES, REPO, edit_row, fmt_route
+from eemc.reports import write_report
+from eemc.results.synthesis_report import DEFAULT_BASELINES, edit_row, fmt_route
 from eemc.synthesis.style import as_style_model
 from eemc.synthesis.synthesizer import Synthesizer
 
@@ -92,11 +88,7 @@ def style_report(docs: str | Path, regressor, style_model=None, render: bool = T
               "style_model": model.manifest.get("created_utc"),
               "held_out_rows": held_out, "deepmimic_baselines": baselines,
               "deepmimic_rows": foreign, "renders": renders}
-    with atomic_write(docs / "style_results.json") as handle:
-        json.dump(record, handle, indent=2)
-        handle.write("\n")
-    with atomic_write(docs / "style_results.md") as handle:
-        handle.write(style_markdown(record))
+    write_report(docs, record, "style_results.json", "style_results.md", style_markdown, indent=2)
     return record
 
 
@@ -160,19 +152,15 @@ def style_markdown(record: dict) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from eemc.classifier import load_pad_regressor
-    from eemc.errors import InputError
-    from eemc.synthesis.report import report_parser
+    from eemc.results.synthesis_report import report_main, report_parser
 
     parser = report_parser(__doc__.split("\n\n")[0])
     parser.add_argument("--style-model", type=Path, default=None)
-    args = parser.parse_args(argv)
-    try:
-        regressor = load_pad_regressor(args.classifier)
-        model = as_style_model(args.style_model)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    command = "python scripts/style_report.py " + shlex.join(argv if argv is not None
-                                                              else sys.argv[1:])
-    style_report(args.docs, regressor, model, render=not args.no_render, command=command.strip())
-    return 0
+
+    def load(args):
+        return load_pad_regressor(args.classifier), as_style_model(args.style_model)
+
+    def report(args, loaded, command: str) -> None:
+        style_report(args.docs, *loaded, render=not args.no_render, command=command)
+
+    return report_main("style_report.py", parser, argv, load, report)
