@@ -6,7 +6,7 @@ and sliders to change it (thesis §4.4.2, §5.7.2, Table 6.1).
 
 A thin argument parser: every input is checked here, before any window opens
 (one ``error:`` line and exit code 2 for bad input), then :mod:`gui.app` runs
-the windows, or :func:`eemc.live.run_headless` the same engine without them.
+the windows, or :func:`eemc.app.headless.run_headless` the same engine without them.
 """
 from __future__ import annotations
 
@@ -51,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from eemc.errors import InputError
     from eemc.files import check_output
-    from eemc.live import LiveConfig, load_source
+    from eemc.app.config import LiveConfig
+    from eemc.app.sources import load_source
 
     try:
         if args.seconds is not None and not args.seconds >= 0:
@@ -83,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _headless(args, source, config) -> int:
-    from eemc.live import run_headless
+    from eemc.app.headless import run_headless
 
     summary = run_headless(source, config, seconds=args.seconds)
     state = "ended" if summary.ended else f"{summary.cycles} cycles"

@@ -41,7 +41,10 @@ sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
 
-from eemc import live  # noqa: E402
+from eemc.app.config import LiveConfig  # noqa: E402
+from eemc.app.engine import LiveEngine  # noqa: E402
+from eemc.app.headless import run_headless as run_session  # noqa: E402
+from eemc.app.sources import load_source  # noqa: E402
 from eemc.files import atomic_write  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
 from gui.unattended import generator_factory_for, start_xvfb, stop_xvfb  # noqa: E402
@@ -60,7 +63,7 @@ class EditClock:
         self.pending: dict | None = None
         self.edits: list[dict] = []
 
-    def on_tick(self, engine: live.LiveEngine, now: float) -> None:
+    def on_tick(self, engine: LiveEngine, now: float) -> None:
         if self.pending is not None:
             self._watch(engine, now)
         if not engine.confirm_enabled:
@@ -76,7 +79,7 @@ class EditClock:
                             "previous": previous}
             self.next_at = now + self.every
 
-    def _watch(self, engine: live.LiveEngine, now: float) -> None:
+    def _watch(self, engine: LiveEngine, now: float) -> None:
         pending = self.pending
         applied = engine.applied
         if "applied" not in pending and applied is not None and \
@@ -84,7 +87,7 @@ class EditClock:
             pending["applied"] = now - pending["confirm"]
         if "applied" in pending and "visible" not in pending and pending["previous"] is not None:
             expected = pending["previous"].sample(
-                [engine.character.playback_time(engine._playback)])
+                [engine.character.playback_time(engine.playback_seconds)])
             shown = engine.last_pose.link_frames[0][0]
             distance = np.max(np.linalg.norm(shown - expected.link_frames[0][0], axis=-1))
             if distance > VISIBLE_METRES:
@@ -107,7 +110,7 @@ def run_windows(source, config, seconds: float, clock: EditClock, factory) -> di
         def tick(now):
             info = original(now)
             marks.setdefault("first_frame", time.perf_counter())
-            if app.engine._playback > 0:
+            if app.engine.playback_seconds > 0:
                 marks.setdefault("first_moving_frame", time.perf_counter())
             if app.engine.ready:
                 marks.setdefault("animation_start", time.perf_counter())
@@ -136,11 +139,69 @@ def run_headless(source, config, seconds: float, clock: EditClock, factory) -> d
         marks.setdefault("animation_start", time.perf_counter())
         clock.on_tick(engine, now)
 
-    summary = live.run_headless(source, config, seconds=seconds, on_tick=on_tick,
-                                generator_factory=factory)
+    summary = run_session(source, config, seconds=seconds, on_tick=on_tick,
+                          generator_factory=factory)
     marks["first_frame"] = marks["first_moving_frame"] = marks["animation_start"]
     return {"frames": np.array(summary.frame_seconds), "marks": marks, "error": None,
             "load_seconds": summary.load_seconds}
+
+
+def edit_seconds(clock: EditClock) -> tuple[list[float], list[float]]:
+    """Seconds from Confirm to each edit being applied, and to each being visible."""
+    return ([e["applied"] for e in clock.edits if "applied" in e],
+            [e["visible"] for e in clock.edits if "visible" in e])
+
+
+def collect_figures(args, outcome: dict, clock: EditClock, stub: bool) -> dict:
+    """The figures of a run (the ``--json`` object): frame times ms, start-up and edit times s."""
+    frames_ms = outcome["frames"] * 1000.0
+    marks = outcome["marks"]
+    applied, visible = edit_seconds(clock)
+    return {
+        "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb",
+        "generator": "stub" if stub else f"shipped {args.ms}",
+        "seconds": args.seconds,
+        "edit_every": args.edit_every,
+        "frames": int(frames_ms.size),
+        "frame_median_ms": float(np.median(frames_ms)),
+        "frame_p99_ms": float(np.percentile(frames_ms, 99)),
+        "frame_max_ms": float(frames_ms.max()),
+        "frames_over_50ms": int(np.sum(frames_ms > 50.0)),
+        "startup_first_frame_s": marks["first_frame"] - PROCESS_START,
+        "startup_moving_s": marks.get("first_moving_frame", marks["animation_start"]) - PROCESS_START,
+        "startup_animation_s": marks["animation_start"] - PROCESS_START,
+        "model_load_s": outcome["load_seconds"],
+        "edits": len(clock.edits),
+        "edit_applied_median_s": statistics.median(applied) if applied else None,
+        "edit_applied_max_s": max(applied) if applied else None,
+        "edit_visible_median_s": statistics.median(visible) if visible else None,
+        "edit_visible_max_s": max(visible) if visible else None,
+        "edits_visible_within_0_5_s": sum(v <= 0.5 for v in visible),
+        "cpu_count": os.cpu_count(),
+        "load_average": os.getloadavg(),
+        "error": outcome["error"],
+    }
+
+
+def print_figures(figures: dict, args, clock: EditClock) -> None:
+    applied, visible = edit_seconds(clock)
+    print(f"app frame times ({figures['mode']}, generator {figures['generator']}, "
+          f"{args.seconds:.0f} s, an edit every {args.edit_every:g} s)")
+    print(f"  frames: {figures['frames']}, median {figures['frame_median_ms']:.1f} ms, "
+          f"p99 {figures['frame_p99_ms']:.1f} ms, max {figures['frame_max_ms']:.1f} ms, "
+          f"{figures['frames_over_50ms']} over 50 ms   (target: 33 ms, p99 <= 50 ms)")
+    print(f"  start-up: first frame {figures['startup_first_frame_s']:.2f} s, character "
+          f"moving {figures['startup_moving_s']:.2f} s (target <= 3 s), models ready and "
+          f"controls on {figures['startup_animation_s']:.2f} s (models {figures['model_load_s']:.2f} s)")
+    if applied:
+        print(f"  edits: {len(clock.edits)}; Confirm -> applied median "
+              f"{figures['edit_applied_median_s']:.3f} s, max {figures['edit_applied_max_s']:.3f} s;"
+              f" -> visible median {figures['edit_visible_median_s'] or float('nan'):.3f} s, max "
+              f"{figures['edit_visible_max_s'] or float('nan'):.3f} s, "
+              f"{figures['edits_visible_within_0_5_s']}/{len(visible)} within 0.5 s   "
+              "(target <= 0.5 s)")
+    print(f"  machine: {figures['cpu_count']} CPUs, load average "
+          + ", ".join(f"{v:.1f}" for v in figures["load_average"]))
 
 
 def main() -> int:
@@ -166,61 +227,18 @@ def main() -> int:
             sys.exit(f"error: {exc}")
         os.environ["DISPLAY"] = name
     try:
-        source = live.load_source(args.mocap)
+        source = load_source(args.mocap)
         factory = generator_factory_for(source, args.ms, args.stub_generator)
         stub = factory is not None
-        config = live.LiveConfig(method=args.ms, show_reference=True)
+        config = LiveConfig(method=args.ms, show_reference=True)
         clock = EditClock(args.edit_every)
         runner = run_headless if args.headless else run_windows
         outcome = runner(source, config, args.seconds, clock, factory)
     finally:
         if server is not None:
             stop_xvfb(server)
-    frames_ms = outcome["frames"] * 1000.0
-    marks = outcome["marks"]
-    applied = [e["applied"] for e in clock.edits if "applied" in e]
-    visible = [e["visible"] for e in clock.edits if "visible" in e]
-    figures = {
-        "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb",
-        "generator": "stub" if stub else f"shipped {args.ms}",
-        "seconds": args.seconds,
-        "edit_every": args.edit_every,
-        "frames": int(frames_ms.size),
-        "frame_median_ms": float(np.median(frames_ms)),
-        "frame_p99_ms": float(np.percentile(frames_ms, 99)),
-        "frame_max_ms": float(frames_ms.max()),
-        "frames_over_50ms": int(np.sum(frames_ms > 50.0)),
-        "startup_first_frame_s": marks["first_frame"] - PROCESS_START,
-        "startup_moving_s": marks.get("first_moving_frame", marks["animation_start"]) - PROCESS_START,
-        "startup_animation_s": marks["animation_start"] - PROCESS_START,
-        "model_load_s": outcome["load_seconds"],
-        "edits": len(clock.edits),
-        "edit_applied_median_s": statistics.median(applied) if applied else None,
-        "edit_applied_max_s": max(applied) if applied else None,
-        "edit_visible_median_s": statistics.median(visible) if visible else None,
-        "edit_visible_max_s": max(visible) if visible else None,
-        "edits_visible_within_0_5_s": sum(v <= 0.5 for v in visible),
-        "cpu_count": os.cpu_count(),
-        "load_average": os.getloadavg(),
-        "error": outcome["error"],
-    }
-    print(f"app frame times ({figures['mode']}, generator {figures['generator']}, "
-          f"{args.seconds:.0f} s, an edit every {args.edit_every:g} s)")
-    print(f"  frames: {figures['frames']}, median {figures['frame_median_ms']:.1f} ms, "
-          f"p99 {figures['frame_p99_ms']:.1f} ms, max {figures['frame_max_ms']:.1f} ms, "
-          f"{figures['frames_over_50ms']} over 50 ms   (target: 33 ms, p99 <= 50 ms)")
-    print(f"  start-up: first frame {figures['startup_first_frame_s']:.2f} s, character "
-          f"moving {figures['startup_moving_s']:.2f} s (target <= 3 s), models ready and "
-          f"controls on {figures['startup_animation_s']:.2f} s (models {figures['model_load_s']:.2f} s)")
-    if applied:
-        print(f"  edits: {len(clock.edits)}; Confirm -> applied median "
-              f"{figures['edit_applied_median_s']:.3f} s, max {figures['edit_applied_max_s']:.3f} s;"
-              f" -> visible median {figures['edit_visible_median_s'] or float('nan'):.3f} s, max "
-              f"{figures['edit_visible_max_s'] or float('nan'):.3f} s, "
-              f"{figures['edits_visible_within_0_5_s']}/{len(visible)} within 0.5 s   "
-              "(target <= 0.5 s)")
-    print(f"  machine: {figures['cpu_count']} CPUs, load average "
-          + ", ".join(f"{v:.1f}" for v in figures["load_average"]))
+    figures = collect_figures(args, outcome, clock, stub)
+    print_figures(figures, args, clock)
     if args.json:
         with atomic_write(args.json) as handle:
             json.dump(figures, handle, indent=2)

@@ -26,7 +26,9 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 import numpy as np  # noqa: E402
 
 from app_frame_times import EditClock  # noqa: E402
-from eemc import live  # noqa: E402
+from eemc.app.config import LiveConfig  # noqa: E402
+from eemc.app.headless import run_headless  # noqa: E402
+from eemc.app.sources import load_source  # noqa: E402
 from eemc.files import atomic_write  # noqa: E402
 from gui.unattended import generator_factory_for  # noqa: E402
 
@@ -50,7 +52,7 @@ def main() -> int:
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
 
-    source = live.load_source(args.mocap)
+    source = load_source(args.mocap)
     factory = generator_factory_for(source, args.ms, args.stub_generator)
     stub = factory is not None
     clock = EditClock(args.edit_every)
@@ -65,9 +67,9 @@ def main() -> int:
             samples.append((now - state["start"], rss_mib(), threading.active_count()))
             state["next"] = now + args.sample_every
 
-    summary = live.run_headless(source, live.LiveConfig(method=args.ms, show_reference=True),
-                                seconds=args.seconds,
-                                on_tick=on_tick, generator_factory=factory)
+    summary = run_headless(source, LiveConfig(method=args.ms, show_reference=True),
+                           seconds=args.seconds,
+                           on_tick=on_tick, generator_factory=factory)
     times = np.array([s[0] for s in samples])
     memory = np.array([s[1] for s in samples])
     threads = np.array([s[2] for s in samples])

@@ -2,7 +2,7 @@
 and the application that runs it beside the PyBullet display.
 
 Threads: everything here runs on the Tk main thread.  :class:`Application`
-drives the engine (:class:`eemc.live.LiveEngine`) and the PyBullet window
+drives the engine (:class:`eemc.app.engine.LiveEngine`) and the PyBullet window
 (:class:`gui.viewer.Viewer`) from one ``root.after`` loop at 30 Hz and drains
 the engine's message queue there; the engine's workers never touch a widget.
 :class:`ControlWindow` only builds widgets and shows messages.
@@ -17,7 +17,9 @@ from dataclasses import dataclass
 from tkinter import ttk
 from typing import Callable
 
-from eemc import live
+from eemc.app.config import LiveConfig
+from eemc.app.engine import LiveEngine
+from eemc.app.messages import EditApplied, Failure, ModelsReady, PadReading, SystemState
 from eemc.emotions import PRESETS
 
 WINDOW_TITLE = "EEMC - Motion Controller & Emotion Classifier"
@@ -34,6 +36,18 @@ LOADING_PLAY_TICK_MS = 66
 to see the character walk, few enough to leave the loading worker the GIL."""
 COLOURS = {"green": "#168a2e", "yellow": "#b38f00", "red": "#c62020"}
 """Text colours of the closest emotion (thesis §5.7.2); darker than pure yellow to stay readable."""
+PRESET_BUTTONS: dict[str, str] = {
+    "Exhausted/Tired": "Tired", "Confident": "Confident", "Angry": "Angry",
+    "Afraid": "Afraid", "Happy": "Happy", "Sad": "Sad",
+}
+"""The six template buttons of the control window (thesis §4.4.2) -> the emotion whose PAD
+(:data:`eemc.emotions.PRESETS`) they put on the sliders."""
+
+
+def state_line(state: SystemState) -> str:
+    """The system state line's text (thesis §4.4.2)."""
+    return (f"Animation: {state.animation}  |  Emotion prediction: {state.prediction}  |  "
+            f"Motion synthesis: {state.synthesis}")
 
 
 class ControlWindow:
@@ -89,7 +103,7 @@ class ControlWindow:
         presets = ttk.Frame(frame)
         presets.grid(row=11, column=0, columnspan=3, pady=(6, 0))
         self.preset_buttons = {}
-        for index, (label, emotion) in enumerate(live.PRESET_BUTTONS.items()):
+        for index, (label, emotion) in enumerate(PRESET_BUTTONS.items()):
             button = ttk.Button(presets, text=label, width=15,
                                 command=lambda emotion=emotion: self.set_sliders(PRESETS[emotion]))
             button.grid(row=index // 3, column=index % 3, padx=2, pady=2)
@@ -127,14 +141,14 @@ class ControlWindow:
 
     # ------------------------------------------------------------ messages
     def show(self, message) -> None:
-        if isinstance(message, live.ModelsReady):
+        if isinstance(message, ModelsReady):
             self.loading_label.configure(text=READY_TEXT.format(seconds=message.seconds))
             self.set_interactive(True)
-        elif isinstance(message, live.SystemState):
-            self.state_label.configure(text=message.line())
+        elif isinstance(message, SystemState):
+            self.state_label.configure(text=state_line(message))
             self.confirm_button.state(["!disabled"] if message.confirm_enabled else ["disabled"])
-        elif isinstance(message, live.PadReading):
-            text = (f"{message.emotion}  (SSE {message.sse:.3f})")
+        elif isinstance(message, PadReading):
+            text = (f"{message.emotion}  (SSE {message.distance:.3f})")
             if message.final:
                 pad = ", ".join(f"{v:+.2f}" for v in message.pad)
                 self.final_label.configure(text=f"Whole animation: {message.emotion}  ({pad})")
@@ -143,9 +157,9 @@ class ControlWindow:
                 self.pad_labels[name].configure(text=f"{name}: {value:+.2f}")
             self.emotion_label.configure(text=f"Closest emotion: {text}",
                                          foreground=COLOURS[message.colour])
-        elif isinstance(message, live.EditApplied):
+        elif isinstance(message, EditApplied):
             self.message_label.configure(text="", foreground="#333")
-        elif isinstance(message, live.Failure):
+        elif isinstance(message, Failure):
             self.message_label.configure(text=message.message, foreground=COLOURS["red"])
 
 
@@ -173,7 +187,7 @@ class Application:
 
     FRAME_HISTORY = 4096
 
-    def __init__(self, source, config: live.LiveConfig = live.LiveConfig(), *,
+    def __init__(self, source, config: LiveConfig = LiveConfig(), *,
                  seconds: float | None = None, generator_factory=None,
                  on_start: Callable[["Application"], None] | None = None,
                  on_playing: Callable[[], None] | None = None,
@@ -187,7 +201,7 @@ class Application:
         self.root.report_callback_exception = self._callback_error
         self.root.geometry(f"+{display_size[0] + 10}+0")
         self.window = ControlWindow(self.root, self.confirm, self.close_from_control)
-        self.engine = live.LiveEngine(self.viewer.client, source, config, generator_factory)
+        self.engine = LiveEngine(self.viewer.client, source, config, generator_factory)
         self.period = 1.0 / config.rate_hz
         self.tick_times: collections.deque[float] = collections.deque(maxlen=self.FRAME_HISTORY)
         """perf_counter() of the latest display ticks."""
@@ -212,12 +226,12 @@ class Application:
             self.closed_by = self.closed_by or "interrupt"
             self.shutdown()
         character = self.engine.character
-        playback = self.engine._playback
+        playback = self.engine.playback_seconds
         if self.seconds is not None:
             playback = min(playback, self.seconds)
         cycles = (int(playback // character.duration + 1e-9)
                   if character.loop and character.duration > 0 else 0)
-        return AppSummary(playback, cycles, self.engine._finished, self.engine.num_ticks,
+        return AppSummary(playback, cycles, self.engine.finished, self.engine.num_ticks,
                           self.closed_by or "control", self.error)
 
     def _tick(self) -> None:
@@ -269,7 +283,7 @@ class Application:
             except Exception:  # queue.Empty
                 return
             self.last_messages[type(message)] = message
-            if isinstance(message, live.PadReading):
+            if isinstance(message, PadReading):
                 self.last_messages["final" if message.final else "latest"] = message
             self.window.show(message)
 

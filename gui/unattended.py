@@ -91,13 +91,13 @@ def stub_generator_factory(motion) -> Callable:
 def generator_factory_for(source, method: str, stub: bool) -> Callable | None:
     """The ``generator_factory`` to start the application with.
 
-    ``source`` is from :func:`eemc.live.load_source`, ``method`` "ae", "direct" or
+    ``source`` is from :func:`eemc.app.sources.load_source`, ``method`` "ae", "direct" or
     "style".  The stand-in (:func:`stub_generator_factory` of the baseline motion) when
     ``stub`` is asked for or no ``method`` generator is shipped under ``models/``;
     otherwise None, which means the shipped generator.  The style method has no PAD ->
     LMA generator (it loads ``models/style``): always None.
     """
-    from eemc import live
+    from eemc.app.sources import KinematicSource
     from eemc.generators import DEFAULT_MODEL_DIR
 
     if method == "style":
@@ -106,5 +106,5 @@ def generator_factory_for(source, method: str, stub: bool) -> Callable | None:
     shipped = (DEFAULT_MODEL_DIR / method / "manifest.json").is_file()
     if shipped and not stub:
         return None
-    motion = source.motion if isinstance(source, live.KinematicSource) else source.reference
+    motion = source.motion if isinstance(source, KinematicSource) else source.reference
     return stub_generator_factory(motion)

@@ -5,7 +5,7 @@
 ``control_step(edit_targets=None) -> bool``, ``pose_state()``, ``time``,
 ``elapsed``, ``fell``, ``reference``, ``client``, ``close()`` -- so that
 :func:`eemc.sim.policy_character.run_episode`, per-frame emotion synthesis
-(:mod:`eemc.sim.policy_emotion`) and the application (:mod:`eemc.live`) drive
+(:mod:`eemc.sim.policy_emotion`) and the application (:mod:`eemc.app.engine`) drive
 both policy formats alike.
 
 The physics runs in the policy's own :class:`spacetime.env.SpacetimeEnv`: test

@@ -90,7 +90,7 @@ def test_scene_poses_characters_and_stands_reference_to_the_left(deepmimic_walk)
         kinematic = KinematicScene(client, deepmimic_walk, deepmimic_walk, spacing=1.0)
         pose, roots = kinematic.show(0.5)
         main_links = scene.link_frame_positions(client, kinematic.main_body)
-        reference_links = scene.link_frame_positions(client, kinematic.reference_body)
+        reference_links = scene.link_frame_positions(client, kinematic.reference.body)
     finally:
         scene.import_pybullet().disconnect(client)
     np.testing.assert_allclose(main_links, pose.link_positions[0], atol=1e-5)

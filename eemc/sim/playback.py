@@ -4,7 +4,10 @@ The kinematic character controller (thesis §4.4.1, §4.4.2, §5.7.2) poses the
 humanoid3d at any playback time with :meth:`eemc.motion.Motion.sample`:
 looping motions wrap, each completed cycle adding the root's displacement,
 and non-looping motions stop on their last frame.  An optional reference
-character (orange) plays its own motion beside the main one (green).
+character (orange, :class:`ReferenceCharacter`) plays its own motion beside
+the main one (green).  :class:`KinematicScene` holds both; the renderer and
+the application's kinematic character (:mod:`eemc.app.characters`, which
+poses the main character itself to cross-fade its edits) build on it.
 
 :func:`play` runs one loop for both modes: in a PyBullet GUI window it is
 paced by the wall clock at ``rate_hz``, the camera following the characters
@@ -103,6 +106,36 @@ class KinematicController:
         return self.motion.sample([self.playback_time(seconds)])
 
 
+class ReferenceCharacter:
+    """The orange reference character: ``motion`` posed beside a main character.
+
+    It starts where the main character's motion ``main_motion`` starts, stepped
+    ``spacing`` metres to that character's left (:func:`eemc.sim.camera.left_of`);
+    a constant shift, so it never slides.
+    """
+
+    def __init__(self, client: int, motion: Motion, main_motion: Motion,
+                 spacing: float = REFERENCE_SPACING):
+        self.client = client
+        self.controller = KinematicController(motion)
+        self.body = scene.load_character(client, scene.ORANGE)
+        start_shift = np.array(main_motion.root_positions[0] - motion.root_positions[0])
+        start_shift[1] = 0.0
+        self.offset = start_shift + left_of(main_motion, spacing)
+        """(3,) metres added to every pose of ``motion``."""
+
+    def show(self, seconds: float) -> Motion:
+        """Pose the reference at playback time ``seconds``; its one-frame pose (before the
+        offset)."""
+        pose = self.controller.pose(seconds)
+        scene.set_pose(self.client, self.body, pose, 0, offset=self.offset)
+        return pose
+
+    def world_root(self, pose: Motion) -> np.ndarray:
+        """(3,) metres: where the root of ``pose`` (from :meth:`show`) stands in the world."""
+        return pose.root_positions[0] + self.offset
+
+
 class KinematicScene:
     """Ground, a green main character and an optional orange reference, in one client."""
 
@@ -112,16 +145,8 @@ class KinematicScene:
         self.main = KinematicController(motion)
         scene.load_ground(client)
         self.main_body = scene.load_character(client, scene.GREEN)
-        self.reference = None if reference is None else KinematicController(reference)
-        self.reference_body = None
-        self.reference_offset = np.zeros(3)
-        if reference is not None:
-            self.reference_body = scene.load_character(client, scene.ORANGE)
-            # Start the reference where the main character starts, then step it
-            # aside; a constant shift, so it never slides.
-            start_shift = np.array(motion.root_positions[0] - reference.root_positions[0])
-            start_shift[1] = 0.0
-            self.reference_offset = start_shift + left_of(motion, spacing)
+        self.reference = None if reference is None else ReferenceCharacter(
+            client, reference, motion, spacing)
 
     def show(self, seconds: float) -> tuple[Motion, np.ndarray]:
         """Pose the characters at ``seconds``.
@@ -130,14 +155,31 @@ class KinematicScene:
         positions (K, 3), metres, of all K shown characters, main first.
         """
         pose = self.main.pose(seconds)
+        reference_pose = self.show_pose(pose, seconds)
+        return pose, self.roots(pose, reference_pose)
+
+    def show_pose(self, pose: Motion, seconds: float) -> Motion | None:
+        """Put the main character in ``pose`` (one frame) and the reference at ``seconds``.
+
+        For a caller that poses the main character itself (the application's
+        cross-faded edits); returns the reference's one-frame pose, None without one.
+        """
         scene.set_pose(self.client, self.main_body, pose, 0)
-        roots = [pose.root_positions[0]]
-        if self.reference is not None:
-            reference_pose = self.reference.pose(seconds)
-            scene.set_pose(self.client, self.reference_body, reference_pose, 0,
-                           offset=self.reference_offset)
-            roots.append(reference_pose.root_positions[0] + self.reference_offset)
-        return pose, np.array(roots)
+        return None if self.reference is None else self.reference.show(seconds)
+
+    def roots(self, pose: Motion, reference_pose: Motion | None) -> np.ndarray:
+        """(K, 3) world root positions, metres, of the K shown characters, main first."""
+        return world_roots(pose, self.reference, reference_pose)
+
+
+def world_roots(pose: Motion, reference: ReferenceCharacter | None,
+                reference_pose: Motion | None) -> np.ndarray:
+    """(K, 3) world root positions, metres: the main character's ``pose`` and, when shown,
+    the ``reference``'s ``reference_pose`` (from :meth:`ReferenceCharacter.show`)."""
+    roots = [pose.root_positions[0]]
+    if reference_pose is not None:
+        roots.append(reference.world_root(reference_pose))
+    return np.array(roots)
 
 
 @dataclass(frozen=True)
@@ -283,16 +325,16 @@ def _loop(pb, motion: Motion, reference: Motion | None, gui: bool, limit: float,
         wall_seconds=wall,
         ticks_per_second=ticks / wall if wall > 0 else 0.0,
     )
-    recording = _stack(recorded, np.array(shown_times)) if recorded else None
+    recording = stack_poses(recorded, shown_times) if recorded else None
     return PlaybackResult(summary, recording)
 
 
-def _stack(poses: list[Motion], times: np.ndarray) -> Motion:
-    """One non-looping Motion from one-frame poses shown at ``times`` (N,) seconds."""
+def stack_poses(poses: list[Motion], times) -> Motion:
+    """One non-looping Motion from one-frame poses shown at increasing ``times`` (N,) seconds."""
     # Built from the shown poses rather than re-sampled: the times of a looping
     # motion run past its duration, and each pose is exactly what was displayed.
     return Motion(
-        frame_durations=np.append(np.diff(times), 0.0),
+        frame_durations=np.append(np.diff(np.asarray(times, dtype=float)), 0.0),
         root_positions=np.concatenate([p.root_positions for p in poses]),
         root_rotations=np.concatenate([p.root_rotations for p in poses]),
         joint_quaternions=np.concatenate([p.joint_quaternions for p in poses]),

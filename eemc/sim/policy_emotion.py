@@ -6,7 +6,7 @@ before every control step :class:`FrameEditor` passes the policy's stable-PD
 targets through a :class:`eemc.synthesis.synthesizer.FrameSynthesizer`, so the
 edited pose is what the joint controllers pull towards and the emotion is
 physically simulated (the original EEMC changed only the drawn pose).  The
-application (:mod:`eemc.live`) and ``python -m eemc play RUN.json --emotion
+application (:mod:`eemc.app.engine`) and ``python -m eemc play RUN.json --emotion
 NAME`` share this editor, for DeepMimic policies
 (:class:`eemc.sim.policy_character.PolicyCharacter`) and Spacetime Bounds
 policies (:class:`spacetime.character.SpacetimeCharacter`) alike.

@@ -27,7 +27,8 @@ sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
 
-from eemc import live  # noqa: E402
+from eemc.app.config import LiveConfig  # noqa: E402
+from eemc.app.sources import load_source  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
 from gui.unattended import generator_factory_for  # noqa: E402
 
@@ -103,7 +104,7 @@ class Scenario:
             self.app.root.update_idletasks()
             self.note(control_size_loading=[self.app.root.winfo_width(),
                                             self.app.root.winfo_height()])
-        if "first_moving_frame_seconds" not in self.results and self.app.engine._playback > 0:
+        if "first_moving_frame_seconds" not in self.results and self.app.engine.playback_seconds > 0:
             self.note(first_moving_frame_seconds=time.perf_counter() - PROCESS_START)
         if not self.app.engine.ready:
             return None
@@ -137,7 +138,7 @@ class Scenario:
         if not self.confirm_enabled():
             return None
         self.note(after_loop={"state_line": self.state_line(),
-                              "playback_seconds": self.app.engine._playback,
+                              "playback_seconds": self.app.engine.playback_seconds,
                               "duration": self.app.engine.character.duration,
                               "difference_m": self.difference()})
         # A slider move, as a user's drag would make it.
@@ -237,7 +238,7 @@ def main() -> int:
     args = parser.parse_args()
     from gui.app import Application
 
-    source = live.load_source(args.mocap)
+    source = load_source(args.mocap)
     factory = generator_factory_for(source, args.ms, args.stub_generator)
     holder = {}
 
@@ -248,7 +249,7 @@ def main() -> int:
         holder["scenario"] = scenario
         app.root.after(50, scenario.poll)
 
-    app = Application(source, live.LiveConfig(method=args.ms, show_reference=True),
+    app = Application(source, LiveConfig(method=args.ms, show_reference=True),
                       generator_factory=factory,
                       on_start=on_start)
     summary = app.run()

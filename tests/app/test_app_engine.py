@@ -1,4 +1,5 @@
-"""The application's engine (eemc.live) without windows: states, edits, superseding, clips that end."""
+"""The application's engine (eemc.app.engine) run headless (eemc.app.headless): states, edits,
+superseding, clips that end, both policy formats."""
 from __future__ import annotations
 
 import threading
@@ -8,12 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from eemc import live
+from eemc.app.config import LiveConfig
+from eemc.app.engine import LiveEngine
+from eemc.app.headless import run_headless
+from eemc.app.sources import KinematicSource, PolicySource, load_source
 from eemc.emotions import PRESETS
 from eemc.lma import extract_lma_features
 from eemc.motion import load_motion
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 WALK = REPO / "data" / "motions" / "bandai_walk_neutral.json"
 
 
@@ -40,14 +44,6 @@ def link_positions(pose) -> np.ndarray:
     return np.array(pose.link_frames[0][0])
 
 
-def test_blend_poses_ends_and_middle(walk):
-    a, b = walk.sample([0.0]), walk.sample([0.5])
-    assert live.blend_poses(a, b, 0.0) is a and live.blend_poses(a, b, 1.0) is b
-    middle = live.blend_poses(a, b, 0.5)
-    assert np.allclose(middle.root_positions, 0.5 * (a.root_positions + b.root_positions))
-    assert np.allclose(middle.hinge_angles, 0.5 * (a.hinge_angles + b.hinge_angles))
-
-
 def test_a_session_reads_loops_and_applies_an_edit(walk):
     stub = StubGenerator(walk)
     seen: dict = {"states": [], "refused": False}
@@ -64,15 +60,15 @@ def test_a_session_reads_loops_and_applies_an_edit(walk):
             seen["request"] = engine.request_edit(PRESETS["Sad"], 0.8)
             seen["before"] = link_positions(engine.last_pose)
         if engine.applied is not None:
-            seen.setdefault("applied_at", engine._playback)
-        if "applied_at" in seen and engine._playback > seen["applied_at"] + 0.6:
+            seen.setdefault("applied_at", engine.playback_seconds)
+        if "applied_at" in seen and engine.playback_seconds > seen["applied_at"] + 0.6:
             seen.setdefault("difference", float(np.max(np.linalg.norm(
                 link_positions(engine.last_pose) - link_positions(engine.last_reference_pose),
                 axis=-1))))
 
-    summary = live.run_headless(live.KinematicSource(WALK, walk),
-                                live.LiveConfig(show_reference=True), seconds=4.0,
-                                on_tick=on_tick, generator_factory=lambda: stub)
+    summary = run_headless(KinematicSource(WALK, walk),
+                           LiveConfig(show_reference=True), seconds=4.0,
+                           on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["states"][:2] == ["first play", "looping"]
     assert seen["refused"]
     assert summary.edits == 1 and not summary.failures
@@ -96,18 +92,18 @@ def test_newer_requests_supersede_older_ones_and_nothing_queues(walk):
             requests.append(engine.request_edit(PRESETS["Angry"]))
 
     applied = []
-    original = live.LiveEngine._applied
+    original = LiveEngine._applied
 
     def record(self, request):
         applied.append(request.request)
         original(self, request)
 
-    live.LiveEngine._applied = record
+    LiveEngine._applied = record
     try:
-        live.run_headless(live.KinematicSource(WALK, walk), live.LiveConfig(), seconds=4.5,
-                          on_tick=on_tick, generator_factory=lambda: stub)
+        run_headless(KinematicSource(WALK, walk), LiveConfig(), seconds=4.5,
+                     on_tick=on_tick, generator_factory=lambda: stub)
     finally:
-        live.LiveEngine._applied = original
+        LiveEngine._applied = original
     # Warm-up's call, the first request (running when the others came), the newest one.
     assert stub.calls[1:] == [PRESETS["Sad"], PRESETS["Angry"]]
     assert applied == [requests[-1]]
@@ -129,9 +125,9 @@ def test_a_clip_that_ends_finishes_gracefully_and_replays_an_edit(walk):
         if "finished" in seen and state.animation == "replaying":
             seen["replaying"] = state
 
-    summary = live.run_headless(live.KinematicSource(WALK, clip), live.LiveConfig(),
-                                seconds=clip.duration + 1.5, on_tick=on_tick,
-                                generator_factory=lambda: stub)
+    summary = run_headless(KinematicSource(WALK, clip), LiveConfig(),
+                           seconds=clip.duration + 1.5, on_tick=on_tick,
+                           generator_factory=lambda: stub)
     finished = seen["finished"]
     assert finished.prediction == "stopped" and finished.confirm_enabled
     assert seen["replaying"].prediction == "predicting"
@@ -139,34 +135,34 @@ def test_a_clip_that_ends_finishes_gracefully_and_replays_an_edit(walk):
 
 
 def test_missing_generator_keeps_playing_and_says_so(walk, tmp_path):
-    config = live.LiveConfig(generator_folder=str(tmp_path / "none"))
-    summary = live.run_headless(live.KinematicSource(WALK, walk), config, seconds=2.5)
+    config = LiveConfig(generator_folder=str(tmp_path / "none"))
+    summary = run_headless(KinematicSource(WALK, walk), config, seconds=2.5)
     assert any("motion synthesis unavailable" in failure for failure in summary.failures)
     assert summary.final is not None  # classification still ran (one pass: Algorithm 4.2)
     assert summary.edits == 0
 
 
 def test_policy_character_is_edited_per_frame_without_falling():
-    source = live.load_source(REPO / "data" / "policies" / "deepmimic_walk.json")
+    source = load_source(REPO / "data" / "policies" / "deepmimic_walk.json")
     stub = StubGenerator(source.reference)
     seen = {}
 
     def on_tick(engine, info, now):
         if engine.confirm_enabled and "edit" not in seen:
             seen["edit"] = engine.request_edit(PRESETS["Sad"])
-        seen["falls"] = engine.num_falls + int(engine._fell)
+        seen["falls"] = engine.num_falls + int(engine.fallen)
         seen["mode"] = engine.mode
 
-    summary = live.run_headless(source, live.LiveConfig(show_reference=True), seconds=4.0,
-                                on_tick=on_tick, generator_factory=lambda: stub)
+    summary = run_headless(source, LiveConfig(show_reference=True), seconds=4.0,
+                           on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and seen["falls"] == 0
     assert stub.calls[-1] == PRESETS["Sad"]
 
 
 def test_spacetime_policy_plays_classifies_and_takes_an_edit():
-    source = live.load_source(REPO / "data" / "policies" / "walk.json")
-    assert isinstance(source, live.PolicySource) and source.run.policy_format == "spacetime_ppo"
+    source = load_source(REPO / "data" / "policies" / "walk.json")
+    assert isinstance(source, PolicySource) and source.run.policy_format == "spacetime_ppo"
     stub = StubGenerator(source.reference)
     seen = {"roots": []}
 
@@ -177,8 +173,8 @@ def test_spacetime_policy_plays_classifies_and_takes_an_edit():
         seen["mode"] = engine.mode
         seen["reference"] = engine.last_reference_pose
 
-    summary = live.run_headless(source, live.LiveConfig(show_reference=True), seconds=4.0,
-                                on_tick=on_tick, generator_factory=lambda: stub)
+    summary = run_headless(source, LiveConfig(show_reference=True), seconds=4.0,
+                           on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and not summary.failures
     assert stub.calls[-1] == PRESETS["Sad"]

@@ -1,0 +1,180 @@
+"""The synthesis worker: loads the models, then runs kinematic syntheses one at a time
+(thesis Fig. 4.8, §4.3.2, §5.5).
+
+The thread (``eemc-live-synthesis``) never touches the scene.  It loads the
+classifier and the generator (Fig. 4.8 waits for them before anything plays;
+the application plays a motion file at once and classifies the frames shown
+meanwhile once the classifier is ready), then serves the engine's requests
+with :class:`eemc.synthesis.synthesizer.Synthesizer` (kinematic batch mode)
+and builds a physics session's
+:class:`~eemc.synthesis.synthesizer.FrameSynthesizer`.  Requests do not queue:
+a new one replaces a waiting one, and the result of one that was overtaken
+while it ran is dropped (newer supersedes older).  Its results are the
+messages of :mod:`eemc.app.messages` put on the engine's inbox.
+"""
+from __future__ import annotations
+
+import queue
+import threading
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from eemc.app.config import LiveConfig
+from eemc.app.messages import (EditRequest, EditSynthesized, FrameSynthesisRequest,
+                               FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, SynthesisFailed)
+from eemc.errors import InputError
+from eemc.motion import Motion
+
+
+@dataclass(frozen=True, eq=False)
+class Models:
+    """What the loader produces; a model that failed to load is None and its error kept."""
+
+    regressor: object | None
+    """The LMA -> PAD regressor (:func:`eemc.classifier.load_pad_regressor`)."""
+    generator: object | None
+    """The PAD -> LMA generator (rules methods) or, for the style method, its model."""
+    errors: tuple[str, ...]
+    style_model: object | None = None
+
+    def generate(self, pad, method: str) -> np.ndarray:
+        """(25,) LMA features for ``pad`` (3,) (the synthesizer's ``generator``)."""
+        return self.generator.generate(pad)
+
+
+class SynthesisWorker:
+    """Loads the models, then runs kinematic batch syntheses one at a time.
+
+    ``submit`` never blocks and never queues more than one request: a request
+    waiting to start is replaced by a newer one, and a running one's result is
+    dropped if a newer request exists when it finishes (newer supersedes older).
+    Results go to ``inbox`` as :class:`~eemc.app.messages.ModelsLoaded`,
+    :class:`~eemc.app.messages.LoadFailed`, :class:`~eemc.app.messages.EditSynthesized`,
+    :class:`~eemc.app.messages.FrameSynthesizerBuilt` or
+    :class:`~eemc.app.messages.SynthesisFailed`.
+    """
+
+    def __init__(self, config: LiveConfig, baseline: Motion | None, inbox: queue.Queue,
+                 generator_factory: Callable | None = None):
+        self.config = config
+        self.baseline = baseline
+        self.inbox = inbox
+        self._generator_factory = generator_factory
+        self._condition = threading.Condition()
+        self._pending: EditRequest | FrameSynthesisRequest | None = None
+        self._latest_request = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="eemc-live-synthesis", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def submit(self, request: EditRequest) -> None:
+        with self._condition:
+            self._latest_request = request.request
+            self._pending = request
+            self._condition.notify()
+
+    def build_frame_synthesizer(self, baseline: Motion) -> None:
+        """Ask for a per-frame synthesizer of a recorded baseline (physics mode)."""
+        with self._condition:
+            self._pending = FrameSynthesisRequest(baseline)
+            self._condition.notify()
+
+    def stop(self, timeout: float = 10.0) -> None:
+        self._stop.set()
+        with self._condition:
+            self._condition.notify()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    # ---------------------------------------------------------------- thread
+    def _load(self) -> Models:
+        from eemc.classifier import DEFAULT_MODEL_DIR, load_pad_regressor
+        from eemc.generators import DEFAULT_MODEL_DIR as GENERATORS, load_generator
+
+        regressor = generator = None
+        errors = []
+        try:
+            regressor = load_pad_regressor(self.config.classifier_folder or DEFAULT_MODEL_DIR)
+        except InputError as exc:
+            errors.append(f"emotion classification unavailable: {exc}")
+        style_model = None
+        try:
+            if self.config.method == "style":
+                from eemc.synthesis.style import load_style_model
+
+                generator = style_model = load_style_model()
+            elif self._generator_factory is not None:
+                generator = self._generator_factory()
+            else:
+                generator = load_generator(self.config.method,
+                                           self.config.generator_folder or GENERATORS)
+        except InputError as exc:
+            errors.append(f"motion synthesis unavailable: {exc}")
+        return Models(regressor, generator, tuple(errors), style_model)
+
+    def _run(self) -> None:
+        from eemc.synthesis.synthesizer import Synthesizer
+
+        try:
+            models = self._load()
+            synthesizer = None
+            if models.generator is not None:
+                synthesizer = Synthesizer(generator=models.generate,
+                                          style_model=models.style_model)
+                synthesizer.warm_up(self.config.method)
+                if self.baseline is not None:
+                    synthesizer.baseline(self.baseline, self.config.method)  # before any request
+        except Exception as exc:  # noqa: BLE001 - reported in the window, not as a traceback
+            self.inbox.put(LoadFailed(f"cannot load the models ({exc.__class__.__name__}: {exc})"))
+            return
+        self.inbox.put(ModelsLoaded(models))
+        if synthesizer is None:
+            self._stop.wait()
+            return
+        with synthesizer:
+            while (job := self._next_job()) is not None:
+                if isinstance(job, FrameSynthesisRequest):
+                    self._build_frames(job, synthesizer, models)
+                else:
+                    self._synthesize(job, synthesizer)
+
+    def _next_job(self) -> EditRequest | FrameSynthesisRequest | None:
+        """The request waiting (waits for one); None once the worker is stopped."""
+        with self._condition:
+            while self._pending is None and not self._stop.is_set():
+                self._condition.wait()
+            if self._stop.is_set():
+                return None
+            job, self._pending = self._pending, None
+            return job
+
+    def _build_frames(self, job: FrameSynthesisRequest, synthesizer, models: Models) -> None:
+        from eemc.synthesis.synthesizer import FrameSynthesizer
+
+        try:
+            frames = FrameSynthesizer(job.baseline, synthesizer.config,
+                                      generator=models.generate,
+                                      style_model=models.style_model)
+            self.inbox.put(FrameSynthesizerBuilt(frames))
+        except Exception as exc:  # noqa: BLE001
+            self.inbox.put(SynthesisFailed(0, f"per-frame synthesis unavailable: {exc}"))
+
+    def _synthesize(self, job: EditRequest, synthesizer) -> None:
+        try:
+            result = synthesizer.synthesize(self.baseline, job.pad, job.method,
+                                            job.intensity, job.baseline_pad)
+        except Exception as exc:  # noqa: BLE001
+            self.inbox.put(SynthesisFailed(job.request, f"synthesis failed: {exc}"))
+            return
+        with self._condition:
+            superseded = job.request != self._latest_request
+        if not superseded:
+            self.inbox.put(EditSynthesized(job, result.motion))
