@@ -52,7 +52,8 @@ from eemc.app.messages import (Animation, EditApplied, EditRequest, EditSynthesi
                                PadReading, Prediction, Synthesis, SynthesisFailed, SystemState,
                                TickInfo)
 from eemc.app.sources import KinematicSource, PolicySource
-from eemc.app.worker import Models, SynthesisWorker
+from eemc.app.messages import Models
+from eemc.app.worker import SynthesisWorker
 from eemc.errors import InputError
 from eemc.motion import Motion
 from eemc.sim.playback import stack_poses

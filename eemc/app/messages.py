@@ -20,15 +20,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from eemc.classifier import PadPrediction
 from eemc.motion import Motion
-
-if TYPE_CHECKING:
-    from eemc.app.worker import Models
 
 
 # ============================================================ the state line
@@ -152,6 +148,22 @@ class FrameSynthesisRequest:
 
 
 # ============================================== from the worker to the engine
+@dataclass(frozen=True, eq=False)
+class Models:
+    """What the loader produces; a model that failed to load is None and its error kept."""
+
+    regressor: object | None
+    """The LMA -> PAD regressor (:func:`eemc.classifier.load_pad_regressor`)."""
+    generator: object | None
+    """The PAD -> LMA generator (rules methods) or, for the style method, its model."""
+    errors: tuple[str, ...]
+    style_model: object | None = None
+
+    def generate(self, pad, method: str) -> np.ndarray:
+        """(25,) LMA features for ``pad`` (3,) (the synthesizer's ``generator``)."""
+        return self.generator.generate(pad)
+
+
 @dataclass(frozen=True, eq=False)
 class ModelsLoaded:
     """The worker has loaded what it could; a model that failed to load is None in it."""

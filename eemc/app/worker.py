@@ -16,32 +16,14 @@ from __future__ import annotations
 
 import queue
 import threading
-from dataclasses import dataclass
 from typing import Callable
-
-import numpy as np
 
 from eemc.app.config import LiveConfig
 from eemc.app.messages import (EditRequest, EditSynthesized, FrameSynthesisRequest,
-                               FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, SynthesisFailed)
+                               FrameSynthesizerBuilt, LoadFailed, Models, ModelsLoaded,
+                               SynthesisFailed)
 from eemc.errors import InputError
 from eemc.motion import Motion
-
-
-@dataclass(frozen=True, eq=False)
-class Models:
-    """What the loader produces; a model that failed to load is None and its error kept."""
-
-    regressor: object | None
-    """The LMA -> PAD regressor (:func:`eemc.classifier.load_pad_regressor`)."""
-    generator: object | None
-    """The PAD -> LMA generator (rules methods) or, for the style method, its model."""
-    errors: tuple[str, ...]
-    style_model: object | None = None
-
-    def generate(self, pad, method: str) -> np.ndarray:
-        """(25,) LMA features for ``pad`` (3,) (the synthesizer's ``generator``)."""
-        return self.generator.generate(pad)
 
 
 class SynthesisWorker:
