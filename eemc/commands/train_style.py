@@ -37,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=defaults.calibration.clips_per_dataset,
                         help="neutral clips per dataset and content edited to calibrate "
                              f"(default {defaults.calibration.clips_per_dataset})")
+    parser.add_argument("--gain-penalty", type=float, default=defaults.calibration.penalty,
+                        help="weight of the squared log gains in the calibration's cost: how "
+                             f"near the actors' own layers it stays (default {defaults.calibration.penalty})")
     parser.add_argument("--exclude", nargs="*", default=[], metavar="CLIP_ID",
                         help="clip ids never used to calibrate (e.g. a report's baselines)")
 
@@ -48,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
 
     calibration = make_config(CalibrationConfig, {
         "enabled": not args.no_calibration, "clips_per_dataset": args.calibration_clips,
-        "exclude": tuple(args.exclude), "split_swing": not args.one_gain_per_limb})
+        "exclude": tuple(args.exclude), "split_swing": not args.one_gain_per_limb,
+        "penalty": args.gain_penalty})
     config = make_config(StyleTrainingConfig, {"harmonics": args.harmonics,
                                                "calibration": calibration})
     command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
