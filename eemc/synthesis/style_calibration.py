@@ -66,7 +66,7 @@ class CalibrationConfig:
     """Neutral clips per dataset and content edited for the cost (evenly spread by id)."""
     gain_bounds: tuple[float, float] = (0.5, 3.0)
     """Smallest and largest gain (1: the actors' own layer)."""
-    penalty: float = 0.02
+    penalty: float = 0.05
     """Weight of the squared log gains in the cost."""
     margin: float = 0.05
     """PAD units by which a reading should be nearer its preset than any other preset."""
