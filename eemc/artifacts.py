@@ -26,6 +26,15 @@ names) and every payload against its sha256 before anything is parsed; any
 mismatch is an :class:`~eemc.errors.InputError` naming the file.  Nothing is
 ever unpickled: arrays are read with ``allow_pickle=False``.
 
+Two families of folders keep manifests of their own layout, older than this
+one and still read as they were written: the DeepMimic actors of
+:mod:`eemc.sim.deepmimic_policy` (``kind``, ``format_version``, one ``payload``)
+and the PPO checkpoints of :mod:`spacetime.checkpoints` (``format``,
+``version``, a ``sha256`` table).  A :class:`ManifestLayout` says where such a
+manifest names its family, its version and its payloads;
+:meth:`ArtifactWriter.write_manifest_dict` writes one and :func:`open_folder`
+checks and verifies it with the same code as this module's own.
+
 Writing is all-or-nothing: payloads and manifest go into a temporary sibling
 folder that replaces ``FOLDER`` only when the manifest has been written.
 """
@@ -38,7 +47,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -79,19 +88,23 @@ def _check_payload_name(name: str) -> str:
     return name
 
 
-def jsonable(value: Any) -> Any:
-    """Plain JSON types from numpy scalars/arrays, tuples and Paths (for manifests and payloads)."""
+def jsonable(value: Any, allow_nan: bool = False) -> Any:
+    """Plain JSON types from numpy scalars/arrays, tuples and Paths (for manifests and payloads).
+
+    A NaN or infinite number is refused unless ``allow_nan`` (Python's ``json`` then writes
+    ``NaN``/``Infinity``, which it reads back but strict JSON readers do not).
+    """
     if isinstance(value, Mapping):
-        return {str(key): jsonable(item) for key, item in value.items()}
+        return {str(key): jsonable(item, allow_nan) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
-        return [jsonable(item) for item in value]
+        return [jsonable(item, allow_nan) for item in value]
     if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
+        return jsonable(value.tolist(), allow_nan)
     if isinstance(value, np.generic):
-        return value.item()
+        return jsonable(value.item(), allow_nan)
     if isinstance(value, Path):
         return str(value)
-    if isinstance(value, float) and not np.isfinite(value):
+    if isinstance(value, float) and not np.isfinite(value) and not allow_nan:
         raise ValueError("refusing to write a NaN or infinite number to JSON")
     return value
 
@@ -219,15 +232,16 @@ class ArtifactWriter:
         np.savez(self.path_for(name), **{key: np.asarray(a) for key, a in arrays.items()})
         self.register(name)
 
+    @property
+    def files(self) -> dict[str, dict[str, Any]]:
+        """Payload name -> ``{"sha256": hex, "bytes": int}`` of every payload saved so far."""
+        return {name: dict(entry) for name, entry in self._files.items()}
+
     # -- manifest -------------------------------------------------------------
     def write_manifest(self, *, kind: str, feature_names: Sequence[str], labels: Mapping,
                        config: Mapping, data: Mapping, metrics: Mapping,
                        extra: Mapping | None = None) -> dict:
         """Write ``manifest.json`` listing every payload saved so far; returns the manifest."""
-        if self._staging is None:
-            raise RuntimeError("use ArtifactWriter as a context manager")
-        if not self._files:
-            raise RuntimeError("a model folder needs at least one payload")
         manifest = {
             "format_version": FORMAT_VERSION,
             "kind": str(kind),
@@ -240,16 +254,42 @@ class ArtifactWriter:
             "extra": jsonable(extra or {}),
             "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
         }
+        return self.write_manifest_dict(manifest, indent=1)
+
+    def write_manifest_dict(self, manifest: Mapping, *, indent: int = 2,
+                            allow_nan: bool = False) -> dict:
+        """Write ``manifest`` as ``manifest.json`` as it is: for a folder of another
+        :class:`ManifestLayout`, whose owner lists the payloads (:attr:`files`) in it.
+        Returns the manifest as written (numpy values converted)."""
+        if self._staging is None:
+            raise RuntimeError("use ArtifactWriter as a context manager")
+        if not self._files:
+            raise RuntimeError("a model folder needs at least one payload")
+        manifest = jsonable(manifest, allow_nan)
         with atomic_write(self._staging / MANIFEST_NAME, encoding="utf-8") as handle:
-            json.dump(manifest, handle, indent=1, allow_nan=False)
+            json.dump(manifest, handle, indent=indent, allow_nan=allow_nan)
             handle.write("\n")
         self._manifest_written = True
         return manifest
 
 
+def remove_staging_leftovers(parent: str | os.PathLike) -> None:
+    """Delete the temporary folders that a killed :class:`ArtifactWriter` left in ``parent``
+    (call it before writing there again, when no other writer can be at work)."""
+    for pattern in (".*.tmp-*", ".*.old-*"):
+        for leftover in Path(parent).glob(pattern):
+            if leftover.is_dir():
+                shutil.rmtree(leftover, ignore_errors=True)
+
+
 # ---------------------------------------------------------------------------
 # Loading
 # ---------------------------------------------------------------------------
+
+def sha256_by_name(paths: Sequence[str | os.PathLike]) -> dict[str, str]:
+    """Hex sha256 of each file, by file name (e.g. the files of a TensorFlow checkpoint)."""
+    return {Path(path).name: sha256_of_file(path) for path in paths}
+
 
 @dataclass(frozen=True)
 class Artifact:
@@ -257,14 +297,16 @@ class Artifact:
 
     folder: Path
     manifest: dict = field(repr=False)
+    files: tuple[str, ...]
+    """The payloads the manifest lists, each verified."""
 
     @property
     def feature_names(self) -> tuple[str, ...]:
-        return tuple(self.manifest["feature_names"])
+        return tuple(self.manifest.get("feature_names", ()))
 
     def path(self, name: str) -> Path:
         """Path of a payload listed in the manifest (for loaders outside this module, e.g. Keras)."""
-        if name not in self.manifest["files"]:
+        if name not in self.files:
             raise InputError(f"{MANIFEST_NAME} lists no file {name!r}; the model folder is "
                              "incomplete or from another version", self.folder)
         return self.folder / name
@@ -315,25 +357,132 @@ class Artifact:
             raise InputError(f"not a readable .npz array file ({exc})", path) from None
 
 
-def read_manifest(folder: str | os.PathLike) -> dict:
-    """The parsed ``manifest.json`` of ``folder`` (schema checked, payloads not verified)."""
+@dataclass(frozen=True)
+class ManifestLayout:
+    """Where a family of model folders names itself, its version and its payloads.
+
+    This module's layout is :func:`load_artifact`'s (``kind``, ``format_version``,
+    ``files``); the DeepMimic actors and the PPO checkpoints declare theirs next to
+    their code, so that folders they wrote before this module read them still load.
+    """
+
+    what: str
+    """What such a folder is, for messages: "model", "PPO checkpoint"."""
+    tag_field: str
+    """The manifest field naming the family ("kind", "format")."""
+    tag: str
+    """Its value for this family."""
+    version_field: str
+    """The manifest field holding the layout's version ("format_version", "version")."""
+    version: int
+    """The one version loading accepts."""
+    payloads: Callable[[dict], Mapping[str, Any]]
+    """The manifest's payload table: file name -> sha256 hex, or ``{"sha256": hex, "bytes": int}``."""
+    required: tuple[str, ...] = ()
+    """Payloads every folder of the family has (a manifest without one is refused)."""
+
+
+def read_manifest_json(folder: str | os.PathLike, what: str = "model") -> dict:
+    """The parsed ``manifest.json`` of ``folder`` (a JSON object; nothing else checked)."""
     folder = Path(folder)
     manifest_path = folder / MANIFEST_NAME
     if not folder.is_dir():
-        raise InputError("model folder not found", folder)
+        raise InputError(f"{what} folder not found", folder)
     if not manifest_path.is_file():
-        raise InputError(f"model folder has no {MANIFEST_NAME}", folder)
+        raise InputError(f"{what} folder has no {MANIFEST_NAME}", folder)
     try:
         manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"corrupted manifest, not valid JSON ({exc})", manifest_path) from None
     if not isinstance(manifest, dict):
         raise InputError("corrupted manifest, expected a JSON object", manifest_path)
+    return manifest
+
+
+def read_manifest(folder: str | os.PathLike) -> dict:
+    """The parsed ``manifest.json`` of ``folder`` (schema checked, payloads not verified)."""
+    manifest = read_manifest_json(folder)
+    _check_fields(manifest, Path(folder) / MANIFEST_NAME)
+    return manifest
+
+
+def _check_fields(manifest: Mapping, manifest_path: Path) -> None:
+    """Every field of this module's layout is there, of its type."""
     for key, kind in _REQUIRED_FIELDS.items():
         if not isinstance(manifest.get(key), kind) or (kind is int and isinstance(manifest[key], bool)):
             raise InputError(f"corrupted manifest, field {key!r} is missing or not a "
                              f"{kind.__name__}", manifest_path)
+
+
+def check_layout(manifest: Mapping, folder: str | os.PathLike, layout: ManifestLayout) -> None:
+    """Refuse a manifest of another family or version than ``layout``'s."""
+    manifest_path = Path(folder) / MANIFEST_NAME
+    tag = manifest.get(layout.tag_field)
+    if tag != layout.tag:
+        if isinstance(tag, str):
+            raise InputError(f"holds a {tag!r} model, expected {layout.tag!r}", folder)
+        raise InputError(f"is not a {layout.what}: its manifest has no {layout.tag_field} "
+                         f"{layout.tag!r}", manifest_path)
+    version = manifest.get(layout.version_field)
+    if version != layout.version or isinstance(version, bool):
+        raise InputError(f"manifest {layout.version_field.replace('_', ' ')} {version} is not the "
+                         f"supported version {layout.version}; retrain or use a matching EEMC",
+                         manifest_path)
+
+
+def read_checked_manifest(folder: str | os.PathLike, layout: ManifestLayout) -> dict:
+    """The manifest of ``folder``, of ``layout``'s family and version (payloads not verified)."""
+    manifest = read_manifest_json(folder, layout.what)
+    check_layout(manifest, folder, layout)
     return manifest
+
+
+def _verified(folder: Path, manifest: dict, layout: ManifestLayout) -> Artifact:
+    """The artifact, once every payload of the manifest's table exists and matches its sha256."""
+    manifest_path = folder / MANIFEST_NAME
+    try:
+        table = layout.payloads(manifest)
+        entries = {name: {"sha256": entry} if isinstance(entry, str) else entry
+                   for name, entry in table.items()}
+    except (AttributeError, KeyError, TypeError):
+        raise InputError("corrupted manifest, no table of its payload files", manifest_path) from None
+    for name in layout.required:
+        if name not in entries:
+            raise InputError(f"corrupted manifest, no sha256 for {name}", manifest_path)
+    for name, entry in entries.items():
+        try:
+            _check_payload_name(name)
+        except ValueError:
+            raise InputError(f"corrupted manifest, bad file name {name!r}", manifest_path) from None
+        if not isinstance(entry, dict) or not isinstance(entry.get("sha256"), str):
+            raise InputError(f"corrupted manifest, no sha256 for {name}", manifest_path)
+        path = folder / name
+        if not path.is_file():
+            raise InputError("model file missing (listed in the manifest)", path)
+        if "bytes" in entry and path.stat().st_size != entry["bytes"]:
+            raise InputError(f"model file has {path.stat().st_size} bytes, the manifest says "
+                             f"{entry['bytes']}: corrupted or changed after training", path)
+        if sha256_of_file(path) != entry["sha256"]:
+            raise InputError("model file does not match its sha256 in the manifest: "
+                             "corrupted or changed after training", path)
+    return Artifact(folder=folder, manifest=manifest, files=tuple(entries))
+
+
+def open_folder(folder: str | os.PathLike, layout: ManifestLayout) -> Artifact:
+    """Open and verify a model folder of ``layout`` (see :func:`load_artifact` for this
+    module's own, which also checks feature names).
+
+    Raises:
+        InputError: missing folder or manifest, a manifest of another family or version,
+            a payload missing, of the wrong size, or whose sha256 does not match.
+    """
+    folder = Path(folder)
+    return _verified(folder, read_checked_manifest(folder, layout), layout)
+
+
+def _own_layout(kind: str) -> ManifestLayout:
+    return ManifestLayout(what="model", tag_field="kind", tag=kind, version_field="format_version",
+                          version=FORMAT_VERSION, payloads=lambda manifest: manifest["files"])
 
 
 def load_artifact(folder: str | os.PathLike, *, kind: str,
@@ -351,35 +500,14 @@ def load_artifact(folder: str | os.PathLike, *, kind: str,
             wrong size, or whose sha256 does not match (corrupted or edited).
     """
     folder = Path(folder)
-    manifest = read_manifest(folder)
-    manifest_path = folder / MANIFEST_NAME
-    if manifest["format_version"] != FORMAT_VERSION:
-        raise InputError(f"manifest format version {manifest['format_version']} is not the "
-                         f"supported version {FORMAT_VERSION}; retrain or use a matching EEMC",
-                         manifest_path)
-    if manifest["kind"] != kind:
-        raise InputError(f"holds a {manifest['kind']!r} model, expected {kind!r}", folder)
+    layout = _own_layout(kind)
+    manifest = read_checked_manifest(folder, layout)   # another family's folder: said so first
+    _check_fields(manifest, folder / MANIFEST_NAME)
     if feature_names is not None and list(manifest["feature_names"]) != list(feature_names):
         expected, found = list(feature_names), list(manifest["feature_names"])
         detail = (f"{len(found)} features, expected {len(expected)}" if len(found) != len(expected)
                   else next(f"feature {i} is {a!r}, expected {b!r}"
                             for i, (a, b) in enumerate(zip(found, expected)) if a != b))
         raise InputError(f"model was trained on different LMA features ({detail}); retrain it",
-                         manifest_path)
-    for name, entry in manifest["files"].items():
-        try:
-            _check_payload_name(name)
-        except ValueError:
-            raise InputError(f"corrupted manifest, bad file name {name!r}", manifest_path) from None
-        if not isinstance(entry, dict) or not isinstance(entry.get("sha256"), str):
-            raise InputError(f"corrupted manifest, no sha256 for {name}", manifest_path)
-        path = folder / name
-        if not path.is_file():
-            raise InputError("model file missing (listed in the manifest)", path)
-        if "bytes" in entry and path.stat().st_size != entry["bytes"]:
-            raise InputError(f"model file has {path.stat().st_size} bytes, the manifest says "
-                             f"{entry['bytes']}: corrupted or changed after training", path)
-        if sha256_of_file(path) != entry["sha256"]:
-            raise InputError("model file does not match its sha256 in the manifest: "
-                             "corrupted or changed after training", path)
-    return Artifact(folder=folder, manifest=manifest)
+                         folder / MANIFEST_NAME)
+    return _verified(folder, manifest, layout)

@@ -18,8 +18,11 @@ A checkpoint is a folder::
 A training run keeps ``checkpoints/iter_NNNNNN/`` folders (the last few),
 ``checkpoints/best/`` (best evaluation so far) and ``checkpoints/latest.json``
 naming the newest numbered one.  Every folder is written under a temporary
-name and renamed into place, and ``latest.json`` is replaced atomically, so
-an interrupted run leaves the previous checkpoint intact.
+name and renamed into place (:class:`eemc.artifacts.ArtifactWriter`), and
+``latest.json`` is replaced atomically, so an interrupted run leaves the
+previous checkpoint intact.  The manifest keeps the layout it has always had
+(:data:`MANIFEST_LAYOUT`), so checkpoints written before the trainer used
+:mod:`eemc.artifacts` load as they are.
 
 :func:`resolve` accepts a checkpoint folder, a ``checkpoints/`` folder or a
 run folder.  :func:`load_into` restores a learner exactly (weights, Adam
@@ -31,9 +34,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,8 +42,9 @@ from typing import Any
 
 import numpy as np
 
+from eemc import artifacts
 from eemc.errors import InputError
-from eemc.files import atomic_write, sha256_of_file
+from eemc.files import atomic_write
 from spacetime.networks import RunningNormalizer, mlp_forward
 
 FORMAT = "eemc-ppo-checkpoint"
@@ -50,19 +52,11 @@ VERSION = 1
 PAYLOADS = ("actor.keras", "critic.keras", "state.npz", "policy.npz")
 REQUIRED_PAYLOADS = ("actor.keras", "critic.keras", "state.npz")
 """Checkpoints written before policy.npz existed have only these; acting then loads actor.keras."""
-
-
-
-
-def _replace_dir(tmp: Path, target: Path) -> None:
-    """Move the finished folder ``tmp`` to ``target``, replacing an older one."""
-    trash = None
-    if target.exists():
-        trash = target.with_name(f".trash-{target.name}-{time.time_ns()}")
-        target.rename(trash)
-    tmp.rename(target)
-    if trash is not None:
-        shutil.rmtree(trash, ignore_errors=True)
+MANIFEST_LAYOUT = artifacts.ManifestLayout(
+    what="PPO checkpoint", tag_field="format", tag=FORMAT, version_field="version",
+    version=VERSION, payloads=lambda manifest: manifest.get("sha256", {}),
+    required=REQUIRED_PAYLOADS)
+"""``format``, ``version`` and a ``sha256`` table (payload name -> hex digest)."""
 
 
 # ------------------------------------------------------------------ state
@@ -84,30 +78,24 @@ class TrainerState:
 # ------------------------------------------------------------------ saving
 def write_checkpoint(folder: Path, learner, config, state, metadata: dict) -> None:
     """Write one complete checkpoint folder (atomically: temp folder, then rename)."""
-    folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{folder.name}-", dir=folder.parent))
-    try:
-        os.chmod(tmp, 0o755)  # mkdtemp makes it private; a checkpoint is an ordinary folder
-        learner.actor.save(tmp / "actor.keras")
-        learner.critic.save(tmp / "critic.keras")
-        arrays: dict[str, np.ndarray] = {
-            f"normalizer_{key}": value for key, value in learner.normalizer.state_dict().items()}
-        arrays["log_std"] = learner.log_std_numpy()
-        arrays["action_centre"] = learner.action_centre
-        arrays["action_scale"] = learner.action_scale
-        arrays["value_centre_scale"] = np.array([learner.value_centre, learner.value_scale])
-        for prefix, optimizer in (("actor_opt", learner.actor_optimizer),
-                                  ("critic_opt", learner.critic_optimizer)):
-            for i, variable in enumerate(optimizer.variables):
-                arrays[f"{prefix}_{i:03d}"] = np.asarray(variable.numpy())
-        with open(tmp / "state.npz", "wb") as handle:
-            np.savez(handle, **arrays)
-        policy = {f"actor_{i:02d}": w for i, w in enumerate(learner.actor.get_weights())}
-        policy.update({key: value for key, value in arrays.items() if key.startswith("normalizer_")},
-                      action_centre=learner.action_centre, action_scale=learner.action_scale)
-        with open(tmp / "policy.npz", "wb") as handle:
-            np.savez(handle, **policy)
+    arrays: dict[str, np.ndarray] = {
+        f"normalizer_{key}": value for key, value in learner.normalizer.state_dict().items()}
+    arrays["log_std"] = learner.log_std_numpy()
+    arrays["action_centre"] = learner.action_centre
+    arrays["action_scale"] = learner.action_scale
+    arrays["value_centre_scale"] = np.array([learner.value_centre, learner.value_scale])
+    for prefix, optimizer in (("actor_opt", learner.actor_optimizer),
+                              ("critic_opt", learner.critic_optimizer)):
+        for i, variable in enumerate(optimizer.variables):
+            arrays[f"{prefix}_{i:03d}"] = np.asarray(variable.numpy())
+    policy = {f"actor_{i:02d}": w for i, w in enumerate(learner.actor.get_weights())}
+    policy.update({key: value for key, value in arrays.items() if key.startswith("normalizer_")},
+                  action_centre=learner.action_centre, action_scale=learner.action_scale)
+    with artifacts.ArtifactWriter(folder) as writer:
+        writer.save_keras("actor.keras", learner.actor)
+        writer.save_keras("critic.keras", learner.critic)
+        writer.save_npz("state.npz", **arrays)
+        writer.save_npz("policy.npz", **policy)
         manifest = {
             "format": FORMAT,
             "version": VERSION,
@@ -116,25 +104,16 @@ def write_checkpoint(folder: Path, learner, config, state, metadata: dict) -> No
             "trainer": dataclasses.asdict(state),
             "spaces": {"obs_dim": learner.obs_dim, "act_dim": learner.act_dim},
             "metadata": metadata,
-            "sha256": {name: sha256_of_file(tmp / name) for name in PAYLOADS},
+            "sha256": {name: writer.files[name]["sha256"] for name in PAYLOADS},
         }
-        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2, default=_json_default) + "\n")
-        _replace_dir(tmp, folder)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"cannot store {type(value).__name__} in a checkpoint manifest")
+        # best_eval is -inf until the first evaluation: Python's json writes and reads -Infinity
+        writer.write_manifest_dict(manifest, allow_nan=True)
 
 
 def remove_leftovers(checkpoint_dir: Path) -> None:
     """Delete temporary folders a killed writer left behind (call before a run starts writing)."""
+    artifacts.remove_staging_leftovers(checkpoint_dir)
+    # the names the trainer's own writer used before it wrote through eemc.artifacts
     for leftover in list(Path(checkpoint_dir).glob(".tmp-*")) + list(Path(checkpoint_dir).glob(".trash-*")):
         shutil.rmtree(leftover, ignore_errors=True)
 
@@ -161,7 +140,7 @@ def save_training(checkpoint_dir: Path, learner, config, state, metadata: dict, 
 def resolve(path: str | Path) -> Path:
     """The checkpoint folder meant by ``path`` (a checkpoint, a ``checkpoints/`` folder or a run folder)."""
     path = Path(path)
-    if (path / "manifest.json").is_file():
+    if (path / artifacts.MANIFEST_NAME).is_file():
         return path
     for pointer in (path / "latest.json", path / "checkpoints" / "latest.json"):
         if pointer.is_file():
@@ -171,55 +150,16 @@ def resolve(path: str | Path) -> Path:
                 raise InputError("latest.json is not a valid checkpoint pointer", pointer) from None
             return pointer.parent / name
     for best in (path / "best", path / "checkpoints" / "best"):
-        if (best / "manifest.json").is_file():
+        if (best / artifacts.MANIFEST_NAME).is_file():
             return best  # a fresh clone ships only checkpoints/best
     if not path.exists():
         raise InputError("checkpoint not found", path)
     raise InputError("not a checkpoint (no manifest.json) nor a run folder (no latest.json)", path)
 
 
-def read_manifest(folder: Path) -> dict:
-    """The validated manifest of a checkpoint folder; payload hashes are checked."""
-    folder = Path(folder)
-    manifest_path = folder / "manifest.json"
-    try:
-        manifest = json.loads(manifest_path.read_text())
-    except FileNotFoundError:
-        raise InputError("checkpoint has no manifest.json", folder) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"manifest is not valid JSON (line {exc.lineno})", manifest_path) from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise InputError(f"not an {FORMAT} manifest", manifest_path)
-    if manifest.get("version") != VERSION:
-        raise InputError(f"checkpoint format version {manifest.get('version')} is not supported "
-                         f"(expected {VERSION})", manifest_path)
-    hashes = manifest.get("sha256", {})
-    for name in sorted(set(REQUIRED_PAYLOADS) | set(hashes)):
-        payload = folder / name
-        if name not in PAYLOADS:
-            raise InputError(f"manifest lists an unknown payload {name!r}", folder)
-        if not payload.is_file():
-            raise InputError(f"checkpoint is missing {name}", folder)
-        if hashes.get(name) != sha256_of_file(payload):
-            raise InputError(f"{name} does not match the manifest's sha256 (corrupted or edited)", folder)
-    return manifest
-
-
-def _load_npz(folder: Path, name: str = "state.npz") -> dict[str, np.ndarray]:
-    try:
-        with np.load(folder / name, allow_pickle=False) as data:
-            return {key: data[key] for key in data.files}
-    except (ValueError, OSError) as exc:
-        raise InputError(f"{name} cannot be read ({exc})", folder) from None
-
-
-def _load_keras(path: Path):
-    import keras
-
-    try:
-        return keras.saving.load_model(path, safe_mode=True, compile=False)
-    except Exception as exc:  # Keras raises many types for a bad archive
-        raise InputError(f"cannot load the network ({exc.__class__.__name__}: {exc})", path) from None
+def open_checkpoint(folder: Path) -> artifacts.Artifact:
+    """A checkpoint folder whose manifest is checked and whose payloads match their sha256."""
+    return artifacts.open_folder(folder, MANIFEST_LAYOUT)
 
 
 def _normalizer_from(arrays: dict[str, np.ndarray]) -> RunningNormalizer:
@@ -235,7 +175,8 @@ def load_into(path: str | Path, learner, config) -> TrainerState:
         InputError: a missing or corrupted checkpoint, or one whose networks do not fit ``learner``.
     """
     folder = resolve(path)
-    manifest = read_manifest(folder)
+    checkpoint = open_checkpoint(folder)
+    manifest = checkpoint.manifest
     spaces = manifest["spaces"]
     if (spaces["obs_dim"], spaces["act_dim"]) != (learner.obs_dim, learner.act_dim):
         raise InputError(f"checkpoint is for observations of {spaces['obs_dim']} and actions of "
@@ -245,9 +186,9 @@ def load_into(path: str | Path, learner, config) -> TrainerState:
     if saved_hidden != tuple(config.hidden_sizes):
         raise InputError(f"checkpoint has hidden layers {saved_hidden}, this run "
                          f"{tuple(config.hidden_sizes)}", folder)
-    arrays = _load_npz(folder)
+    arrays = checkpoint.load_npz("state.npz")
     for network, name in ((learner.actor, "actor.keras"), (learner.critic, "critic.keras")):
-        network.set_weights(_load_keras(folder / name).get_weights())
+        network.set_weights(checkpoint.load_keras(name).get_weights())
     learner.normalizer = _normalizer_from(arrays)
     learner.log_std.assign(arrays["log_std"].astype(np.float32))
     for prefix, optimizer in (("actor_opt", learner.actor_optimizer),
@@ -289,14 +230,14 @@ class PolicySnapshot:
 def load_policy(path: str | Path) -> PolicySnapshot:
     """Read a checkpoint's actor, normaliser and action scaling for acting."""
     folder = resolve(path)
-    manifest = read_manifest(folder)
-    if "policy.npz" in manifest.get("sha256", {}):
-        arrays = _load_npz(folder, "policy.npz")
+    checkpoint = open_checkpoint(folder)
+    if "policy.npz" in checkpoint.files:
+        arrays = checkpoint.load_npz("policy.npz")
         names = sorted(key for key in arrays if key.startswith("actor_"))
         weights = tuple(np.asarray(arrays[key], dtype=np.float32) for key in names)
     else:  # an older checkpoint: read the weights from the Keras file (imports TensorFlow)
-        arrays = _load_npz(folder)
-        actor = _load_keras(folder / "actor.keras")
+        arrays = checkpoint.load_npz("state.npz")
+        actor = checkpoint.load_keras("actor.keras")
         weights = tuple(np.asarray(w, dtype=np.float32) for w in actor.get_weights())
     return PolicySnapshot(weights, _normalizer_from(arrays), arrays["action_centre"],
-                          arrays["action_scale"], manifest, folder)
+                          arrays["action_scale"], checkpoint.manifest, folder)

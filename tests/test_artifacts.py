@@ -75,12 +75,17 @@ def test_truncated_and_missing_payloads_are_refused(tmp_path):
 ])
 def test_manifest_mismatch_is_refused(tmp_path, edit, message):
     _write(tmp_path / "model")
-    manifest_path = tmp_path / "model" / artifacts.MANIFEST_NAME
+    _edit_manifest(tmp_path / "model", edit)
+    with pytest.raises(InputError, match=message):
+        artifacts.load_artifact(tmp_path / "model", kind="test_model", feature_names=FEATURES)
+
+
+def _edit_manifest(folder, edit) -> None:
+    """Apply ``edit`` to the parsed manifest of ``folder`` and write it back."""
+    manifest_path = folder / artifacts.MANIFEST_NAME
     manifest = json.loads(manifest_path.read_text())
     edit(manifest)
     manifest_path.write_text(json.dumps(manifest))
-    with pytest.raises(InputError, match=message):
-        artifacts.load_artifact(tmp_path / "model", kind="test_model", feature_names=FEATURES)
 
 
 def test_missing_folder_or_manifest(tmp_path):
@@ -131,3 +136,66 @@ def test_model_folder_gets_normal_permissions(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert (tmp_path / "model").stat().st_mode & 0o777 == 0o777 & ~umask
+
+
+# ---------------------------------------------------------------------------
+# Folders of another layout (DeepMimic actors, PPO checkpoints)
+# ---------------------------------------------------------------------------
+
+LAYOUT = artifacts.ManifestLayout(what="test folder", tag_field="format", tag="t",
+                                  version_field="version", version=2,
+                                  payloads=lambda manifest: manifest["sha256"],
+                                  required=("a.npz",))
+
+
+def _write_layout(folder):
+    with artifacts.ArtifactWriter(folder) as writer:
+        writer.save_npz("a.npz", x=np.arange(3))
+        writer.save_json("b.json", {"v": 1})
+        hashes = {name: entry["sha256"] for name, entry in writer.files.items()}
+        return writer.write_manifest_dict({"format": "t", "version": 2, "best": -float("inf"),
+                                           "sha256": hashes}, allow_nan=True)
+
+
+def test_a_folder_of_another_layout_round_trips(tmp_path):
+    _write_layout(tmp_path / "folder")
+    artifact = artifacts.open_folder(tmp_path / "folder", LAYOUT)
+    assert artifact.files == ("a.npz", "b.json")
+    np.testing.assert_array_equal(artifact.load_npz("a.npz")["x"], np.arange(3))
+    assert artifact.load_json("b.json") == {"v": 1}
+    assert artifact.manifest["best"] == -float("inf")   # allowed: Python's json reads it back
+    with pytest.raises(InputError, match="lists no file 'c.json'"):
+        artifact.path("c.json")
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda m: m.update(format="u"), "holds a 'u' model, expected 't'"),
+    (lambda m: m.pop("format"), "is not a test folder"),
+    (lambda m: m.update(version=1), "manifest version 1 is not the supported version 2"),
+    (lambda m: m["sha256"].pop("a.npz"), "no sha256 for a.npz"),
+    (lambda m: m.update(sha256=["a.npz"]), "no table of its payload files"),
+    (lambda m: m["sha256"].update({"b.json": "0" * 64}), "b.json: model file does not match its sha256"),
+    (lambda m: m["sha256"].update({"../c.json": "0" * 64}), "bad file name"),
+])
+def test_a_folder_of_another_layout_is_checked(tmp_path, edit, message):
+    _write_layout(tmp_path / "folder")
+    _edit_manifest(tmp_path / "folder", edit)
+    with pytest.raises(InputError, match=message):
+        artifacts.open_folder(tmp_path / "folder", LAYOUT)
+
+
+def test_a_manifest_dict_refuses_nan_unless_allowed(tmp_path):
+    with artifacts.ArtifactWriter(tmp_path / "model") as writer:
+        writer.save_json("ok.json", {"value": 1})
+        with pytest.raises(ValueError, match="NaN"):
+            writer.write_manifest_dict({"format": "t", "best": float("nan")})
+        writer.write_manifest_dict({"format": "t", "value": np.float32(0.5)})
+    assert json.loads((tmp_path / "model" / "manifest.json").read_text()) == {"format": "t", "value": 0.5}
+
+
+def test_staging_leftovers_are_removed(tmp_path):
+    for name in (".model.tmp-abc", ".model.old-def", "model"):
+        (tmp_path / name).mkdir()
+    (tmp_path / ".notes.txt.123.tmp").write_text("an atomic_write temporary, not a folder")
+    artifacts.remove_staging_leftovers(tmp_path)
+    assert sorted(path.name for path in tmp_path.iterdir()) == [".notes.txt.123.tmp", "model"]

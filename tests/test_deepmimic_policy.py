@@ -90,6 +90,25 @@ def test_npz_round_trip_and_manifest(walk_actor_dir, walk_actor):
     np.testing.assert_array_equal(again.act(state), walk_actor.act(state))
 
 
+def test_a_folder_written_before_eemc_artifacts_loads(walk_actor, tmp_path):
+    """The converter used to write actor.npz and manifest.json one by one; such a folder
+    (a user's npz cache) loads as it is."""
+    import hashlib
+
+    folder = tmp_path / "old"
+    folder.mkdir()
+    np.savez(folder / "actor.npz", **walk_actor.arrays())
+    digest = hashlib.sha256((folder / "actor.npz").read_bytes()).hexdigest()
+    (folder / "manifest.json").write_text(json.dumps({
+        "format_version": 1, "kind": "deepmimic_actor",
+        "architecture": {"layer_sizes": walk_actor.layer_sizes},
+        "arrays": {name: list(a.shape) for name, a in walk_actor.arrays().items()},
+        "payload": {"file": "actor.npz", "sha256": digest},
+        "source": {"checkpoint": "humanoid3d_walk.ckpt"}, "command": "tests"}, indent=2) + "\n")
+    state = np.random.default_rng(2).normal(size=(2, dmp.STATE_SIZE))
+    np.testing.assert_array_equal(dmp.load_actor(folder).act(state), walk_actor.act(state))
+
+
 def test_tampered_or_incomplete_policy_folders_are_refused(walk_actor_dir, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(walk_actor_dir, copy)

@@ -4,11 +4,11 @@ pybullet ships DeepMimic humanoid3d policies (``pybullet_data/data/policies/
 humanoid3d/*.ckpt``) trained with pybullet's DeepMimic port.  This module runs
 them with numpy only: the weights are read once from the TensorFlow
 checkpoint (the one place TensorFlow is imported), can be cached as an
-``.npz`` with a ``manifest.json`` (no pickle), and are then evaluated without
-any TensorFlow session.  The conventions below are the ones the policies were
-trained with (pybullet's ``humanoid_stable_pd.py``, ``pybullet_deep_mimic_env.py``,
-``learning/pg_agent.py``); see :mod:`eemc.sim.physics_character` for the
-simulation side.
+``.npz`` with a ``manifest.json`` (no pickle; written and read by
+:mod:`eemc.artifacts`), and are then evaluated without any TensorFlow session.
+The conventions below are the ones the policies were trained with (pybullet's
+``humanoid_stable_pd.py``, ``pybullet_deep_mimic_env.py``, ``learning/pg_agent.py``);
+see :mod:`eemc.sim.physics_character` for the simulation side.
 
 State (:data:`STATE_SIZE` = 197 numbers)
     ``[0]``        phase in [0, 1): (time / reference cycle duration) mod 1
@@ -36,17 +36,16 @@ Actor network (PPO actor of DeepMimic, ``fc_2layers_1024units``)
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from eemc import artifacts
 from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.errors import InputError
-from eemc.files import atomic_path, atomic_write, sha256_of_file
 from eemc.sim.physics_character import LinkStates
 
 STATE_SIZE = 1 + 1 + hum.NUM_LINKS * (3 + 4) + hum.NUM_LINKS * (3 + 3)
@@ -54,10 +53,17 @@ STATE_SIZE = 1 + 1 + hum.NUM_LINKS * (3 + 4) + hum.NUM_LINKS * (3 + 3)
 ACTION_SIZE = 4 * hum.NUM_SPHERICAL + hum.NUM_HINGE
 """36: (angle, axis) per spherical joint, angle per hinge."""
 
-MANIFEST_NAME = "manifest.json"
+MANIFEST_NAME = artifacts.MANIFEST_NAME
 PAYLOAD_NAME = "actor.npz"
 FORMAT_VERSION = 1
 MANIFEST_KIND = "deepmimic_actor"
+MANIFEST_LAYOUT = artifacts.ManifestLayout(
+    what="converted DeepMimic policy", tag_field="kind", tag=MANIFEST_KIND,
+    version_field="format_version", version=FORMAT_VERSION,
+    payloads=lambda manifest: {PAYLOAD_NAME: manifest["payload"]["sha256"]},
+    required=(PAYLOAD_NAME,))
+"""The manifest of a converted policy folder (as written since the first conversion):
+``kind``, ``format_version`` and the sha256 of its one ``payload``, ``actor.npz``."""
 
 CHECKPOINT_VARIABLES: dict[str, str] = {
     "kernel_0": "agent/main/actor/0/dense/kernel",
@@ -250,7 +256,7 @@ def checkpoint_files(prefix: str | os.PathLike) -> list[Path]:
 
 def checkpoint_sha256(prefix: str | os.PathLike) -> dict[str, str]:
     """sha256 of each checkpoint file, by file name."""
-    return {path.name: sha256_of_file(path) for path in checkpoint_files(prefix)}
+    return artifacts.sha256_by_name(checkpoint_files(prefix))
 
 
 def read_checkpoint(prefix: str | os.PathLike) -> DeepMimicActor:
@@ -287,71 +293,49 @@ def read_checkpoint(prefix: str | os.PathLike) -> DeepMimicActor:
 # ------------------------------------------------------- npz + manifest I/O
 def save_actor(actor: DeepMimicActor, folder: str | os.PathLike, source: dict,
                command: str) -> Path:
-    """Write ``actor.npz`` and ``manifest.json`` into ``folder``; return the folder.
+    """Write ``actor.npz`` and ``manifest.json`` into ``folder`` (all or nothing, through
+    :class:`eemc.artifacts.ArtifactWriter`); return the folder.
 
     Args:
         source: where the weights came from (checkpoint path, sha256 of its files...).
         command: the command line that produced the folder, for the manifest.
     """
-    folder = Path(folder)
-    with atomic_path(folder / PAYLOAD_NAME) as tmp:
-        np.savez(tmp, **actor.arrays())
-    manifest = {
-        "format_version": FORMAT_VERSION,
-        "kind": MANIFEST_KIND,
-        "architecture": {
-            "layer_sizes": actor.layer_sizes,
-            "hidden_activation": "relu",
-            "output": "linear, then action = output * action_std + action_mean",
-            "state_normaliser": "(state - state_mean) / state_std",
-        },
-        "state_layout": "phase, root height, 15 x (CoM position, rotation wxyz), "
-                        "15 x (linear, angular velocity); heading frame (eemc.sim.deepmimic_policy)",
-        "action_layout": "MOTION_JOINTS order: spherical (angle, axis xyz), hinge (angle); radians",
-        "arrays": {name: list(array.shape) for name, array in actor.arrays().items()},
-        "payload": {"file": PAYLOAD_NAME, "sha256": sha256_of_file(folder / PAYLOAD_NAME)},
-        "source": source,
-        "command": command,
-    }
-    with atomic_write(folder / MANIFEST_NAME) as handle:
-        json.dump(manifest, handle, indent=2)
-        handle.write("\n")
-    return folder
+    arrays = actor.arrays()
+    with artifacts.ArtifactWriter(folder) as writer:
+        writer.save_npz(PAYLOAD_NAME, **arrays)
+        writer.write_manifest_dict({
+            "format_version": FORMAT_VERSION,
+            "kind": MANIFEST_KIND,
+            "architecture": {
+                "layer_sizes": actor.layer_sizes,
+                "hidden_activation": "relu",
+                "output": "linear, then action = output * action_std + action_mean",
+                "state_normaliser": "(state - state_mean) / state_std",
+            },
+            "state_layout": "phase, root height, 15 x (CoM position, rotation wxyz), "
+                            "15 x (linear, angular velocity); heading frame (eemc.sim.deepmimic_policy)",
+            "action_layout": "MOTION_JOINTS order: spherical (angle, axis xyz), hinge (angle); radians",
+            "arrays": {name: list(array.shape) for name, array in arrays.items()},
+            "payload": {"file": PAYLOAD_NAME, "sha256": writer.files[PAYLOAD_NAME]["sha256"]},
+            "source": source,
+            "command": command,
+        })
+    return Path(folder)
 
 
 def read_manifest(folder: str | os.PathLike) -> dict:
     """The manifest of a converted policy folder, checked for format and kind."""
-    path = Path(folder) / MANIFEST_NAME
-    try:
-        manifest = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError("not a converted DeepMimic policy (no manifest.json)", folder) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"unreadable manifest ({exc.__class__.__name__})", path) from None
-    if not isinstance(manifest, dict) or manifest.get("kind") != MANIFEST_KIND:
-        raise InputError(f'manifest kind is not "{MANIFEST_KIND}"', path)
-    if manifest.get("format_version") != FORMAT_VERSION:
-        raise InputError(f"manifest format_version {manifest.get('format_version')!r} is not "
-                         f"{FORMAT_VERSION}", path)
-    return manifest
+    return artifacts.read_checked_manifest(folder, MANIFEST_LAYOUT)
 
 
 def load_actor(folder: str | os.PathLike) -> DeepMimicActor:
     """Load a folder written by :func:`save_actor`, refusing a payload the manifest does not match."""
-    folder = Path(folder)
-    manifest = read_manifest(folder)
-    payload = folder / PAYLOAD_NAME
-    if not payload.is_file():
-        raise InputError(f"{PAYLOAD_NAME} is missing", folder)
-    expected = manifest.get("payload", {}).get("sha256")
-    if sha256_of_file(payload) != expected:
-        raise InputError("actor.npz does not match the sha256 in manifest.json", folder)
+    artifact = artifacts.open_folder(folder, MANIFEST_LAYOUT)
+    arrays = artifact.load_npz(PAYLOAD_NAME)
     try:
-        with np.load(payload, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
         return DeepMimicActor.from_arrays(arrays)
-    except (OSError, ValueError) as exc:
-        raise InputError(f"invalid actor arrays: {exc}", payload) from None
+    except ValueError as exc:
+        raise InputError(f"invalid actor arrays: {exc}", artifact.path(PAYLOAD_NAME)) from None
 
 
 def convert_checkpoint(prefix: str | os.PathLike, folder: str | os.PathLike,
@@ -397,8 +381,8 @@ def load_checkpoint_cached(prefix: str | os.PathLike, cache_root: str | os.PathL
               "files_sha256": hashes, "origin": SOURCE_NOTE}
     try:
         save_actor(actor, folder, source, command="eemc.sim.deepmimic_policy.load_checkpoint_cached")
-    except OSError:
-        pass  # read-only cache location: run without caching
+    except (OSError, InputError):
+        pass  # a read-only cache location, or a foreign folder in the way: run without caching
     return actor
 
 
