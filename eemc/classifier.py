@@ -1,4 +1,4 @@
-"""LMA -> PAD emotion classifier: the trained regressors and the runtime loop (thesis §4.2.2).
+"""LMA -> PAD emotion classifier: the runtime loop around a PAD model (thesis §4.2.2).
 
 Notation used throughout (and in :mod:`eemc.classifier_training`):
 
@@ -10,9 +10,10 @@ Notation used throughout (and in :mod:`eemc.classifier_training`):
 
 Pieces:
 
-- :class:`Standardizer` -- per-feature mean / scale, fit on training data only, saved as JSON.
-- :class:`PadRegressor` -- the scaler plus three XGBoost boosters, one per coordinate
-  (thesis Fig. 4.2); saved and loaded through :mod:`eemc.artifacts`, never pickled.
+- :class:`PadModel` -- what the loop needs of a model (``predict``, ``num_features``,
+  ``manifest``); :class:`PadRegressor` (XGBoost, thesis Fig. 4.2) is the shipped one, with
+  :class:`Standardizer`, :func:`save_pad_regressor` and :func:`load_pad_regressor`.  They live
+  in :mod:`eemc.pad_regressor` and are re-exported here.
 - :func:`final_pad_prediction` / :class:`PadAccumulator` -- Algorithm 4.2's final prediction.
 - :class:`EmotionClassifier` -- Algorithm 4.1's runtime loop: feature sets are buffered into
   batches (10 by default), each full batch is predicted on a worker thread, the batch result
@@ -30,23 +31,16 @@ import collections
 import os
 import queue
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Callable
 
 import numpy as np
 
-from eemc import artifacts
 from eemc.errors import InputError
-
-PAD_NAMES: tuple[str, str, str] = ("pleasure", "arousal", "dominance")
-"""Output coordinates, in order; also the payload names of the three boosters."""
-
-MODEL_KIND = "lma_to_pad_regressors"
-"""``kind`` in the classifier's manifest (see :mod:`eemc.artifacts`)."""
-
-DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "classifier"
-"""The shipped, trained classifier (``python -m eemc train classifier`` rewrites it)."""
+from eemc.pad_regressor import (  # noqa: F401 (re-exported: callers import the model from here)
+    DEFAULT_MODEL_DIR, MODEL_KIND, PAD_NAMES, SCALER_FILE, PadModel, PadRegressor, Standardizer,
+    load_pad_regressor, save_pad_regressor)
 
 DEFAULT_BATCH_SIZE = 10
 """Feature sets per prediction batch (thesis §4.2.2: "Each batch ended up consisting of ten")."""
@@ -54,183 +48,6 @@ DEFAULT_BATCH_SIZE = 10
 FINAL_MEAN_WEIGHT = 0.75
 FINAL_LARGEST_WEIGHT = 0.25
 """Algorithm 4.2: final = 0.75 * mean + 0.25 * largest when the largest agrees with the majority."""
-
-SCALER_FILE = "scaler.json"
-
-
-# ---------------------------------------------------------------------------
-# Standardisation
-# ---------------------------------------------------------------------------
-
-@dataclass(frozen=True, eq=False)
-class Standardizer:
-    """z = (x - mean) / scale per feature; ``mean``, ``scale`` (F,) in the features' units.
-
-    Fit on training rows only.  A constant feature gets scale 1 (as scikit-learn's
-    ``StandardScaler`` does) so it maps to 0 instead of dividing by zero.
-    """
-
-    mean: np.ndarray
-    scale: np.ndarray
-
-    def __post_init__(self) -> None:
-        mean = np.array(self.mean, dtype=float)
-        scale = np.array(self.scale, dtype=float)
-        if mean.ndim != 1 or mean.shape != scale.shape:
-            raise ValueError(f"mean {mean.shape} and scale {scale.shape} must be equal 1-D shapes")
-        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(scale)) and np.all(scale > 0)):
-            raise ValueError("scaler mean must be finite and scale finite and positive")
-        mean.setflags(write=False)
-        scale.setflags(write=False)
-        object.__setattr__(self, "mean", mean)
-        object.__setattr__(self, "scale", scale)
-
-    @classmethod
-    def fit(cls, features: np.ndarray) -> "Standardizer":
-        """Fit on training features (N, F)."""
-        features = np.asarray(features, dtype=float)
-        if features.ndim != 2 or features.shape[0] < 1:
-            raise ValueError(f"features must have shape (N, F) with N >= 1, got {features.shape}")
-        scale = features.std(axis=0)
-        scale = np.where(scale > 1e-12, scale, 1.0)
-        return cls(mean=features.mean(axis=0), scale=scale)
-
-    @property
-    def num_features(self) -> int:
-        return int(self.mean.shape[0])
-
-    def transform(self, features: np.ndarray) -> np.ndarray:
-        """Standardised copy of ``features`` (N, F)."""
-        return (np.asarray(features, dtype=float) - self.mean) / self.scale
-
-    def to_json(self) -> dict:
-        return {"mean": self.mean.tolist(), "scale": self.scale.tolist()}
-
-    @classmethod
-    def from_json(cls, obj: Mapping, source: str | os.PathLike | None = None) -> "Standardizer":
-        try:
-            return cls(mean=np.asarray(obj["mean"], dtype=float), scale=np.asarray(obj["scale"], dtype=float))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"not a valid scaler ({exc})", source) from None
-
-
-# ---------------------------------------------------------------------------
-# The three regressors
-# ---------------------------------------------------------------------------
-
-@dataclass(frozen=True, eq=False)
-class PadRegressor:
-    """Three XGBoost regressors on standardised LMA features (thesis Fig. 4.2).
-
-    ``feature_indices[c]`` are the columns (of the F standardised features) that
-    coordinate ``c``'s booster reads: all F normally, a subset when trained with the
-    per-coordinate feature-subset preparation (thesis §5.3).
-    """
-
-    feature_names: tuple[str, ...]
-    scaler: Standardizer
-    boosters: tuple  # three xgboost.Booster, PAD_NAMES order
-    feature_indices: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]
-    manifest: dict = field(default_factory=dict, repr=False)
-
-    def __post_init__(self) -> None:
-        num_features = len(self.feature_names)
-        if self.scaler.num_features != num_features:
-            raise ValueError(f"scaler has {self.scaler.num_features} features, expected {num_features}")
-        if len(self.boosters) != 3 or len(self.feature_indices) != 3:
-            raise ValueError("a PadRegressor needs one booster and one feature list per PAD coordinate")
-        for indices in self.feature_indices:
-            if not indices or min(indices) < 0 or max(indices) >= num_features:
-                raise ValueError(f"feature indices {indices} out of range for {num_features} features")
-
-    @property
-    def num_features(self) -> int:
-        return len(self.feature_names)
-
-    def predict(self, features: np.ndarray) -> np.ndarray:
-        """PAD (N, 3) in [-1, 1] for raw LMA feature sets (N, F) (or one set, (F,))."""
-        features = np.asarray(features, dtype=float)
-        if features.ndim == 1:
-            features = features[None, :]
-        if features.ndim != 2 or features.shape[1] != self.num_features:
-            got = features.shape[-1] if features.ndim >= 1 else 0
-            raise InputError(f"expected {self.num_features} LMA features per feature set, got {got}")
-        if not np.all(np.isfinite(features)):
-            raise InputError("LMA features contain a NaN or infinite value")
-        if features.shape[0] == 0:
-            return np.zeros((0, 3))
-        standardised = self.scaler.transform(features).astype(np.float32)
-        pad = np.empty((features.shape[0], 3))
-        for coordinate, (booster, indices) in enumerate(zip(self.boosters, self.feature_indices)):
-            columns = standardised if len(indices) == self.num_features else standardised[:, list(indices)]
-            pad[:, coordinate] = booster.inplace_predict(np.ascontiguousarray(columns))
-        # PAD is defined on [-1, 1] (thesis §4.2); trees can overshoot by a hair.
-        return np.clip(pad, -1.0, 1.0)
-
-
-def save_pad_regressor(regressor: PadRegressor, folder: str | os.PathLike, *, config: Mapping,
-                       metrics: Mapping, data: Mapping | None = None,
-                       extra: Mapping | None = None) -> dict:
-    """Write ``regressor`` as a model folder (boosters ``.ubj``, scaler JSON, manifest).
-
-    ``extra`` should carry the LMA extraction config (``extra["lma_config"]``) so the
-    runtime extracts features the way the training data was extracted.
-    Returns the manifest written.
-    """
-    with artifacts.ArtifactWriter(folder) as writer:
-        for name, booster in zip(PAD_NAMES, regressor.boosters):
-            writer.save_xgboost(f"{name}.ubj", booster)
-        writer.save_json(SCALER_FILE, regressor.scaler.to_json())
-        labels = {
-            "outputs": list(PAD_NAMES),
-            "meaning": "Pleasure, Arousal, Dominance emotional coordinates (PAD model, thesis §2.6)",
-            "range": [-1.0, 1.0],
-            "models": {name: f"{name}.ubj" for name in PAD_NAMES},
-            "feature_indices": {name: list(indices)
-                                for name, indices in zip(PAD_NAMES, regressor.feature_indices)},
-            "input": "raw LMA feature sets in feature_names order; standardised with scaler.json",
-        }
-        return writer.write_manifest(
-            kind=MODEL_KIND, feature_names=regressor.feature_names, labels=labels, config=config,
-            data=data if data is not None else artifacts.BANDAI_NAMCO_DATA_SOURCE,
-            metrics=metrics, extra=extra)
-
-
-def load_pad_regressor(folder: str | os.PathLike = DEFAULT_MODEL_DIR, *,
-                       feature_names: Sequence[str] | None = None,
-                       nthread: int = 1) -> PadRegressor:
-    """Load and verify a classifier folder.
-
-    Args:
-        folder: written by :func:`save_pad_regressor` (default: the shipped model).
-        feature_names: expected ordered feature names; defaults to :data:`eemc.lma.FEATURE_NAMES`.
-        nthread: XGBoost threads for prediction (batches of 10 gain nothing from more).
-
-    Raises:
-        InputError: missing, mismatching or corrupted model files (see :func:`eemc.artifacts.load_artifact`).
-    """
-    if feature_names is None:
-        from eemc.lma import FEATURE_NAMES as feature_names
-    artifact = artifacts.load_artifact(folder, kind=MODEL_KIND, feature_names=feature_names)
-    labels = artifact.manifest["labels"]
-    manifest_path = artifact.folder / artifacts.MANIFEST_NAME
-    try:
-        booster_files = [labels["models"][name] for name in PAD_NAMES]
-        indices = tuple(tuple(int(i) for i in labels["feature_indices"][name]) for name in PAD_NAMES)
-    except (KeyError, TypeError, ValueError):
-        raise InputError("corrupted manifest: labels must name one model and feature list per "
-                         "PAD coordinate", manifest_path) from None
-    scaler = Standardizer.from_json(artifact.load_json(SCALER_FILE), artifact.path(SCALER_FILE))
-    boosters = tuple(artifact.load_xgboost(name, nthread=nthread) for name in booster_files)
-    for name, booster, columns in zip(booster_files, boosters, indices):
-        if booster.num_features() != len(columns):
-            raise InputError(f"model reads {booster.num_features()} features but the manifest "
-                             f"lists {len(columns)}", artifact.folder / name)
-    try:
-        return PadRegressor(feature_names=artifact.feature_names, scaler=scaler, boosters=boosters,
-                            feature_indices=indices, manifest=artifact.manifest)
-    except ValueError as exc:
-        raise InputError(f"inconsistent model folder ({exc})", artifact.folder) from None
 
 
 # ---------------------------------------------------------------------------
@@ -381,14 +198,14 @@ class EmotionClassifier:
     queued for the old one are dropped, never mixed into the new one's result.
 
     Args:
-        regressor: the trained models.
+        regressor: the trained model (any :class:`PadModel`).
         batch_size: feature sets per batch (10 in the thesis).
         on_batch: optional callback for each finished batch.
         max_pending: batches allowed to wait for the worker.
         max_history: batch results kept for :attr:`batches`.
     """
 
-    def __init__(self, regressor: PadRegressor, batch_size: int = DEFAULT_BATCH_SIZE,
+    def __init__(self, regressor: PadModel, batch_size: int = DEFAULT_BATCH_SIZE,
                  on_batch: Callable[[BatchPrediction], None] | None = None,
                  max_pending: int = 64, max_history: int = 10_000):
         if batch_size < 1 or max_pending < 1 or max_history < 1:
@@ -572,7 +389,7 @@ class EmotionClassifier:
 # Offline use
 # ---------------------------------------------------------------------------
 
-def classify_feature_sets(regressor: PadRegressor, feature_sets: np.ndarray,
+def classify_feature_sets(regressor: PadModel, feature_sets: np.ndarray,
                           batch_size: int = DEFAULT_BATCH_SIZE) -> Classification:
     """Run the runtime loop over a whole motion's feature sets (N, F), N >= 1."""
     feature_sets = np.asarray(feature_sets, dtype=float)
@@ -585,14 +402,14 @@ def classify_feature_sets(regressor: PadRegressor, feature_sets: np.ndarray,
         return Classification(batches=classifier.batches, final=final)
 
 
-def lma_config_of(regressor: PadRegressor):
+def lma_config_of(regressor: PadModel):
     """The :class:`eemc.lma.LMAConfig` the regressor's training data was extracted with."""
     from eemc.lma import LMAConfig
 
     return LMAConfig.from_manifest(regressor.manifest)
 
 
-def classify_motion(regressor: PadRegressor, motion, batch_size: int = DEFAULT_BATCH_SIZE,
+def classify_motion(regressor: PadModel, motion, batch_size: int = DEFAULT_BATCH_SIZE,
                     lma_config=None) -> Classification:
     """Extract a motion's LMA feature sets (with the training data's LMA config) and classify them."""
     from eemc.lma import extract_lma_features
@@ -684,7 +501,7 @@ def _is_feature_file(path: Path) -> bool:
     return isinstance(data, list) or (isinstance(data, dict) and "lma_features" in data)
 
 
-def classify_file(regressor: PadRegressor, path: str | os.PathLike,
+def classify_file(regressor: PadModel, path: str | os.PathLike,
                   batch_size: int = DEFAULT_BATCH_SIZE) -> Classification:
     """Classify a motion (DeepMimic JSON/.txt or BVH) or a Listing 5.1 feature file.
 

@@ -65,9 +65,11 @@ def test_running_accumulator_matches_the_batch_function():
 # ---------------------------------------------------------------------------
 
 class LinearRegressor:
-    """Stand-in for PadRegressor: PAD = the first three features / 10 (hand-computable)."""
+    """Stand-in for PadRegressor (a :class:`PadModel`): PAD = the first three features / 10
+    (hand-computable)."""
 
     num_features = NUM_FEATURES
+    manifest: dict = {}
 
     def __init__(self, gate: threading.Event | None = None):
         self.gate = gate
@@ -99,6 +101,38 @@ def test_batches_are_means_and_final_uses_every_prediction():
     assert final.num_feature_sets == 25
     assert final.emotion == emotions.closest_emotion(final.pad).name
     assert [batch.index for batch in seen] == [0, 1, 2]
+
+
+class TanhModel:
+    """A PAD model that is not XGBoost: PAD = tanh of the first three features."""
+
+    num_features = NUM_FEATURES
+
+    def __init__(self, manifest: dict):
+        self.manifest = manifest
+
+    def predict(self, features):
+        return np.tanh(np.asarray(features, dtype=float)[:, :3])
+
+
+def test_any_pad_model_works_through_classify_motion(deepmimic_walk):
+    """The runtime needs only PadModel's members: a model of another kind, with LMA settings
+    of its own in its manifest, classifies a motion without a change to the runtime."""
+    from eemc.lma import extract_lma_features
+
+    slow = LMAConfig(pool_rate=-2.0)   # a feature set every 15 frames instead of 5
+    model = TanhModel({"extra": {"lma_config": slow.to_dict()}})
+    assert isinstance(model, clf.PadModel) and isinstance(LinearRegressor(), clf.PadModel)
+    assert not isinstance(object(), clf.PadModel)
+    result = clf.classify_motion(model, deepmimic_walk)
+    features = np.asarray(extract_lma_features(deepmimic_walk, slow), dtype=float)
+    assert result.final.num_feature_sets == len(features) > 0
+    np.testing.assert_allclose(result.final.pad, clf.final_pad_prediction(np.tanh(features[:, :3])))
+    assert sum(batch.num_feature_sets for batch in result.batches) == len(features)
+    # without LMA settings in the manifest the default extraction is used: three times as many sets
+    default = clf.classify_motion(TanhModel({}), deepmimic_walk)
+    assert default.final.num_feature_sets == len(extract_lma_features(deepmimic_walk, LMAConfig()))
+    assert default.final.num_feature_sets > len(features)
 
 
 def test_prediction_runs_on_a_worker_without_blocking_the_caller():

@@ -46,6 +46,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from eemc.motion import Motion
+from eemc.pad_regressor import PadModel
 from eemc.synthesis.feet import STILL_SPEED, foot_frames, still_feet
 from eemc.synthesis.ik import lowest_sole_heights
 from eemc.synthesis.pace import PaceConfig, tempo_of
@@ -198,7 +199,7 @@ class EditReport:
         return asdict(self)
 
 
-def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor=None,
+def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor: PadModel | None = None,
                   contact_height: float = 0.02) -> EditReport:
     """All the numbers of the module docstring; the PAD ones need a classifier ``regressor``."""
     predicted = error = nearest = None

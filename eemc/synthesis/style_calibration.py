@@ -42,6 +42,7 @@ import numpy as np
 
 from eemc import emotions
 from eemc import humanoid as hum
+from eemc.pad_regressor import PadModel
 from eemc.parallel import process_map
 from eemc.synthesis.style import ROTATION_CHANNELS, StyleLayer
 
@@ -144,7 +145,7 @@ class GainCost:
     """The cost of one emotion's gains (module docs), over analysed neutral baselines."""
 
     def __init__(self, layer: np.ndarray, harmonics: int, target_pad, name: str,
-                 baselines: Sequence, classifier, config: CalibrationConfig) -> None:
+                 baselines: Sequence, classifier: PadModel, config: CalibrationConfig) -> None:
         from eemc.classifier import lma_config_of
         from eemc.synthesis.synthesizer import SynthesisConfig
 
