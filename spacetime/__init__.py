@@ -1,6 +1,7 @@
 """Motion learning with Spacetime Bounds (thesis §3.2, §4.4.1, §5.7.3).
 
-- :mod:`spacetime.ppo`       PPO, readable top to bottom (config -> storage -> GAE -> losses -> update loop)
+- :mod:`spacetime.ppo`       PPO, readable top to bottom (config -> storage -> GAE -> losses -> learner -> batches)
+- :mod:`spacetime.training`  a training run in named stages (plan, collect, fit, evaluate, record, save)
 - :mod:`spacetime.networks`  Keras actor/critic MLPs, the numpy inference copy, observation normaliser
 - :mod:`spacetime.workers`   rollout workers in subprocesses (a vectorised env)
 - :mod:`spacetime.checkpoints`  atomic checkpoint save/resume (.keras + .npz + JSON, no pickle)

@@ -153,7 +153,7 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
         iterations: total iterations to stop at (default: ``train_args.iter_num``).
         seed: overrides ``train_args.seed``.
     """
-    from spacetime.ppo import train
+    from spacetime.training import train
 
     args = read_arguments(arguments_file)
     config = ppo_config(args, seed)

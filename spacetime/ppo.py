@@ -22,7 +22,10 @@ Sections
 5. Start-phase importance sampling (Spacetime Bounds)  :class:`StartPhaseSampler`
 6. Clipped losses         :func:`ppo_losses`
 7. Learner                :class:`PPOLearner` (networks, optimisers, one update)
-8. Update loop            :func:`train`
+8. Batches                :class:`Batch`, :func:`batch_from_rollout` (a rollout -> what an update learns from)
+
+The training run that alternates collecting and updating (plan, collect, fit,
+evaluate, record, save) is :func:`spacetime.training.train`.
 
 Glossary: ``obs`` observation, ``act`` action, ``logp`` log-probability,
 ``adv`` advantage, ``ret`` return (the value target), ``b_`` a whole batch
@@ -38,15 +41,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
-import time
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from eemc.blas import single_threaded_blas
-from spacetime import checkpoints
 from spacetime.networks import RunningNormalizer, build_mlp, mlp_forward, mlp_weights
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -534,10 +533,20 @@ class PPOLearner:
 
 
 # ============================================================================
-# 8. Update loop
+# 8. Batches: a filled rollout, flattened, with its advantages and value targets
 # ============================================================================
-def batch_from_rollout(learner: PPOLearner, storage: RolloutStorage,
-                       config: PPOConfig) -> dict[str, np.ndarray]:
+class Batch(NamedTuple):
+    """A rollout flattened to B = T*N samples: what one :meth:`PPOLearner.update` learns from."""
+
+    obs: np.ndarray         # (B, obs_dim) raw observations
+    actions: np.ndarray     # (B, act_dim) sampled actions
+    logp: np.ndarray        # (B,) log-probabilities under the rollout policy
+    advantages: np.ndarray  # (B,) GAE advantages, standardised and clipped as configured
+    returns: np.ndarray     # (B,) value targets (clipped to ``value_range`` when set)
+    starts: np.ndarray      # (B,) bool: the first observation of an episode
+
+
+def batch_from_rollout(learner: PPOLearner, storage: RolloutStorage, config: PPOConfig) -> Batch:
     """Values, GAE advantages and value targets of a filled rollout, flattened to (T*N, ...)."""
     storage.values[:] = learner.values(storage.obs)
     last_values = learner.values(storage.last_obs)
@@ -556,199 +565,5 @@ def batch_from_rollout(learner: PPOLearner, storage: RolloutStorage,
         b_adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8)
     if config.advantage_clip is not None:
         b_adv = np.clip(b_adv, -config.advantage_clip, config.advantage_clip)
-    return {"obs": flat(storage.obs), "actions": flat(storage.actions), "logp": flat(storage.logp),
-            "advantages": b_adv, "returns": flat(returns), "starts": flat(storage.episode_starts)}
-
-
-def evaluate(vec_env, learner: PPOLearner, config: PPOConfig, seed: int,
-             max_steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """One deterministic episode per environment; returns (returns (N,), lengths (N,)).
-
-    Environments reset with ``config.eval_mode``; episodes longer than
-    ``max_steps`` are cut there.  The caller resets for training afterwards.
-    """
-    options = None if config.eval_mode is None else {"mode": config.eval_mode}
-    seeds = [seed + i for i in range(vec_env.num_envs)]
-    obs = vec_env.reset(seeds=seeds, options=options)
-    returns = np.zeros(vec_env.num_envs)
-    lengths = np.zeros(vec_env.num_envs, dtype=np.int64)
-    alive = np.ones(vec_env.num_envs, dtype=bool)
-    for _ in range(max_steps):
-        result = vec_env.step(learner.action_means(obs).astype(np.float32))
-        returns += np.where(alive, result.rewards, 0.0)
-        lengths += alive
-        alive &= ~(result.terminated | result.truncated)
-        obs = result.observations
-        if not alive.any():
-            break
-    return returns, lengths
-
-
-def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir: str | Path, *,
-          num_workers: int, resume_from: str | Path | None = None,
-          num_iterations: int | None = None, seconds_per_step: float | None = None,
-          milestone_seconds: Sequence[float] = (), eval_max_steps: int = 1000,
-          learner_threads: int | None = None, progress: bool = True,
-          metadata: dict | None = None,
-          on_iteration: Callable[[int, dict], None] | None = None) -> dict:
-    """Train a PPO policy; write checkpoints and logs under ``run_dir``; return the last metrics.
-
-    Args:
-        config: the PPO settings (saved in every checkpoint).
-        env_factories: one picklable factory per environment (N of them).
-        run_dir: output folder: ``checkpoints/`` (numbered, ``best``, ``latest.json``),
-            ``log.csv`` and ``tensorboard/``.
-        num_workers: rollout subprocesses (0: step environments in this process).
-        resume_from: a checkpoint folder, or a run folder (its latest checkpoint), to continue
-            exactly from: weights, optimiser moments, normaliser, RNG, counters.
-        num_iterations: stop after this many iterations *in total* (default ``config.num_iterations``).
-        seconds_per_step: control period of the environment, to report evaluations in seconds.
-        milestone_seconds: evaluation survival times (seconds) whose first reaching is recorded.
-        eval_max_steps: cap on evaluation episode length.
-        learner_threads: TensorFlow intra-op threads for the update (default: all cores).
-        metadata: extra JSON (env name and arguments, ...) stored in each checkpoint manifest.
-        on_iteration: called with (iteration, metrics) after each iteration.
-    """
-    import os
-
-    from spacetime.logger import TrainingLogger
-    from spacetime.workers import VectorEnv
-
-    import tensorflow as tf
-
-    threads = learner_threads or os.cpu_count() or 1
-    try:
-        tf.config.threading.set_intra_op_parallelism_threads(threads)
-        tf.config.threading.set_inter_op_parallelism_threads(1)
-    except RuntimeError:  # TF already initialised in this process (e.g. a second run in tests)
-        pass
-    run_dir = Path(run_dir)
-    total_iterations = config.num_iterations if num_iterations is None else int(num_iterations)
-    rng = seed_everything(config.seed)
-    metadata = dict(metadata or {})
-
-    with VectorEnv(env_factories, num_workers) as vec_env:
-        obs_dim = int(np.prod(vec_env.observation_space.shape))
-        act_dim = int(np.prod(vec_env.action_space.shape))
-        learner = PPOLearner(config, obs_dim, act_dim, vec_env.action_space.low,
-                             vec_env.action_space.high)
-        state = checkpoints.TrainerState()
-        if resume_from is not None:
-            state = checkpoints.load_into(resume_from, learner, config)
-            if state.rng_state is not None:
-                rng.bit_generator.state = state.rng_state
-        sampler = None
-        if config.use_importance_sampling:
-            sampler = StartPhaseSampler(config.num_segments, config.importance_uniform_share,
-                                        config.importance_decay)
-            if state.sampler_values is not None:
-                sampler.values = np.asarray(state.sampler_values, dtype=np.float64)
-            vec_env.call("set_start_phase_weights", sampler.probabilities())
-
-        train_options = None if config.train_mode is None else {"mode": config.train_mode}
-        reset_seed = config.seed * 10_000 + state.iteration * vec_env.num_envs
-        rollout_state = RolloutState(vec_env.reset(
-            seeds=[reset_seed + i for i in range(vec_env.num_envs)], options=train_options))
-        num_steps = math.ceil(config.samples_per_iteration / vec_env.num_envs)
-        checkpoints.remove_leftovers(run_dir / "checkpoints")
-        logger = TrainingLogger(run_dir, resume=resume_from is not None)
-        metrics: dict[str, float] = {}
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=total_iterations, initial=state.iteration, unit="it",
-                       dynamic_ncols=True)
-        try:
-            while state.iteration < total_iterations:
-                started = time.perf_counter()
-                # ---- collect
-                storage = RolloutStorage(num_steps, vec_env.num_envs, obs_dim, act_dim)
-                with single_threaded_blas():
-                    collect_rollout(vec_env, learner, storage, rollout_state, rng)
-                    sample_seconds = time.perf_counter() - started
-                    batch = batch_from_rollout(learner, storage, config)
-                # ---- importance sampling of start phases
-                if sampler is not None and batch["starts"].any():
-                    starts = batch["starts"]
-                    sampler.record(batch["obs"][starts, config.phase_index], batch["returns"][starts])
-                    vec_env.call("set_start_phase_weights", sampler.probabilities())
-                # ---- improve
-                update_started = time.perf_counter()
-                metrics = learner.update(batch["obs"], batch["actions"], batch["logp"],
-                                         batch["advantages"], batch["returns"], rng)
-                learner.normalizer.update(batch["obs"])
-                update_seconds = time.perf_counter() - update_started
-                # ---- book-keeping
-                samples = storage.num_steps * storage.num_envs
-                state.iteration += 1
-                state.total_samples += samples
-                if storage.episode_returns:
-                    metrics["charts/episode_return"] = float(np.mean(storage.episode_returns))
-                    metrics["charts/episode_length"] = float(np.mean(storage.episode_lengths))
-                metrics["charts/episodes"] = float(len(storage.episode_returns))
-                metrics["charts/value_mean"] = float(storage.values.mean())
-                metrics["perf/samples_per_second"] = samples / max(sample_seconds, 1e-9)
-                metrics["perf/sample_seconds"] = sample_seconds
-                metrics["perf/update_seconds"] = update_seconds
-                if sampler is not None:
-                    probs = sampler.probabilities()
-                    metrics["charts/start_phase_max_prob"] = float(probs.max())
-                # ---- evaluate
-                is_eval = config.eval_every > 0 and state.iteration % config.eval_every == 0
-                improved = False
-                if is_eval:
-                    with single_threaded_blas():
-                        eval_returns, eval_lengths = evaluate(
-                            vec_env, learner, config,
-                            seed=10**6 + state.iteration * vec_env.num_envs,
-                            max_steps=eval_max_steps)
-                    metrics["eval/return"] = float(eval_returns.mean())
-                    metrics["eval/length"] = float(eval_lengths.mean())
-                    metrics["eval/min_length"] = float(eval_lengths.min())
-                    score = float(eval_lengths.mean()) if seconds_per_step else float(eval_returns.mean())
-                    if seconds_per_step:
-                        metrics["eval/seconds"] = float(eval_lengths.mean() * seconds_per_step)
-                    improved = score > state.best_eval
-                    state.best_eval = max(state.best_eval, score)
-                    rollout_state = RolloutState(vec_env.reset(
-                        seeds=[reset_seed + 7919 * state.iteration + i for i in range(vec_env.num_envs)],
-                        options=train_options))
-                state.wall_seconds += time.perf_counter() - started
-                if is_eval and seconds_per_step:
-                    for threshold in milestone_seconds:
-                        key = f"{threshold:g}"
-                        if key not in state.milestones and metrics["eval/seconds"] >= threshold:
-                            state.milestones[key] = {
-                                "iteration": state.iteration, "samples": state.total_samples,
-                                "wall_seconds": round(state.wall_seconds, 1),
-                                "eval_seconds": metrics["eval/seconds"]}
-                metrics["charts/total_samples"] = float(state.total_samples)
-                metrics["charts/wall_seconds"] = state.wall_seconds
-                logger.log(state.iteration, metrics)
-                # ---- checkpoint
-                state.rng_state = rng.bit_generator.state
-                state.sampler_values = None if sampler is None else sampler.values.tolist()
-                numbered = (state.iteration >= total_iterations
-                            or state.iteration % config.checkpoint_every == 0)
-                if numbered or improved:
-                    checkpoints.save_training(run_dir / "checkpoints", learner, config, state,
-                                              metadata, numbered=numbered, best=improved,
-                                              keep=config.keep_checkpoints)
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(_progress_summary(metrics), refresh=False)
-                if on_iteration is not None:
-                    on_iteration(state.iteration, metrics)
-        finally:
-            if bar is not None:
-                bar.close()
-            logger.close()
-    return {**metrics, "iteration": state.iteration, "total_samples": state.total_samples,
-            "wall_seconds": state.wall_seconds, "milestones": state.milestones}
-
-
-def _progress_summary(metrics: dict[str, float]) -> dict[str, str]:
-    keys = {"charts/episode_return": "ret", "charts/episode_length": "len",
-            "eval/length": "eval_len", "perf/samples_per_second": "sps", "losses/approx_kl": "kl"}
-    return {short: f"{metrics[key]:.4g}" for key, short in keys.items() if key in metrics}
+    return Batch(obs=flat(storage.obs), actions=flat(storage.actions), logp=flat(storage.logp),
+                 advantages=b_adv, returns=flat(returns), starts=flat(storage.episode_starts))

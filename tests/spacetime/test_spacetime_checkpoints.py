@@ -9,7 +9,8 @@ import pytest
 
 from eemc.errors import InputError
 from spacetime import checkpoints
-from spacetime.ppo import PPOConfig, PPOLearner, train
+from spacetime.ppo import PPOConfig, PPOLearner
+from spacetime.training import train
 
 CONFIG = PPOConfig(seed=3, num_iterations=2, samples_per_iteration=256, envs_per_worker=2,
                    num_epochs=2, minibatch_size=64, hidden_sizes=(16, 16), eval_every=1,

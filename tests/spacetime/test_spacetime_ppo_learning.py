@@ -9,7 +9,8 @@ import functools
 import gymnasium
 import numpy as np
 
-from spacetime.ppo import PPOConfig, train
+from spacetime.ppo import PPOConfig
+from spacetime.training import train
 
 CONFIG = PPOConfig(
     seed=0, num_iterations=20, samples_per_iteration=2048, envs_per_worker=4, num_epochs=10,
