@@ -1,0 +1,126 @@
+"""The model files the repository ships load as they are on disk, and loading writes nothing.
+
+Every loader goes through :mod:`eemc.artifacts`, which checks each manifest against its
+layout and each payload against its sha256 before parsing it: the classifier, the
+generators and the style model in this module's layout, the PPO checkpoints of
+``models/policies`` (written before the trainer wrote through :mod:`eemc.artifacts`) in
+theirs, and the policies the run files of ``data/policies`` name.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eemc import artifacts
+from eemc.files import sha256_of_file
+from eemc.lma import NUM_FEATURES
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = REPO / "models"
+RUN_FILES = REPO / "data" / "policies"
+PPO_RUN = MODELS / "policies" / "walk"
+
+
+def _digests(*folders: Path) -> dict[str, str]:
+    return {str(path.relative_to(REPO)): sha256_of_file(path)
+            for folder in folders for path in sorted(folder.rglob("*")) if path.is_file()}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def files_stay_as_they_are():
+    """Around every test here: the shipped files are byte for byte what they were."""
+    before = _digests(MODELS, RUN_FILES)
+    yield
+    assert _digests(MODELS, RUN_FILES) == before
+
+
+def test_the_classifier_loads_and_is_a_pad_model():
+    from eemc.classifier import PadModel, load_pad_regressor
+
+    regressor = load_pad_regressor()
+    assert isinstance(regressor, PadModel) and regressor.num_features == NUM_FEATURES
+    pad = regressor.predict(regressor.scaler.mean[None, :])
+    assert pad.shape == (1, 3) and np.all(np.abs(pad) <= 1.0)
+
+
+@pytest.mark.parametrize("method, decoder_source", [("direct", "npz"), ("ae", "npz"),
+                                                    ("ae", "keras")])
+def test_the_generators_load(method, decoder_source):
+    from eemc.generators import load_generator
+
+    generator = load_generator(method, decoder_source=decoder_source)
+    features = generator.generate([0.5, 0.2, -0.1])
+    assert np.asarray(features).shape[-1] == NUM_FEATURES and np.all(np.isfinite(features))
+
+
+def test_the_style_model_loads():
+    from eemc.synthesis.style import load_style_model
+
+    model = load_style_model()
+    assert set(model.contents) and model.manifest["kind"]
+
+
+@pytest.mark.parametrize("name", ["best", "iter_000450"])
+def test_the_ppo_checkpoints_load_for_acting(name):
+    from spacetime import checkpoints
+
+    folder = PPO_RUN / "checkpoints" / name
+    checkpoint = checkpoints.open_checkpoint(folder)
+    assert set(checkpoint.files) == set(checkpoints.PAYLOADS)
+    snapshot = checkpoints.load_policy(folder)
+    spaces = snapshot.manifest["spaces"]
+    actions = snapshot.act(np.zeros((2, spaces["obs_dim"])))
+    assert actions.shape == (2, spaces["act_dim"]) and np.all(np.isfinite(actions))
+
+
+def test_a_run_folder_resolves_to_its_latest_checkpoint():
+    from spacetime import checkpoints
+
+    assert checkpoints.resolve(PPO_RUN) == PPO_RUN / "checkpoints" / "iter_000450"
+
+
+def test_a_checkpoint_without_policy_npz_acts_from_actor_keras(tmp_path):
+    """Checkpoints written before policy.npz existed: acting reads the Keras actor."""
+    import json
+    import shutil
+
+    from spacetime import checkpoints
+
+    best = PPO_RUN / "checkpoints" / "best"
+    old = tmp_path / "old"
+    shutil.copytree(best, old)
+    (old / "policy.npz").unlink()
+    manifest = json.loads((old / "manifest.json").read_text())
+    del manifest["sha256"]["policy.npz"]
+    (old / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    observations = np.random.default_rng(0).standard_normal((3, manifest["spaces"]["obs_dim"]))
+    np.testing.assert_allclose(checkpoints.load_policy(old).act(observations),
+                               checkpoints.load_policy(best).act(observations), rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("run_file", sorted(p.name for p in RUN_FILES.glob("*.json")))
+def test_the_run_files_policies_load(run_file, tmp_path, monkeypatch):
+    """data/policies: the PPO walk, and DeepMimic's walk (a TensorFlow checkpoint of
+    pybullet_data, converted into a private npz cache here)."""
+    from eemc.sim import policy_run
+
+    monkeypatch.setenv(policy_run.CACHE_ENV_VAR, str(tmp_path / "cache"))
+    run = policy_run.load_run_file(RUN_FILES / run_file)
+    policy, reference = policy_run.load_policy(run)
+    assert policy is not None and reference.loop
+
+
+def test_an_unknown_layout_is_refused():
+    """A PPO checkpoint is not a classifier folder, nor a DeepMimic actor."""
+    from eemc.errors import InputError
+    from eemc.sim.deepmimic_policy import MANIFEST_LAYOUT
+    from spacetime import checkpoints
+
+    with pytest.raises(InputError, match="'lma_to_pad_regressors' model"):
+        artifacts.open_folder(MODELS / "classifier", MANIFEST_LAYOUT)
+    with pytest.raises(InputError, match="is not a PPO checkpoint"):
+        checkpoints.open_checkpoint(MODELS / "classifier")
+    with pytest.raises(InputError, match="is not a model"):
+        artifacts.load_artifact(PPO_RUN / "checkpoints" / "best", kind="lma_to_pad_regressors")
