@@ -1,7 +1,7 @@
 """What a training run writes beside its models: figures, a JSON report and a Markdown results table.
 
-Shared by :mod:`eemc.classifier_training`, :mod:`eemc.generator_training` and the
-results reports (:mod:`eemc.results`).
+Shared by the results reports (:mod:`eemc.results`): the synthesis and style reports
+and the reports of the classifier's and the generators' training.
 Every file is written to a temporary name and renamed (STYLE.md §9), so a
 failed run leaves the previous figures and report in place.
 """

@@ -26,13 +26,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from eemc import classifier_training as ct  # noqa: E402
-from eemc.classifier import final_pad_prediction  # noqa: E402
+from eemc import classifier_fitting as cf  # noqa: E402
+from eemc import lma_dataset  # noqa: E402
+from eemc.classifier import PAD_NAMES, final_pad_prediction  # noqa: E402
 
 WEIGHTINGS = ("none", "clip", "emotion", "sqrt-emotion")
 
 
-def row_weights(dataset: ct.LmaDataset, rows: np.ndarray, weighting: str) -> np.ndarray | None:
+def row_weights(dataset: lma_dataset.LmaDataset, rows: np.ndarray, weighting: str) -> np.ndarray | None:
     """Training weights (mean 1) of ``rows``: equal, 1 / rows of the clip, or 1 / (sqrt of) rows
     of the emotion; None for equal."""
     if weighting == "none":
@@ -45,24 +46,24 @@ def row_weights(dataset: ct.LmaDataset, rows: np.ndarray, weighting: str) -> np.
     return weights / weights.mean()
 
 
-def out_of_fold(dataset: ct.LmaDataset, folds, hyperparameters, config, weighting: str,
+def out_of_fold(dataset: lma_dataset.LmaDataset, folds, hyperparameters, config, weighting: str,
                 mirror: bool = False) -> np.ndarray:
     """(N, 3) out-of-fold predictions for every row of ``dataset``, clipped to [-1, 1]."""
     import xgboost
 
     predictions = np.zeros((dataset.num_rows, 3))
-    preparation = ct.Preparation(window_frames=dataset.window_frames, mirror=mirror)
-    for train_rows, validation_rows in ct.fold_rows(dataset, folds):
-        prepared = ct.prepare_training_data(dataset.features[train_rows], dataset.targets[train_rows],
+    preparation = cf.Preparation(window_frames=dataset.window_frames, mirror=mirror)
+    for train_rows, validation_rows in lma_dataset.fold_rows(dataset, folds):
+        prepared = cf.prepare_training_data(dataset.features[train_rows], dataset.targets[train_rows],
                                             dataset.emotions[train_rows], preparation, config, 0)
         weights = row_weights(dataset, train_rows, weighting)
         if mirror and weights is not None:
             weights = np.concatenate([weights, weights])   # the mirrored rows follow the originals
         validation = prepared.scaler.transform(dataset.features[validation_rows]).astype(np.float32)
-        for coordinate, name in enumerate(ct.PAD_NAMES):
+        for coordinate, name in enumerate(PAD_NAMES):
             matrix = xgboost.DMatrix(prepared.features.astype(np.float32),
                                      label=prepared.targets[:, coordinate], weight=weights)
-            booster = xgboost.train(ct._xgboost_params(hyperparameters[name], config, 0), matrix,
+            booster = xgboost.train(cf.xgboost_params(hyperparameters[name], config, 0), matrix,
                                     num_boost_round=config.num_boost_rounds)
             predictions[validation_rows, coordinate] = booster.inplace_predict(validation)
     return np.clip(predictions, -1.0, 1.0)
@@ -79,7 +80,7 @@ def main() -> int:
     parser.add_argument("--split-data", type=Path, default=REPO / "data" / "lma_dataset.csv.gz",
                         help="the dataset whose clips the shipped split was drawn from")
     parser.add_argument("--model", type=Path, default=REPO / "models" / "classifier")
-    parser.add_argument("--objective", choices=ct.OBJECTIVES, default="reg:squarederror")
+    parser.add_argument("--objective", choices=cf.OBJECTIVES, default="reg:squarederror")
     parser.add_argument("--weighting", choices=WEIGHTINGS, default="none")
     parser.add_argument("--rounds", type=int, default=100)
     parser.add_argument("--folds", type=int, default=5)
@@ -90,13 +91,13 @@ def main() -> int:
 
     manifest = json.loads((args.model / "manifest.json").read_text())
     hyperparameters = manifest["config"]["hyperparameters"]
-    config = dataclasses.replace(ct.ClassifierTrainingConfig(), objective=args.objective,
+    config = dataclasses.replace(cf.ClassifierTrainingConfig(), objective=args.objective,
                                  num_boost_rounds=args.rounds, core_only=args.core_only)
-    seeds = ct._seeds(config.seed)
-    dataset = ct.load_lma_dataset(args.data, core_only=args.core_only)
-    clips, strata = ct.load_lma_dataset(args.split_data, core_only=args.core_only).clip_table()
-    train_clips, _ = ct.split_clips(clips, strata, config.test_fraction, seeds["test_split"])
-    folds = ct.clip_folds(train_clips, strata[np.isin(clips, train_clips)], args.folds, seeds["folds"])
+    seeds = cf.run_seeds(config.seed)
+    dataset = lma_dataset.load_lma_dataset(args.data, core_only=args.core_only)
+    clips, strata = lma_dataset.load_lma_dataset(args.split_data, core_only=args.core_only).clip_table()
+    train_clips, _ = lma_dataset.split_clips(clips, strata, config.test_fraction, seeds["test_split"])
+    folds = lma_dataset.clip_folds(train_clips, strata[np.isin(clips, train_clips)], args.folds, seeds["folds"])
     train = dataset.subset(dataset.rows_of_clips(train_clips))
     predictions = out_of_fold(train, folds, hyperparameters, config, args.weighting, args.mirror)
 
@@ -114,7 +115,7 @@ def main() -> int:
         final = np.array([aggregate(predictions[rows]) for rows in rows_of])
         finals[label] = final
         mae = np.abs(final - labels).mean(axis=0)
-        accuracy = np.mean(ct.nearest_presets(final) == ct.nearest_presets(labels))
+        accuracy = np.mean(cf.nearest_presets(final) == cf.nearest_presets(labels))
         print(f"  {label:20s} {' / '.join(f'{v:.3f}' for v in mae)}    {accuracy:.1%}")
     print("Algorithm 4.2 per emotion (clips, MAE P / A / D):")
     for emotion in np.unique(emotions):

@@ -1,4 +1,5 @@
-"""eemc.classifier and eemc.classifier_training: Algorithm 4.2, batching, clip-grouped training.
+"""eemc.classifier and its training (eemc.lma_dataset, eemc.classifier_fitting, eemc.classifier_training,
+eemc.results.classifier_report): Algorithm 4.2, batching, clip-grouped training.
 
 Training tests use a small synthetic dataset with the real table schema
 (:data:`eemc.dataset.COLUMNS`): each emotion has its own feature means, each clip
@@ -7,6 +8,7 @@ more than they resemble other clips' (the leak a row split exploits).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 import time
@@ -17,8 +19,11 @@ import pytest
 
 from eemc import cli, emotions
 from eemc import classifier as clf
+from eemc import classifier_fitting as fitting
 from eemc import classifier_training as training
+from eemc import lma_dataset
 from eemc.errors import InputError
+from eemc.results import classifier_report
 from eemc.lma import FEATURE_NAMES, NUM_FEATURES, LMAConfig, LMARecord, save_records
 from synthetic_lma import clip_rows, dataset_table, write_dataset
 
@@ -183,7 +188,7 @@ def write_synthetic_dataset(path: Path, **kwargs) -> Path:
 
 @pytest.fixture(scope="module")
 def synthetic_dataset():
-    return training.lma_dataset_from_table(synthetic_table(), source="synthetic")
+    return lma_dataset.lma_dataset_from_table(synthetic_table(), source="synthetic")
 
 
 # ---------------------------------------------------------------------------
@@ -192,7 +197,7 @@ def synthetic_dataset():
 
 def test_clip_split_and_folds_never_put_a_clip_on_both_sides(synthetic_dataset):
     clips, strata = synthetic_dataset.clip_table()
-    train_clips, test_clips = training.split_clips(clips, strata, 0.25, seed=7)
+    train_clips, test_clips = lma_dataset.split_clips(clips, strata, 0.25, seed=7)
     assert not set(train_clips) & set(test_clips)
     assert set(train_clips) | set(test_clips) == set(clips)
     # stratified: every emotion (4 clips each) keeps clips on both sides
@@ -203,10 +208,10 @@ def test_clip_split_and_folds_never_put_a_clip_on_both_sides(synthetic_dataset):
     assert not set(synthetic_dataset.clip_ids[train_rows]) & set(synthetic_dataset.clip_ids[test_rows])
 
     train = synthetic_dataset.subset(train_rows)
-    folds = training.clip_folds(train_clips, train_strata, num_folds=3, seed=7)
+    folds = lma_dataset.clip_folds(train_clips, train_strata, num_folds=3, seed=7)
     assert set(folds) == set(train_clips)
     covered = []
-    for fit_rows, validation_rows in training.fold_rows(train, folds):
+    for fit_rows, validation_rows in lma_dataset.fold_rows(train, folds):
         fit_clips, validation_clips = set(train.clip_ids[fit_rows]), set(train.clip_ids[validation_rows])
         assert fit_clips and validation_clips and not fit_clips & validation_clips
         covered.extend(validation_rows.tolist())
@@ -215,16 +220,16 @@ def test_clip_split_and_folds_never_put_a_clip_on_both_sides(synthetic_dataset):
 
 def test_row_split_metrics_differ_from_clip_split_as_documented(synthetic_dataset):
     """The row split scores better than held-out clips: the leak the issue asks to show."""
-    config = training.ClassifierTrainingConfig(num_boost_rounds=30, nthread=1)
-    params = [training.TABLE_5_3_DEFAULTS] * 3
-    row_split = training.row_split_metrics(synthetic_dataset, training.Preparation(), params, config)
+    config = fitting.ClassifierTrainingConfig(num_boost_rounds=30, nthread=1)
+    params = [fitting.TABLE_5_3_DEFAULTS] * 3
+    row_split = training.row_split_metrics(synthetic_dataset, fitting.Preparation(), params, config)
     clips, strata = synthetic_dataset.clip_table()
-    train_clips, test_clips = training.split_clips(clips, strata, 0.25, seed=0)
+    train_clips, test_clips = lma_dataset.split_clips(clips, strata, 0.25, seed=0)
     train = synthetic_dataset.subset(synthetic_dataset.rows_of_clips(train_clips))
     test = synthetic_dataset.subset(synthetic_dataset.rows_of_clips(test_clips))
-    regressor = training.fit_pad_regressor(train.features, train.targets, train.emotions, train.feature_names,
-                                           training.Preparation(), params, config)
-    clip_split = training.regression_metrics(regressor.predict(test.features), test.targets)
+    regressor = fitting.fit_pad_regressor(train.features, train.targets, train.emotions, train.feature_names,
+                                           fitting.Preparation(), params, config)
+    clip_split = fitting.regression_metrics(regressor.predict(test.features), test.targets)
     assert row_split["mae_mean"] < clip_split["mae_mean"]
 
 
@@ -235,39 +240,39 @@ def test_balancing_outliers_and_subsets():
     features = rng.normal(size=(emotion_names.size, 6))
     features[:, 0] += targets[:, 0] * 5.0  # feature 0 follows pleasure
     features[5, 3] = 40.0  # one planted outlier
-    config = training.ClassifierTrainingConfig(subset_min_correlation=0.5, min_subset_features=1)
+    config = fitting.ClassifierTrainingConfig(subset_min_correlation=0.5, min_subset_features=1)
 
-    under = training.prepare_training_data(features, targets, emotion_names,
-                                           training.Preparation(balancing="undersample"), config, seed=1)
+    under = fitting.prepare_training_data(features, targets, emotion_names,
+                                           fitting.Preparation(balancing="undersample"), config, seed=1)
     assert under.features.shape[0] == 3 * 12
-    smote = training.prepare_training_data(features, targets, emotion_names,
-                                           training.Preparation(balancing="smote"), config, seed=1)
+    smote = fitting.prepare_training_data(features, targets, emotion_names,
+                                           fitting.Preparation(balancing="smote"), config, seed=1)
     assert smote.features.shape[0] == 3 * 60
     assert {tuple(row) for row in smote.targets} == {tuple(emotions.EMOTIONS[n]) for n in ("Neutral", "Angry", "Sad")}
-    outliers = training.prepare_training_data(features, targets, emotion_names,
-                                              training.Preparation(remove_outliers=True), config, seed=1)
+    outliers = fitting.prepare_training_data(features, targets, emotion_names,
+                                              fitting.Preparation(remove_outliers=True), config, seed=1)
     assert outliers.num_outliers_removed >= 1
     assert outliers.features.shape[0] == emotion_names.size - outliers.num_outliers_removed
     assert np.abs(outliers.features).max() < 10  # the outlier is gone
-    subsets = training.prepare_training_data(features, targets, emotion_names,
-                                             training.Preparation(feature_subsets=True), config, seed=1)
+    subsets = fitting.prepare_training_data(features, targets, emotion_names,
+                                             fitting.Preparation(feature_subsets=True), config, seed=1)
     assert 0 in subsets.feature_indices[0]
     assert len(subsets.feature_indices[0]) < 6
-    plain = training.prepare_training_data(features, targets, emotion_names, training.Preparation(), config, seed=1)
+    plain = fitting.prepare_training_data(features, targets, emotion_names, fitting.Preparation(), config, seed=1)
     np.testing.assert_allclose(plain.features.mean(axis=0), 0.0, atol=1e-12)  # standardised on these rows
     np.testing.assert_allclose(plain.features.std(axis=0), 1.0)
 
 
 def test_random_search_draws_from_table_5_3():
-    draws = training.draw_hyperparameters(12, seed=5)
-    assert draws[0] == training.TABLE_5_3_DEFAULTS
+    draws = fitting.draw_hyperparameters(12, seed=5)
+    assert draws[0] == fitting.TABLE_5_3_DEFAULTS
     assert len({tuple(sorted(d.items())) for d in draws}) == 12
     for draw in draws:
-        assert set(draw) == set(training.TABLE_5_3_GRID)
+        assert set(draw) == set(fitting.TABLE_5_3_GRID)
         for name, value in draw.items():
-            assert value in training.TABLE_5_3_GRID[name]
-    assert draws == training.draw_hyperparameters(12, seed=5)
-    assert training.GRID_SIZE == 5 * 4 * 2 * 3 * 4 * 2 * 2 * 2
+            assert value in fitting.TABLE_5_3_GRID[name]
+    assert draws == fitting.draw_hyperparameters(12, seed=5)
+    assert fitting.GRID_SIZE == 5 * 4 * 2 * 3 * 4 * 2 * 2 * 2
 
 
 def test_experiment_plans():
@@ -288,9 +293,9 @@ def test_mirror_step_adds_each_row_mirrored_with_its_label():
 
     features = np.arange(2 * 25, dtype=float).reshape(2, 25)
     targets = np.array([[0.1, 0.2, 0.3], [-0.4, -0.5, -0.6]])
-    prepared = training.prepare_training_data(features, targets, np.array(["Sad", "Happy"]),
-                                              training.Preparation(mirror=True),
-                                              training.ClassifierTrainingConfig(), seed=0)
+    prepared = fitting.prepare_training_data(features, targets, np.array(["Sad", "Happy"]),
+                                              fitting.Preparation(mirror=True),
+                                              fitting.ClassifierTrainingConfig(), seed=0)
     raw = prepared.features * prepared.scaler.scale + prepared.scaler.mean
     np.testing.assert_allclose(raw[:2], features)
     np.testing.assert_allclose(raw[2:], features[:, list(MIRRORED_FEATURES)])
@@ -312,20 +317,23 @@ def trained(tmp_path_factory):
     from eemc import dataset
 
     dataset.manifest_path_for(data_15).write_text(json.dumps({"lma_config": LMAConfig(pool_rate=-2).to_dict()}))
-    config = training.ClassifierTrainingConfig(num_draws=2, num_folds=2, experiment_folds=2,
+    config = fitting.ClassifierTrainingConfig(num_draws=2, num_folds=2, experiment_folds=2,
                                                num_boost_rounds=25, nthread=1)
-    report = training.train_classifier(data, folder / "model", folder / "docs", config, data_15_path=data_15,
+    result = training.train_classifier(data, folder / "model", config, data_15_path=data_15,
                                        log=lambda message: None, command="test")
-    return folder, report
+    assert not (folder / "docs").exists()      # training writes the model only; the report is apart
+    classifier_report.write_classifier_report(result, folder / "docs")
+    return folder, result
 
 
 def test_training_writes_model_report_and_figures(trained):
-    folder, report = trained
+    folder, result = trained
+    report = result.report
     assert (folder / "model" / "manifest.json").is_file()
-    for name in training.FIGURE_FILES.values():
+    for name in classifier_report.FIGURE_FILES.values():
         assert (folder / "docs" / "figures" / name).stat().st_size > 1000
-    assert json.loads((folder / "docs" / training.REPORT_FILE).read_text())["command"] == "test"
-    assert "| ours, clip split, per clip" in (folder / "docs" / training.RESULTS_FILE).read_text()
+    assert json.loads((folder / "docs" / classifier_report.REPORT_FILE).read_text())["command"] == "test"
+    assert "| ours, clip split, per clip" in (folder / "docs" / classifier_report.RESULTS_FILE).read_text()
     assert [row["name"] for row in report["experiments"]][-1] == "standardise + mirror (15-frame windows)"
     assert report["chosen_preparation"] in [row["preparation"] for row in report["experiments"]]
     assert len(report["search"]["draws"]) == 2
@@ -341,10 +349,23 @@ def test_training_writes_model_report_and_figures(trained):
     assert test_clips and manifest["metrics"]["clip_split"]["num_test_clips"] == len(test_clips)
 
 
+def test_training_stages_return_frozen_results(trained):
+    """Each stage's result is frozen; the plan's held-out clips are the ones the fit and the manifest name."""
+    folder, result = trained
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.plan.test_clips = result.plan.train_clips
+    test_clips = set(json.loads((folder / "model" / "manifest.json").read_text())["extra"]["test_clips"])
+    assert set(result.plan.test_clips.tolist()) == test_clips
+    assert not set(result.plan.train_clips.tolist()) & test_clips
+    assert set(result.fitted.test.clip_ids.tolist()) == test_clips
+    assert not set(result.fitted.train.clip_ids.tolist()) & test_clips
+    assert result.evaluation.test_predictions.shape == (result.fitted.test.num_rows, 3)
+    assert result.saved.num_bytes == result.report["model_bytes"]
+
+
 def test_training_learned_something(trained):
     """Held-out clips are predicted far better than by always answering the mean PAD."""
-    _, report = trained
-    clips = report["metrics"]["clip_split"]["test_clips"]
+    clips = trained[1].report["metrics"]["clip_split"]["test_clips"]
     pads = np.array(list(emotions.EMOTIONS.values()))
     baseline = np.abs(pads - pads.mean(axis=0)).mean(axis=0)
     for coordinate, name in enumerate(clf.PAD_NAMES):
@@ -483,7 +504,7 @@ def test_smote_keeps_an_emotion_with_a_single_row():
     rng = np.random.default_rng(1)
     emotion_names = np.array(["Neutral"] * 20 + ["Sad"] * 6 + ["Angry"])
     targets = np.array([emotions.EMOTIONS[name] for name in emotion_names])
-    prepared = training.prepare_training_data(rng.normal(size=(27, 4)), targets, emotion_names,
-                                              training.Preparation(balancing="smote"),
-                                              training.ClassifierTrainingConfig(), seed=0)
+    prepared = fitting.prepare_training_data(rng.normal(size=(27, 4)), targets, emotion_names,
+                                              fitting.Preparation(balancing="smote"),
+                                              fitting.ClassifierTrainingConfig(), seed=0)
     assert prepared.features.shape[0] == 20 + 20 + 1

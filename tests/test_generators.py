@@ -1,4 +1,5 @@
-"""eemc.generators and eemc.generator_training: PAD -> LMA generation, Direct and AutoEncoder.
+"""eemc.generators and their training (eemc.generator_fitting, eemc.generator_training,
+eemc.results.generators_report): PAD -> LMA generation, Direct and AutoEncoder.
 
 Training tests use a small synthetic dataset with the real table schema in which
 the features depend linearly on each emotion's PAD (plus a per-clip offset and
@@ -8,6 +9,7 @@ need one for relabelling and for the round trip).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -17,10 +19,14 @@ import pytest
 
 from eemc import cli, emotions
 from eemc import classifier as clf
+from eemc import classifier_fitting as cf
 from eemc import classifier_training as ct
+from eemc import generator_fitting as gf
 from eemc import generator_training as gt
 from eemc import generators as gen
+from eemc import lma_dataset
 from eemc.errors import InputError
+from eemc.results import generators_report
 from eemc.lma import FEATURE_NAMES, NUM_FEATURES
 from synthetic_lma import clip_rows, dataset_table, write_dataset
 
@@ -66,7 +72,7 @@ def test_dense_stack_matches_a_hand_computation():
 
 
 def test_label_pads_are_the_fourteen_distinct_table_5_1_pads():
-    names, pads = gt.label_pads()
+    names, pads = gf.label_pads()
     assert names == list(emotions.EMOTIONS)
     assert pads.shape == (14, 3) and np.unique(pads, axis=0).shape[0] == 14
 
@@ -75,10 +81,10 @@ def test_choose_draw_takes_the_simplest_draw_close_to_the_best():
     candidates = [{"max_depth": 15, "min_child_weight": 1}, {"max_depth": 6, "min_child_weight": 1},
                   {"max_depth": 6, "min_child_weight": 21}, {"max_depth": 3, "min_child_weight": 5}]
     cv_mae = np.array([1.00, 1.01, 1.015, 1.05])
-    assert gt.choose_draw(cv_mae, candidates, 0.0) == 0
+    assert gf.choose_draw(cv_mae, candidates, 0.0) == 0
     # within 2% of 1.00: draws 0-2; the shallowest are 1 and 2, and 2 has larger leaves
-    assert gt.choose_draw(cv_mae, candidates, 0.02) == 2
-    assert gt.choose_draw(cv_mae, candidates, 0.05) == 3
+    assert gf.choose_draw(cv_mae, candidates, 0.02) == 2
+    assert gf.choose_draw(cv_mae, candidates, 0.05) == 3
 
 
 def test_verb_and_training_target_are_registered():
@@ -111,7 +117,7 @@ def write_synthetic_dataset(path: Path, **kwargs) -> Path:
     return write_dataset(synthetic_table(**kwargs), path)
 
 
-TINY_CONFIG = gt.GeneratorTrainingConfig(num_draws=2, num_folds=2, relabel_folds=2, num_boost_rounds=30,
+TINY_CONFIG = gf.GeneratorTrainingConfig(num_draws=2, num_folds=2, relabel_folds=2, num_boost_rounds=30,
                                          architectures=((12,), (8,)), max_epochs=40, patience=10,
                                          batch_size=64, learning_rate=3e-3)
 
@@ -120,16 +126,19 @@ TINY_CONFIG = gt.GeneratorTrainingConfig(num_draws=2, num_folds=2, relabel_folds
 def trained(tmp_path_factory):
     folder = tmp_path_factory.mktemp("generators")
     data = write_synthetic_dataset(folder / "lma_dataset.csv.gz")
-    classifier_config = ct.ClassifierTrainingConfig(num_draws=1, num_folds=2, experiments="none",
+    classifier_config = cf.ClassifierTrainingConfig(num_draws=1, num_folds=2, experiments="none",
                                                     num_boost_rounds=30, nthread=1)
-    ct.train_classifier(data, folder / "classifier", None, classifier_config, log=lambda message: None)
-    report = gt.train_generators(folder / "classifier", folder / "generators", folder / "docs", TINY_CONFIG,
+    ct.train_classifier(data, folder / "classifier", classifier_config, log=lambda message: None)
+    result = gt.train_generators(folder / "classifier", folder / "generators", TINY_CONFIG,
                                  data_path=data, log=lambda message: None, command="test")
-    return folder, report
+    assert not (folder / "docs").exists()      # training writes the models only; the report is apart
+    generators_report.write_generators_report(result, folder / "docs")
+    return folder, result
 
 
 def test_training_writes_both_models_report_and_figures(trained):
-    folder, report = trained
+    folder, result = trained
+    report = result.report
     direct = json.loads((folder / "generators" / "direct" / "manifest.json").read_text())
     ae = json.loads((folder / "generators" / "ae" / "manifest.json").read_text())
     assert direct["kind"] == "pad_to_lma_direct" and ae["kind"] == "pad_to_lma_autoencoder"
@@ -141,10 +150,10 @@ def test_training_writes_both_models_report_and_figures(trained):
     # The generators' held-out clips are the classifier's.
     classifier_manifest = json.loads((folder / "classifier" / "manifest.json").read_text())
     assert direct["extra"]["test_clips"] == sorted(classifier_manifest["extra"]["test_clips"])
-    for name in gt.FIGURE_FILES.values():
+    for name in generators_report.FIGURE_FILES.values():
         assert (folder / "docs" / "figures" / name).stat().st_size > 1000
-    assert json.loads((folder / "docs" / gt.REPORT_FILE).read_text())["command"] == "test"
-    results = (folder / "docs" / gt.RESULTS_FILE).read_text()
+    assert json.loads((folder / "docs" / generators_report.REPORT_FILE).read_text())["command"] == "test"
+    results = (folder / "docs" / generators_report.RESULTS_FILE).read_text()
     assert "| AutoEncoder |" in results and "| Direct |" in results and "(chosen)" in results
     candidates = report["methods"]["ae"]["metrics"]["architecture"]["candidates"]
     chosen = report["methods"]["ae"]["metrics"]["architecture"]["chosen"]
@@ -152,9 +161,21 @@ def test_training_writes_both_models_report_and_figures(trained):
     assert {c["name"] for c in candidates} == {"25-12-5-12-25", "25-8-5-8-25"}
 
 
+def test_training_result_holds_the_round_trips_the_report_scores(trained):
+    """The result is frozen; its round trips (what the figures plot) are the ones the report's MAEs score."""
+    _, result = trained
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.plan.data = None
+    requested = result.plan.data.relabelled[result.plan.data.is_test]
+    for method in ("direct", "ae"):
+        scored = result.report["methods"][method]["metrics"]["round_trip_heldout"]
+        mae = np.abs(result.recovered[method] - requested).mean(axis=0)
+        np.testing.assert_allclose(mae, [scored[f"mae_{name}"] for name in clf.PAD_NAMES])
+
+
 def test_generators_learned_something(trained):
     """The round trip beats a generator that ignores the PAD, by a wide margin, for both methods."""
-    _, report = trained
+    report = trained[1].report
     baseline = report["baselines"]["constant_median_round_trip_heldout"]
     for method in ("direct", "ae"):
         round_trip = report["methods"][method]["metrics"]["round_trip_heldout"]
@@ -203,27 +224,21 @@ def test_out_of_fold_relabelling_never_uses_a_model_that_saw_the_clip():
         rows = table["clip_id"] == clip
         table.loc[rows, list(FEATURE_NAMES)] = rng.normal(size=NUM_FEATURES) * 3 + \
             rng.normal(size=(int(rows.sum()), NUM_FEATURES)) * 0.01
-    dataset = ct.lma_dataset_from_table(pd.DataFrame(table), source="synthetic")
-    config = ct.ClassifierTrainingConfig(num_boost_rounds=40, nthread=1)
-    seen = ct.fit_pad_regressor(dataset.features, dataset.targets, dataset.emotions, dataset.feature_names,
-                                ct.Preparation(), [ct.TABLE_5_3_DEFAULTS] * 3, config)
+    dataset = lma_dataset.lma_dataset_from_table(pd.DataFrame(table), source="synthetic")
+    config = cf.ClassifierTrainingConfig(num_boost_rounds=40, nthread=1)
+    seen = cf.fit_pad_regressor(dataset.features, dataset.targets, dataset.emotions, dataset.feature_names,
+                                cf.Preparation(), [cf.TABLE_5_3_DEFAULTS] * 3, config)
     seen = clf.PadRegressor(seen.feature_names, seen.scaler, seen.boosters, seen.feature_indices,
                             manifest={"config": {"training": config.to_json(),
                                                  "chosen_preparation": {"balancing": "none", "remove_outliers": False,
                                                                         "feature_subsets": False, "window_frames": 5},
-                                                 "hyperparameters": {n: ct.TABLE_5_3_DEFAULTS for n in clf.PAD_NAMES}}})
+                                                 "hyperparameters": {n: cf.TABLE_5_3_DEFAULTS for n in clf.PAD_NAMES}}})
     clips = np.unique(dataset.clip_ids)
-    relabelled = gt.relabel(dataset, seen, clips, dataclasses_replace(TINY_CONFIG, relabel_folds=3),
+    relabelled = gt.relabel(dataset, seen, clips, dataclasses.replace(TINY_CONFIG, relabel_folds=3),
                             log=lambda message: None)
     in_sample = np.abs(seen.predict(dataset.features) - dataset.targets).mean()
     out_of_fold = np.abs(relabelled - dataset.targets).mean()
     assert in_sample < 0.05 < 0.15 < out_of_fold
-
-
-def dataclasses_replace(config, **changes):
-    import dataclasses
-
-    return dataclasses.replace(config, **changes)
 
 
 # ---------------------------------------------------------------------------
@@ -273,7 +288,7 @@ def test_training_refuses_a_dataset_the_classifier_was_not_trained_on(trained, t
     folder, _ = trained
     other = write_synthetic_dataset(tmp_path / "lma_dataset.csv.gz", seed=7)
     with pytest.raises(InputError, match="sha256 differs"):
-        gt.train_generators(folder / "classifier", tmp_path / "out", None, TINY_CONFIG, data_path=other,
+        gt.train_generators(folder / "classifier", tmp_path / "out", TINY_CONFIG, data_path=other,
                             log=lambda message: None)
     assert not (tmp_path / "out").exists()
 

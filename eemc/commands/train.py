@@ -3,7 +3,8 @@
 Each target is a module with the same shape as a verb (``HELP``,
 ``add_arguments(parser)``, ``run(args) -> int``), listed in :data:`TARGETS`.
 The helpers below are what the targets share: the ``--docs`` option, the
-configuration's input check, and the call of the training function.
+configuration's input check, and the call of the training function, then of its
+report (:mod:`eemc.results`).
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import importlib
 import shlex
 import sys
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 HELP = "Train a model: `train classifier`, `train generators` or `train style`."
 
@@ -60,14 +61,18 @@ def make_config(config_class: type, values: dict):
         raise InputError(f"bad training option: {exc}") from None
 
 
-def run_training(train: Callable[..., dict], source: Path, args: argparse.Namespace, config,
-                 **options) -> dict:
-    """``train(source, args.out, docs, config, **options)``, logging to stdout; its report.
+def run_training(train: Callable[..., Any], write_report: Callable[..., None], source: Path,
+                 args: argparse.Namespace, config, **options):
+    """``train(source, args.out, config, **options)``, logging to stdout, then
+    ``write_report(result, args.docs)`` unless ``--docs none``; the training's result.
 
-    ``docs`` is ``args.docs`` (None for 'none'), and the report records the
-    command line that started the run.
+    The result's report records the command line that started the run.
     """
-    docs = None if str(args.docs).lower() == "none" else args.docs
+    def log(message: str) -> None:
+        print(message, flush=True)
+
     command = "python -m eemc " + " ".join(shlex.quote(arg) for arg in sys.argv[1:])
-    return train(source, args.out, docs, config, log=lambda message: print(message, flush=True),
-                 command=command, **options)
+    result = train(source, args.out, config, log=log, command=command, **options)
+    if str(args.docs).lower() != "none":
+        write_report(result, args.docs, log)
+    return result

@@ -2,7 +2,8 @@
 
 Runs :func:`eemc.classifier_training.train_classifier`: data-preparation
 experiments and a random search by clip-grouped cross-validation, a final fit,
-evaluation on held-out clips, the model folder, the report and the figures.
+evaluation on held-out clips and the model folder; then
+:func:`eemc.results.classifier_report.write_classifier_report`: the report and the figures.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ HELP = "Train the LMA -> PAD emotion classifier on a dataset built by `dataset b
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from eemc.classifier_training import EXPERIMENT_PLANS, ClassifierTrainingConfig
+    from eemc.classifier_fitting import EXPERIMENT_PLANS, ClassifierTrainingConfig
 
     defaults = ClassifierTrainingConfig()
     parser.add_argument("--data", required=True, type=Path,
@@ -53,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from eemc.classifier_training import ClassifierTrainingConfig, Preparation
+    from eemc.classifier_fitting import ClassifierTrainingConfig, Preparation
 
     preparation = {
         "standardise": Preparation(),
@@ -74,10 +75,11 @@ def config_from_args(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     from eemc.classifier_training import train_classifier
+    from eemc.results.classifier_report import write_classifier_report
 
-    report = run_training(train_classifier, args.data, args, config_from_args(args),
+    result = run_training(train_classifier, write_classifier_report, args.data, args, config_from_args(args),
                           data_15_path=args.data_15)
-    clips = report["metrics"]["clip_split"]["test_clips"]
+    clips = result.report["metrics"]["clip_split"]["test_clips"]
     print(f"held-out clips: MAE P/A/D {clips['mae_pleasure']:.3f} / {clips['mae_arousal']:.3f} / "
           f"{clips['mae_dominance']:.3f}, nearest-emotion accuracy {clips['nearest_emotion_accuracy']:.1%}")
     return 0

@@ -2,8 +2,9 @@
 
 Runs :func:`eemc.generator_training.train_generators`: out-of-fold relabelling with
 the trained classifier, random searches by clip-grouped cross-validation, the
-autoencoder architecture choice, evaluation on the classifier's held-out clips,
-the model folders, the report and the figures.
+autoencoder architecture choice, evaluation on the classifier's held-out clips and
+the model folders; then :func:`eemc.results.generators_report.write_generators_report`:
+the report and the figures.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ def _architectures(text: str) -> tuple[tuple[int, ...], ...]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from eemc.generator_training import SEARCH_MODES, GeneratorTrainingConfig
+    from eemc.generator_fitting import SEARCH_MODES, GeneratorTrainingConfig
 
     defaults = GeneratorTrainingConfig()
     parser.add_argument("--method", choices=("ae", "direct", "both"), default="both",
@@ -66,7 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace):
-    from eemc.generator_training import GeneratorTrainingConfig
+    from eemc.generator_fitting import GeneratorTrainingConfig
 
     values = dict(seed=args.seed, methods=("ae", "direct") if args.method == "both" else (args.method,),
                   relabel_folds=args.relabel_folds, num_folds=args.folds, num_draws=args.draws,
@@ -82,10 +83,11 @@ def config_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from eemc.generator_training import train_generators
     from eemc.generators import METHOD_NAMES
+    from eemc.results.generators_report import write_generators_report
 
-    report = run_training(train_generators, args.classifier, args, config_from_args(args),
-                          data_path=args.data)
-    for method, entry in report["methods"].items():
+    result = run_training(train_generators, write_generators_report, args.classifier, args,
+                          config_from_args(args), data_path=args.data)
+    for method, entry in result.report["methods"].items():
         rows = entry["metrics"]["round_trip_heldout"]
         print(f"{METHOD_NAMES[method]}: round-trip MAE P/A/D on held-out rows {rows['mae_pleasure']:.3f} / "
               f"{rows['mae_arousal']:.3f} / {rows['mae_dominance']:.3f}")
