@@ -21,9 +21,9 @@ Pieces:
 - :func:`classify_feature_sets`, :func:`classify_motion` -- offline use of the same loop
   (the ``classify`` CLI verb).
 
-Training (random search, data-preparation experiments, figures) lives in
-:mod:`eemc.classifier_training` so that the runtime does not import scikit-learn,
-imbalanced-learn or matplotlib.
+Training (random search, data-preparation experiments) lives in
+:mod:`eemc.classifier_training` and its figures in :mod:`eemc.results.classifier_report`,
+so that the runtime does not import scikit-learn, imbalanced-learn or matplotlib.
 """
 from __future__ import annotations
 
