@@ -15,7 +15,9 @@ for 10 s at 30 fps: 301 frames, 61 keyframes at the default step of 5.
   loading) is excluded, as the thesis's timings exclude it.
 - **Per-frame mode**: milliseconds per frame of
   :meth:`FrameSynthesizer.edit` over the 301 frames (rules, one IK solve,
-  neck tilt, intensity blend, foot lock).
+  neck tilt, intensity blend, foot lock), then again with every IK solve
+  starting from the pose itself instead of the last frame's solution (the
+  warm start's gain, measured in the same run).
 
 Wall-clock and process CPU time are both printed: on a shared machine the wall
 time includes other jobs' time on the cores.  Targets: thesis < 3 s, Aristidou
@@ -42,6 +44,7 @@ from eemc.emotions import PRESETS  # noqa: E402
 from eemc.lma import extract_lma_features  # noqa: E402
 from eemc.motion import Motion, load_motion  # noqa: E402
 from eemc.synthesis import synthesizer as synth  # noqa: E402
+from eemc.synthesis.ik import IKSolver  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_MOTION = REPO / "data" / "motions" / "bandai_walk_neutral.json"
@@ -69,6 +72,14 @@ def timed(function):
     wall, cpu = time.perf_counter(), time.process_time()
     value = function()
     return value, time.perf_counter() - wall, time.process_time() - cpu
+
+
+class ColdIKSolver(IKSolver):
+    """The IK solver without the per-frame warm start: every solve starts from the pose
+    itself, for up to ``max_iterations`` steps (what per-frame mode did before)."""
+
+    def solve(self, pose, targets, start=None):
+        return super().solve(pose, targets)
 
 
 def main() -> int:
@@ -111,16 +122,20 @@ def main() -> int:
     print("  stages (warm, median ms): " + ", ".join(
         f"{name} {1000 * median(s[name] for s in stages):.1f}" for name in names))
 
-    with synth.FrameSynthesizer(clip, generator=generator) as frames:
-        frames.set_target(pad, args.method, now=-10.0)   # fade finished before frame 0
-        wall_ms, cpu_ms = [], []
-        for frame, now in enumerate(clip.frame_times):
-            pose = clip.slice(frame, frame + 1)
-            _, wall, cpu = timed(lambda: frames.edit(pose, float(now)))
-            wall_ms.append(1000 * wall)
-            cpu_ms.append(1000 * cpu)
-    print(f"per-frame mode, {clip.num_frames} frames: median {median(wall_ms):.2f} ms wall "
-          f"({median(cpu_ms):.2f} ms CPU), 95th percentile {np.percentile(wall_ms, 95):.2f} ms wall")
+    for label, solver in (("", None), (", IK from each pose itself (no warm start)", ColdIKSolver())):
+        with synth.FrameSynthesizer(clip, generator=generator, solver=solver) as frames:
+            frames.set_target(pad, args.method, now=-10.0)   # fade finished before frame 0
+            wall_ms, cpu_ms = [], []
+            for frame, now in enumerate(clip.frame_times):
+                pose = clip.slice(frame, frame + 1)
+                _, wall, cpu = timed(lambda: frames.edit(pose, float(now)))
+                wall_ms.append(1000 * wall)
+                cpu_ms.append(1000 * cpu)
+        if solver is not None:
+            solver.close()
+        print(f"per-frame mode{label}, {clip.num_frames} frames: median {median(wall_ms):.2f} ms "
+              f"wall ({median(cpu_ms):.2f} ms CPU), 95th percentile "
+              f"{np.percentile(wall_ms, 95):.2f} ms wall")
     print("targets: batch <= 0.3 s median (thesis < 3 s, Aristidou et al. ~12 s); "
           "per-frame <= 5 ms")
     return 0
