@@ -41,7 +41,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from eemc.emotions import PRESETS  # noqa: E402
 from eemc.lma import extract_lma_features  # noqa: E402
 from eemc.motion import Motion, load_motion  # noqa: E402
+from eemc.synthesis import lma_target  # noqa: E402
 from eemc.synthesis import synthesizer as synth  # noqa: E402
+from eemc.synthesis.config import METHODS  # noqa: E402
+from eemc.synthesis.frame_synthesizer import FrameSynthesizer  # noqa: E402
+from eemc.synthesis.lma_target import ModelGenerator  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_MOTION = REPO / "data" / "motions" / "bandai_walk_neutral.json"
@@ -57,7 +61,7 @@ def pick_generator(motion: Motion, stub: bool, folder: Path | None = None):
         try:
             import eemc.generators  # noqa: F401
 
-            generator = synth.ModelGenerator(folder) if folder else synth.default_generator
+            generator = ModelGenerator(folder) if folder else lma_target.default_generator
             return generator, f"eemc.generators ({folder or 'models/generators'})"
         except ImportError:
             pass
@@ -75,7 +79,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--motion", type=Path, default=DEFAULT_MOTION)
     parser.add_argument("--emotion", default="Sad", choices=sorted(PRESETS))
-    parser.add_argument("--method", default="ae", choices=synth.METHODS)
+    parser.add_argument("--method", default="ae", choices=METHODS)
     parser.add_argument("--repeats", type=int, default=9)
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--generators", type=Path, default=None,
@@ -111,7 +115,7 @@ def main() -> int:
     print("  stages (warm, median ms): " + ", ".join(
         f"{name} {1000 * median(s[name] for s in stages):.1f}" for name in names))
 
-    with synth.FrameSynthesizer(clip, generator=generator) as frames:
+    with FrameSynthesizer(clip, generator=generator) as frames:
         frames.set_target(pad, args.method, now=-10.0)   # fade finished before frame 0
         wall_ms, cpu_ms = [], []
         for frame, now in enumerate(clip.frame_times):

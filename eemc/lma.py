@@ -1,3 +1,4 @@
+# Over 600 lines: LMAExtractor and the records I/O split off cleanly; eemc/app imports them here.
 """The 25 Laban Movement Analysis (LMA) features (thesis §2.5, §4.2.1 Table 4.1, §5.2).
 
 Every model in EEMC speaks these features: the classifier reads them, the

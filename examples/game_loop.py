@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from eemc.emotions import PRESETS  # noqa: E402
 from eemc.errors import InputError  # noqa: E402
 from eemc.loading import load_any_motion  # noqa: E402
-from eemc.synthesis.synthesizer import FrameSynthesizer  # noqa: E402
+from eemc.synthesis.frame_synthesizer import FrameSynthesizer  # noqa: E402
 
 DEFAULT_MOTION = Path(__file__).resolve().parents[1] / "data" / "motions" / "bandai_walk_neutral.json"
 

@@ -46,7 +46,7 @@ from eemc.generators import load_generator  # noqa: E402
 from eemc.lma import extract_lma_features  # noqa: E402
 from eemc.motion import load_motion  # noqa: E402
 from eemc.results.synthesis_report import CEILING_CASES, DEFAULT_BASELINES, best_case_reading  # noqa: E402
-from eemc.synthesis.synthesizer import generator_lma_config  # noqa: E402
+from eemc.synthesis.lma_target import generator_lma_config  # noqa: E402
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -21,11 +21,11 @@ GENERATORS_PRESENT = (ROOT / "models" / "generators" / "ae").is_dir() and \
 STUB = """
 import runpy, sys
 import numpy as np
-import eemc.synthesis.synthesizer as synthesizer
+import eemc.synthesis.lma_target as lma_target
 from eemc.lma import LMAConfig, extract_lma_features
 from eemc.motion import load_motion
 mean = extract_lma_features(load_motion({baseline!r}), LMAConfig()).mean(axis=0)
-synthesizer.default_generator = lambda pad, method: mean * (1.0 + 0.15 * float(np.mean(pad)))
+lma_target.default_generator = lambda pad, method: mean * (1.0 + 0.15 * float(np.mean(pad)))
 sys.argv = {argv!r}
 runpy.run_path(sys.argv[0], run_name="__main__")
 """

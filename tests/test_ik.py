@@ -12,7 +12,7 @@ from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.errors import InputError
 from eemc.motion import load_motion
-from eemc.synthesis import ik
+from eemc.synthesis import ik, ik_urdf
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def _point(motion, name, frame=0):
 
 # ------------------------------------------------------------------ the URDF
 def test_generated_urdf_replaces_each_spherical_joint_by_z_y_x_revolute_joints():
-    robot = ET.fromstring(ik.build_ik_urdf())
+    robot = ET.fromstring(ik_urdf.build_ik_urdf())
     joints = {joint.get("name"): joint for joint in robot.findall("joint")}
     assert not [name for name, joint in joints.items() if joint.get("type") == "spherical"]
     skel = hum.skeleton()
@@ -43,7 +43,7 @@ def test_generated_urdf_replaces_each_spherical_joint_by_z_y_x_revolute_joints()
         assert chain[2].find("child").get("link") == name
         origin = np.array([float(v) for v in chain[0].find("origin").get("xyz").split()])
         np.testing.assert_allclose(origin * hum.SCALE, skel.offsets[hum.LINK_INDEX[name]])
-        for joint, (lower, upper) in zip(chain, ik.SPHERICAL_LIMITS_DEG[name]):
+        for joint, (lower, upper) in zip(chain, ik_urdf.SPHERICAL_LIMITS_DEG[name]):
             limit = joint.find("limit")
             assert float(limit.get("lower")) == pytest.approx(np.radians(lower))
             assert float(limit.get("upper")) == pytest.approx(np.radians(upper))
@@ -64,9 +64,9 @@ def test_generated_urdf_loads_in_pybullet_with_three_dofs_per_spherical_joint(so
 
 
 def test_ik_urdf_file_is_cached_and_holds_the_generated_text():
-    path = ik.ik_urdf_path()
-    assert path.read_text() == ik.build_ik_urdf()
-    assert ik.ik_urdf_path() == path
+    path = ik_urdf.ik_urdf_path()
+    assert path.read_text() == ik_urdf.build_ik_urdf()
+    assert ik_urdf.ik_urdf_path() == path
 
 
 def test_joint_limits_hold_the_locomotion_clips():
@@ -78,9 +78,9 @@ def test_joint_limits_hold_the_locomotion_clips():
     paths += sorted(glob.glob(os.path.join(fixtures, "*.json")))
     for path in paths:
         motion = load_motion(path)
-        angles = np.degrees(ik.quaternion_to_euler_zyx(motion.joint_quaternions))
+        angles = np.degrees(ik_urdf.quaternion_to_euler_zyx(motion.joint_quaternions))
         for name, i in hum.SPHERICAL_INDEX.items():
-            lower, upper = np.array(ik.SPHERICAL_LIMITS_DEG[name]).T
+            lower, upper = np.array(ik_urdf.SPHERICAL_LIMITS_DEG[name]).T
             assert np.all((angles[:, i] >= lower) & (angles[:, i] <= upper)), (path, name)
     assert len(paths) >= 5
 
@@ -88,9 +88,9 @@ def test_joint_limits_hold_the_locomotion_clips():
 # ---------------------------------------------------------------- Euler angles
 def test_euler_round_trip_and_scipy_agreement():
     quats = rot.normalize(np.random.default_rng(0).normal(size=(500, 4)))
-    angles = ik.quaternion_to_euler_zyx(quats)
+    angles = ik_urdf.quaternion_to_euler_zyx(quats)
     assert np.all(np.abs(angles[:, 1]) <= np.pi / 2 + 1e-12)
-    back = ik.euler_zyx_to_quaternion(angles)
+    back = ik_urdf.euler_zyx_to_quaternion(angles)
     np.testing.assert_allclose(rot.angle_between(back, quats), 0.0, atol=1e-7)
     # intrinsic Z-Y'-X'': SciPy's upper-case "ZYX", both ways
     scipy_quats = Rotation.from_euler("ZYX", angles).as_quat()
@@ -100,16 +100,16 @@ def test_euler_round_trip_and_scipy_agreement():
 
 def test_euler_of_single_axis_rotations_and_gimbal_lock():
     for axis, column in (([0, 0, 1], 0), ([0, 1, 0], 1), ([1, 0, 0], 2)):
-        angles = ik.quaternion_to_euler_zyx(rot.from_axis_angle(np.array(axis, float), 0.3))
+        angles = ik_urdf.quaternion_to_euler_zyx(rot.from_axis_angle(np.array(axis, float), 0.3))
         expected = np.zeros(3)
         expected[column] = 0.3
         np.testing.assert_allclose(angles, expected, atol=1e-12)
     # pitch of exactly +-90 degrees: z and x turn about the same axis; the rotation survives
     for pitch in (np.pi / 2, -np.pi / 2):
-        q = ik.euler_zyx_to_quaternion(np.array([0.4, pitch, -0.2]))
-        angles = ik.quaternion_to_euler_zyx(q)
+        q = ik_urdf.euler_zyx_to_quaternion(np.array([0.4, pitch, -0.2]))
+        angles = ik_urdf.quaternion_to_euler_zyx(q)
         assert np.all(np.isfinite(angles))
-        assert rot.angle_between(ik.euler_zyx_to_quaternion(angles), q) < 1e-6
+        assert rot.angle_between(ik_urdf.euler_zyx_to_quaternion(angles), q) < 1e-6
 
 
 def test_euler_angles_on_the_ik_body_reproduce_the_humanoid_fk(solver, deepmimic_walk):
@@ -231,10 +231,10 @@ def test_joint_limits_are_respected(solver, deepmimic_walk):
         elbows = result.hinge_angles[0, [hum.HINGE_INDEX["left_elbow"], hum.HINGE_INDEX["right_elbow"]]]
         assert np.all(knees <= 0.0) and np.all(elbows >= 0.0)
         knee_clamped |= bool(knees[1] == 0.0)
-        angles = ik.quaternion_to_euler_zyx(result.joint_quaternions[0])
-        baseline = ik.quaternion_to_euler_zyx(pose.joint_quaternions[0])
+        angles = ik_urdf.quaternion_to_euler_zyx(result.joint_quaternions[0])
+        baseline = ik_urdf.quaternion_to_euler_zyx(pose.joint_quaternions[0])
         for name, i in hum.SPHERICAL_INDEX.items():
-            lower, upper = np.radians(np.array(ik.SPHERICAL_LIMITS_DEG[name]).T)
+            lower, upper = np.radians(np.array(ik_urdf.SPHERICAL_LIMITS_DEG[name]).T)
             full = upper - lower >= 2 * np.pi - 1e-3
             assert np.all(full | (angles[i] >= np.minimum(lower, baseline[i]) - 1e-6)), name
             assert np.all(full | (angles[i] <= np.maximum(upper, baseline[i]) + 1e-6)), name

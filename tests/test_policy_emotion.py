@@ -230,7 +230,7 @@ def _physics_of(character) -> pc.PhysicsCharacter:
 
 @pytest.mark.parametrize("run_file", [DEEPMIMIC_RUN, SPACETIME_RUN], ids=["deepmimic", "spacetime"])
 def test_an_emotion_changes_the_pd_targets_the_simulation_gets(run_file):
-    from eemc.synthesis.synthesizer import FrameSynthesizer
+    from eemc.synthesis.frame_synthesizer import FrameSynthesizer
 
     run = policy_run.load_run_file(run_file)
     policy, reference = policy_run.load_policy(run)

@@ -21,9 +21,13 @@ from eemc.motion import load_motion, save_motion
 from eemc.synthesis import style
 from eemc.synthesis import style_calibration as calibration
 from eemc.synthesis import style_training as training
+from eemc.synthesis.config import SynthesisConfig
+from eemc.synthesis.frame_synthesizer import FrameSynthesizer
+from eemc.synthesis.style_edit import apply_style
 from eemc.synthesis import synthesizer as synth
 from eemc.synthesis.evaluation import foot_report
 from eemc.synthesis.ik import IKSolver
+from eemc.synthesis.pace import PaceFactors
 
 FIXTURES = Path(__file__).parent / "fixtures" / "bandai"
 WALK = FIXTURES / "converted" / "dataset-1_walk_normal_001.json"
@@ -189,8 +193,7 @@ def test_style_edit_follows_its_own_clock_and_keeps_the_feet(walk, model, solver
 def test_identity_layer_leaves_the_pose(walk, solver):
     synthesizer = synth.Synthesizer(solver=solver)
     baseline = synthesizer.baseline(walk, "style")
-    edited = synth.apply_style(baseline, style.StyleLayer.identity(3), synth.PaceFactors(),
-                               synth.SynthesisConfig())
+    edited = apply_style(baseline, style.StyleLayer.identity(3), PaceFactors(), SynthesisConfig())
     from eemc import humanoid as hum
 
     difference = np.abs(edited.link_positions - walk.link_positions).max(axis=(0, 2))
@@ -235,7 +238,7 @@ def test_phase_tracker_snaps_to_landings_and_learns_the_cadence():
 
 
 def test_frame_synthesizer_applies_the_style_layer_pose_by_pose(walk, model, solver):
-    frames = synth.FrameSynthesizer(walk, solver=solver, style_model=model)
+    frames = FrameSynthesizer(walk, solver=solver, style_model=model)
     frames.set_target(ANGRY, "style", now=0.0)
     times = walk.frame_times
     edited = [frames.edit(walk.slice(i, i + 1), float(times[i])) for i in range(walk.num_frames)]

@@ -20,7 +20,13 @@ from eemc.errors import InputError
 from eemc.lma import FEATURE_INDEX, FEATURE_NAMES, NUM_FEATURES, extract_lma_features
 from eemc.motion import Motion, load_motion
 from eemc.synthesis import coefficients as coef
+from eemc.synthesis import lma_target
+from eemc.synthesis import rule_coefficients
 from eemc.synthesis import rules
+from eemc.synthesis.baseline import analyse_baseline
+from eemc.synthesis.config import SynthesisConfig
+from eemc.synthesis.frame_synthesizer import FrameSynthesizer, crossfade
+from eemc.synthesis.lma_target import generator_lma_config
 from eemc.synthesis import synthesizer as synth
 from eemc.synthesis.evaluation import evaluate_edit, foot_report
 from eemc.synthesis.feet import foot_frames, lock_feet
@@ -29,7 +35,7 @@ from eemc.synthesis import pace
 from eemc.synthesis.pace import PaceConfig
 
 WALK = Path(__file__).parent / "fixtures" / "bandai" / "converted" / "dataset-1_walk_normal_001.json"
-POSTURE_ONLY = synth.SynthesisConfig(pace=PaceConfig(enabled=False))
+POSTURE_ONLY = SynthesisConfig(pace=PaceConfig(enabled=False))
 """The six posture rules alone (the baseline's clock and steps kept): what the rule tests check."""
 
 
@@ -129,7 +135,7 @@ def test_powell_agrees_with_the_closed_form_and_respects_the_bounds():
     # Eq. 4.1 itself: the objective at Powell's answer is no worse than at nearby values.
     raw = coef.fit_coefficients(generated, baseline, relative=False).as_array()
     scales = coef.feature_scales(baseline)
-    subset = np.array([FEATURE_INDEX[n] for n in rules.RULE_FEATURES["c1"]])
+    subset = np.array([FEATURE_INDEX[n] for n in rule_coefficients.RULE_FEATURES["c1"]])
     best = coef.eq_4_1(raw[0], generated, baseline, subset, scales)
     for c in (raw[0] - 1e-3, raw[0] + 1e-3):
         assert coef.eq_4_1(c, generated, baseline, subset, scales) >= best - 1e-12
@@ -161,19 +167,19 @@ def test_coefficients_use_only_their_own_features():
     a = coef.fit_coefficients(generated, baseline)
     b = coef.fit_coefficients(changed, baseline)
     assert a.c6 == pytest.approx(b.c6, abs=1e-6)
-    for names in rules.RULE_FEATURES.values():
+    for names in rule_coefficients.RULE_FEATURES.values():
         assert set(names) <= set(FEATURE_NAMES)
 
 
 # ------------------------------------------------------------------------ rules
 def _rule_inputs(motion: Motion):
-    analysed = synth.analyse_baseline(motion)
+    analysed = analyse_baseline(motion)
     return analysed.pose, analysed.planted, analysed.stats
 
 
 def test_neutral_coefficients_ask_for_no_change(walk):
     pose, planted, stats = _rule_inputs(walk)
-    targets = rules.apply_rules(pose, rules.RuleCoefficients(), planted, stats)
+    targets = rules.apply_rules(pose, rule_coefficients.RuleCoefficients(), planted, stats)
     p = rules.POINT
     np.testing.assert_allclose(targets.pelvis, pose.points[:, p["pelvis"]], atol=1e-12)
     np.testing.assert_allclose(targets.chest, pose.points[:, p["chest"]], atol=1e-9)
@@ -189,7 +195,7 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     p = rules.POINT
 
     def targets(**changes):
-        return rules.apply_rules(pose, rules.RuleCoefficients(**changes), planted, stats)
+        return rules.apply_rules(pose, rule_coefficients.RuleCoefficients(**changes), planted, stats)
 
     lower = targets(c1=0.8)
     assert np.allclose(lower.pelvis[:, 1] - pose.points[:, p["pelvis"], 1], -0.2 * 0.08)
@@ -208,7 +214,7 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     base_elbows = pose.points[:, [p["left_elbow"], p["right_elbow"]]]
     assert np.all(np.abs(out.elbows[..., 2]) > np.abs(base_elbows[..., 2]))
     # Wider arm swing (arm angles held at 0): the hands' forward spread grows by c3.1.
-    swing = rules.apply_rules(pose, rules.RuleCoefficients(c3_1=1.3), planted, stats,
+    swing = rules.apply_rules(pose, rule_coefficients.RuleCoefficients(c3_1=1.3), planted, stats,
                               arms=rules.ArmAngles(0.0, 0.0))
     base_hands = pose.points[:, [p["left_hand"], p["right_hand"]]]
     assert np.ptp(swing.hands[:, 0, 0]) > 1.2 * np.ptp(base_hands[:, 0, 0])
@@ -230,7 +236,7 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
                        pose.points[:, p["right_foot"], 2] - pose.points[:, p["left_foot"], 2] + 0.08)
     narrow = rules.g5_feet_offsets(0.5, stats.foot_separation)
     assert stats.foot_separation + narrow[1, 2] - narrow[0, 2] >= min(
-        rules.RuleConfig().min_foot_separation, stats.foot_separation) - 1e-12
+        rule_coefficients.RuleConfig().min_foot_separation, stats.foot_separation) - 1e-12
     # Arm targets keep the bones' lengths, so one pose meets them all.
     upper_arm = hum.skeleton().bone_length("left_elbow")
     forearm = hum.skeleton().bone_length("left_wrist")
@@ -238,7 +244,7 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
     shoulders = pose.points[:, [p["left_shoulder"], p["right_shoulder"]]]
     np.testing.assert_allclose(np.linalg.norm(t.elbows - shoulders, axis=-1), upper_arm, atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(t.hands - t.elbows, axis=-1), forearm, atol=1e-9)
-    assert rules.RuleCoefficients().to_dict()["c3.1"] == 1.0
+    assert rule_coefficients.RuleCoefficients().to_dict()["c3.1"] == 1.0
 
 
 def test_smoothed_heading_removes_the_stride_wobble(walk):
@@ -294,7 +300,7 @@ def test_planted_feet_stay_planted_and_above_the_floor(walk, sad_result, proud_r
 
 def test_keyframes_meet_their_arm_targets(walk, sad_result):
     """The IK puts the hands where the rules ask at the keyframes (the rules' targets are reachable)."""
-    analysed = synth.analyse_baseline(walk, POSTURE_ONLY)
+    analysed = analyse_baseline(walk, POSTURE_ONLY)
     keys = sad_result.keyframes
     pose = rules.RulePose(*(v[keys] for v in analysed.pose))
     targets = rules.apply_rules(pose, sad_result.coefficients, analysed.planted[keys],
@@ -331,11 +337,11 @@ def test_motion_too_short_for_one_window_is_an_input_error(walk, solver):
 
 
 def test_config_round_trips_through_json():
-    config = synth.SynthesisConfig(keyframe_step=3, coefficient_bounds=(0.6, 1.4))
-    again = synth.SynthesisConfig.from_dict(json.loads(json.dumps(config.to_dict())))
+    config = SynthesisConfig(keyframe_step=3, coefficient_bounds=(0.6, 1.4))
+    again = SynthesisConfig.from_dict(json.loads(json.dumps(config.to_dict())))
     assert again == config
     with pytest.raises(ValueError):
-        synth.SynthesisConfig(coefficient_bounds=(1.1, 1.5))
+        SynthesisConfig(coefficient_bounds=(1.1, 1.5))
 
 
 def test_lock_feet_puts_ankles_on_reachable_targets(walk):
@@ -350,8 +356,8 @@ def test_lock_feet_puts_ankles_on_reachable_targets(walk):
 # ------------------------------------------------------------------- cross-fade
 def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result):
     start = 0.6
-    config = synth.SynthesisConfig(crossfade_seconds=0.5, pace=PaceConfig(enabled=False))
-    faded = synth.crossfade(walk, sad_result.motion, proud_result.motion, start, config)
+    config = SynthesisConfig(crossfade_seconds=0.5, pace=PaceConfig(enabled=False))
+    faded = crossfade(walk, sad_result.motion, proud_result.motion, start, config)
     times = walk.frame_times
     np.testing.assert_allclose(faded.link_positions[times < start],
                                sad_result.motion.link_positions[times < start], atol=1e-6)
@@ -366,8 +372,8 @@ def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result
 
 
 def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver):
-    config = synth.SynthesisConfig(crossfade_seconds=0.4, pace=PaceConfig(enabled=False))
-    with synth.FrameSynthesizer(walk, config, generator=mixed_generator(walk),
+    config = SynthesisConfig(crossfade_seconds=0.4, pace=PaceConfig(enabled=False))
+    with FrameSynthesizer(walk, config, generator=mixed_generator(walk),
                                 solver=solver) as frames:
         first = walk.slice(0, 1)
         assert frames.edit(first, 0.0) is first        # no target yet: the pose as it came
@@ -396,7 +402,7 @@ def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver)
 # ---------------------------------------------------------------------------- CLI
 @pytest.fixture
 def cli_env(monkeypatch, walk, tiny_classifier, tmp_path):
-    monkeypatch.setattr(synth, "default_generator", mixed_generator(walk))
+    monkeypatch.setattr(lma_target, "default_generator", mixed_generator(walk))
     source = tmp_path / "walk.json"
     from eemc.motion import save_motion
 
@@ -415,7 +421,7 @@ def test_cli_writes_motion_record_and_prints_json(cli_env, capsys):
                 "synthesis_seconds", "predicted_pad"):
         assert key in printed
     assert printed["target_pad"] == [-0.6, -0.4, -0.3] and printed["emotion"] == "Sad"
-    assert set(printed["coefficients"]) == set(rules.COEFFICIENT_NAMES)
+    assert set(printed["coefficients"]) == set(rule_coefficients.COEFFICIENT_NAMES)
     edited = load_motion(out)
     # Sad is slower: the file plays at the edit's own tempo, its duration the baseline's / tempo.
     assert 0.0 < printed["tempo"] < 1.0 and printed["stride_scale"] > 0.0
@@ -424,7 +430,7 @@ def test_cli_writes_motion_record_and_prints_json(cli_env, capsys):
                                                         abs=1e-9)
     assert printed["pace_note"] is None
     record = json.loads((folder / "sad.synthesis.json").read_text())
-    assert synth.SynthesisConfig.from_dict(record["config"]) == synth.SynthesisConfig()
+    assert SynthesisConfig.from_dict(record["config"]) == SynthesisConfig()
     code = main(["synthesize", str(source), "--pad", "0.3", "0.3", "0.9", "--intensity", "0.5",
                  "--method", "direct", "-o", str(folder / "c.bvh"), "--classifier", str(classifier)])
     assert code == 0 and (folder / "c.bvh").exists()
@@ -544,9 +550,9 @@ def test_generator_lma_config_is_read_from_a_model_manifest():
         def __call__(self, pad, method):
             return np.ones(NUM_FEATURES)
 
-    assert synth.generator_lma_config(Loaded(), "ae") == LMAConfig(pool_rate=-2)
+    assert generator_lma_config(Loaded(), "ae") == LMAConfig(pool_rate=-2)
     stub = StubGenerator(load_motion(WALK).slice(0, 20), lambda pad: 1.0)
-    assert synth.generator_lma_config(stub, "ae") == LMAConfig()
+    assert generator_lma_config(stub, "ae") == LMAConfig()
 
 
 def test_best_case_reading_moves_only_the_features_not_kept(tiny_classifier):
@@ -593,7 +599,7 @@ def test_retime_keeps_first_and_last_frame_and_divides_the_duration(walk):
 
 
 def test_stride_one_is_the_baseline_and_longer_strides_keep_planted_feet(walk):
-    analysed = synth.analyse_baseline(walk)
+    analysed = analyse_baseline(walk)
     same = pace.stride_layout(analysed.gait, 1.0)
     np.testing.assert_allclose(same.root, walk.root_positions[:, [0, 2]], atol=1e-9)
     np.testing.assert_allclose(same.feet, analysed.foot_positions[..., [0, 2]], atol=1e-9)
@@ -671,8 +677,8 @@ def test_a_clip_without_steps_keeps_its_pace_and_says_so(walk, solver):
 
 def test_frame_synthesizer_tells_the_caller_its_playback_rate(walk, solver):
     """Per-frame mode: the tempo of the target, cross-faded, at the intensity, for the caller's clock."""
-    config = synth.SynthesisConfig(crossfade_seconds=0.4)
-    with synth.FrameSynthesizer(walk, config, generator=scaled_generator(walk, 0.75),
+    config = SynthesisConfig(crossfade_seconds=0.4)
+    with FrameSynthesizer(walk, config, generator=scaled_generator(walk, 0.75),
                                 solver=solver) as frames:
         assert frames.playback_rate(0.0) == 1.0
         frames.set_target((-0.6, -0.4, -0.3), now=0.0)

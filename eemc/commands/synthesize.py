@@ -36,7 +36,7 @@ def _float(text: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from eemc.classifier import DEFAULT_MODEL_DIR
     from eemc.emotions import PRESET_NAMES
-    from eemc.synthesis.synthesizer import METHODS, SynthesisConfig
+    from eemc.synthesis.config import METHODS, SynthesisConfig
 
     defaults = SynthesisConfig()
     parser.add_argument("input", metavar="IN", help="baseline motion: DeepMimic .json/.txt or .bvh")
@@ -126,10 +126,10 @@ def run(args: argparse.Namespace) -> int:
     from eemc.classifier import classify_motion, load_pad_regressor
     from eemc.errors import InputError
     from eemc.loading import load_any_motion
-    from eemc.render import RenderConfig, output_kind, render_motion
-    from eemc.synthesis.synthesizer import (SynthesisConfig, Synthesizer, check_intensity,
-                                            ModelGenerator, save_synthesis_record,
-                                            synthesis_record_path)
+    from eemc.render import output_kind
+    from eemc.synthesis.config import SynthesisConfig, check_intensity
+    from eemc.synthesis.lma_target import ModelGenerator
+    from eemc.synthesis.synthesizer import Synthesizer, synthesis_record_path
 
     # Check everything before anything is written.
     pad, emotion = target_pad(args)
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
     if output.suffix.lower() not in MOTION_OUTPUTS:
         raise InputError(f"unknown output type {output.suffix or '(none)'}; expected .json "
                          "(DeepMimic) or .bvh", output)
-    from eemc.files import atomic_path, check_output
+    from eemc.files import check_output
 
     check_output(output, "the output", (), guarded_inputs(args, args.input))
     check_output(synthesis_record_path(output), "the record", (), (args.input,))
@@ -168,6 +168,22 @@ def run(args: argparse.Namespace) -> int:
     predicted = [float(v) for v in classification.pad]
     pad_error = float(math.dist(predicted, pad))
     record = synthesis_record_path(output)
+    rendered = _write_outputs(args, result, motion, output, record, source_rig, extra={
+        "input": str(args.input), "output": str(output), "emotion": emotion,
+        "predicted_pad": predicted, "predicted_emotion": classification.emotion})
+    _print_result(args, result, motion, output, record, rendered, emotion, pad, predicted,
+                  classification.emotion, pad_error)
+    return 0
+
+
+def _write_outputs(args: argparse.Namespace, result, motion, output: Path, record: Path,
+                   source_rig, extra: dict) -> str | None:
+    """Write the edited motion (as the source rig's BVH, humanoid BVH or DeepMimic JSON),
+    its record (with ``extra``) and the ``--render`` video; return the render's path or None."""
+    from eemc.files import atomic_path
+    from eemc.render import RenderConfig, render_motion
+    from eemc.synthesis.synthesizer import save_synthesis_record
+
     rendered = None
     # All or nothing: every file goes to a temporary beside it, and all are renamed into
     # place only once the last one is written (a failed or interrupted render leaves the
@@ -188,14 +204,18 @@ def run(args: argparse.Namespace) -> int:
             from eemc.motion import save_motion
 
             save_motion(result.motion, motion_tmp)
-        save_synthesis_record(result, record_tmp, extra={
-            "input": str(args.input), "output": str(output), "emotion": emotion,
-            "predicted_pad": predicted, "predicted_emotion": classification.emotion})
+        save_synthesis_record(result, record_tmp, extra=extra)
         if args.render:
             render_tmp = stack.enter_context(atomic_path(args.render))
             render_motion(result.motion, render_tmp, RenderConfig(), reference=motion)
             rendered = str(args.render)
+    return rendered
 
+
+def _print_result(args: argparse.Namespace, result, motion, output: Path, record: Path,
+                  rendered: str | None, emotion: str | None, pad, predicted: list[float],
+                  predicted_emotion: str, pad_error: float) -> None:
+    """What ``run`` prints: one JSON object with ``--json``, else a few lines of text."""
     if args.json:
         print(json.dumps({
             "output": str(output), "record": str(record), "render": rendered,
@@ -203,13 +223,13 @@ def run(args: argparse.Namespace) -> int:
             "method": result.method, "intensity": result.intensity,
             "coefficients": result.coefficients.to_dict(),
             "synthesis_seconds": result.synthesis_seconds, "timings": result.timings,
-            "predicted_pad": predicted, "predicted_emotion": classification.emotion,
+            "predicted_pad": predicted, "predicted_emotion": predicted_emotion,
             "pad_error": pad_error, "num_frames": result.motion.num_frames,
             "num_keyframes": int(result.keyframes.shape[0]),
             "tempo": result.applied_pace.tempo, "stride_scale": result.applied_pace.stride,
             "duration_seconds": result.motion.duration, "pace_note": result.pace_note,
             "style_note": result.style_note}), flush=True)
-        return 0
+        return
     coefficients = "  ".join(f"{k} {v:.3f}" for k, v in result.coefficients.to_dict().items())
     print(f"wrote {output} ({result.motion.num_frames} frames, {result.keyframes.shape[0]} "
           f"keyframes) and {record}")
@@ -223,9 +243,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"  pace       tempo {pace.tempo:.2f}, stride {pace.stride:.2f}: {motion.duration:.2f} s -> "
           f"{result.motion.duration:.2f} s" + (f" ({result.pace_note})" if result.pace_note else ""))
     print(f"  edit took {result.synthesis_seconds * 1000:.0f} ms")
-    print(f"  classifier {', '.join(f'{v:+.2f}' for v in predicted)} -> {classification.emotion} "
+    print(f"  classifier {', '.join(f'{v:+.2f}' for v in predicted)} -> {predicted_emotion} "
           f"(PAD error {pad_error:.2f})")
     if rendered:
         print(f"  rendered   {rendered}")
     sys.stdout.flush()
-    return 0

@@ -27,8 +27,10 @@ from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
 from eemc.motion import load_motion
 from eemc.reports import write_report
 from eemc.synthesis.evaluation import evaluate_edit
-from eemc.synthesis.rules import COEFFICIENT_NAMES
-from eemc.synthesis.synthesizer import METHODS, ModelGenerator, SynthesisConfig, Synthesizer
+from eemc.synthesis.rule_coefficients import COEFFICIENT_NAMES
+from eemc.synthesis.config import METHODS, SynthesisConfig
+from eemc.synthesis.lma_target import ModelGenerator
+from eemc.synthesis.synthesizer import Synthesizer
 
 
 REPO = Path(__file__).resolve().parents[2]
@@ -223,23 +225,9 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                         rows[-1]["render"] = path.name
             rows_of_clip = [r for r in rows if r["clip"] == clip]
             rows_of_clip[0]["baseline_nearest"] = base_final.emotion
-        others = []
-        for clip, other in (OTHER_BASELINES.items() if config.other_baselines else ()):
-            motion = load_motion(other.path)
-            base_final = classify_motion(regressor, motion).final
-            for method in config.methods:
-                for emotion in other.targets:
-                    target = PRESETS[emotion]
-                    result = synthesizer.synthesize(motion, target, method, 1.0,
-                                                    baseline_pad=PRESETS[other.shows])
-                    row = edit_row(clip, method, emotion, motion, result, regressor,
-                                   synthesis_config.ik.foot_contact_height)
-                    row.update(shows=other.shows, baseline_pad=list(base_final.pad),
-                               baseline_nearest=base_final.emotion,
-                               baseline_pad_error=float(math.dist(base_final.pad, target)))
-                    others.append(row)
-                    log(f"{clip:12s} {method:6s} -> {emotion:9s} PAD error {row['pad_error']:.2f} "
-                        f"(baseline {row['baseline_pad_error']:.2f}) -> {row['nearest']}")
+        others = (_other_rows(synthesizer, regressor, config.methods,
+                              synthesis_config.ik.foot_contact_height, log)
+                  if config.other_baselines else [])
     record = {
         "command": command,
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
@@ -263,9 +251,50 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
     return record
 
 
+def _other_rows(synthesizer: Synthesizer, regressor, methods, contact_height: float,
+                log: Callable[[str], None]) -> list[dict]:
+    """Rows of the :data:`OTHER_BASELINES` edits, each clip to the emotions it does not show."""
+    from eemc.classifier import classify_motion
+
+    others = []
+    for clip, other in OTHER_BASELINES.items():
+        motion = load_motion(other.path)
+        base_final = classify_motion(regressor, motion).final
+        for method in methods:
+            for emotion in other.targets:
+                target = PRESETS[emotion]
+                result = synthesizer.synthesize(motion, target, method, 1.0,
+                                                baseline_pad=PRESETS[other.shows])
+                row = edit_row(clip, method, emotion, motion, result, regressor, contact_height)
+                row.update(shows=other.shows, baseline_pad=list(base_final.pad),
+                           baseline_nearest=base_final.emotion,
+                           baseline_pad_error=float(math.dist(base_final.pad, target)))
+                others.append(row)
+                log(f"{clip:12s} {method:6s} -> {emotion:9s} PAD error {row['pad_error']:.2f} "
+                    f"(baseline {row['baseline_pad_error']:.2f}) -> {row['nearest']}")
+    return others
+
+
 def results_markdown(record: dict) -> str:
     """The Markdown tables of a report record."""
     rows = record["rows"]
+    others = record.get("other_rows") or []
+    lines = _intro_lines(record) + _summary_lines(rows, others)
+    for (clip, method) in dict.fromkeys((r["clip"], r["method"]) for r in rows):
+        group = [r for r in rows if r["clip"] == clip and r["method"] == method]
+        lines += _clip_lines(clip, method, group)
+    if others:
+        lines += _other_lines(record, others)
+    renders = [r for r in rows if r.get("render")]
+    if renders:
+        lines += ["## Renders", "", "The walk, edited (green) beside the baseline (orange):", ""]
+        lines += [f"- {r['emotion']}: [`docs/{r['render']}`]({r['render']})" for r in renders]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _intro_lines(record: dict) -> list[str]:
+    """The report's title, how it was made, and the classifier's largest features."""
     lines = ["# Synthesis results", "",
              "Written by `scripts/synthesis_report.py`; the command:", "",
              "```bash", record["command"] or "python scripts/synthesis_report.py", "```", "",
@@ -293,11 +322,15 @@ def results_markdown(record: dict) -> str:
         lines += ["*The classifier's largest features* (share of each regressor's total split gain): " +
                   "; ".join(f"{name}: " + ", ".join(f"{feature} {share:.0%}" for feature, share in ranked)
                             for name, ranked in record["classifier_gain_shares"].items()) + ".", ""]
-    others = record.get("other_rows") or []
-    lines += ["## Summary", "",
-              "| method | neutral walk and run: hits | mean PAD error | readings toward the target | "
-              "baselines not neutral: hits | mean PAD error |",
-              "| --- | --- | --- | --- | --- | --- |"]
+    return lines
+
+
+def _summary_lines(rows: list[dict], others: list[dict]) -> list[str]:
+    """The summary table: hits and mean PAD error per method."""
+    lines = ["## Summary", "",
+             "| method | neutral walk and run: hits | mean PAD error | readings toward the target | "
+             "baselines not neutral: hits | mean PAD error |",
+             "| --- | --- | --- | --- | --- | --- |"]
     for method in dict.fromkeys(r["method"] for r in rows):
         group = [r for r in rows if r["method"] == method]
         other = [r for r in others if r["method"] == method]
@@ -308,85 +341,87 @@ def results_markdown(record: dict) -> str:
                      + (f"{sum(r['hit'] for r in other)} of {len(other)} | "
                         f"{np.mean([r['pad_error'] for r in other]):.2f} |" if other else "— | — |"))
     lines.append("")
-    for (clip, method) in dict.fromkeys((r["clip"], r["method"]) for r in rows):
-        group = [r for r in rows if r["clip"] == clip and r["method"] == method]
-        hits = sum(r["hit"] for r in group)
-        mean_error = float(np.mean([r["pad_error"] for r in group]))
-        mean_base = float(np.mean([r["baseline_pad_error"] for r in group]))
-        base_pad = group[0]["baseline_pad"]
-        closer = sum(abs(p - t) < abs(b - t) for r in group
-                     for p, b, t in zip(r["predicted_pad"], r["baseline_pad"], r["target_pad"]))
-        lines += [f"## {clip.capitalize()}, method `{method}`", "",
-                  f"The classifier reads the unedited baseline as {_fmt_pad(base_pad)}. "
-                  f"Nearest-emotion hits: **{hits} of {len(group)}**; mean PAD error "
-                  f"**{mean_error:.2f}** after the edit against {mean_base:.2f} for the "
-                  "unedited baseline (the distance the edit had to cover); the edit moved "
-                  f"the classifier's reading closer to the target on **{closer} of "
-                  f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
-                  "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
-                  "tempo / stride | duration | mean joint displacement | route (root path) | contacts | "
-                  "lowest sole (baseline's) | new penetration | planted slide | "
-                  "speed asked / reached | edit time |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
-                  "--- | --- |"]
-        for r in group:
-            feet = r["feet"]
-            mark = "**hit**" if r["hit"] else "miss"
-            lines.append(
-                f"| {r['emotion']} | {_fmt_pad(r['target_pad'])} | {_fmt_pad(r['predicted_pad'])} | "
-                f"{r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | {r['nearest']} ({mark}) | "
-                f"{r['tempo']:.2f} / {r['stride']:.2f} | {r['baseline_duration_seconds']:.2f} → "
-                f"{r['duration_seconds']:.2f} s | "
-                f"{100 * r['mean_joint_displacement']:.1f} cm | {fmt_route(r)} | "
-                f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
-                f"{100 * feet['min_sole_height']:.1f} cm "
-                f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
-                f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
-                f"{_fmt_ratio(r['speed_ratio_asked'])} / {r['speed_ratio_edited']:.2f} | "
-                f"{1000 * r['synthesis_seconds']:.0f} ms |")
-        if method == "style":
-            lines.append("")
-            continue
-        lines += ["", "Coefficients (Eq. 4.1 by Powell, bounds [0.5, 1.5]):", "",
-                  "| emotion | " + " | ".join(COEFFICIENT_NAMES) + " |",
-                  "| --- |" + " --- |" * len(COEFFICIENT_NAMES)]
-        for r in group:
-            lines.append(f"| {r['emotion']} | " + " | ".join(
-                f"{r['coefficients'][name]:.2f}" for name in COEFFICIENT_NAMES) + " |")
+    return lines
+
+
+def _clip_lines(clip: str, method: str, group: list[dict]) -> list[str]:
+    """One baseline's section for one method: its edits and (rules) their coefficients."""
+    hits = sum(r["hit"] for r in group)
+    mean_error = float(np.mean([r["pad_error"] for r in group]))
+    mean_base = float(np.mean([r["baseline_pad_error"] for r in group]))
+    base_pad = group[0]["baseline_pad"]
+    closer = sum(abs(p - t) < abs(b - t) for r in group
+                 for p, b, t in zip(r["predicted_pad"], r["baseline_pad"], r["target_pad"]))
+    lines = [f"## {clip.capitalize()}, method `{method}`", "",
+             f"The classifier reads the unedited baseline as {_fmt_pad(base_pad)}. "
+             f"Nearest-emotion hits: **{hits} of {len(group)}**; mean PAD error "
+             f"**{mean_error:.2f}** after the edit against {mean_base:.2f} for the "
+             "unedited baseline (the distance the edit had to cover); the edit moved "
+             f"the classifier's reading closer to the target on **{closer} of "
+             f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
+             "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
+             "tempo / stride | duration | mean joint displacement | route (root path) | contacts | "
+             "lowest sole (baseline's) | new penetration | planted slide | "
+             "speed asked / reached | edit time |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+             "--- | --- |"]
+    for r in group:
+        feet = r["feet"]
+        mark = "**hit**" if r["hit"] else "miss"
+        lines.append(
+            f"| {r['emotion']} | {_fmt_pad(r['target_pad'])} | {_fmt_pad(r['predicted_pad'])} | "
+            f"{r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | {r['nearest']} ({mark}) | "
+            f"{r['tempo']:.2f} / {r['stride']:.2f} | {r['baseline_duration_seconds']:.2f} → "
+            f"{r['duration_seconds']:.2f} s | "
+            f"{100 * r['mean_joint_displacement']:.1f} cm | {fmt_route(r)} | "
+            f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
+            f"{100 * feet['min_sole_height']:.1f} cm "
+            f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
+            f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
+            f"{_fmt_ratio(r['speed_ratio_asked'])} / {r['speed_ratio_edited']:.2f} | "
+            f"{1000 * r['synthesis_seconds']:.0f} ms |")
+    if method == "style":
         lines.append("")
-    if others:
-        lines += ["## Baselines that are not neutral", "",
-                  "Each clip (`" + "`, `".join(b["path"] for b in record["other_baselines"].values())
-                  + "`) edited to an emotion it does not show. The style method is told what the "
-                  "clip shows (its Bandai label: `baseline_pad`, so that layer is taken away "
-                  "first); the rules compare the target with the clip's own features.", "",
-                  "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
-                  "PAD error (baseline's) | nearest | tempo / stride | route (root path) | contacts | "
-                  "planted slide | new penetration |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-        for r in others:
-            mark = "**hit**" if r["hit"] else "miss"
-            lines.append(
-                f"| {r['clip']} ({r['shows']}) | {r['method']} | {r['emotion']} | "
-                f"{_fmt_pad(r['baseline_pad'])} {r['baseline_nearest']} | "
-                f"{_fmt_pad(r['predicted_pad'])} | {r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | "
-                f"{r['nearest']} ({mark}) | {r['tempo']:.2f} / {r['stride']:.2f} | "
-                f"{fmt_route(r)} | "
-                f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
-                f"{1000 * r['feet']['planted_slide']:.2f} mm | "
-                f"{1000 * r['feet']['new_penetration']:.2f} mm |")
-        for method in dict.fromkeys(r["method"] for r in others):
-            group = [r for r in others if r["method"] == method]
-            lines += ["", f"`{method}`: {sum(r['hit'] for r in group)} of {len(group)} hits, mean "
-                      f"PAD error {np.mean([r['pad_error'] for r in group]):.2f} (unedited "
-                      f"{np.mean([r['baseline_pad_error'] for r in group]):.2f})."]
-        lines.append("")
-    renders = [r for r in rows if r.get("render")]
-    if renders:
-        lines += ["## Renders", "", "The walk, edited (green) beside the baseline (orange):", ""]
-        lines += [f"- {r['emotion']}: [`docs/{r['render']}`]({r['render']})" for r in renders]
-        lines.append("")
-    return "\n".join(lines)
+        return lines
+    lines += ["", "Coefficients (Eq. 4.1 by Powell, bounds [0.5, 1.5]):", "",
+              "| emotion | " + " | ".join(COEFFICIENT_NAMES) + " |",
+              "| --- |" + " --- |" * len(COEFFICIENT_NAMES)]
+    for r in group:
+        lines.append(f"| {r['emotion']} | " + " | ".join(
+            f"{r['coefficients'][name]:.2f}" for name in COEFFICIENT_NAMES) + " |")
+    lines.append("")
+    return lines
+
+
+def _other_lines(record: dict, others: list[dict]) -> list[str]:
+    """The section on the baselines that are not neutral."""
+    lines = ["## Baselines that are not neutral", "",
+             "Each clip (`" + "`, `".join(b["path"] for b in record["other_baselines"].values())
+             + "`) edited to an emotion it does not show. The style method is told what the "
+             "clip shows (its Bandai label: `baseline_pad`, so that layer is taken away "
+             "first); the rules compare the target with the clip's own features.", "",
+             "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
+             "PAD error (baseline's) | nearest | tempo / stride | route (root path) | contacts | "
+             "planted slide | new penetration |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in others:
+        mark = "**hit**" if r["hit"] else "miss"
+        lines.append(
+            f"| {r['clip']} ({r['shows']}) | {r['method']} | {r['emotion']} | "
+            f"{_fmt_pad(r['baseline_pad'])} {r['baseline_nearest']} | "
+            f"{_fmt_pad(r['predicted_pad'])} | {r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | "
+            f"{r['nearest']} ({mark}) | {r['tempo']:.2f} / {r['stride']:.2f} | "
+            f"{fmt_route(r)} | "
+            f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
+            f"{1000 * r['feet']['planted_slide']:.2f} mm | "
+            f"{1000 * r['feet']['new_penetration']:.2f} mm |")
+    for method in dict.fromkeys(r["method"] for r in others):
+        group = [r for r in others if r["method"] == method]
+        lines += ["", f"`{method}`: {sum(r['hit'] for r in group)} of {len(group)} hits, mean "
+                  f"PAD error {np.mean([r['pad_error'] for r in group]):.2f} (unedited "
+                  f"{np.mean([r['baseline_pad_error'] for r in group]):.2f})."]
+    lines.append("")
+    return lines
 
 
 def report_parser(description: str):

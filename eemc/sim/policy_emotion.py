@@ -3,7 +3,7 @@
 
 A policy character's emotion is edited where the policy meets the physics:
 before every control step :class:`FrameEditor` passes the policy's stable-PD
-targets through a :class:`eemc.synthesis.synthesizer.FrameSynthesizer`, so the
+targets through a :class:`eemc.synthesis.frame_synthesizer.FrameSynthesizer`, so the
 edited pose is what the joint controllers pull towards and the emotion is
 physically simulated (the original EEMC changed only the drawn pose).  The
 application (:mod:`eemc.app.engine`) and ``python -m eemc play RUN.json --emotion
@@ -68,7 +68,7 @@ class FrameEditor:
     ``character`` has ``pose_state()`` (a :class:`physics_character.PoseState`)
     and ``elapsed`` (seconds since its episode started, the synthesizer's
     stream time); ``synthesizer`` has ``edit(pose, now) -> pose`` (one-frame
-    Motions), as :class:`eemc.synthesis.synthesizer.FrameSynthesizer`.
+    Motions), as :class:`eemc.synthesis.frame_synthesizer.FrameSynthesizer`.
 
     Only the upper body's targets (chest, neck, shoulders, elbows) are taken from
     the edit; the legs keep the policy's.  The policy balances the body with its
@@ -242,7 +242,7 @@ def play_emotion(character, target_pad, *, make_synthesizer: Callable[[Motion], 
         InputError: a bad PAD, method, intensity or ``seconds``.
     """
     from eemc.lma import validate_pad
-    from eemc.synthesis.synthesizer import check_intensity, check_method
+    from eemc.synthesis.config import check_intensity, check_method
 
     pad = validate_pad(target_pad)
     method = check_method(method)

@@ -349,7 +349,8 @@ def play_policy_emotion(run_file: str | os.PathLike, target_pad, *, gui: bool,
     """
     from eemc.lma import validate_pad
     from eemc.sim import policy_emotion as pe
-    from eemc.synthesis.synthesizer import FrameSynthesizer, check_intensity, check_method
+    from eemc.synthesis.config import check_intensity, check_method
+    from eemc.synthesis.frame_synthesizer import FrameSynthesizer
 
     pad = validate_pad(target_pad)
     check_method(method)

@@ -193,7 +193,8 @@ def make_study(out_dir: str | os.PathLike, config: StudyConfig = StudyConfig(), 
     from eemc.emotions import pad_of
     from eemc.loading import load_any_motion
     from eemc.render import RenderConfig, render_motion
-    from eemc.synthesis.synthesizer import SynthesisConfig, Synthesizer, check_intensity
+    from eemc.synthesis.config import SynthesisConfig, check_intensity
+    from eemc.synthesis.synthesizer import Synthesizer
 
     say = progress or (lambda message: None)
     render = render or render_motion

@@ -1,6 +1,6 @@
 """Fitting the rule coefficients by Powell's method on Eq. 4.1 (thesis §4.3.2, §5.5).
 
-For a rule with feature subset S (:data:`eemc.synthesis.rules.RULE_FEATURES`)
+For a rule with feature subset S (:data:`eemc.synthesis.rule_coefficients.RULE_FEATURES`)
 its coefficient c minimises Eq. 4.1,
 
     E(c) = sum_t sum_{i in S} ((fhat_i - c * f_ti) / m_i)^2,
@@ -49,7 +49,7 @@ from __future__ import annotations
 import numpy as np
 
 from eemc.lma import FEATURE_INDEX, NUM_FEATURES
-from eemc.synthesis.rules import COEFFICIENT_NAMES, RULE_FEATURES, RuleCoefficients
+from eemc.synthesis.rule_coefficients import COEFFICIENT_NAMES, RULE_FEATURES, RuleCoefficients
 
 DEFAULT_BOUNDS: tuple[float, float] = (0.5, 1.5)
 POWELL_XTOL = 1e-6

@@ -5,10 +5,11 @@ PyBullet's IK solver does not handle spherical joints, so the solver runs on
 a copy of the humanoid in which every spherical joint is three revolute
 joints about the joint frame's Z (yaw), Y (pitch) and X (roll) axes, in this
 order from parent to child, joined by massless links (thesis §5.6).  The copy
-is generated from pybullet_data's ``humanoid.urdf`` by :func:`build_ik_urdf`;
-no hand-edited file exists.  A spherical joint's quaternion and its three
-angles are related by ``q = qz(z) * qy(y) * qx(x)``: the intrinsic Z-Y'-X''
-(Tait-Bryan) angles of :func:`quaternion_to_euler_zyx`, which is exactly the
+is generated from pybullet_data's ``humanoid.urdf`` by
+:mod:`eemc.synthesis.ik_urdf`, which also holds the Euler-angle conversions; no
+hand-edited file exists.  A spherical joint's quaternion and its three angles are
+related by ``q = qz(z) * qy(y) * qx(x)``: the intrinsic Z-Y'-X'' (Tait-Bryan) angles
+of :func:`~eemc.synthesis.ik_urdf.quaternion_to_euler_zyx`, which is exactly the
 rotation the three revolute joints compose.  The conversion happens only at
 the boundary of this module; poses come in and go out as humanoid3d motions.
 
@@ -33,205 +34,19 @@ keyframes being solved.
 from __future__ import annotations
 
 import functools
-import hashlib
 import math
-import tempfile
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
+from typing import Self
 
 import numpy as np
 
 from eemc import bullet
 from eemc import humanoid as hum
 from eemc import rotations as rot
-from eemc.files import atomic_write
 from eemc.motion import Motion
-
-# --------------------------------------------------------------- Euler angles
-EULER_AXES: tuple[str, ...] = ("z", "y", "x")
-"""Axis of each revolute joint replacing a spherical joint, parent to child (thesis §5.6)."""
-
-_AXIS_VECTORS = {"z": "0 0 1", "y": "0 1 0", "x": "1 0 0"}
-
-_GIMBAL_COS = 1e-9
-"""Below this |cos(pitch)| the Z and X axes align and only z - x is defined; x is set to 0."""
-
-
-def quaternion_to_euler_zyx(q: np.ndarray) -> np.ndarray:
-    """Intrinsic Z-Y'-X'' angles (..., 3), radians, ordered (z, y, x), of quaternions (..., 4).
-
-    ``q = qz(z) * qy(y) * qx(x)`` with y in [-pi/2, pi/2] and z, x in (-pi, pi]:
-    the joint angles of the Z, Y, X revolute chain that reproduces ``q``.
-    """
-    x, y, z, w = np.moveaxis(rot.normalize(q), -1, 0)
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r10 = 2.0 * (x * y + z * w)
-    r20 = 2.0 * (x * z - y * w)
-    r21 = 2.0 * (y * z + x * w)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    r01 = 2.0 * (x * y - z * w)
-    r11 = 1.0 - 2.0 * (x * x + z * z)
-    pitch = np.arcsin(np.clip(-r20, -1.0, 1.0))
-    cos_pitch = np.sqrt(r00 * r00 + r10 * r10)
-    gimbal = cos_pitch < _GIMBAL_COS
-    yaw = np.where(gimbal, np.arctan2(-r01, r11), np.arctan2(r10, r00))
-    roll = np.where(gimbal, 0.0, np.arctan2(r21, r22))
-    return np.stack([yaw, pitch, roll], axis=-1)
-
-
-def euler_zyx_to_quaternion(angles: np.ndarray) -> np.ndarray:
-    """Quaternions (..., 4) ``qz(z) * qy(y) * qx(x)`` of angles (..., 3) ordered (z, y, x), radians."""
-    angles = np.asarray(angles, dtype=float)
-    half = 0.5 * angles
-    cz, cy, cx = np.cos(half[..., 0]), np.cos(half[..., 1]), np.cos(half[..., 2])
-    sz, sy, sx = np.sin(half[..., 0]), np.sin(half[..., 1]), np.sin(half[..., 2])
-    return np.stack([
-        cz * cy * sx - sz * sy * cx,
-        cz * sy * cx + sz * cy * sx,
-        sz * cy * cx - cz * sy * sx,
-        cz * cy * cx + sz * sy * sx,
-    ], axis=-1)
-
-
-# ---------------------------------------------------------------- joint limits
-SPHERICAL_LIMITS_DEG: dict[str, tuple[tuple[float, float], ...]] = {
-    # joint:          (z range)       (y range)     (x range), degrees
-    "chest":          ((-70.0, 35.0), (-40.0, 40.0), (-40.0, 40.0)),
-    "neck":           ((-60.0, 50.0), (-80.0, 80.0), (-45.0, 45.0)),
-    "right_hip":      ((-30.0, 140.0), (-60.0, 60.0), (-60.0, 30.0)),
-    "left_hip":       ((-30.0, 140.0), (-60.0, 60.0), (-30.0, 60.0)),
-    "right_ankle":    ((-55.0, 45.0), (-55.0, 55.0), (-55.0, 55.0)),
-    "left_ankle":     ((-55.0, 45.0), (-55.0, 55.0), (-55.0, 55.0)),
-    "right_shoulder": ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0)),
-    "left_shoulder":  ((-180.0, 180.0), (-90.0, 90.0), (-180.0, 180.0)),
-}
-"""Range of each Euler angle (z, y, x) of the spherical joints, degrees, in the joint's frame.
-
-Generous anatomical ranges; every frame of the pybullet_data humanoid3d clips
-that load (walk, run, crawl, dance_a/b, getup_faceup, spinkick) lies inside
-them (tests/test_ik.py checks this).  Signs: Z > 0 swings a limb forward (hip
-flexion) and tilts the chest or head back, so bending forward is Z < 0; X > 0
-moves the right leg towards the body (adduction) and the left leg away from
-it.  Shoulders are limited only by the Euler angles' own ranges: a shoulder's
-range is a cone that box limits on Euler angles cannot express (a raised
-arm's Z and X angles wrap around +-180 degrees), so there the solver relies
-on starting from the baseline and taking small, damped steps.  Hinges keep the
-URDF's limits (knees [-3.14, 0], elbows [0, 3.14] radians).
-"""
-
-
-# ------------------------------------------------------------- the IK URDF
-CENTRE_LINKS: dict[str, str] = {"chest": "chest_centre", "neck": "neck_centre"}
-"""Massless links the IK URDF adds at the centres of mass of the chest and neck links.
-
-These are the body points :mod:`eemc.lma` calls ``chest`` and ``neck`` (the
-middle of the chest and the centre of the head): the chest and neck joints
-themselves never move relative to the pelvis and chest, so they cannot be
-IK targets."""
-
-
-def _euler_link_name(joint: str, axis: str) -> str:
-    return f"{joint}_{axis}_link"
-
-
-def _euler_joint_name(joint: str, axis: str) -> str:
-    return f"{joint}_{axis}"
-
-
-def _massless_link(name: str) -> ET.Element:
-    link = ET.Element("link", {"name": name})
-    inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "origin", {"rpy": "0 0 0", "xyz": "0 0 0"})
-    ET.SubElement(inertial, "mass", {"value": "0"})
-    ET.SubElement(inertial, "inertia",
-                  {key: "0" for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")})
-    return link
-
-
-def _joint(name: str, kind: str, parent: str, child: str, xyz: str,
-           axis: str | None = None, limits: tuple[float, float] | None = None) -> ET.Element:
-    joint = ET.Element("joint", {"name": name, "type": kind})
-    ET.SubElement(joint, "parent", {"link": parent})
-    ET.SubElement(joint, "child", {"link": child})
-    ET.SubElement(joint, "origin", {"rpy": "0 0 0", "xyz": xyz})
-    if axis is not None:
-        ET.SubElement(joint, "axis", {"xyz": axis})
-    if limits is not None:
-        ET.SubElement(joint, "limit", {"effort": "1000.0", "velocity": "0.5",
-                                       "lower": repr(limits[0]), "upper": repr(limits[1])})
-    return joint
-
-
-def build_ik_urdf() -> str:
-    """The URDF text of the IK character, generated from pybullet_data's humanoid.urdf.
-
-    Each spherical joint ``J`` (parent ``P``, child ``C``, origin ``o``) becomes
-    ``P -J_z-> J_z_link -J_y-> J_y_link -J_x-> C``: revolute joints about Z, Y and
-    X, the first at ``o``, the others at the same point, joined by massless
-    links, with the limits of :data:`SPHERICAL_LIMITS_DEG`.  Hinges and fixed
-    joints are copied unchanged.  Links keep the source file's order, each
-    massless link placed just before the link it leads to, and the two
-    :data:`CENTRE_LINKS` are appended.  Distances are those of the unscaled
-    file: load it with ``globalScaling=humanoid.SCALE``.
-    """
-    source = hum.urdf_root()
-    joints = {joint.find("child").get("link"): joint for joint in source.findall("joint")}
-    robot = ET.Element("robot", {"name": "humanoid3d_ik"})
-    for element in source:
-        if element.tag == "joint" and element.get("type") == "spherical":
-            continue  # replaced where its child link is written
-        if element.tag == "link":
-            joint = joints.get(element.get("name"))
-            if joint is not None and joint.get("type") == "spherical":
-                _append_euler_chain(robot, joint)
-        robot.append(element)
-    links = {link.get("name"): link for link in source.findall("link")}
-    for body_link, centre_link in CENTRE_LINKS.items():
-        centre = links[body_link].find("inertial/origin").get("xyz")
-        robot.append(_massless_link(centre_link))
-        robot.append(_joint(centre_link, "fixed", body_link, centre_link, centre))
-    ET.indent(robot)
-    return ('<?xml version="1.0"?>\n<!-- Generated by eemc.synthesis.ik.build_ik_urdf from '
-            'pybullet_data/humanoid/humanoid.urdf; do not edit. -->\n'
-            + ET.tostring(robot, encoding="unicode") + "\n")
-
-
-def _append_euler_chain(robot: ET.Element, joint: ET.Element) -> None:
-    """Append the Z, Y, X revolute joints (and massless links) replacing spherical ``joint``."""
-    name = joint.get("name")
-    if name not in SPHERICAL_LIMITS_DEG:
-        raise ValueError(f"{hum.urdf_path()}: spherical joint {name!r} has no IK limits")
-    parent = joint.find("parent").get("link")
-    origin = joint.find("origin")
-    if any(abs(float(v)) > 0.0 for v in origin.get("rpy", "0 0 0").split()):
-        raise ValueError(f"{hum.urdf_path()}: spherical joint {name!r} has a rotated origin")
-    for axis, (lower, upper) in zip(EULER_AXES, SPHERICAL_LIMITS_DEG[name]):
-        last = axis == EULER_AXES[-1]
-        child = joint.find("child").get("link") if last else _euler_link_name(name, axis)
-        if not last:
-            robot.append(_massless_link(child))
-        xyz = origin.get("xyz") if axis == EULER_AXES[0] else "0 0 0"
-        robot.append(_joint(_euler_joint_name(name, axis), "revolute", parent, child, xyz,
-                            _AXIS_VECTORS[axis], (math.radians(lower), math.radians(upper))))
-        parent = child
-
-
-@functools.cache
-def ik_urdf_path() -> Path:
-    """A file holding :func:`build_ik_urdf`'s text, for PyBullet to load.
-
-    Cached in the system's temporary folder under a name carrying the text's
-    hash, written atomically, so processes never see a half-written or stale file.
-    """
-    text = build_ik_urdf()
-    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    path = Path(tempfile.gettempdir()) / "eemc" / f"humanoid3d_ik_{digest}.urdf"
-    if not path.exists() or path.read_text() != text:
-        with atomic_write(path) as handle:
-            handle.write(text)
-    return path
+from eemc.synthesis.ik_urdf import (CENTRE_LINKS, EULER_AXES, euler_joint_name,
+                                    euler_zyx_to_quaternion, ik_urdf_path, quaternion_to_euler_zyx)
 
 
 # --------------------------------------------------------------- IK targets
@@ -371,8 +186,8 @@ class IKSolver:
     """Moves humanoid3d body points to world targets with PyBullet's IK (thesis §5.6).
 
     The solver owns a headless PyBullet instance (``DIRECT``, never the
-    display's) holding the IK character of :func:`build_ik_urdf` with a fixed
-    base.  For each pose it
+    display's) holding the IK character of :func:`~eemc.synthesis.ik_urdf.build_ik_urdf`
+    with a fixed base.  For each pose it
 
     1. moves the root to the ``pelvis`` target (the pelvis is placed directly,
        not by IK), as far as planted feet can still reach the ground;
@@ -388,7 +203,7 @@ class IKSolver:
        (:data:`_CHAINS`); the others are held by a very large per-joint
        damping and restored exactly;
     5. after each step clamps the moved joints to their limits
-       (:data:`SPHERICAL_LIMITS_DEG`, the URDF's hinge limits, widened to
+       (:data:`~eemc.synthesis.ik_urdf.SPHERICAL_LIMITS_DEG`, the URDF's hinge limits, widened to
        include the baseline angle so that the solver never pushes a joint
        further out than the baseline had it); a step that hit a limit is
        taken again with those joints held;
@@ -425,7 +240,7 @@ class IKSolver:
         self._lower = np.where(full, -np.inf, lower)
         self._upper = np.where(full, np.inf, upper)
         self._spherical_dofs = np.array(
-            [[dof_of[_euler_joint_name(j, a)] for a in EULER_AXES] for j in hum.SPHERICAL_JOINTS])
+            [[dof_of[euler_joint_name(j, a)] for a in EULER_AXES] for j in hum.SPHERICAL_JOINTS])
         self._hinge_dofs = np.array([dof_of[j] for j in hum.HINGE_JOINTS])
         self._joint_dofs = {j: list(self._spherical_dofs[i]) for j, i in hum.SPHERICAL_INDEX.items()}
         self._joint_dofs.update({j: [self._hinge_dofs[i]] for j, i in hum.HINGE_INDEX.items()})
@@ -715,3 +530,23 @@ def _reachable_fraction(offset: np.ndarray, displacement: np.ndarray, reach: flo
     safe_a = np.where(a > 0.0, a, 1.0)
     root = (-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / safe_a
     return np.where(a > 0.0, np.clip(root, 0.0, 1.0), 1.0)
+
+
+class SolverOwner:
+    """Base of the synthesizers: holds an :class:`IKSolver` in ``_solver`` and closes it
+    on :meth:`close` (or leaving a ``with`` block) when it made it itself
+    (``_owns_solver``); a solver passed in is the caller's to close."""
+
+    _solver: IKSolver | None
+    _owns_solver: bool
+
+    def close(self) -> None:
+        if self._owns_solver and self._solver is not None:
+            self._solver.close()
+            self._solver = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()

@@ -16,7 +16,7 @@ the edited motion instead, and this module does that, once, at training time:
   :data:`GAIN_NAMES`);
 - the **cost** of a set of gains is read from edits of a few neutral clips by
   several actors (:func:`calibration_clips`): each clip edited with the scaled layer
-  exactly as ``synthesize --method style`` would (:func:`~eemc.synthesis.synthesizer.apply_style`),
+  exactly as ``synthesize --method style`` would (:func:`~eemc.synthesis.style_edit.apply_style`),
   the classifier's final reading (thesis Alg. 4.2) compared with the emotion's PAD:
   squared distance, plus, for a preset, how far the reading is from being nearer
   the target than every other preset by ``margin`` (squared), plus ``slide_weight``
@@ -147,7 +147,7 @@ class GainCost:
     def __init__(self, layer: np.ndarray, harmonics: int, target_pad, name: str,
                  baselines: Sequence, classifier: PadModel, config: CalibrationConfig) -> None:
         from eemc.classifier import lma_config_of
-        from eemc.synthesis.synthesizer import SynthesisConfig
+        from eemc.synthesis.config import SynthesisConfig
 
         self.layer, self.harmonics, self.baselines = np.asarray(layer, float), harmonics, baselines
         self.target = np.asarray(target_pad, dtype=float)
@@ -163,7 +163,7 @@ class GainCost:
         each edit's planted-foot slide (C,) metres."""
         from eemc.classifier import classify_motion
         from eemc.synthesis.evaluation import foot_report
-        from eemc.synthesis.synthesizer import apply_style, style_pace
+        from eemc.synthesis.style_edit import apply_style, style_pace
 
         layer = StyleLayer.from_vector(scale_layer(self.layer, gains, self.harmonics),
                                        self.harmonics)
@@ -219,7 +219,8 @@ def _start_worker(classifier_dir: str, baselines_by_content: Mapping[str, Sequen
     from eemc.classifier import lma_config_of, load_pad_regressor
     from eemc.dataset import default_loader
     from eemc.errors import InputError
-    from eemc.synthesis.synthesizer import SynthesisConfig, analyse_baseline
+    from eemc.synthesis.baseline import analyse_baseline
+    from eemc.synthesis.config import SynthesisConfig
 
     classifier = load_pad_regressor(classifier_dir)
     lma_config, synthesis = lma_config_of(classifier), SynthesisConfig()

@@ -1,0 +1,94 @@
+"""The style method's edit of a baseline (:mod:`eemc.synthesis.style` holds the learned
+layers): each frame's layer offsets at its gait phase, the feet the styled legs ask
+for, and the layer's tempo and stride within :class:`~eemc.synthesis.config.StyleConfig`.
+
+Glossary: F frames; heading frame as in :mod:`eemc.rotations`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from eemc import rotations as rot
+from eemc.motion import Motion
+from eemc.synthesis import feet as feet_ik
+from eemc.synthesis import pace as pace_rules
+from eemc.synthesis import style as style_layers
+from eemc.synthesis.baseline import Baseline, finish_feet
+from eemc.synthesis.config import SynthesisConfig
+from eemc.synthesis.pace import PaceFactors
+from eemc.synthesis.pose_offsets import PoseArrays
+from eemc.synthesis.rules import multiply, rotate
+
+
+def style_pace(layer: "style_layers.StyleLayer", config: SynthesisConfig,
+               steps: bool) -> PaceFactors:
+    """A style layer's tempo and stride within ``config.style``'s bounds; (1, 1) for a
+    motion without steps or with the pace rules off."""
+    if not (steps and config.pace.enabled):
+        return PaceFactors()
+    bounds = config.style
+    return PaceFactors(float(np.clip(layer.tempo, *bounds.tempo_bounds)),
+                       float(np.clip(layer.stride, *bounds.stride_bounds)))
+
+
+def style_pace_note(baseline: Baseline, config: SynthesisConfig) -> str | None:
+    """Why the style method kept the baseline's tempo and stride (:func:`style_pace`), or None."""
+    if baseline.phase is None:
+        return "no foot lifts and lands in this motion: style without phase, tempo and stride kept"
+    return None if config.pace.enabled else baseline.pace_note
+
+
+def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
+               phase: np.ndarray | None) -> PoseArrays:
+    """``pose`` (F frames) with a style layer's offsets at each frame's gait ``phase`` (F,)
+    (None: the phase-independent part): the root's tilt, the joints and the hinges rotated,
+    the root raised by the layer's height."""
+    rotations, hinges = layer.offsets(phase, pose.root_positions.shape[0])
+    heading = rot.heading_quaternion(pose.root_rotations)
+    tilt = rot.multiply(rot.conjugate(heading), pose.root_rotations)
+    root_rotations = rot.normalize(multiply(heading, multiply(tilt, rot.from_exp_map(rotations[:, 0]))))
+    joints = rot.normalize(multiply(pose.joint_quaternions, rot.from_exp_map(rotations[:, 1:])))
+    roots = np.array(pose.root_positions)
+    roots[:, 1] += layer.height
+    return PoseArrays(roots, root_rotations, joints, pose.hinge_angles + hinges)
+
+
+def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: PaceFactors,
+                config: SynthesisConfig) -> Motion:
+    """The baseline with a style layer (already scaled by intensity) added at each frame's
+    gait phase (:func:`style_pose`); then the stride (the feet put back on the baseline's
+    footprints, stretched along the route) and the tempo (:func:`pace.retime`)."""
+    motion = baseline.motion
+    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase)
+    finished = finish_feet(baseline, styled, style_foot_offsets(baseline, styled, config),
+                           config, pace.stride)
+    return pace_rules.retime(finished.to_motion(motion), pace.tempo)
+
+
+def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: SynthesisConfig
+                       ) -> np.ndarray:
+    """(F, 2, 3) world offsets of the feet that the styled legs ask for: where the styled
+    pose puts each ankle, relative to the baseline's, sideways (a wider or narrower
+    stance) and, while the foot is well off the ground, up or down (a higher or a
+    shuffling swing); not forwards (the stride rule owns that).  Planted feet hold their
+    sideways offset (:func:`feet.held_per_stance`), so nothing slides."""
+    motion = baseline.motion
+    ankles = feet_ik.foot_frames(styled.to_motion(motion))[0]
+    local = rot.to_heading_frame(ankles, motion.root_positions, baseline.headings)
+    base = rot.to_heading_frame(baseline.foot_positions, motion.root_positions, baseline.headings)
+    change = local - base
+    change[..., 0] = 0.0                                   # forward: the stride rule's
+    # Upwards only while the foot is well off the ground: the offset fades to zero as the
+    # baseline's sole comes down to twice the contact height, so the foot lands where it
+    # did (no dragging, no landing under the floor) and never comes lower than that.
+    soles, contact = baseline.sole_heights, config.ik.foot_contact_height
+    fade = np.clip((soles - 2.0 * contact) / max(contact, 1e-6), 0.0, 1.0)
+    lift = np.maximum(change[..., 1], 2.0 * contact - soles) * fade
+    change[..., 1] = 0.0
+    limit = config.style.max_foot_offset
+    change[..., 2] = np.clip(change[..., 2], -limit, limit)
+    turn = rot.from_axis_angle(rot.UP, baseline.headings)[:, None]
+    # held wherever the foot is near the ground, not just planted: a foot about to land or
+    # just lifted moves no more than the baseline's does
+    sideways = feet_ik.held_per_stance(rotate(turn, change), soles <= 2.0 * contact)
+    return sideways + lift[..., None] * rot.UP
