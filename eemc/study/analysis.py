@@ -191,14 +191,29 @@ def _rankdata_rows(matrix: np.ndarray) -> np.ndarray:
 
 def analyze(key: StudyKey, sheet: AnswerSheet, alpha: float = DEFAULT_ALPHA) -> StudyAnalysis:
     """All the tests of thesis §6.2 on one answer sheet (see the module docstring)."""
-    from scipy import stats
-
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), not {alpha}")
     clip_types = key.clip_types
     notes: list[str] = []
+    identification = _identification(key, sheet, clip_types, alpha)
+    per_participant = _agreement_per_participant(key, sheet)
+    agreement = _agreement_summaries(key, clip_types, per_participant)
+    friedman, matrices = _friedman_tests(key, clip_types, per_participant, alpha, notes)
+    wilcoxon = _wilcoxon_tests(key, per_participant, friedman, matrices, alpha)
+    participants = {task: len({a.participant for a in sheet.of_task(task)})
+                    for task in ("identification", "agreement")}
+    return StudyAnalysis(alpha=alpha, emotions=key.emotions, clip_types=clip_types,
+                         answer_options=key.answer_options, num_participants=participants,
+                         num_unanswered=sheet.num_unanswered, identification=identification,
+                         agreement=tuple(agreement), friedman=friedman, wilcoxon=tuple(wilcoxon),
+                         notes=tuple(notes) + key.notes)
 
-    # Identification: counts and binomial tests per (clip type, emotion).
+
+def _identification(key: StudyKey, sheet: AnswerSheet, clip_types, alpha: float
+                    ) -> tuple[IdentificationCell, ...]:
+    """Identification: counts and binomial tests per (clip type, emotion), Holm-corrected."""
+    from scipy import stats
+
     chance = 1.0 / len(key.answer_options)
     raw_cells = []
     for clip_type in clip_types:
@@ -212,19 +227,26 @@ def analyze(key: StudyKey, sheet: AnswerSheet, alpha: float = DEFAULT_ALPHA) -> 
                  if answers else math.nan)
             raw_cells.append((clip_type, emotion, counts, len(answers), correct, p))
     cell_holm = holm([cell[-1] for cell in raw_cells])
-    identification = tuple(
+    return tuple(
         IdentificationCell(clip_type=t, emotion=e, counts=c, num_answers=n, num_correct=k,
                            chance=chance, p_value=p, p_holm=ph,
                            significant=bool(math.isfinite(ph) and ph < alpha))
         for (t, e, c, n, k, p), ph in zip(raw_cells, cell_holm))
 
-    # Agreement: per participant, mean score per (emotion, clip type).
+
+def _agreement_per_participant(key: StudyKey, sheet: AnswerSheet
+                               ) -> dict[tuple[str, str], dict[str, float]]:
+    """Agreement: {(emotion, clip type): {participant: mean score}}."""
     scores: dict[tuple[str, str], dict[str, list[int]]] = {}
     for a in sheet.of_task("agreement"):
         info = key.clips[a.clip]
         scores.setdefault((info.emotion, info.clip_type), {}).setdefault(a.participant, []).append(a.value)
-    per_participant = {cell: {p: float(np.mean(v)) for p, v in by.items()}
-                       for cell, by in scores.items()}
+    return {cell: {p: float(np.mean(v)) for p, v in by.items()}
+            for cell, by in scores.items()}
+
+
+def _agreement_summaries(key: StudyKey, clip_types, per_participant) -> list[AgreementSummary]:
+    """Mean, median and quartiles of the participants' agreement per (emotion, clip type)."""
     agreement = []
     for emotion in key.emotions:
         for clip_type in clip_types:
@@ -235,7 +257,12 @@ def analyze(key: StudyKey, sheet: AnswerSheet, alpha: float = DEFAULT_ALPHA) -> 
             agreement.append(AgreementSummary(emotion, clip_type, int(values.size),
                                               float(values.mean()), float(median),
                                               float(q1), float(q3)))
+    return agreement
 
+
+def _friedman_tests(key: StudyKey, clip_types, per_participant, alpha: float, notes: list[str]):
+    """Friedman tests per emotion across clip types (Holm-corrected), and each emotion's
+    (clip types, participants, score matrix); why a test was left out goes in ``notes``."""
     friedman_raw = []
     matrices: dict[str, tuple[tuple[str, ...], list[str], np.ndarray]] = {}
     for emotion in key.emotions:
@@ -262,7 +289,12 @@ def analyze(key: StudyKey, sheet: AnswerSheet, alpha: float = DEFAULT_ALPHA) -> 
         FriedmanResult(emotion=e, clip_types=t, num_participants=n, statistic=s, df=len(t) - 1,
                        p_value=p, p_holm=ph, mean_ranks=r, significant=bool(ph < alpha))
         for (e, t, n, s, p, r), ph in zip(friedman_raw, friedman_holm))
+    return friedman, matrices
 
+
+def _wilcoxon_tests(key: StudyKey, per_participant, friedman, matrices, alpha: float
+                    ) -> list[WilcoxonResult]:
+    """Post hoc Wilcoxon signed-rank tests between clip types, Holm-corrected per emotion."""
     # Post hoc Wilcoxon where the Friedman test found a difference (thesis §6.2.2),
     # or where only two clip types exist (then the Wilcoxon test is the only test).
     tested = {f.emotion for f in friedman if f.significant}
@@ -285,14 +317,7 @@ def analyze(key: StudyKey, sheet: AnswerSheet, alpha: float = DEFAULT_ALPHA) -> 
         for (first, second, n, nz, s, p, med), ph in zip(rows, holm([r[5] for r in rows])):
             wilcoxon.append(WilcoxonResult(emotion, first, second, n, nz, s, p, ph, med,
                                            bool(ph < alpha)))
-
-    participants = {task: len({a.participant for a in sheet.of_task(task)})
-                    for task in ("identification", "agreement")}
-    return StudyAnalysis(alpha=alpha, emotions=key.emotions, clip_types=clip_types,
-                         answer_options=key.answer_options, num_participants=participants,
-                         num_unanswered=sheet.num_unanswered, identification=identification,
-                         agreement=tuple(agreement), friedman=friedman, wilcoxon=tuple(wilcoxon),
-                         notes=tuple(notes) + key.notes)
+    return wilcoxon
 
 
 # ------------------------------------------------------------------ figures
@@ -376,7 +401,15 @@ def report_markdown(analysis: StudyAnalysis, figures: dict[str, str]) -> str:
              "p-values are Holm-adjusted as stated under each table.", ""]
     if a.notes:
         lines += ["Notes:", ""] + [f"- {note}" for note in a.notes] + [""]
-    lines += ["## Summary", ""]
+    for section in (_summary_lines(a), _identification_lines(a, figures),
+                    _agreement_lines(a, figures), _friedman_lines(a), _wilcoxon_lines(a)):
+        lines += section
+    return "\n".join(lines)
+
+
+def _summary_lines(a: StudyAnalysis) -> list[str]:
+    """The summary: how many cells and tests came out significant."""
+    lines = ["## Summary", ""]
     above = [c for c in a.identification if c.significant]
     tested_cells = [c for c in a.identification if c.num_answers]
     lines.append(f"- Identification above chance: {len(above)} of {len(tested_cells)} "
@@ -388,12 +421,16 @@ def report_markdown(analysis: StudyAnalysis, figures: dict[str, str]) -> str:
     pairs = [w for w in a.wilcoxon if w.significant]
     lines.append(f"- Wilcoxon pairs significant: {len(pairs)} of {len(a.wilcoxon)} tested.")
     lines.append("")
+    return lines
 
-    lines += ["## Emotion identification (thesis §6.2.1, Fig. 6.3)", "",
-              f"Share of participants who picked the intended emotion; chance is "
-              f"1/{len(a.answer_options)} = {1 / len(a.answer_options):.2f}.  "
-              "Exact one-sided binomial test against chance, Holm-adjusted over all cells; "
-              "* marks p_holm < alpha.", ""]
+
+def _identification_lines(a: StudyAnalysis, figures: dict[str, str]) -> list[str]:
+    """Emotion identification (thesis §6.2.1): accuracy and most chosen answer tables."""
+    lines = ["## Emotion identification (thesis §6.2.1, Fig. 6.3)", "",
+             f"Share of participants who picked the intended emotion; chance is "
+             f"1/{len(a.answer_options)} = {1 / len(a.answer_options):.2f}.  "
+             "Exact one-sided binomial test against chance, Holm-adjusted over all cells; "
+             "* marks p_holm < alpha.", ""]
     lines += ["| clip type | " + " | ".join(a.emotions) + " |",
               "|---|" + "---|" * len(a.emotions)]
     cells = {(c.clip_type, c.emotion): c for c in a.identification}
@@ -419,8 +456,12 @@ def report_markdown(analysis: StudyAnalysis, figures: dict[str, str]) -> str:
             row.append(", ".join(o for o, n in c.counts.items() if n == top and n > 0) or "n/a")
         lines.append(f"| {_label(clip_type)} | " + " | ".join(row) + " |")
     lines.append("")
+    return lines
 
-    lines += ["## Primed emotion agreement (thesis §6.2.2, Fig. 6.4)", ""]
+
+def _agreement_lines(a: StudyAnalysis, figures: dict[str, str]) -> list[str]:
+    """Primed emotion agreement (thesis §6.2.2): median and quartiles per clip type."""
+    lines = ["## Primed emotion agreement (thesis §6.2.2, Fig. 6.4)", ""]
     name = figures.get("agreement")
     if name:
         lines += [f"![agreement box plots]({name})", ""]
@@ -435,12 +476,16 @@ def report_markdown(analysis: StudyAnalysis, figures: dict[str, str]) -> str:
             row.append("n/a" if s is None else f"{s.median:.1f} [{s.q1:.1f}, {s.q3:.1f}] (n={s.num_participants})")
         lines.append(f"| {emotion} | " + " | ".join(row) + " |")
     lines.append("")
+    return lines
 
-    lines += ["### Friedman test per emotion (Table 6.2, Fig. B.7)", "",
-              "Across clip types, participants as blocks.  p_holm: Holm-adjusted across emotions; "
-              "it decides significance.", "",
-              "| emotion | N | chi-square | df | p (asymp.) | p_holm | significant | mean ranks |",
-              "|---|---|---|---|---|---|---|---|"]
+
+def _friedman_lines(a: StudyAnalysis) -> list[str]:
+    """The Friedman test per emotion (Table 6.2)."""
+    lines = ["### Friedman test per emotion (Table 6.2, Fig. B.7)", "",
+             "Across clip types, participants as blocks.  p_holm: Holm-adjusted across emotions; "
+             "it decides significance.", "",
+             "| emotion | N | chi-square | df | p (asymp.) | p_holm | significant | mean ranks |",
+             "|---|---|---|---|---|---|---|---|"]
     for f in a.friedman:
         ranks = ", ".join(f"{_label(t)} {r:.2f}" for t, r in f.mean_ranks.items())
         lines.append(f"| {f.emotion} | {f.num_participants} | {f.statistic:.3f} | {f.df} | "
@@ -448,10 +493,14 @@ def report_markdown(analysis: StudyAnalysis, figures: dict[str, str]) -> str:
     if not a.friedman:
         lines.append("| (no emotion had 3 or more clip types rated) | | | | | | | |")
     lines.append("")
+    return lines
 
-    lines += ["### Wilcoxon signed-rank tests (Figs. B.8-B.12)", "",
-              "Run for each emotion whose Friedman test is significant.  Two-sided; "
-              "median difference = second minus first; p_holm: Holm-adjusted within the emotion.", ""]
+
+def _wilcoxon_lines(a: StudyAnalysis) -> list[str]:
+    """The post hoc Wilcoxon signed-rank tests (Figs. B.8-B.12)."""
+    lines = ["### Wilcoxon signed-rank tests (Figs. B.8-B.12)", "",
+             "Run for each emotion whose Friedman test is significant.  Two-sided; "
+             "median difference = second minus first; p_holm: Holm-adjusted within the emotion.", ""]
     if not a.wilcoxon:
         lines += ["No emotion had a significant Friedman test, so no pairwise tests were run.", ""]
     for emotion in a.emotions:
@@ -466,8 +515,7 @@ def report_markdown(analysis: StudyAnalysis, figures: dict[str, str]) -> str:
                          f"{w.num_nonzero} | {w.statistic:.1f} | {w.median_difference:+.2f} | "
                          f"{_p(w.p_value)} | {_p(w.p_holm)} | {'yes' if w.significant else 'no'} |")
         lines.append("")
-    return "\n".join(lines)
-
+    return lines
 
 def analyze_files(answers: str | os.PathLike, key_path: str | os.PathLike,
                   out_dir: str | os.PathLike, alpha: float = DEFAULT_ALPHA) -> StudyAnalysis:

@@ -190,11 +190,9 @@ def make_study(out_dir: str | os.PathLike, config: StudyConfig = StudyConfig(), 
             explicitly named policy, ``out_dir`` already holding a study, or
             missing generator models.
     """
-    from eemc.emotions import pad_of
     from eemc.loading import load_any_motion
     from eemc.render import RenderConfig, render_motion
-    from eemc.synthesis.config import SynthesisConfig, check_intensity
-    from eemc.synthesis.synthesizer import Synthesizer
+    from eemc.synthesis.config import check_intensity
 
     say = progress or (lambda message: None)
     render = render or render_motion
@@ -216,71 +214,13 @@ def make_study(out_dir: str | os.PathLike, config: StudyConfig = StudyConfig(), 
                                  renderer=config.renderer, seconds=config.seconds)
     render_config.validate()
     notes: list[str] = []
-    clips: list[tuple[str, str, Motion, str]] = []  # clip type, emotion, motion, source
 
-    # Reference mocap.
-    references = find_reference_clips(config.emotions, folders)
-    for emotion in config.emotions:
-        path = references.get(emotion)
-        if path is None:
-            styles = ", ".join(f"dataset {d} {s}" for d, s in sorted(_styles_of(emotion))) or "none"
-            notes.append(f"no reference mocap of {emotion} (Bandai style: {styles}) under "
-                         f"{', '.join(str(f) for f in folders) or '(no folder)'}; pass --data-dir "
-                         "with the Bandai BVH files")
-            continue
-        say(f"reference {emotion}: {path}")
-        clips.append(("reference", emotion, load_any_motion(path), str(path)))
-
-    # Kinematic character.
-    with Synthesizer(SynthesisConfig(), generator) as synthesizer:
-        for emotion in config.emotions:
-            for clip_type in ("kinematic_direct", "kinematic_ae"):
-                method = METHOD_OF_TYPE[clip_type]
-                say(f"{clip_type} {emotion}")
-                edited = synthesizer.synthesize(baseline_motion, pad_of(emotion), method,
-                                                intensity).motion
-                clips.append((clip_type, emotion, edited,
-                              f"{baseline_path} edited by the {method} generator"))
-
-    # Physics (policy) character.
-    if not config.physics:
-        notes.append("physics clips skipped: turned off (--no-physics)")
-    else:
-        run_file = Path(policy) if policy is not None else DEFAULT_POLICY
-        if not run_file.exists():
-            notes.append(f"physics clips skipped: no policy run file at {run_file}")
-        else:
-            try:
-                for emotion in config.emotions:
-                    for clip_type in ("physics_direct", "physics_ae"):
-                        method = METHOD_OF_TYPE[clip_type]
-                        say(f"{clip_type} {emotion}: {run_file}")
-                        motion, note = simulate_emotion(run_file, emotion, method, intensity,
-                                                        config.seconds, config.seed, generator)
-                        if note:
-                            notes.append(note)
-                        clips.append((clip_type, emotion, motion,
-                                      f"policy {run_file} (seed {config.seed}), PD targets edited "
-                                      f"per frame by the {method} generator"))
-            except InputError as exc:
-                if policy is not None:
-                    raise
-                clips = [clip for clip in clips if not clip[0].startswith("physics")]
-                notes.append(f"physics clips skipped: the policy could not run ({exc})")
-
-    # Shuffled neutral names, then render.
-    order = np.random.default_rng(config.seed).permutation(len(clips))
-    width = max(2, len(str(len(clips))))
+    clips = (_reference_clips(config.emotions, folders, say, notes)
+             + _kinematic_clips(config.emotions, baseline_motion, baseline_path, intensity,
+                                generator, say)
+             + _physics_clips(config, policy, intensity, generator, say, notes))
     clips_dir = out / "clips"
-    entries: dict[str, ClipInfo] = {}
-    for number, index in enumerate(order, start=1):
-        clip_type, emotion, motion, source = clips[index]
-        name = f"clip_{number:0{width}d}"
-        file = f"{name}.{config.video_format}"
-        seconds = config.seconds if motion.loop else min(config.seconds, motion.duration)
-        say(f"render {file}")
-        render(motion, clips_dir / file, dataclasses.replace(render_config, seconds=seconds))
-        entries[name] = ClipInfo(name, file, clip_type, emotion, source)
+    entries = _render_clips(clips, clips_dir, config, render_config, render, say)
 
     key = StudyKey(emotions=config.emotions, answer_options=default_answer_options(config.emotions),
                    clips=entries, seed=config.seed, notes=tuple(notes))
@@ -294,3 +234,98 @@ def make_study(out_dir: str | os.PathLike, config: StudyConfig = StudyConfig(), 
         handle.write("\n")
     save_key(key, key_path)  # last: a folder with key.json holds a complete study
     return StudyResult(key, key_path, clips_dir, templates)
+
+
+Clip = tuple[str, str, Motion, str]
+"""A clip before rendering: clip type, emotion, motion, where it came from."""
+
+
+def _reference_clips(emotions, folders: list[Path], say: Callable[[str], None],
+                     notes: list[str]) -> list[Clip]:
+    """The Bandai mocap of each emotion (a note for each one not found)."""
+    from eemc.loading import load_any_motion
+
+    clips = []
+    references = find_reference_clips(emotions, folders)
+    for emotion in emotions:
+        path = references.get(emotion)
+        if path is None:
+            styles = ", ".join(f"dataset {d} {s}" for d, s in sorted(_styles_of(emotion))) or "none"
+            notes.append(f"no reference mocap of {emotion} (Bandai style: {styles}) under "
+                         f"{', '.join(str(f) for f in folders) or '(no folder)'}; pass --data-dir "
+                         "with the Bandai BVH files")
+            continue
+        say(f"reference {emotion}: {path}")
+        clips.append(("reference", emotion, load_any_motion(path), str(path)))
+    return clips
+
+
+def _kinematic_clips(emotions, baseline_motion: Motion, baseline_path: Path, intensity: float,
+                     generator, say: Callable[[str], None]) -> list[Clip]:
+    """The kinematic character: the baseline edited by each generator to each emotion."""
+    from eemc.emotions import pad_of
+    from eemc.synthesis.config import SynthesisConfig
+    from eemc.synthesis.synthesizer import Synthesizer
+
+    clips = []
+    with Synthesizer(SynthesisConfig(), generator) as synthesizer:
+        for emotion in emotions:
+            for clip_type in ("kinematic_direct", "kinematic_ae"):
+                method = METHOD_OF_TYPE[clip_type]
+                say(f"{clip_type} {emotion}")
+                edited = synthesizer.synthesize(baseline_motion, pad_of(emotion), method,
+                                                intensity).motion
+                clips.append((clip_type, emotion, edited,
+                              f"{baseline_path} edited by the {method} generator"))
+    return clips
+
+
+def _physics_clips(config: StudyConfig, policy, intensity: float, generator,
+                   say: Callable[[str], None], notes: list[str]) -> list[Clip]:
+    """The physics (policy) character's clips; none, with a note, when they are turned off,
+    the default policy is missing or cannot run (an explicitly named one that cannot run
+    raises InputError)."""
+    if not config.physics:
+        notes.append("physics clips skipped: turned off (--no-physics)")
+        return []
+    run_file = Path(policy) if policy is not None else DEFAULT_POLICY
+    if not run_file.exists():
+        notes.append(f"physics clips skipped: no policy run file at {run_file}")
+        return []
+    clips = []
+    try:
+        for emotion in config.emotions:
+            for clip_type in ("physics_direct", "physics_ae"):
+                method = METHOD_OF_TYPE[clip_type]
+                say(f"{clip_type} {emotion}: {run_file}")
+                motion, note = simulate_emotion(run_file, emotion, method, intensity,
+                                                config.seconds, config.seed, generator)
+                if note:
+                    notes.append(note)
+                clips.append((clip_type, emotion, motion,
+                              f"policy {run_file} (seed {config.seed}), PD targets edited "
+                              f"per frame by the {method} generator"))
+    except InputError as exc:
+        if policy is not None:
+            raise
+        notes.append(f"physics clips skipped: the policy could not run ({exc})")
+        return []
+    return clips
+
+
+def _render_clips(clips: list[Clip], clips_dir: Path, config: StudyConfig, render_config,
+                  render: Callable, say: Callable[[str], None]) -> dict[str, ClipInfo]:
+    """Render the clips under shuffled neutral names (``clip_01`` ...) into ``clips_dir``."""
+    order = np.random.default_rng(config.seed).permutation(len(clips))
+    width = max(2, len(str(len(clips))))
+    entries: dict[str, ClipInfo] = {}
+    for number, index in enumerate(order, start=1):
+        clip_type, emotion, motion, source = clips[index]
+        name = f"clip_{number:0{width}d}"
+        file = f"{name}.{config.video_format}"
+        seconds = config.seconds if motion.loop else min(config.seconds, motion.duration)
+        say(f"render {file}")
+        render(motion, clips_dir / file, dataclasses.replace(render_config, seconds=seconds))
+        entries[name] = ClipInfo(name, file, clip_type, emotion, source)
+    return entries
+

@@ -279,6 +279,42 @@ def _profile_job(task) -> tuple[str, Profile | None]:
     return str(path), clip_profile(default_loader(Path(path)), config)
 
 
+def _labelled_layers(profiles: dict[tuple[int, str, str], list[Profile]], harmonics: int,
+                     log: Callable[[str], None]):
+    """Per content (walk, run): the emotion names (Neutral first) and their mean layers as
+    vectors (each clip's layer against its dataset's neutral, :func:`layer_between`), the
+    neutral clips' mean speed, the clips behind each emotion, and which neutral each
+    dataset's layers were measured from."""
+    labelled, speeds, counts, references = {}, {}, {}, {}
+    for content in CONTENTS:
+        neutrals = {d: mean_profile(profiles[(d, content, "Neutral")])
+                    for d in (1, 2) if (d, content, "Neutral") in profiles}
+        if not neutrals:
+            log(f"{content}: no usable neutral clip, no {content} layers")
+            continue
+        layers_by_emotion: dict[str, list[np.ndarray]] = {}
+        for (dataset, clip_content, emotion), group in sorted(profiles.items()):
+            if clip_content != content or emotion == "Neutral":
+                continue
+            reference = dataset if dataset in neutrals else next(iter(neutrals))
+            references[f"dataset-{dataset} {content}"] = f"dataset-{reference} neutral {content}"
+            for profile in group:
+                layer = layer_between(profile, neutrals[reference], harmonics)
+                layers_by_emotion.setdefault(emotion, []).append(layer.to_vector())
+        if not layers_by_emotion:
+            log(f"{content}: no usable styled clip, no {content} layers")
+            continue
+        names = ["Neutral"] + sorted(layers_by_emotion)
+        size = StyleLayer.vector_size(harmonics)
+        labelled[content] = (names, np.array([np.zeros(size)] + [
+            np.mean(layers_by_emotion[n], axis=0) for n in names[1:]]))
+        counts[content] = {name: len(layers_by_emotion[name]) for name in names[1:]}
+        counts[content]["Neutral"] = sum(len(profiles[(d, content, "Neutral")]) for d in neutrals)
+        speeds[content] = float(np.mean([p.speed for d in neutrals
+                                         for p in profiles[(d, content, "Neutral")]]))
+    return labelled, speeds, counts, references
+
+
 def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
                       config: StyleTrainingConfig = StyleTrainingConfig(), jobs: int | None = None,
                       log: Callable[[str], None] = print, command: str | None = None,
@@ -305,33 +341,7 @@ def train_style_model(data_dir: str | os.PathLike, output: str | os.PathLike,
         profiles.setdefault((clip.dataset, clip.content, clip.emotion), []).append(profile)
     log(f"skipped {len(skipped)} clips without a clean gait cycle: {', '.join(skipped) or 'none'}")
 
-    labelled, speeds, counts, references = {}, {}, {}, {}
-    for content in CONTENTS:
-        neutrals = {d: mean_profile(profiles[(d, content, "Neutral")])
-                    for d in (1, 2) if (d, content, "Neutral") in profiles}
-        if not neutrals:
-            log(f"{content}: no usable neutral clip, no {content} layers")
-            continue
-        layers_by_emotion: dict[str, list[np.ndarray]] = {}
-        for (dataset, clip_content, emotion), group in sorted(profiles.items()):
-            if clip_content != content or emotion == "Neutral":
-                continue
-            reference = dataset if dataset in neutrals else next(iter(neutrals))
-            references[f"dataset-{dataset} {content}"] = f"dataset-{reference} neutral {content}"
-            for profile in group:
-                layer = layer_between(profile, neutrals[reference], config.harmonics)
-                layers_by_emotion.setdefault(emotion, []).append(layer.to_vector())
-        if not layers_by_emotion:
-            log(f"{content}: no usable styled clip, no {content} layers")
-            continue
-        names = ["Neutral"] + sorted(layers_by_emotion)
-        size = StyleLayer.vector_size(config.harmonics)
-        labelled[content] = (names, np.array([np.zeros(size)] + [
-            np.mean(layers_by_emotion[n], axis=0) for n in names[1:]]))
-        counts[content] = {name: len(layers_by_emotion[name]) for name in names[1:]}
-        counts[content]["Neutral"] = sum(len(profiles[(d, content, "Neutral")]) for d in neutrals)
-        speeds[content] = float(np.mean([p.speed for d in neutrals
-                                         for p in profiles[(d, content, "Neutral")]]))
+    labelled, speeds, counts, references = _labelled_layers(profiles, config.harmonics, log)
     calibration = None
     if labelled and config.calibration.enabled:
         from eemc.classifier import DEFAULT_MODEL_DIR as CLASSIFIER_DIR
