@@ -22,8 +22,6 @@ from eemc.commands import add_overwrite_input, guarded_inputs
 
 HELP = "perform a motion with an emotion (PAD or a preset name): rules, coefficients, IK"
 
-MOTION_OUTPUTS = (".json", ".txt", ".bvh")
-
 
 def _float(text: str) -> float:
     try:
@@ -110,39 +108,22 @@ def baseline_pad(args: argparse.Namespace) -> tuple[float, float, float] | None:
     return pad
 
 
-def _source_rig(source: str, output: Path, humanoid: bool):
-    """The input's own BVH when the edit goes back onto its rig (a .bvh output of a BVH
-    input that is not humanoid3d-shaped, without ``--humanoid-skeleton``), else None."""
-    if humanoid or output.suffix.lower() != ".bvh" or Path(source).suffix.lower() != ".bvh":
-        return None
-    from eemc.bvh import read_bvh
-    from eemc.export import is_humanoid_bvh
-
-    bvh = read_bvh(source)
-    return None if is_humanoid_bvh(bvh) else bvh
-
-
 def run(args: argparse.Namespace) -> int:
     from eemc.classifier import classify_motion, load_pad_regressor
     from eemc.errors import InputError
     from eemc.loading import load_any_motion
     from eemc.render import RenderConfig, output_kind, render_motion
+    from eemc.synthesis.edit_files import check_edit_output, record_extra, source_rig, write_edit
     from eemc.synthesis.synthesizer import (SynthesisConfig, Synthesizer, check_intensity,
-                                            ModelGenerator, save_synthesis_record,
-                                            synthesis_record_path)
+                                            ModelGenerator)
 
     # Check everything before anything is written.
     pad, emotion = target_pad(args)
     source_pad = baseline_pad(args)
     intensity = check_intensity(args.intensity)
-    output = Path(args.output)
-    if output.suffix.lower() not in MOTION_OUTPUTS:
-        raise InputError(f"unknown output type {output.suffix or '(none)'}; expected .json "
-                         "(DeepMimic) or .bvh", output)
     from eemc.files import atomic_path, check_output
 
-    check_output(output, "the output", (), guarded_inputs(args, args.input))
-    check_output(synthesis_record_path(output), "the record", (), (args.input,))
+    output = check_edit_output(args.output, args.input, guarded_inputs(args, args.input))
     if args.render:
         output_kind(args.render)
         check_output(args.render, "--render", (), (args.input, output))
@@ -151,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise InputError(f"bad option: {exc}") from None
     motion = load_any_motion(args.input)
-    source_rig = _source_rig(args.input, output, args.humanoid_skeleton)
+    rig = source_rig(args.input, output, args.humanoid_skeleton)
     regressor = load_pad_regressor(args.classifier)
 
     with Synthesizer(config, ModelGenerator(args.generators) if args.generators else None,
@@ -165,32 +146,15 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(str(exc), args.input) from None   # the motion's fault: name it
 
     classification = classify_motion(regressor, result.motion).final
-    predicted = [float(v) for v in classification.pad]
+    extra = record_extra(args.input, output, emotion, classification)
+    predicted = extra["predicted_pad"]
     pad_error = float(math.dist(predicted, pad))
-    record = synthesis_record_path(output)
     rendered = None
     # All or nothing: every file goes to a temporary beside it, and all are renamed into
     # place only once the last one is written (a failed or interrupted render leaves the
     # earlier outputs as they were, and no temporary behind).
     with contextlib.ExitStack() as stack:
-        motion_tmp = stack.enter_context(atomic_path(output))
-        record_tmp = stack.enter_context(atomic_path(record))
-        if source_rig is not None:
-            from eemc.bvh import write_bvh
-            from eemc.rig_export import export_like
-
-            write_bvh(export_like(result.motion, source_rig, args.input).bvh, motion_tmp)
-        elif output.suffix.lower() == ".bvh":
-            from eemc.export import export_motion_bvh
-
-            export_motion_bvh(result.motion, motion_tmp)
-        else:
-            from eemc.motion import save_motion
-
-            save_motion(result.motion, motion_tmp)
-        save_synthesis_record(result, record_tmp, extra={
-            "input": str(args.input), "output": str(output), "emotion": emotion,
-            "predicted_pad": predicted, "predicted_emotion": classification.emotion})
+        record = write_edit(result, output, stack, source=args.input, rig=rig, extra=extra)
         if args.render:
             render_tmp = stack.enter_context(atomic_path(args.render))
             render_motion(result.motion, render_tmp, RenderConfig(), reference=motion)
@@ -210,6 +174,13 @@ def run(args: argparse.Namespace) -> int:
             "duration_seconds": result.motion.duration, "pace_note": result.pace_note,
             "style_note": result.style_note}), flush=True)
         return 0
+    _print_summary(result, motion, output, record, emotion, pad, extra, pad_error, rendered)
+    return 0
+
+
+def _print_summary(result, motion, output, record, emotion, pad, extra: dict, pad_error: float,
+                   rendered: str | None) -> None:
+    """The text report of a synthesis (without ``--json``)."""
     coefficients = "  ".join(f"{k} {v:.3f}" for k, v in result.coefficients.to_dict().items())
     print(f"wrote {output} ({result.motion.num_frames} frames, {result.keyframes.shape[0]} "
           f"keyframes) and {record}")
@@ -223,9 +194,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"  pace       tempo {pace.tempo:.2f}, stride {pace.stride:.2f}: {motion.duration:.2f} s -> "
           f"{result.motion.duration:.2f} s" + (f" ({result.pace_note})" if result.pace_note else ""))
     print(f"  edit took {result.synthesis_seconds * 1000:.0f} ms")
-    print(f"  classifier {', '.join(f'{v:+.2f}' for v in predicted)} -> {classification.emotion} "
-          f"(PAD error {pad_error:.2f})")
+    print(f"  classifier {', '.join(f'{v:+.2f}' for v in extra['predicted_pad'])} -> "
+          f"{extra['predicted_emotion']} (PAD error {pad_error:.2f})")
     if rendered:
         print(f"  rendered   {rendered}")
     sys.stdout.flush()
-    return 0
