@@ -1,10 +1,13 @@
-"""``python -m eemc classify FILE... [--json]``: the emotion of motions or LMA feature files.
+"""``python -m eemc classify FILE... [--json] [--plot OUT.png]``: the emotion of motions or
+LMA feature files.
 
 Each FILE is a DeepMimic motion (.json/.txt), a BVH file, or LMA feature sets in
 thesis Listing 5.1 format (.json list or .jsonl lines).  The runtime classifier
 (:class:`eemc.classifier.EmotionClassifier`) predicts batches of feature sets and
 a final PAD by Algorithm 4.2, with the closest of the ten preset emotions.  A FILE
 that cannot be read is reported on stderr and the rest are read; the exit code is then 2.
+``--plot`` (one FILE) also draws the reading: P, A and D per batch, and the PAD plane the
+control window shows (:mod:`eemc.pad_plot`), written without a display (Agg).
 """
 from __future__ import annotations
 
@@ -27,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"classifier model folder (default {DEFAULT_MODEL_DIR})")
     parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE,
                         help=f"feature sets per prediction batch (default {DEFAULT_BATCH_SIZE})")
+    parser.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
+                        help="also draw the reading of the (one) FILE: P, A, D per batch and "
+                             "the PAD plane (.png, .svg or .pdf)")
 
 
 def _format_pad(pad) -> str:
@@ -39,6 +45,13 @@ def run(args: argparse.Namespace) -> int:
 
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be at least 1, not {args.batch_size}")
+    if args.plot is not None:
+        from eemc.files import check_output
+        from eemc.pad_plot import PLOT_SUFFIXES
+
+        if len(args.files) != 1:
+            raise InputError(f"--plot draws one FILE, not {len(args.files)}")
+        check_output(args.plot, "--plot", PLOT_SUFFIXES, tuple(args.files))
     regressor = load_pad_regressor(args.model)
     failed = 0
     for path in args.files:
@@ -48,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"error: {exc}", file=sys.stderr, flush=True)
             failed += 1
             continue
+        if args.plot is not None:
+            from eemc.pad_plot import save_classification_plot
+
+            save_classification_plot(result, args.plot, path.name)
         if args.json:
             print(json.dumps({"file": str(path), **result.to_json()}), flush=True)
             continue
