@@ -1,166 +1,55 @@
-"""The Motion Controller & Emotion Classifier window (thesis §4.4.2, §5.7.2, Figs. 4.8, 4.10, 6.1)
-and the application that runs it beside the PyBullet display.
+"""The application: the PyBullet display and the control window in one process, one thread
+(thesis §4.4.2, §5.7.2, Figs. 4.7-4.10, 6.1).
 
 Threads: everything here runs on the Tk main thread.  :class:`Application`
 drives the engine (:class:`eemc.app.engine.LiveEngine`) and the PyBullet window
-(:class:`gui.viewer.Viewer`) from one ``root.after`` loop at 30 Hz and drains
-the engine's message queue there; the engine's workers never touch a widget.
-:class:`ControlWindow` only builds widgets and shows messages.
+(:class:`gui.viewer.Viewer`) from one ``root.after`` loop at 30 Hz, drains the
+engine's message queue there, and redraws the PAD view in the loop's spare time
+(:mod:`gui.pad_view`); the engine's workers never touch a widget.  The window
+(:class:`gui.control_window.ControlWindow`) turns its controls into calls of the
+actions below; each action that a dialog starts also takes a path directly
+(:meth:`Application.open_source`, :meth:`~Application.save_edit`,
+:meth:`~Application.save_screenshot`), so that tests drive them without a dialog.
+
+Opening another file loads it in a thread (:func:`eemc.app.sources.open_in_background`);
+once it has loaded, the engine of the old one is closed, its bodies leave the display,
+and a new engine plays the new file with the models already loaded.  A file that does
+not load leaves the current one playing and says why under the state line.
 """
 from __future__ import annotations
 
 import collections
+import dataclasses
+import os
+import queue
 import sys
 import time
 import tkinter as tk
 from dataclasses import dataclass
-from tkinter import ttk
+from pathlib import Path
 from typing import Callable
 
 from eemc.app.config import LiveConfig
 from eemc.app.engine import LiveEngine
-from eemc.app.messages import EditApplied, Failure, ModelsReady, PadReading, SystemState
-from eemc.emotions import PRESETS
+from eemc.app.messages import PadReading, SourceFailed, SourceOpened, drain
+from eemc.errors import InputError
+from gui import pad_view as pad_views
+from gui.control_window import ControlWindow, WindowActions
 
-WINDOW_TITLE = "EEMC - Motion Controller & Emotion Classifier"
-LOADING_TEXT = ("Loading the emotion classification and motion synthesis models...\n"
-                "The emotion reading and the controls start when they are ready.")
-READY_TEXT = ("Models loaded in {seconds:.1f} s.\n"
-              "Choose an emotion (sliders or a preset), then Confirm.")
-"""Takes the loading notice's place (same two lines: the window keeps its size)."""
 LOADING_TICK_MS = 250
 """Display loop interval while the models load and nothing moves (a policy character),
 milliseconds."""
 LOADING_PLAY_TICK_MS = 66
 """The same while a motion file plays during the load: 15 frames a second, smooth enough
 to see the character walk, few enough to leave the loading worker the GIL."""
-COLOURS = {"green": "#168a2e", "yellow": "#b38f00", "red": "#c62020"}
-"""Text colours of the closest emotion (thesis §5.7.2); darker than pure yellow to stay readable."""
-PRESET_BUTTONS: dict[str, str] = {
-    "Exhausted/Tired": "Tired", "Confident": "Confident", "Angry": "Angry",
-    "Afraid": "Afraid", "Happy": "Happy", "Sad": "Sad",
-}
-"""The six template buttons of the control window (thesis §4.4.2) -> the emotion whose PAD
-(:data:`eemc.emotions.PRESETS`) they put on the sliders."""
-
-
-def state_line(state: SystemState) -> str:
-    """The system state line's text (thesis §4.4.2)."""
-    return (f"Animation: {state.animation}  |  Emotion prediction: {state.prediction}  |  "
-            f"Motion synthesis: {state.synthesis}")
-
-
-class ControlWindow:
-    """The control window's widgets; ``on_confirm(pad, intensity)`` and ``on_close()`` are callbacks."""
-
-    def __init__(self, root: tk.Tk, on_confirm: Callable[[tuple, float], None],
-                 on_close: Callable[[], None]):
-        self.root = root
-        self._on_confirm = on_confirm
-        root.title(WINDOW_TITLE)
-        root.protocol("WM_DELETE_WINDOW", on_close)
-        root.resizable(False, False)
-        frame = ttk.Frame(root, padding=10)
-        frame.grid(sticky="nsew")
-
-        widest = max(len(line) for text in (LOADING_TEXT, READY_TEXT.format(seconds=99.9))
-                     for line in text.splitlines())
-        self.loading_label = ttk.Label(frame, text=LOADING_TEXT, foreground="#444",
-                                       justify="center", anchor="center", width=widest,
-                                       padding=(0, 4, 0, 8))
-        self.loading_label.grid(row=0, column=0, columnspan=3)
-
-        ttk.Label(frame, text="Emotion Classifier", font=("TkDefaultFont", 11, "bold")).grid(
-            row=1, column=0, columnspan=3, sticky="w")
-        self.pad_labels = {}
-        for column, name in enumerate(("Pleasure", "Arousal", "Dominance")):
-            label = ttk.Label(frame, text=f"{name}: -", width=16)
-            label.grid(row=2, column=column, sticky="w")
-            self.pad_labels[name] = label
-        self.emotion_label = tk.Label(frame, text="Closest emotion: -", font=("TkDefaultFont", 11))
-        self.emotion_label.grid(row=3, column=0, columnspan=3, sticky="w", pady=(2, 0))
-        self.final_label = ttk.Label(frame, text="Whole animation: (after the first play-through)")
-        self.final_label.grid(row=4, column=0, columnspan=3, sticky="w")
-
-        ttk.Separator(frame).grid(row=5, column=0, columnspan=3, sticky="ew", pady=8)
-        ttk.Label(frame, text="Motion Controller", font=("TkDefaultFont", 11, "bold")).grid(
-            row=6, column=0, columnspan=3, sticky="w")
-        self.pad_variables = {}
-        self.sliders = {}
-        for row, name in enumerate(("Pleasure", "Arousal", "Dominance"), start=7):
-            variable = tk.DoubleVar(value=0.0)
-            slider = tk.Scale(frame, from_=-1.0, to=1.0, resolution=0.01, orient="horizontal",
-                              length=330, label=name, variable=variable)
-            slider.grid(row=row, column=0, columnspan=3, sticky="ew")
-            self.pad_variables[name] = variable
-            self.sliders[name] = slider
-        self.intensity_variable = tk.DoubleVar(value=1.0)
-        self.intensity_slider = tk.Scale(frame, from_=0.0, to=1.0, resolution=0.01,
-                                         orient="horizontal", length=330, label="Intensity",
-                                         variable=self.intensity_variable)
-        self.intensity_slider.grid(row=10, column=0, columnspan=3, sticky="ew")
-
-        presets = ttk.Frame(frame)
-        presets.grid(row=11, column=0, columnspan=3, pady=(6, 0))
-        self.preset_buttons = {}
-        for index, (label, emotion) in enumerate(PRESET_BUTTONS.items()):
-            button = ttk.Button(presets, text=label, width=15,
-                                command=lambda emotion=emotion: self.set_sliders(PRESETS[emotion]))
-            button.grid(row=index // 3, column=index % 3, padx=2, pady=2)
-            self.preset_buttons[label] = button
-        self.confirm_button = ttk.Button(frame, text="Confirm", command=self._confirm)
-        self.confirm_button.grid(row=12, column=0, columnspan=3, pady=(8, 4))
-
-        ttk.Separator(frame).grid(row=13, column=0, columnspan=3, sticky="ew", pady=6)
-        self.state_label = ttk.Label(frame, text="Animation: loading", foreground="#333")
-        self.state_label.grid(row=14, column=0, columnspan=3, sticky="w")
-        self.message_label = ttk.Label(frame, text="", foreground=COLOURS["red"], wraplength=420)
-        self.message_label.grid(row=15, column=0, columnspan=3, sticky="w")
-        self.set_interactive(False)
-        self.confirm_button.state(["disabled"])
-
-    # ------------------------------------------------------------ controls
-    def set_sliders(self, pad) -> None:
-        """Put a PAD point on the three sliders (what a preset button does)."""
-        for name, value in zip(("Pleasure", "Arousal", "Dominance"), pad):
-            self.pad_variables[name].set(round(float(value), 2))
-
-    def slider_pad(self) -> tuple[float, float, float]:
-        return tuple(float(self.pad_variables[name].get())
-                     for name in ("Pleasure", "Arousal", "Dominance"))
-
-    def _confirm(self) -> None:
-        self._on_confirm(self.slider_pad(), float(self.intensity_variable.get()))
-
-    def set_interactive(self, enabled: bool) -> None:
-        """Sliders and preset buttons on or off (off while the models load, Fig. 4.8)."""
-        for slider in (*self.sliders.values(), self.intensity_slider):
-            slider.configure(state="normal" if enabled else "disabled")
-        for button in self.preset_buttons.values():
-            button.state(["!disabled"] if enabled else ["disabled"])
-
-    # ------------------------------------------------------------ messages
-    def show(self, message) -> None:
-        if isinstance(message, ModelsReady):
-            self.loading_label.configure(text=READY_TEXT.format(seconds=message.seconds))
-            self.set_interactive(True)
-        elif isinstance(message, SystemState):
-            self.state_label.configure(text=state_line(message))
-            self.confirm_button.state(["!disabled"] if message.confirm_enabled else ["disabled"])
-        elif isinstance(message, PadReading):
-            text = (f"{message.emotion}  (SSE {message.distance:.3f})")
-            if message.final:
-                pad = ", ".join(f"{v:+.2f}" for v in message.pad)
-                self.final_label.configure(text=f"Whole animation: {message.emotion}  ({pad})")
-                return
-            for name, value in zip(("Pleasure", "Arousal", "Dominance"), message.pad):
-                self.pad_labels[name].configure(text=f"{name}: {value:+.2f}")
-            self.emotion_label.configure(text=f"Closest emotion: {text}",
-                                         foreground=COLOURS[message.colour])
-        elif isinstance(message, EditApplied):
-            self.message_label.configure(text="", foreground="#333")
-        elif isinstance(message, Failure):
-            self.message_label.configure(text=message.message, foreground=COLOURS["red"])
+PAD_VIEW_SLACK_SECONDS = 0.008
+"""The PAD view is redrawn only when this much time is left before the next frame ..."""
+PAD_VIEW_OVERDUE_SECONDS = 1.0
+"""... or when it has waited this long for such a moment (a loop that never has one)."""
+OPEN_TYPES = [("Motions and policy run files", "*.json *.txt *.bvh"),
+              ("DeepMimic motions", "*.json *.txt"), ("BVH files", "*.bvh"),
+              ("All files", "*")]
+SAVE_TYPES = [("DeepMimic motion", "*.json"), ("BVH", "*.bvh")]
 
 
 @dataclass(frozen=True)
@@ -176,13 +65,34 @@ class AppSummary:
     error: str | None
 
 
+def grab_screen(path: str | os.PathLike) -> tuple[int, int]:
+    """Write a PNG of the screen (both windows) to ``path``, atomically; its (width, height).
+
+    Raises:
+        InputError: ``path`` cannot be written, or the screen cannot be read.
+    """
+    from PIL import ImageGrab
+
+    from eemc.files import atomic_path, check_output
+
+    check_output(path, "the screenshot", (".png",))
+    try:
+        image = (ImageGrab.grab(xdisplay=os.environ.get("DISPLAY"))
+                 if sys.platform.startswith("linux") else ImageGrab.grab(all_screens=True))
+    except OSError as exc:
+        raise InputError(f"cannot read the screen ({exc})", path) from None
+    with atomic_path(path) as tmp:
+        image.save(tmp, format="PNG")
+    return image.size
+
+
 class Application:
     """The PyBullet display and the control window in one process, one thread.
 
     ``seconds`` ends the session after that much playback (tests, benchmarks);
     ``on_start(app)`` runs once the windows exist (test drivers schedule their
     steps with ``app.root.after`` from it); ``on_playing()`` once the animation
-    starts.
+    starts; ``pad_view=False`` leaves the PAD view out (benchmarks compare).
     """
 
     FRAME_HISTORY = 4096
@@ -191,17 +101,24 @@ class Application:
                  seconds: float | None = None, generator_factory=None,
                  on_start: Callable[["Application"], None] | None = None,
                  on_playing: Callable[[], None] | None = None,
-                 display_size: tuple[int, int] = (640, 480)):
+                 display_size: tuple[int, int] = (640, 480), pad_view: bool = True):
         from gui.viewer import Viewer
 
         self.seconds = seconds
+        self.config = config
+        self._generator_factory = generator_factory
         self._on_playing = on_playing
         self.viewer = Viewer(*display_size)
         self.root = tk.Tk()
         self.root.report_callback_exception = self._callback_error
         self.root.geometry(f"+{display_size[0] + 10}+0")
-        self.window = ControlWindow(self.root, self.confirm, self.close_from_control)
+        self.window = ControlWindow(self.root, WindowActions(
+            confirm=self.confirm, open_file=self.ask_open, save_edit=self.ask_save_edit,
+            save_screenshot=self.ask_save_screenshot, set_method=self.set_method,
+            compare=self.compare, show_reference=self.show_reference, reset=self.reset,
+            toggle_pause=self.toggle_pause, close=self.close_from_control), pad_view=pad_view)
         self.engine = LiveEngine(self.viewer.client, source, config, generator_factory)
+        self.window.source_changed(Path(source.path).name)
         self.period = 1.0 / config.rate_hz
         self.tick_times: collections.deque[float] = collections.deque(maxlen=self.FRAME_HISTORY)
         """perf_counter() of the latest display ticks."""
@@ -209,6 +126,8 @@ class Application:
         """The latest message of each type shown."""
         self.closed_by: str | None = None
         self.error: str | None = None
+        self._opened: queue.Queue = queue.Queue()
+        self._retired: list[LiveEngine] = []
         self._playing = False
         self._deadline = 0.0
         self._after_id = None
@@ -251,8 +170,11 @@ class Application:
                 self.close("display")
                 return
             raise
+        if not self.tick_times and self.window.pad_view_pending:
+            pad_views.start_import()     # once the first frame is up: it competes for the GIL
         self.tick_times.append(now)
         self.drain()
+        self._drain_opened()
         if (self.engine.ready or self.engine.mode != "physics") and not self._playing:
             self._playing = True
             if self._on_playing is not None:
@@ -265,6 +187,7 @@ class Application:
             # loop, so a 30 Hz loop here would starve the loading worker: a motion file
             # plays at 15 frames a second meanwhile, a policy character (which waits for
             # the models) is looked at four times a second.
+            self._redraw_pad_view(now, force=True)
             self._deadline = time.perf_counter()
             interval = LOADING_TICK_MS if self.engine.mode == "physics" else LOADING_PLAY_TICK_MS
             self._after_id = self.root.after(interval, self._tick)
@@ -272,22 +195,32 @@ class Application:
         self._deadline += self.period
         if self._deadline < now - self.period:
             self._deadline = now  # fell behind (a stall): do not try to catch up with a burst
+        self._redraw_pad_view(now)
         delay = max(1, int(round((self._deadline - time.perf_counter()) * 1000)))
         self._after_id = self.root.after(delay, self._tick)
 
+    def _redraw_pad_view(self, now: float, force: bool = False) -> None:
+        """Redraw the PAD view if it is due and the frame leaves time for it (or it is overdue);
+        build it first once matplotlib has been imported."""
+        if self.window.pad_view_pending and pad_views.imported():
+            self.window.build_pad_view()
+        view = self.window.pad_view
+        if not view.due(now):
+            return
+        slack = self._deadline - time.perf_counter()
+        if force or slack >= PAD_VIEW_SLACK_SECONDS or view.waited(now) >= PAD_VIEW_OVERDUE_SECONDS:
+            view.redraw(now)
+
     def drain(self) -> None:
         """Show every message the engine posted (Tk main thread)."""
-        while True:
-            try:
-                message = self.engine.messages.get_nowait()
-            except Exception:  # queue.Empty
-                return
+        now = time.perf_counter()
+        for message in drain(self.engine.messages):
             self.last_messages[type(message)] = message
             if isinstance(message, PadReading):
                 self.last_messages["final" if message.final else "latest"] = message
-            self.window.show(message)
+            self.window.show(message, now)
 
-    # -------------------------------------------------------------- actions
+    # ------------------------------------------------------------- actions
     def confirm(self, pad, intensity: float) -> None:
         """The Confirm button: start a synthesis (a newer one supersedes this one)."""
         if not self.engine.confirm_enabled:
@@ -295,6 +228,108 @@ class Application:
         self.engine.request_edit(pad, intensity)
         self.drain()
 
+    def set_method(self, method: str) -> None:
+        """The method selector: the next edit's method (an edit shown is made again with it)."""
+        self.engine.set_method(method)
+        self.drain()
+
+    def compare(self, show_baseline: bool) -> None:
+        """The compare toggle: the baseline on the main character, or the edit again."""
+        self.engine.compare(show_baseline)
+        self.drain()
+
+    def show_reference(self, visible: bool) -> None:
+        self.engine.show_reference(visible)
+        self.drain()
+
+    def reset(self) -> None:
+        """Reset to baseline: the edit is dropped."""
+        self.engine.reset_to_baseline()
+        self.drain()
+
+    def toggle_pause(self) -> None:
+        self.engine.set_paused(not self.engine.paused, time.perf_counter())
+        self.drain()
+
+    def open_source(self, path: str | os.PathLike) -> None:
+        """Play ``path`` (a motion, a BVH or a policy run file) once it has loaded."""
+        self.window.say(f"Opening {path} ...", error=False)
+        from eemc.app.sources import open_in_background
+
+        open_in_background(path, self._opened)
+
+    def save_edit(self, path: str | os.PathLike) -> None:
+        """Write the edit shown (and its record) to ``path``; the window says how it went."""
+        try:
+            self.engine.save_edit(path)
+        except InputError as exc:
+            self.window.say(str(exc))
+            return
+        self.window.say(f"Saving {path} ...", error=False)
+
+    def save_screenshot(self, path: str | os.PathLike) -> None:
+        """Write a PNG of the screen (the display and the control window) to ``path``."""
+        self.root.update_idletasks()
+        try:
+            width, height = grab_screen(path)
+        except InputError as exc:
+            self.window.say(str(exc))
+            return
+        self.window.say(f"Saved a {width} x {height} screenshot to {path}", error=False)
+
+    def ask_open(self) -> None:
+        from tkinter import filedialog
+
+        path = filedialog.askopenfilename(parent=self.root, title="Open a motion or a policy",
+                                          filetypes=OPEN_TYPES)
+        if path:
+            self.open_source(path)
+
+    def ask_save_edit(self) -> None:
+        from tkinter import filedialog
+
+        path = filedialog.asksaveasfilename(parent=self.root, title="Save the edited motion",
+                                            filetypes=SAVE_TYPES, defaultextension=".json")
+        if path:
+            self.save_edit(path)
+
+    def ask_save_screenshot(self) -> None:
+        from tkinter import filedialog
+
+        path = filedialog.asksaveasfilename(parent=self.root, title="Save a screenshot",
+                                            filetypes=[("PNG", "*.png")], defaultextension=".png")
+        if path:
+            self.save_screenshot(path)
+
+    # ---------------------------------------------------------- switching
+    def _drain_opened(self) -> None:
+        for message in drain(self._opened):
+            self.last_messages[type(message)] = message
+            if isinstance(message, SourceOpened):
+                self._switch_to(message.source)
+            elif isinstance(message, SourceFailed):
+                self.window.say(message.message)     # the current motion plays on
+
+    def _switch_to(self, source) -> None:
+        """Play ``source`` from now on, with the models (and settings) of the current engine."""
+        from eemc.sim.scene import remove_bodies
+
+        old = self.engine
+        old.close(write_recordings=False, timeout=1.0)
+        self._retired.append(old)
+        remove_bodies(self.viewer.client)
+        config = dataclasses.replace(self.config, method=old.method,
+                                     show_reference=old.reference_shown)
+        self.engine = LiveEngine(self.viewer.client, source, config, self._generator_factory,
+                                 models=old.models)
+        for key in ("latest", "final"):
+            self.last_messages.pop(key, None)
+        self.window.source_changed(Path(source.path).name)
+        self.window.say(f"Opened {source.path}", error=False)
+        self.engine.start()
+        self.drain()
+
+    # -------------------------------------------------------------- closing
     def close_from_control(self) -> None:
         self.close("control")
 
@@ -312,6 +347,8 @@ class Application:
                 pass
             self._after_id = None
         self.engine.close()
+        for engine in self._retired:
+            engine.join(10.0)
         self.viewer.close()
         try:
             self.root.destroy()

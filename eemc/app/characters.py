@@ -6,8 +6,9 @@
 - :class:`PolicyCharacter` -- a DeepMimic or Spacetime Bounds policy character
   with the kinematic reference (:class:`eemc.sim.playback.ReferenceCharacter`).
 
-Both are called from the display thread only.  Units: seconds, metres, radians;
-conventions of :mod:`eemc.rotations`.
+Both are called from the display thread only.  Either can show or hide its reference
+at run time (:func:`switch_reference`).  Units: seconds, metres, radians; conventions of
+:mod:`eemc.rotations`.
 """
 from __future__ import annotations
 
@@ -21,6 +22,10 @@ from eemc import rotations as rot
 from eemc.motion import Motion
 from eemc.sim.playback import (REFERENCE_SPACING, KinematicScene, ReferenceCharacter,
                                world_roots)
+
+PARKED_AT = (0.0, -50.0, 0.0)
+"""Where a hidden reference character waits, metres: under the ground, out of sight (moving
+it there is one PyBullet command; loading a character again is about 30)."""
 
 
 # ============================================================ pose helpers
@@ -68,6 +73,25 @@ class CrossFade:
         return float(math.exp(math.log(old) + (math.log(new) - math.log(old)) * self.weight(seconds)))
 
 
+def switch_reference(shown: ReferenceCharacter | None, parked: ReferenceCharacter | None,
+                     visible: bool, make) -> tuple[ReferenceCharacter | None,
+                                                   ReferenceCharacter | None]:
+    """Show or hide the orange reference: the (shown, parked) pair afterwards.
+
+    A hidden reference is parked under the ground (:data:`PARKED_AT`) and not posed; the
+    first one to be shown is built by ``make()``.
+    """
+    if visible and shown is None:
+        return (parked if parked is not None else make()), None
+    if not visible and shown is not None:
+        from eemc.sim.scene import import_pybullet
+
+        import_pybullet().resetBasePositionAndOrientation(
+            shown.body, PARKED_AT, (0.0, 0.0, 0.0, 1.0), physicsClientId=shown.client)
+        return None, shown
+    return shown, parked
+
+
 # ============================================================ characters
 class KinematicCharacter:
     """The kinematic controller with a swappable motion, cross-faded (thesis §4.4.1).
@@ -95,6 +119,7 @@ class KinematicCharacter:
         self._crossfade = crossfade
         self.scene = KinematicScene(client, motion, motion if show_reference else None,
                                     REFERENCE_SPACING)
+        self._parked_reference: ReferenceCharacter | None = None
         self.duration = motion.duration
         self.loop = motion.loop
         self.restart_clock()
@@ -105,6 +130,17 @@ class KinematicCharacter:
         self._last_seconds: float | None = None
         self._root: np.ndarray | None = None
         self._last_sample: tuple[Motion, Motion] | None = None   # (motion shown, its raw pose)
+
+    @property
+    def reference_shown(self) -> bool:
+        return self.scene.reference is not None
+
+    def show_reference(self, visible: bool) -> None:
+        """Show the orange reference (the baseline) beside the main character, or hide it."""
+        self.scene.reference, self._parked_reference = switch_reference(
+            self.scene.reference, self._parked_reference, visible,
+            lambda: ReferenceCharacter(self.client, self.baseline, self.baseline,
+                                       REFERENCE_SPACING))
 
     def tempo_of(self, motion: Motion) -> float:
         """How many times as fast as the baseline ``motion`` plays (its tempo)."""
@@ -203,8 +239,10 @@ class PolicyCharacter:
         ground = scene.load_ground(client)
         self.character = policy_run.make_character(source.run, source.policy, source.reference,
                                                    client, ground)
-        self.reference = ReferenceCharacter(client, source.reference, source.reference,
-                                            REFERENCE_SPACING) if show_reference else None
+        self._reference_motion = source.reference
+        self.reference: ReferenceCharacter | None = None
+        self._parked_reference: ReferenceCharacter | None = None
+        self.show_reference(show_reference)
         self.start_time = pchar.start_time_for_seed(seed, source.reference.duration)
         self.character.reset(self.start_time)
         self.duration = source.reference.duration
@@ -219,6 +257,17 @@ class PolicyCharacter:
         """Simulated seconds since the current episode started."""
         return self.character.elapsed
 
+    @property
+    def reference_shown(self) -> bool:
+        return self.reference is not None
+
+    def show_reference(self, visible: bool) -> None:
+        """Show the orange reference (the motion the policy imitates), or hide it."""
+        motion = self._reference_motion
+        self.reference, self._parked_reference = switch_reference(
+            self.reference, self._parked_reference, visible,
+            lambda: ReferenceCharacter(self.client, motion, motion, REFERENCE_SPACING))
+
     def use_frame_synthesizer(self, synthesizer) -> None:
         """Edit the PD targets with ``synthesizer`` (a ``FrameSynthesizer``) from now on."""
         from eemc.sim.policy_emotion import FrameEditor
@@ -229,6 +278,15 @@ class PolicyCharacter:
         """The emotion the per-frame editor cross-fades to, from now (thesis §4.3.2)."""
         self.frames.synthesizer.set_target(pad, method, intensity, now=self.elapsed,
                                            baseline_pad=baseline_pad)
+
+    def set_intensity(self, intensity: float) -> None:
+        """Fade the edit to ``intensity`` (0: the policy's own targets) from now."""
+        self.frames.synthesizer.set_intensity(intensity, now=self.elapsed)
+
+    def target_pace(self) -> tuple[float, float]:
+        """(tempo, stride) factors of the edit being faded to, at its intensity."""
+        pace = self.frames.synthesizer.target_pace
+        return pace.tempo, pace.stride
 
     def restart(self) -> None:
         """A new episode from the same start (after a fall)."""

@@ -10,18 +10,22 @@ in workers that never touch the scene:
 - **display thread** -- :meth:`LiveEngine.tick`, 30 times a second: advance the
   character (:mod:`eemc.app.characters`: the kinematic controller or the policy
   character), pose the green main and the optional orange reference character,
-  push the frame to the streaming :class:`eemc.lma.LMAExtractor`, hand every
-  feature set to the :class:`eemc.classifier.EmotionClassifier` (whose own
-  worker predicts each batch of 10), pick up finished syntheses and cross-fade
-  them in.
+  give the frame to the classifier (:class:`eemc.app.reading.EmotionReader`: the
+  streaming LMA extractor, the classifier whose own worker predicts each batch
+  of 10), pick up finished syntheses and cross-fade them in.  The controls are
+  methods called between ticks: :meth:`~LiveEngine.request_edit`,
+  :meth:`~LiveEngine.set_method`, :meth:`~LiveEngine.compare`,
+  :meth:`~LiveEngine.reset_to_baseline`, :meth:`~LiveEngine.show_reference`,
+  :meth:`~LiveEngine.set_paused`, :meth:`~LiveEngine.save_edit`.
 - **synthesis worker** (:class:`eemc.app.worker.SynthesisWorker`) -- loads the
   models, then serves edit requests one at a time (newer supersedes older).
 - **final-prediction worker** -- waits for the classifier's last batches at the
   end of the first play-through and posts Algorithm 4.2's prediction.
+- **save worker** (:mod:`eemc.app.saving`) -- writes the edit shown and its record.
 
 The engine reports to whoever shows it by posting immutable messages
 (:mod:`eemc.app.messages`: ``ModelsReady``, ``SystemState``, ``PadReading``,
-``EditApplied``, ``Failure``) on :attr:`LiveEngine.messages`, a ``queue.Queue``;
+``EditApplied``, ``EditSaved``, ``Failure``) on :attr:`LiveEngine.messages`, a ``queue.Queue``;
 the Tk window drains it with ``root.after``.  Where the session is, is one
 :class:`Phase`.
 
@@ -33,6 +37,9 @@ policy's PD targets before every control step through
 :class:`eemc.sim.policy_emotion.FrameEditor` (shared with ``python -m eemc play
 RUN.json --emotion NAME``), cross-fading between targets.
 
+One engine plays one source; the window opens another file by building a new engine
+on the same client with the first one's :class:`~eemc.app.models.Models`.
+
 Units: seconds, metres, radians, Hz; conventions of :mod:`eemc.rotations`.
 """
 from __future__ import annotations
@@ -40,7 +47,6 @@ from __future__ import annotations
 import queue
 import threading
 import time
-from enum import Enum
 from typing import Callable
 
 import numpy as np
@@ -49,71 +55,42 @@ from eemc.app.characters import KinematicCharacter, PolicyCharacter
 from eemc.app.config import LiveConfig
 from eemc.app.messages import (Animation, EditApplied, EditRequest, EditSynthesized, Failure,
                                FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, ModelsReady,
-                               PadReading, Prediction, Synthesis, SynthesisFailed, SystemState,
-                               TickInfo)
+                               Prediction, Showing, Synthesis, SynthesisFailed, SystemState,
+                               TickInfo, drain)
+from eemc.app.models import Models
+from eemc.app.phases import (ANIMATION, FALL, GET_UP, PASS_END, PLAYED_THROUGH, Phase)
+from eemc.app.reading import EmotionReader
 from eemc.app.sources import KinematicSource, PolicySource
-from eemc.app.messages import Models
 from eemc.app.worker import SynthesisWorker
 from eemc.errors import InputError
 from eemc.motion import Motion
 from eemc.sim.playback import stack_poses
 
-MAX_EARLY_FRAMES = 3600
-"""At most this many frames (two minutes at 30 Hz) are kept for the classifier while the
-models load; a longer load classifies from where the buffer ends."""
-
 FALL_SECONDS = 1.0
 """A fallen policy character gets up (a new episode from the same start) after this long."""
 
-
-class Phase(Enum):
-    """Where a session is: the one state the engine keeps about its animation."""
-
-    LOADING = "loading"
-    """The models load (a motion file may already play meanwhile)."""
-    FAILED = "failed"
-    """The models could not be loaded: the character stands in its first pose."""
-    FIRST_PLAY = "first play"
-    """The first play-through: the baseline the classifier reads as a whole (§5.5)."""
-    LOOPING = "looping"
-    """Played through once (a loop, or a policy's reference cycle): edits are possible."""
-    FINISHED = "finished"
-    """A clip that does not loop holds its last pose."""
-    REPLAYING = "replaying"
-    """That clip plays again from its start, with an edit."""
-    FELL_IN_FIRST_PLAY = "fell in first play"
-    """The policy character fell before its first cycle ended (it gets up again)."""
-    FELL_LOOPING = "fell looping"
-    """The policy character fell after its first cycle (it gets up again)."""
-
-
-_PLAYED_THROUGH = {Phase.LOOPING, Phase.FINISHED, Phase.REPLAYING, Phase.FELL_LOOPING}
-_PASS_END = {Phase.FIRST_PLAY: Phase.LOOPING, Phase.FELL_IN_FIRST_PLAY: Phase.FELL_LOOPING}
-_FALL = {Phase.FIRST_PLAY: Phase.FELL_IN_FIRST_PLAY, Phase.LOOPING: Phase.FELL_LOOPING}
-_GET_UP = {fallen: standing for standing, fallen in _FALL.items()}
-_ANIMATION = {Phase.LOADING: Animation.LOADING, Phase.FAILED: Animation.LOADING,
-              Phase.FIRST_PLAY: Animation.FIRST_PLAY, Phase.LOOPING: Animation.LOOPING,
-              Phase.FINISHED: Animation.FINISHED, Phase.REPLAYING: Animation.REPLAYING,
-              Phase.FELL_IN_FIRST_PLAY: Animation.FELL, Phase.FELL_LOOPING: Animation.FELL}
+__all__ = ["LiveEngine", "Phase", "FALL_SECONDS"]
 
 
 class LiveEngine:
-    """The live system on one PyBullet client; call :meth:`tick` from one thread only.
+    """The live system on one PyBullet client; call every method from one thread only.
 
     Args:
         client: a PyBullet client (GUI or DIRECT) from :func:`eemc.sim.scene.connect`.
         source: from :func:`eemc.app.sources.load_source`.
-        config: the session's settings.
+        config: the session's settings (``config.method`` is the starting method).
         generator_factory: tests and benchmarks may replace the shipped PAD -> LMA
-            generator (a callable returning an object with ``generate(pad)``).
+            generators (a callable returning an object with ``generate(pad)``).
         play_while_loading: a motion file plays while the models load (its frames are
             classified once the classifier is ready); False waits, as Fig. 4.8 does (the
             headless runner, whose readings must not depend on how long the load took).
+        models: the models of an engine that played another file in this window
+            (:attr:`models`): not loaded again.
     """
 
     def __init__(self, client: int, source: KinematicSource | PolicySource,
                  config: LiveConfig = LiveConfig(), generator_factory: Callable | None = None,
-                 play_while_loading: bool = True):
+                 play_while_loading: bool = True, models: Models | None = None):
         self.client = client
         self.source = source
         self.config = config
@@ -129,35 +106,33 @@ class LiveEngine:
                                                 config.crossfade_seconds)
             baseline = source.motion
         self.mode = self.character.mode
-        self._worker = SynthesisWorker(config, baseline, self._inbox, generator_factory)
+        self._worker = SynthesisWorker(config, baseline, self._inbox, generator_factory, models)
+        self._given_models = models
         self._phase = Phase.LOADING
         self._models: Models | None = None
-        self._classifier = None
-        self._extractor = None
-        self._early: list[tuple[Motion, float]] = []
-        """Kinematic frames shown while the models load, fed to the classifier once it is
-        ready (the animation does not wait for the models)."""
-        self._final_thread: threading.Thread | None = None
+        self._reader = EmotionReader(config, self.messages)
+        self._method = config.method
         self._load_start = time.perf_counter()
         self._play_start: float | None = None     # display clock when playback started
         self._playback = 0.0
         self._fell_at = 0.0
-        self._previous_frame = None               # (positions, orientations, time) not yet pushed
-        self._baseline_pad: tuple[float, float, float] | None = None   # first pass's reading
+        self._paused_at: float | None = None      # display clock when paused; None: playing
+        self._last_now = 0.0
         self._synthesizing: EditRequest | None = None
         self._synthesis_failed = False
         self._next_request = 0
+        self._edit: EditSynthesized | None = None  # the kinematic edit applied last
+        self._comparing = False
+        self._save_thread: threading.Thread | None = None
         self._state: SystemState | None = None
-        self._recorded_poses: list[Motion] = []
-        self._recorded_times: list[float] = []
-        self._recorded_records: list = []
         self._physics_baseline: list[Motion] = []
         self.last_pose: Motion | None = None
         """The main character's pose at the last tick (one frame)."""
         self.last_reference_pose: Motion | None = None
-        """The reference character's pose at the last tick (one frame, before its offset)."""
+        """The reference character's pose at the last tick (one frame, before its offset;
+        None while the reference is hidden)."""
         self.applied: EditApplied | None = None
-        """The last edit that reached the character."""
+        """The edit on the character (None: the baseline; :meth:`reset_to_baseline`)."""
         self.num_ticks = 0
         self.num_falls = 0
         """Physics mode: how often the policy character fell (it restarts a second later)."""
@@ -175,6 +150,11 @@ class LiveEngine:
     @property
     def phase(self) -> Phase:
         return self._phase
+
+    @property
+    def models(self) -> Models | None:
+        """The loaded models (for an engine that plays another file); None before."""
+        return self._models
 
     @property
     def ready(self) -> bool:
@@ -197,48 +177,58 @@ class LiveEngine:
         return self._phase in (Phase.FELL_IN_FIRST_PLAY, Phase.FELL_LOOPING)
 
     @property
+    def paused(self) -> bool:
+        return self._paused_at is not None
+
+    @property
     def playback_seconds(self) -> float:
         """Seconds of animation played: since playback started (kinematic; a replay starts
-        again from 0) or simulated in every episode (physics)."""
+        again from 0; pauses do not count) or simulated in every episode (physics)."""
         return self._playback
 
     @property
     def play_start(self) -> float | None:
-        """The display-clock time of the tick that started playback; None before it."""
+        """The display-clock time of the tick that started playback (moved on by the length
+        of every pause); None before it."""
         return self._play_start
 
-    def close(self) -> None:
-        """Stop and join every worker, then write the recordings (atomically)."""
+    def close(self, write_recordings: bool = True, timeout: float = 10.0) -> None:
+        """Stop the workers (waiting up to ``timeout`` seconds for each: :meth:`join` waits
+        again), then write the recordings (atomically) unless told not to (the window
+        opened another file)."""
         if self.closed:
             return
         self.closed = True
-        self._worker.stop()
-        if self._classifier is not None:
-            self._classifier.close()
-        self.join_final_prediction(10.0)
+        self.join(timeout)
         if self.mode == "physics":
             self.character.close()
-        self._write_recordings()
+        if write_recordings:
+            self._reader.write_recordings()
+
+    def join(self, timeout: float) -> None:
+        """Stop every worker and wait up to ``timeout`` seconds for each."""
+        self._worker.stop(timeout)
+        self._reader.close(timeout)
+        self.join_save(timeout)
 
     def join_final_prediction(self, timeout: float) -> None:
         """Wait up to ``timeout`` seconds for the whole-animation prediction's worker."""
-        if self._final_thread is not None:
-            self._final_thread.join(timeout)
+        self._reader.join_final_prediction(timeout)
 
-    def _write_recordings(self) -> None:
-        from eemc.lma import save_records
-        from eemc.motion import save_motion
-
-        if self.config.record_lma:
-            save_records(self._recorded_records, self.config.record_lma)
-        if self.config.record_mocap and len(self._recorded_poses) >= 2:
-            save_motion(stack_poses(self._recorded_poses, self._recorded_times),
-                        self.config.record_mocap)
+    def join_save(self, timeout: float) -> None:
+        """Wait up to ``timeout`` seconds for the edit being saved (:meth:`save_edit`)."""
+        if self._save_thread is not None:
+            self._save_thread.join(timeout)
 
     # --------------------------------------------------------------- editing
     @property
+    def method(self) -> str:
+        """The synthesis method of the next edit (:data:`eemc.synthesis.synthesizer.METHODS`)."""
+        return self._method
+
+    @property
     def synthesis_available(self) -> bool:
-        return self.ready and self._models.generator is not None
+        return self.ready and self._models.methods.available(self._method)
 
     @property
     def confirm_enabled(self) -> bool:
@@ -246,46 +236,155 @@ class LiveEngine:
             return False
         if self.mode == "physics":
             return self.character.frames is not None
-        return self._phase in _PLAYED_THROUGH
+        return self._phase in PLAYED_THROUGH
 
-    def request_edit(self, pad, intensity: float = 1.0) -> int:
-        """Ask for the motion performed with emotion ``pad`` at ``intensity``; the request id.
+    @property
+    def edit_result(self):
+        """The :class:`~eemc.synthesis.synthesizer.SynthesisResult` of the edit on the
+        character (kinematic mode; None without one)."""
+        return None if self._edit is None or self.applied is None else self._edit.result
 
-        A newer request supersedes an older one.  Raises InputError for a bad PAD or
-        intensity, RuntimeError before :attr:`confirm_enabled`.
+    def request_edit(self, pad, intensity: float = 1.0, method: str | None = None) -> int:
+        """Ask for the motion performed with emotion ``pad`` at ``intensity`` with ``method``
+        (default :attr:`method`); the request id.
+
+        A newer request supersedes an older one.  Raises InputError for a bad PAD,
+        intensity or method, RuntimeError before :attr:`confirm_enabled`.
         """
         from eemc.lma import validate_pad
-        from eemc.synthesis.synthesizer import check_intensity
+        from eemc.synthesis.synthesizer import check_intensity, check_method
 
         pad = validate_pad(pad)
         intensity = check_intensity(intensity)
+        method = self._method if method is None else check_method(method)
         if not self.confirm_enabled:
             raise RuntimeError("edits are possible once the animation has played through once")
         self._next_request += 1
-        request = EditRequest(self._next_request, pad, intensity, self.config.method,
-                              time.perf_counter(),
-                              self._baseline_pad if self.config.method == "style" else None)
+        request = EditRequest(self._next_request, pad, intensity, method, time.perf_counter(),
+                              self._reader.baseline_pad if method == "style" else None)
         if self.mode == "physics":
-            # Per-frame mode: the targets change here, between two control steps; the
-            # generator and the Powell fit take milliseconds (thesis §4.3.2).
-            self.character.set_target(pad, request.method, intensity, request.baseline_pad)
-            self._applied(request)
+            self._edit_per_frame(request)
         else:
             self._synthesizing = request
             self._worker.submit(request)
         self._post_state()
         return request.request
 
-    def _applied(self, request: EditRequest) -> None:
+    def _edit_per_frame(self, request: EditRequest) -> None:
+        # Per-frame mode: the targets change here, between two control steps; the
+        # generator and the Powell fit take milliseconds (thesis §4.3.2).
+        try:
+            self.character.set_target(request.pad, request.method, request.intensity,
+                                      request.baseline_pad)
+        except InputError as exc:
+            self._synthesis_failed = True
+            self.messages.put(Failure(str(exc)))
+            return
+        self._synthesis_failed = False
+        self._comparing = False
+        self._applied(request, *self.character.target_pace())
+
+    def _applied(self, request: EditRequest, tempo: float = 1.0, stride: float = 1.0) -> None:
         self.applied = EditApplied(request.request, request.pad, request.intensity,
-                                   request.method, time.perf_counter() - request.submitted)
+                                   request.method, time.perf_counter() - request.submitted,
+                                   tempo, stride)
         self.messages.put(self.applied)
+
+    def set_method(self, method: str) -> int | None:
+        """Use ``method`` from now on; an edit on the character is made again with it (its
+        request id, else None).  Raises InputError for an unknown method."""
+        from eemc.synthesis.synthesizer import check_method
+
+        method = check_method(method)
+        if method == self._method:
+            return None
+        self._method = method
+        request = None
+        if self.ready and not self._models.methods.available(method):
+            self.messages.put(Failure(self._models.methods.error(method)))
+        elif self.applied is not None and self.confirm_enabled:
+            request = self.request_edit(self.applied.pad, self.applied.intensity)
+        self._post_state()
+        return request
+
+    @property
+    def comparing(self) -> bool:
+        """The baseline is shown while an edit is held (:meth:`compare`)."""
+        return self._comparing
+
+    def compare(self, show_baseline: bool) -> None:
+        """Show the baseline on the main character instead of the edit, or the edit again
+        (cross-faded; nothing happens without an edit)."""
+        if self.applied is None or bool(show_baseline) == self._comparing:
+            return
+        self._comparing = bool(show_baseline)
+        if self.mode == "physics":
+            self.character.set_intensity(0.0 if show_baseline else self.applied.intensity)
+        else:
+            self._apply_kinematic(self.character.baseline if show_baseline else self._edit.motion,
+                                  self._last_now)
+        self._post_state()
+
+    def reset_to_baseline(self) -> None:
+        """Drop the edit (and any being synthesized): the baseline is shown again."""
+        self._next_request += 1           # a synthesis in flight is dropped when it arrives
+        self._synthesizing = None
+        self._synthesis_failed = False
+        if self.applied is not None and not self._comparing:
+            if self.mode == "physics":
+                self.character.set_intensity(0.0)
+            else:
+                self._apply_kinematic(self.character.baseline, self._last_now)
+        self.applied = None
+        self._edit = None
+        self._comparing = False
+        self._post_state()
+
+    def save_edit(self, path) -> None:
+        """Write the edit on the character and its record to ``path`` (in a thread; then
+        :class:`~eemc.app.messages.EditSaved` or a Failure).  Raises InputError when there is
+        nothing to save or ``path`` cannot be written."""
+        from eemc.app.saving import save_in_background, saving_refused
+
+        refused = saving_refused(self.mode, self.edit_result is not None)
+        if refused:
+            raise InputError(refused)
+        self._save_thread = save_in_background(self.edit_result, self.source.path, path,
+                                               self._models.regressor, self.messages)
+
+    # ---------------------------------------------------------------- display
+    @property
+    def reference_shown(self) -> bool:
+        return self.character.reference_shown
+
+    def show_reference(self, visible: bool) -> None:
+        """Show or hide the orange reference character (the unedited baseline)."""
+        self.character.show_reference(bool(visible))
+        self._post_state()
+
+    def set_paused(self, paused: bool, now: float) -> None:
+        """Stop the animation at display-clock time ``now``, or go on from where it stopped
+        (the workers keep working; an edit that arrives meanwhile fades in after)."""
+        if bool(paused) == self.paused:
+            return
+        if paused:
+            self._paused_at = now
+        else:
+            held = now - self._paused_at
+            if self._play_start is not None:
+                self._play_start += held
+            self._fell_at += held
+            self._paused_at = None
+        self._post_state()
 
     # ------------------------------------------------------------------ tick
     def tick(self, now: float) -> TickInfo:
         """One display frame at display-clock time ``now`` seconds (any monotonic clock)."""
+        self._last_now = now
         self._drain_inbox(now)
         self.num_ticks += 1
+        if self.paused and self.last_pose is not None:
+            return self._info(self.last_pose, self.last_reference_pose)
         if not self.ready and (self.mode == "physics" or self.fatal
                                or not self.play_while_loading):
             return self._info(*self._show(0.0))
@@ -296,36 +395,32 @@ class LiveEngine:
         self._playback = now - self._play_start
         pose, reference = self._show(self._playback)
         if not self.ready:
-            # A motion file plays at once; its frames wait here for the classifier.
-            if len(self._early) < MAX_EARLY_FRAMES:
-                self._early.append((pose, self._playback))
+            self._reader.hold(pose, self._playback)  # a motion file plays at once
         else:
             if not self.finished:
-                self._feed(pose, self._playback)
+                self._reader.feed(pose, self._playback)
             self._check_pass_end()
         return self._info(pose, reference)
 
     def _tick_physics(self, now: float) -> TickInfo:
         character = self.character
         if not self.fallen and not character.step():
-            self._phase = _FALL[self._phase]
+            self._phase = FALL[self._phase]
             self._fell_at = now
         pose, reference = self._show(character.elapsed)
         if not self.fallen:
             self._playback += character.step_seconds  # simulated seconds, all episodes
-            self._feed(pose, character.elapsed)
-            if self._phase not in _PLAYED_THROUGH:
+            self._reader.feed(pose, character.elapsed)
+            if self._phase not in PLAYED_THROUGH:
                 self._physics_baseline.append(pose)
         elif now - self._fell_at > FALL_SECONDS:
             # A fallen character gets up again: a new episode from the same start.
             character.restart()
-            if self._phase not in _PLAYED_THROUGH:
+            if self._phase not in PLAYED_THROUGH:
                 self._physics_baseline = []  # the baseline is one uninterrupted cycle
             self.num_falls += 1
-            self._phase = _GET_UP[self._phase]
-            self._previous_frame = None
-            if self._extractor is not None:
-                self._extractor.reset()
+            self._phase = GET_UP[self._phase]
+            self._reader.restart()
         self._check_pass_end()
         self._post_state()
         return self._info(pose, reference)
@@ -342,42 +437,13 @@ class LiveEngine:
         self.last_pose, self.last_reference_pose = pose, reference
         return pose, reference
 
-    # ------------------------------------------------------ classification
-    def _feed(self, pose: Motion, seconds: float) -> None:
-        """Algorithm 4.1: store the frame; at each window end a feature set goes to the classifier.
-
-        A frame's duration is the time until the next one, so each frame is pushed
-        one tick late, when its successor's time is known.
-        """
-        if self.config.record_mocap and (not self._recorded_times
-                                         or seconds > self._recorded_times[-1]):
-            self._recorded_poses.append(pose)
-            self._recorded_times.append(seconds)
-        positions, orientations = pose.link_frames
-        previous, self._previous_frame = self._previous_frame, (positions[0], orientations[0],
-                                                                seconds)
-        if previous is None or seconds <= previous[2]:
-            return
-        record = self._extractor.push(previous[0], previous[1], seconds - previous[2])
-        if record is None:
-            return
-        if self.config.record_lma:
-            self._recorded_records.append(record)
-        self._extractor.records.clear()  # kept above when recording; memory stays flat
-        if self._classifier is not None:
-            self._classifier.add(record.lma_features)
-
-    def _on_batch(self, batch) -> None:
-        """Classifier worker thread: post the latest batch's PAD."""
-        self.messages.put(PadReading.from_pad(batch.pad, batch.num_feature_sets, final=False))
-
     def _check_pass_end(self) -> None:
         """The end of a play-through: the final prediction (Algorithm 4.2), Confirm enabled."""
         character = self.character
         if self.mode == "physics":
-            if character.elapsed >= character.duration and self._phase in _PASS_END:
-                self._phase = _PASS_END[self._phase]
-                self._final_prediction()
+            if character.elapsed >= character.duration and self._phase in PASS_END:
+                self._phase = PASS_END[self._phase]
+                self._reader.final_prediction()
                 if self._physics_baseline:
                     times = [i * character.step_seconds
                              for i in range(len(self._physics_baseline))]
@@ -389,46 +455,19 @@ class LiveEngine:
         if character.loop:
             if self._playback >= character.duration and self._phase is Phase.FIRST_PLAY:
                 self._phase = Phase.LOOPING
-                self._final_prediction()
+                self._reader.final_prediction()
                 self._post_state()
             return
         if character.finished and not self.finished:
             # The end of the first play-through or of a replay (the only phases a clip
             # that does not loop plays in): either is read as a whole.
             self._phase = Phase.FINISHED
-            self._final_prediction()
+            self._reader.final_prediction()
             self._post_state()
-
-    def _final_prediction(self) -> None:
-        classifier = self._classifier
-        if classifier is None:
-            return
-
-        def finish() -> None:
-            try:
-                final = classifier.finish(timeout=60.0)
-            except InputError as exc:
-                self.messages.put(Failure(f"no whole-animation prediction: {exc}"))
-                return
-            except (TimeoutError, RuntimeError) as exc:
-                self.messages.put(Failure(f"no whole-animation prediction ({exc})"))
-                return
-            if self._baseline_pad is None:     # the unedited first play-through
-                self._baseline_pad = tuple(float(v) for v in np.clip(final.pad, -1.0, 1.0))
-            self.messages.put(PadReading.from_pad(final.pad, final.num_feature_sets, final=True))
-
-        if self._final_thread is not None and self._final_thread.is_alive():
-            return
-        self._final_thread = threading.Thread(target=finish, name="eemc-live-final", daemon=True)
-        self._final_thread.start()
 
     # --------------------------------------------------------------- inbox
     def _drain_inbox(self, now: float) -> None:
-        while True:
-            try:
-                message = self._inbox.get_nowait()
-            except queue.Empty:
-                return
+        for message in drain(self._inbox):
             self._handle(message, now)
 
     def _handle(self, message, now: float) -> None:
@@ -441,11 +480,14 @@ class LiveEngine:
             self._post_state()
         elif isinstance(message, EditSynthesized):
             if message.request.request != self._next_request:
-                return  # overtaken by a newer request
+                return  # overtaken by a newer request, or dropped by a reset
             self._apply_kinematic(message.motion, now)
+            self._edit = message
+            self._comparing = False
             self._synthesizing = None
             self._synthesis_failed = False
-            self._applied(message.request)
+            pace = message.result.applied_pace
+            self._applied(message.request, pace.tempo, pace.stride)
             self._post_state()
         elif isinstance(message, FrameSynthesizerBuilt):
             self.character.use_frame_synthesizer(message.synthesizer)
@@ -462,30 +504,22 @@ class LiveEngine:
         if not character.loop and self.finished:
             # A clip that has ended replays from its start with the edit.
             character.replay(edited)
-            self._play_start = now
+            self._play_start = now if self._paused_at is None else self._paused_at
             self._playback = 0.0
             self._phase = Phase.REPLAYING
-            self._previous_frame = None
-            self._extractor.reset()
-            if self._classifier is not None:
-                self._classifier.reset()
+            self._reader.restart(forget_readings=True)
             return
         character.apply(edited, self._playback)
 
     def _on_ready(self, models: Models) -> None:
-        from eemc.classifier import EmotionClassifier, lma_config_of
-        from eemc.lma import LMAConfig, LMAExtractor
-
         self._models = models
         self._phase = Phase.FIRST_PLAY
-        lma_config = LMAConfig() if models.regressor is None else lma_config_of(models.regressor)
-        self._extractor = LMAExtractor(lma_config)
-        if models.regressor is not None:
-            self._classifier = EmotionClassifier(models.regressor, on_batch=self._on_batch)
-        early, self._early = self._early, []
-        for pose, seconds in early:          # what played while the models loaded
-            self._feed(pose, seconds)
-        for error in models.errors:
+        self._reader.start(models.regressor)
+        if self._given_models is None:
+            errors = models.errors
+        else:    # said when they were loaded; only the method's own, if it cannot be used
+            errors = tuple(filter(None, [models.methods.error(self._method)]))
+        for error in errors:
             self.messages.put(Failure(error))
         self.load_seconds = time.perf_counter() - self._load_start
         self.messages.put(ModelsReady(self.load_seconds))
@@ -494,20 +528,25 @@ class LiveEngine:
     # --------------------------------------------------------------- state
     def state(self) -> SystemState:
         """The state line now (thesis §4.4.2)."""
+        showing = (Showing.BASELINE if self.applied is None
+                   else Showing.COMPARING if self._comparing else Showing.EDIT)
         return SystemState(self._animation_state(), self._prediction_state(),
-                           self._synthesis_state(), self.confirm_enabled, self.mode)
+                           self._synthesis_state(), self.confirm_enabled, self.mode,
+                           self._method, showing, self.reference_shown)
 
     def _animation_state(self) -> Animation:
+        if self.paused:
+            return Animation.PAUSED
         if self._phase is Phase.LOADING and self.mode == "kinematic" and self.play_while_loading:
             return Animation.FIRST_PLAY      # a motion file plays while the models load
-        return _ANIMATION[self._phase]
+        return ANIMATION[self._phase]
 
     def _prediction_state(self) -> Prediction:
         if not self.ready:
             return Prediction.WAITING
-        if self._classifier is None:
+        if not self._reader.classifying:
             return Prediction.UNAVAILABLE
-        if self.finished or self.fallen:
+        if self.finished or self.fallen or self.paused:
             return Prediction.STOPPED
         return Prediction.PREDICTING
 

@@ -17,7 +17,7 @@ from typing import Callable
 
 from eemc.app.config import LiveConfig
 from eemc.app.engine import LiveEngine
-from eemc.app.messages import EditApplied, Failure, PadReading
+from eemc.app.messages import EditApplied, Failure, PadReading, drain
 from eemc.app.sources import KinematicSource, PolicySource
 from eemc.errors import InputError
 
@@ -51,7 +51,7 @@ class _Readings:
         self.failures: list[str] = []
 
     def take(self, messages: queue.Queue) -> None:
-        for message in _drain(messages):
+        for message in drain(messages):
             if isinstance(message, PadReading):
                 if message.final:
                     self.final = message
@@ -92,7 +92,7 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
         _play(engine, limit, 1.0 / config.rate_hz, readings, frames, on_tick)
         engine.join_final_prediction(60.0)
         # Only the readings: edits and failures posted after the last tick are not counted.
-        for message in _drain(engine.messages):
+        for message in drain(engine.messages):
             if isinstance(message, PadReading):
                 readings.final = message if message.final else readings.final
                 readings.latest = message if not message.final else readings.latest
@@ -122,7 +122,7 @@ def _wait_for_models(engine: LiveEngine, load_timeout: float) -> None:
         engine.tick(time.perf_counter())
         time.sleep(0.02)
     if not engine.ready:
-        message = next((m.message for m in _drain(engine.messages) if isinstance(m, Failure)),
+        message = next((m.message for m in drain(engine.messages) if isinstance(m, Failure)),
                        "the models did not load in time")
         raise InputError(message)
 
@@ -151,11 +151,3 @@ def _play(engine: LiveEngine, limit: float, period: float, readings: _Readings, 
         deadline += period
         time.sleep(max(0.0, deadline - time.perf_counter()))
 
-
-def _drain(messages: queue.Queue) -> list:
-    items = []
-    while True:
-        try:
-            items.append(messages.get_nowait())
-        except queue.Empty:
-            return items

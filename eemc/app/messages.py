@@ -6,25 +6,46 @@ string-tagged tuple.
 - **Out of the engine**, on :attr:`eemc.app.engine.LiveEngine.messages`, for
   whoever shows the session (the Tk window drains it with ``root.after``, the
   headless runner after every tick): :class:`ModelsReady`, :class:`SystemState`,
-  :class:`PadReading`, :class:`EditApplied`, :class:`Failure`.  What one display
-  tick showed is returned by ``LiveEngine.tick`` as a :class:`TickInfo`.
+  :class:`PadReading`, :class:`EditApplied`, :class:`EditSaved`, :class:`Failure`.
+  What one display tick showed is returned by ``LiveEngine.tick`` as a :class:`TickInfo`.
+- **Opening a file** in a running window (:func:`eemc.app.sources.open_in_background`):
+  :class:`SourceOpened` or :class:`SourceFailed`.
 - **Into the synthesis worker** (:class:`eemc.app.worker.SynthesisWorker`):
   :class:`EditRequest` and :class:`FrameSynthesisRequest`.
 - **From the worker into the engine**, on its inbox: :class:`ModelsLoaded`,
   :class:`LoadFailed`, :class:`EditSynthesized`, :class:`FrameSynthesizerBuilt`,
   :class:`SynthesisFailed`.
 
+The models themselves (:class:`~eemc.app.models.Models`) live in :mod:`eemc.app.models`.
+
 PAD values are in [-1, 1]; times in seconds.
 """
 from __future__ import annotations
 
+import queue
 from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
 
+from eemc.app.models import Models
 from eemc.classifier import PadPrediction
 from eemc.motion import Motion
+
+__all__ = ["Animation", "Prediction", "Synthesis", "Showing", "ModelsReady", "SystemState",
+           "PadReading", "EditApplied", "EditSaved", "Failure", "TickInfo", "EditRequest",
+           "FrameSynthesisRequest", "Models", "ModelsLoaded", "LoadFailed", "EditSynthesized",
+           "FrameSynthesizerBuilt", "SynthesisFailed", "SourceOpened", "SourceFailed", "drain"]
+
+
+def drain(messages: queue.Queue) -> list:
+    """Every message waiting on ``messages``, oldest first; never blocks."""
+    items = []
+    while True:
+        try:
+            items.append(messages.get_nowait())
+        except queue.Empty:
+            return items
 
 
 # ============================================================ the state line
@@ -37,6 +58,7 @@ class Animation(StrEnum):
     FINISHED = "finished"
     REPLAYING = "replaying"
     FELL = "fell"
+    PAUSED = "paused"
 
 
 class Prediction(StrEnum):
@@ -57,6 +79,15 @@ class Synthesis(StrEnum):
     SYNTHESIZING = "synthesizing"
     FAILED = "failed"
     UNAVAILABLE = "unavailable"
+
+
+class Showing(StrEnum):
+    """What the main character shows: the baseline, the edit, or the baseline while an edit
+    is held for comparison (the control window's compare toggle)."""
+
+    BASELINE = "baseline"
+    EDIT = "edit"
+    COMPARING = "baseline (comparing)"
 
 
 # ====================================================== out of the engine
@@ -80,6 +111,11 @@ class SystemState:
     """Whether an edit may be requested (after one full play-through, thesis §5.5)."""
     mode: str
     """"kinematic" or "physics"."""
+    method: str = "style"
+    """The synthesis method the next Confirm uses (:data:`eemc.synthesis.synthesizer.METHODS`)."""
+    showing: Showing = Showing.BASELINE
+    reference_shown: bool = False
+    """Whether the orange reference character is in the display."""
 
 
 @dataclass(frozen=True)
@@ -101,6 +137,18 @@ class EditApplied:
     method: str
     synthesis_seconds: float
     """From the request to the edit being applied, wall-clock seconds."""
+    tempo: float = 1.0
+    """How many times as fast as the baseline the edit plays (at its intensity)."""
+    stride: float = 1.0
+    """How many times as far as the baseline's the edit's steps reach (at its intensity)."""
+
+
+@dataclass(frozen=True)
+class EditSaved:
+    """The edit was written: the motion ``path`` and its record (``NAME.synthesis.json``)."""
+
+    path: str
+    record: str
 
 
 @dataclass(frozen=True)
@@ -149,22 +197,6 @@ class FrameSynthesisRequest:
 
 # ============================================== from the worker to the engine
 @dataclass(frozen=True, eq=False)
-class Models:
-    """What the loader produces; a model that failed to load is None and its error kept."""
-
-    regressor: object | None
-    """The LMA -> PAD regressor (:func:`eemc.classifier.load_pad_regressor`)."""
-    generator: object | None
-    """The PAD -> LMA generator (rules methods) or, for the style method, its model."""
-    errors: tuple[str, ...]
-    style_model: object | None = None
-
-    def generate(self, pad, method: str) -> np.ndarray:
-        """(25,) LMA features for ``pad`` (3,) (the synthesizer's ``generator``)."""
-        return self.generator.generate(pad)
-
-
-@dataclass(frozen=True, eq=False)
 class ModelsLoaded:
     """The worker has loaded what it could; a model that failed to load is None in it."""
 
@@ -180,10 +212,15 @@ class LoadFailed:
 
 @dataclass(frozen=True, eq=False)
 class EditSynthesized:
-    """The edited motion of ``request`` (not posted when a newer request exists)."""
+    """The edit of ``request`` (not posted when a newer request exists)."""
 
     request: EditRequest
-    motion: Motion
+    result: object
+    """The :class:`eemc.synthesis.synthesizer.SynthesisResult` (its ``motion`` is shown)."""
+
+    @property
+    def motion(self) -> Motion:
+        return self.result.motion
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,3 +237,21 @@ class SynthesisFailed:
 
     request: int
     message: str
+
+
+# ===================================================== opening another file
+@dataclass(frozen=True, eq=False)
+class SourceOpened:
+    """A file opened from the window loaded: the session switches to it."""
+
+    source: object
+    """A :class:`eemc.app.sources.KinematicSource` or :class:`eemc.app.sources.PolicySource`."""
+
+
+@dataclass(frozen=True)
+class SourceFailed:
+    """A file opened from the window could not be loaded; the current motion stays."""
+
+    path: str
+    message: str
+    """One line naming the file and the problem (what ``--mocap`` would print)."""

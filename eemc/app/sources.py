@@ -2,17 +2,22 @@
 
 A DeepMimic motion or a BVH (converted on load) plays on the kinematic
 character; a policy run file plays its policy on a simulated character beside
-the reference motion it imitates (physics mode).
+the reference motion it imitates (physics mode).  The control window's File > Open
+loads the same way, in a thread (:func:`open_in_background`), and reports with the
+messages of :mod:`eemc.app.messages`.
 """
 from __future__ import annotations
 
 import json
 import os
+import queue
 import subprocess
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from eemc.app.messages import SourceFailed, SourceOpened
 from eemc.errors import InputError
 from eemc.motion import Motion
 
@@ -79,6 +84,25 @@ def load_source(path: str | os.PathLike) -> KinematicSource | PolicySource:
         _convert_checkpoint_in_subprocess(run)
     policy, reference = policy_run.load_policy(run)
     return PolicySource(path, run, policy, reference)
+
+
+def open_in_background(path: str | os.PathLike, outbox: queue.Queue) -> threading.Thread:
+    """:func:`load_source` in a thread (a BVH's conversion, a policy's checkpoint take
+    seconds): posts :class:`~eemc.app.messages.SourceOpened` or, with the one line that
+    ``--mocap`` would print, :class:`~eemc.app.messages.SourceFailed` on ``outbox``."""
+
+    def load() -> None:
+        try:
+            outbox.put(SourceOpened(load_source(path)))
+        except InputError as exc:
+            outbox.put(SourceFailed(str(path), str(exc)))
+        except Exception as exc:  # noqa: BLE001 - shown in the window, not as a traceback
+            outbox.put(SourceFailed(str(path), f"{path}: cannot open ({exc.__class__.__name__}: "
+                                               f"{exc})"))
+
+    thread = threading.Thread(target=load, name="eemc-live-open", daemon=True)
+    thread.start()
+    return thread
 
 
 def _convert_checkpoint_in_subprocess(run) -> None:

@@ -2,9 +2,10 @@
 (thesis Fig. 4.8, §4.3.2, §5.5).
 
 The thread (``eemc-live-synthesis``) never touches the scene.  It loads the
-classifier and the generator (Fig. 4.8 waits for them before anything plays;
-the application plays a motion file at once and classifies the frames shown
-meanwhile once the classifier is ready), then serves the engine's requests
+classifier and the starting method's model (Fig. 4.8 waits for them before anything
+plays; the application plays a motion file at once and classifies the frames shown
+meanwhile once the classifier is ready) -- or takes the :class:`~eemc.app.models.Models`
+of the file open before, when the window opens another -- then serves the engine's requests
 with :class:`eemc.synthesis.synthesizer.Synthesizer` (kinematic batch mode)
 and builds a physics session's
 :class:`~eemc.synthesis.synthesizer.FrameSynthesizer`.  Requests do not queue:
@@ -20,8 +21,8 @@ from typing import Callable
 
 from eemc.app.config import LiveConfig
 from eemc.app.messages import (EditRequest, EditSynthesized, FrameSynthesisRequest,
-                               FrameSynthesizerBuilt, LoadFailed, Models, ModelsLoaded,
-                               SynthesisFailed)
+                               FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, SynthesisFailed)
+from eemc.app.models import MethodModels, Models
 from eemc.errors import InputError
 from eemc.motion import Motion
 
@@ -39,11 +40,12 @@ class SynthesisWorker:
     """
 
     def __init__(self, config: LiveConfig, baseline: Motion | None, inbox: queue.Queue,
-                 generator_factory: Callable | None = None):
+                 generator_factory: Callable | None = None, models: Models | None = None):
         self.config = config
         self.baseline = baseline
         self.inbox = inbox
         self._generator_factory = generator_factory
+        self._given_models = models
         self._condition = threading.Condition()
         self._pending: EditRequest | FrameSynthesisRequest | None = None
         self._latest_request = 0
@@ -79,48 +81,37 @@ class SynthesisWorker:
     # ---------------------------------------------------------------- thread
     def _load(self) -> Models:
         from eemc.classifier import DEFAULT_MODEL_DIR, load_pad_regressor
-        from eemc.generators import DEFAULT_MODEL_DIR as GENERATORS, load_generator
 
-        regressor = generator = None
+        regressor = None
         errors = []
         try:
             regressor = load_pad_regressor(self.config.classifier_folder or DEFAULT_MODEL_DIR)
         except InputError as exc:
             errors.append(f"emotion classification unavailable: {exc}")
-        style_model = None
+        methods = MethodModels(self.config.generator_folder, self._generator_factory)
         try:
-            if self.config.method == "style":
-                from eemc.synthesis.style import load_style_model
-
-                generator = style_model = load_style_model()
-            elif self._generator_factory is not None:
-                generator = self._generator_factory()
-            else:
-                generator = load_generator(self.config.method,
-                                           self.config.generator_folder or GENERATORS)
+            methods.load(self.config.method)
         except InputError as exc:
-            errors.append(f"motion synthesis unavailable: {exc}")
-        return Models(regressor, generator, tuple(errors), style_model)
+            errors.append(str(exc))
+        methods.style_model()        # a few milliseconds; the method selector may want it
+        return Models(regressor, methods, tuple(errors))
 
     def _run(self) -> None:
         from eemc.synthesis.synthesizer import Synthesizer
 
+        method = self.config.method
         try:
-            models = self._load()
-            synthesizer = None
-            if models.generator is not None:
-                synthesizer = Synthesizer(generator=models.generate,
-                                          style_model=models.style_model)
-                synthesizer.warm_up(self.config.method)
+            models = self._given_models or self._load()
+            synthesizer = Synthesizer(generator=models.generate,
+                                      style_model=models.methods.style_model())
+            if _loads(models.methods, method):     # else the state line says "unavailable"
+                synthesizer.warm_up(method)
                 if self.baseline is not None:
-                    synthesizer.baseline(self.baseline, self.config.method)  # before any request
+                    synthesizer.baseline(self.baseline, method)  # before any request
         except Exception as exc:  # noqa: BLE001 - reported in the window, not as a traceback
             self.inbox.put(LoadFailed(f"cannot load the models ({exc.__class__.__name__}: {exc})"))
             return
         self.inbox.put(ModelsLoaded(models))
-        if synthesizer is None:
-            self._stop.wait()
-            return
         with synthesizer:
             while (job := self._next_job()) is not None:
                 if isinstance(job, FrameSynthesisRequest):
@@ -139,12 +130,17 @@ class SynthesisWorker:
             return job
 
     def _build_frames(self, job: FrameSynthesisRequest, synthesizer, models: Models) -> None:
-        from eemc.synthesis.synthesizer import FrameSynthesizer
+        from eemc.synthesis.synthesizer import METHODS, FrameSynthesizer
 
+        for method in METHODS:
+            # The per-frame editor runs on the display thread: every method's model is
+            # loaded here first, so that switching methods there never waits for a load
+            # (one that cannot load says so when it is chosen).
+            _loads(models.methods, method)
         try:
             frames = FrameSynthesizer(job.baseline, synthesizer.config,
                                       generator=models.generate,
-                                      style_model=models.style_model)
+                                      style_model=models.methods.style_model())
             self.inbox.put(FrameSynthesizerBuilt(frames))
         except Exception as exc:  # noqa: BLE001
             self.inbox.put(SynthesisFailed(0, f"per-frame synthesis unavailable: {exc}"))
@@ -153,10 +149,22 @@ class SynthesisWorker:
         try:
             result = synthesizer.synthesize(self.baseline, job.pad, job.method,
                                             job.intensity, job.baseline_pad)
+        except InputError as exc:        # e.g. the method's model cannot be loaded
+            self.inbox.put(SynthesisFailed(job.request, str(exc)))
+            return
         except Exception as exc:  # noqa: BLE001
             self.inbox.put(SynthesisFailed(job.request, f"synthesis failed: {exc}"))
             return
         with self._condition:
             superseded = job.request != self._latest_request
         if not superseded:
-            self.inbox.put(EditSynthesized(job, result.motion))
+            self.inbox.put(EditSynthesized(job, result))
+
+
+def _loads(methods: MethodModels, method: str) -> bool:
+    """Whether ``method``'s model is (now) loaded."""
+    try:
+        methods.load(method)
+    except InputError:
+        return False
+    return True

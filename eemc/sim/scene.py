@@ -47,6 +47,15 @@ def connect(gui: bool = False, options: str = "") -> int:
     return client
 
 
+def remove_bodies(client: int) -> None:
+    """Take every body out of the client (the ground too): an empty scene for another motion."""
+    pb = import_pybullet()
+    bodies = [pb.getBodyUniqueId(index, physicsClientId=client)
+              for index in range(pb.getNumBodies(physicsClientId=client))]
+    for body in bodies:
+        pb.removeBody(body, physicsClientId=client)
+
+
 def load_ground(client: int) -> int:
     """Add the ground plane y = 0; return its body id."""
     import pybullet_data

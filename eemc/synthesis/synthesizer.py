@@ -1074,6 +1074,11 @@ class FrameSynthesizer:
         self._target = (pad, method)
         return coefficients
 
+    @property
+    def target_pace(self) -> PaceFactors:
+        """Tempo and stride of the edit being faded to (or in effect), at its intensity."""
+        return self._to.pace.scaled(self._to.intensity)
+
     def playback_rate(self, now: float) -> float:
         """The tempo the caller should play the stream at, at stream time ``now`` (1: the
         recorded baseline's clock).  Per-frame mode edits poses; the caller owns the clock

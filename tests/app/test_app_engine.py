@@ -94,9 +94,9 @@ def test_newer_requests_supersede_older_ones_and_nothing_queues(walk):
     applied = []
     original = LiveEngine._applied
 
-    def record(self, request):
+    def record(self, request, *pace):
         applied.append(request.request)
-        original(self, request)
+        original(self, request, *pace)
 
     LiveEngine._applied = record
     try:

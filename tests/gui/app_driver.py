@@ -1,15 +1,19 @@
 """Drives the running application from its own Tk main thread (a test hook, not a test).
 
-    python tests/gui/app_driver.py RESULT.json [--mocap FILE] [--stub-generator]
-                                   [--screenshot PNG] [--close display|control]
+    python tests/gui/app_driver.py RESULT.json [--mocap FILE] [--ms style|ae|direct]
+                                   [--stub-generator] [--screenshot PNG]
+                                   [--screenshot-delay S] [--close control|none]
 
 Starts :class:`gui.app.Application` with the reference character, then steps
 through a scenario with ``root.after`` (so every widget call is made on the Tk
 main thread, as the application itself does): wait for the models, check that
 Confirm is disabled during the first play-through and enabled after one loop,
 move a slider, press a preset with a real X click (xdotool), Confirm, and wait
-for the edit to reach the character.  Every observation goes to RESULT.json,
-which the pytest side checks.  Needs DISPLAY (Xvfb) and xdotool.
+for the edit to reach the character (the screenshot is taken then, or
+``--screenshot-delay`` seconds later); then the controls of
+``tests/gui/control_steps.py`` (PAD plane, method, compare, reference, save, reset,
+pause, open).  Every observation goes to RESULT.json, which the pytest side checks
+(the files the steps write go beside it).  Needs DISPLAY (Xvfb) and xdotool.
 """
 from __future__ import annotations
 
@@ -32,6 +36,9 @@ from eemc.app.sources import load_source  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
 from gui.unattended import generator_factory_for  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from control_steps import ControlSteps  # noqa: E402
+
 
 def link_positions(pose) -> np.ndarray:
     return np.array(pose.link_frames[0][0])
@@ -41,15 +48,17 @@ def xdotool(*args: str) -> str:
     return subprocess.run(["xdotool", *args], capture_output=True, text=True, timeout=20).stdout
 
 
-class Scenario:
-    def __init__(self, app, result_path: Path, screenshot: Path | None, close: str):
+class Scenario(ControlSteps):
+    def __init__(self, app, result_path: Path, screenshot: Path | None, close: str,
+                 screenshot_delay: float = 0.0):
         self.app = app
         self.result_path = result_path
         self.screenshot = screenshot
+        self.screenshot_delay = screenshot_delay
         self.close = close
         self.results: dict = {"steps": []}
         self.step = self.wait_for_models
-        self.deadline = time.perf_counter() + float(os.environ.get("EEMC_DRIVER_TIMEOUT", 180))
+        self.deadline = time.perf_counter() + float(os.environ.get("EEMC_DRIVER_TIMEOUT", 400))
         self.marks: dict[str, float] = {}
 
     def note(self, **values) -> None:
@@ -182,7 +191,7 @@ class Scenario:
         if self.difference() > 0.02 and "edit_visible_seconds" not in self.results:
             self.note(edit_visible_seconds=time.perf_counter() - self.marks["confirm"])
         waited = time.perf_counter() - self.marks["confirm"]
-        if waited < applied.synthesis_seconds + 1.5:
+        if waited < applied.synthesis_seconds + 1.5 + self.screenshot_delay:
             return None
         readings = self.app.last_messages
         if ("latest" not in readings or "final" not in readings) and waited < 60:
@@ -191,14 +200,15 @@ class Scenario:
                               "difference_m": self.difference(),
                               "confirm_enabled": self.confirm_enabled(),
                               "latest": _reading(self.app.last_messages.get("latest")),
-                              "final": _reading(self.app.last_messages.get("final"))})
+                              "final": _reading(self.app.last_messages.get("final")),
+                              "pad_view": self.app.window.pad_contents.shown()})
         if self.screenshot is not None:
             from PIL import ImageGrab
 
             image = ImageGrab.grab(xdisplay=os.environ["DISPLAY"])
             image.save(self.screenshot)
             self.note(screenshot=str(self.screenshot), screenshot_size=list(image.size))
-        return self.finish
+        return self.click_plane
 
     def finish(self):
         times = np.diff(np.array(self.app.tick_times))
@@ -234,6 +244,8 @@ def main() -> int:
     parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--screenshot", default=None)
+    parser.add_argument("--screenshot-delay", type=float, default=0.0,
+                        help="seconds more to wait after the edit before the screenshot")
     parser.add_argument("--close", choices=("control", "none"), default="control")
     args = parser.parse_args()
     from gui.app import Application
@@ -244,7 +256,7 @@ def main() -> int:
 
     def on_start(app):
         scenario = Scenario(app, Path(args.result), Path(args.screenshot) if args.screenshot
-                            else None, args.close)
+                            else None, args.close, args.screenshot_delay)
         scenario.note(generator="stub" if factory else "shipped")
         holder["scenario"] = scenario
         app.root.after(50, scenario.poll)

@@ -1,10 +1,13 @@
 """The application under Xvfb: both windows open, the widgets drive the engine, the motion
-changes, and closing either window exits cleanly (thesis §4.4.2, §5.7.2).
+changes, and closing either window exits cleanly (thesis §4.4.2, §5.7.2); the controls of
+issue 20 (PAD view, File menu actions, method selector, compare, reset, pause) do what
+they say.
 
-The widget scenario runs in a child process (``tests/gui/app_driver.py``): the
-app's own Tk main thread executes every step, one real X click goes through
-xdotool, and the child writes what it saw to a JSON file that is checked here.
-Set ``EEMC_SAVE_SCREENSHOT=1`` to refresh ``docs/app_screenshot.png``.
+The widget scenario runs once, in a child process (``tests/gui/app_driver.py`` with the
+steps of ``tests/gui/control_steps.py``): the app's own Tk main thread executes every
+step, real X clicks and keys go through xdotool, and the child writes what it saw to a
+JSON file that the tests here check.  Set ``EEMC_SAVE_SCREENSHOT=1`` to refresh
+``docs/app_screenshot.png``.
 """
 from __future__ import annotations
 
@@ -32,14 +35,23 @@ pytestmark = pytest.mark.skipif(shutil.which("Xvfb") is None or shutil.which("xd
                                 reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)")
 
 
-def test_widgets_drive_the_running_app(xvfb_display, tmp_path):
-    result_path, shot = tmp_path / "result.json", tmp_path / "shot.png"
+@pytest.fixture(scope="module")
+def driven(xvfb_display, tmp_path_factory):
+    """The driver's result (a dict) and its folder, from one run of the whole scenario."""
+    folder = tmp_path_factory.mktemp("driver")
+    result_path, shot = folder / "result.json", folder / "shot.png"
     env = {**os.environ, "DISPLAY": xvfb_display}
     child = subprocess.run([sys.executable, str(DRIVER), str(result_path), "--screenshot", str(shot)],
-                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+                           cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     result = json.loads(result_path.read_text())
     assert child.returncode == 0, (result.get("error"), child.stderr[-3000:])
     assert "Traceback" not in child.stderr
+    return result, folder
+
+
+def test_widgets_drive_the_running_app(driven):
+    result, folder = driven
+    shot = folder / "shot.png"
 
     # Fig. 4.8's loading notice, no control usable until the models are loaded; but the
     # motion file already plays (it does not wait for the models) ...
@@ -93,6 +105,77 @@ def test_widgets_drive_the_running_app(xvfb_display, tmp_path):
     assert display_part.std() > 10 and control_part.std() > 10  # both windows drawn
     if os.environ.get("EEMC_SAVE_SCREENSHOT") == "1":
         shutil.copyfile(shot, SCREENSHOT)
+
+
+def test_pad_view_shows_the_session_and_a_click_sets_the_sliders(driven):
+    result, _ = driven
+    shown = result["after_edit"]["pad_view"]
+    assert np.allclose(shown["target"], PRESETS["Sad"])               # the edit's target
+    assert np.allclose(shown["sliders"], PRESETS["Sad"])              # what Confirm asked
+    assert np.allclose(shown["final"], result["after_edit"]["final"]["pad"])
+    assert shown["trail"] and np.allclose(shown["trail"][-1], result["after_edit"]["latest"]["pad"])
+    # a real click on the plane at (0.5, -0.5): Pleasure and Arousal from it, Dominance kept
+    assert result["plane_click"]["worked"]
+    assert np.allclose(result["plane_click"]["sliders"], [0.5, -0.5, PRESETS["Sad"][2]], atol=0.03)
+    assert result["pad_view_redraw_ms"]                               # it was drawn
+
+
+def test_method_selector_redoes_the_edit_and_shows_its_pace(driven):
+    result, _ = driven
+    switch = result["method_switch"]
+    assert "Motion synthesis: synthesizing | Method: direct" in switch["state_after"]
+    assert switch["applied_method"] == "direct"
+    assert np.allclose(switch["applied_pad"], PRESETS["Sad"])         # the same edit, redone
+    assert "direct: tempo x" in switch["edit_label"] and "stride x" in switch["edit_label"]
+    assert "Motion synthesis: standby | Method: direct | Showing: edit" in switch["state_line"]
+
+
+def test_compare_reference_and_reset(driven):
+    result, _ = driven
+    compare = result["compare"]
+    assert compare["on"]["comparing"] and compare["on"]["shows_baseline"]
+    assert "Showing: baseline (comparing)" in compare["on"]["state_line"]
+    assert not compare["off"]["comparing"] and compare["off"]["shows_edit"]
+    assert compare["off"]["state_line"].endswith("Showing: edit")
+    reference = result["reference"]
+    assert not reference["hidden"]["shown"] and not reference["hidden"]["pose"]
+    assert reference["back"]["shown"]
+    reset = result["reset"]
+    assert reset["state_line"].endswith("Showing: baseline") and reset["shows_baseline"]
+    assert not reset["applied"] and reset["target"] is None and "none" in reset["edit_label"]
+
+
+def test_saved_edit_loads_and_matches_what_was_shown(driven):
+    result, folder = driven
+    assert "folder" in result["save_refused"] and "does not exist" in result["save_refused"]
+    saved = result["saved"]
+    json_check = saved["json"]
+    assert json_check["frames"][0] == json_check["frames"][1]
+    assert json_check["duration"][0] == pytest.approx(json_check["duration"][1], abs=1e-6)
+    assert json_check["root_m"] < 1e-6 and json_check["hinge_rad"] < 1e-6
+    record = saved["record"]                        # what ``synthesize`` writes beside it
+    assert record["method"] == "direct" and np.allclose(record["target_pad"], PRESETS["Sad"])
+    assert record["predicted_pad"] is not None and record["tempo"] > 0
+    assert saved["bvh_frames"] == json_check["frames"][0] and saved["bvh_record"]
+    assert (folder / "edited.synthesis.json").is_file() and not (folder / "missing").exists()
+
+
+def test_pause_shortcut_and_opening_files(driven):
+    result, _ = driven
+    assert all(result["shortcuts"].values())
+    pause = result["pause"]                         # a real space key
+    assert pause["worked"] and pause["state_line"].startswith("Animation: paused")
+    assert pause["held_seconds"] == 0.0
+    assert pause["resumed_state"].startswith("Animation: looping")
+    bad = result["open_bad"]                        # one line, the current motion plays on
+    assert bad["same_engine"] and "broken.json" in bad["message"] and "JSON" in bad["message"]
+    assert "\n" not in bad["message"] and bad["state_line"].startswith("Animation: looping")
+    good = result["open_good"]                      # switched without restarting
+    assert good["switched"] and good["ready"] and good["models_reused"] and good["old_closed"]
+    assert good["title"].endswith("dataset-1_walk_sad_001.bvh")
+    assert good["state_line"].startswith("Animation: first play")
+    assert result["screenshot_action"]["exists"]
+    assert result["threads_after_close"] == ["MainThread"]
 
 
 def _start_main(display: str, *args: str) -> subprocess.Popen:
