@@ -1,7 +1,8 @@
 """Frame times of the running application, with live classification and an edit every 5 s.
 
     python benchmarks/app_frame_times.py [--seconds 60] [--edit-every 5] [--headless]
-                                         [--mocap FILE] [--stub-generator] [--json OUT]
+                                         [--no-pad-view] [--mocap FILE] [--stub-generator]
+                                         [--json OUT]
 
 By default it starts a private Xvfb and runs the real application in it (the
 PyBullet display window and the Tk control window, rendered by the X server's
@@ -13,6 +14,8 @@ DIRECT client instead (no rendering: the engine's own cost).  Either way:
   classifier's worker;
 - every ``--edit-every`` seconds (once Confirm is available) the next preset
   (Sad, Happy, Angry, Afraid, Confident, Tired) is confirmed at intensity 1;
+- with windows, the control window's PAD view is on (``--no-pad-view``: off, to
+  compare) and what its redraws cost is printed too (the first one draws it all);
 - printed: median, 99th-percentile and worst frame time (time between
   consecutive display ticks; target 33 ms median, p99 <= 50 ms); start-up to the
   first frame, to the character moving (target <= 3 s) and to the models being ready
@@ -98,7 +101,8 @@ class EditClock:
             self.pending = None
 
 
-def run_windows(source, config, seconds: float, clock: EditClock, factory) -> dict:
+def run_windows(source, config, seconds: float, clock: EditClock, factory,
+                pad_view: bool = True) -> dict:
     from eemc.sim import scene
     from gui.app import Application
 
@@ -121,7 +125,7 @@ def run_windows(source, config, seconds: float, clock: EditClock, factory) -> di
 
     with scene.native_stdout_silenced():
         app = Application(source, config, seconds=seconds, generator_factory=factory,
-                          on_start=on_start)
+                          on_start=on_start, pad_view=pad_view)
         app.FRAME_HISTORY = 10 ** 6
         import collections
 
@@ -129,7 +133,8 @@ def run_windows(source, config, seconds: float, clock: EditClock, factory) -> di
         summary = app.run()
     ticks = np.array([t for t in app.tick_times if t >= marks.get("animation_start", 0.0)])
     return {"frames": np.diff(ticks), "marks": marks, "error": summary.error,
-            "load_seconds": app.engine.load_seconds}
+            "load_seconds": app.engine.load_seconds,
+            "pad_view_redraws": np.array(app.window.pad_view.redraw_seconds)}
 
 
 def run_headless(source, config, seconds: float, clock: EditClock, factory) -> dict:
@@ -158,7 +163,8 @@ def collect_figures(args, outcome: dict, clock: EditClock, stub: bool) -> dict:
     marks = outcome["marks"]
     applied, visible = edit_seconds(clock)
     return {
-        "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb",
+        "mode": "headless (DIRECT)" if args.headless else "windows under Xvfb"
+                + ("" if args.headless or not args.no_pad_view else ", no PAD view"),
         "generator": "stub" if stub else f"shipped {args.ms}",
         "seconds": args.seconds,
         "edit_every": args.edit_every,
@@ -177,10 +183,24 @@ def collect_figures(args, outcome: dict, clock: EditClock, stub: bool) -> dict:
         "edit_visible_median_s": statistics.median(visible) if visible else None,
         "edit_visible_max_s": max(visible) if visible else None,
         "edits_visible_within_0_5_s": sum(v <= 0.5 for v in visible),
+        **pad_view_figures(args, outcome),
         "cpu_count": os.cpu_count(),
         "load_average": os.getloadavg(),
         "error": outcome["error"],
     }
+
+
+def pad_view_figures(args, outcome: dict) -> dict:
+    """What the PAD view's redraws cost, ms: the first (a full draw, while the models load),
+    then the median and worst of the blitted ones."""
+    if args.headless or args.no_pad_view:
+        return {"pad_view": False}
+    redraws = outcome["pad_view_redraws"] * 1000.0
+    later = redraws[1:]
+    return {"pad_view": True, "pad_view_redraws": int(redraws.size),
+            "pad_view_first_ms": float(redraws[0]) if redraws.size else None,
+            "pad_view_redraw_median_ms": float(np.median(later)) if later.size else None,
+            "pad_view_redraw_max_ms": float(later.max()) if later.size else None}
 
 
 def print_figures(figures: dict, args, clock: EditClock) -> None:
@@ -200,6 +220,13 @@ def print_figures(figures: dict, args, clock: EditClock) -> None:
               f"{figures['edit_visible_max_s'] or float('nan'):.3f} s, "
               f"{figures['edits_visible_within_0_5_s']}/{len(visible)} within 0.5 s   "
               "(target <= 0.5 s)")
+    if figures["pad_view"] and figures["pad_view_redraw_median_ms"] is not None:
+        print(f"  PAD view: {figures['pad_view_redraws']} redraws; the first (everything) "
+              f"{figures['pad_view_first_ms']:.0f} ms, then median "
+              f"{figures['pad_view_redraw_median_ms']:.1f} ms, max "
+              f"{figures['pad_view_redraw_max_ms']:.1f} ms")
+    elif not args.headless:
+        print("  PAD view: " + ("off (--no-pad-view)" if args.no_pad_view else "not redrawn"))
     print(f"  machine: {figures['cpu_count']} CPUs, load average "
           + ", ".join(f"{v:.1f}" for v in figures["load_average"]))
 
@@ -209,6 +236,8 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--edit-every", type=float, default=5.0)
     parser.add_argument("--headless", action="store_true")
+    parser.add_argument("--no-pad-view", action="store_true",
+                        help="leave the control window's PAD view out (to compare)")
     parser.add_argument("--mocap", default=str(REPO / "data" / "motions" /
                                                "bandai_walk_neutral.json"))
     parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style")
@@ -232,8 +261,11 @@ def main() -> int:
         stub = factory is not None
         config = LiveConfig(method=args.ms, show_reference=True)
         clock = EditClock(args.edit_every)
-        runner = run_headless if args.headless else run_windows
-        outcome = runner(source, config, args.seconds, clock, factory)
+        if args.headless:
+            outcome = run_headless(source, config, args.seconds, clock, factory)
+        else:
+            outcome = run_windows(source, config, args.seconds, clock, factory,
+                                  pad_view=not args.no_pad_view)
     finally:
         if server is not None:
             stop_xvfb(server)
