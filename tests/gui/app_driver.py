@@ -2,15 +2,15 @@
 
     python tests/gui/app_driver.py RESULT.json [--mocap FILE] [--ms style|ae|direct]
                                    [--stub-generator] [--screenshot PNG]
-                                   [--screenshot-delay S] [--close control|none]
+                                   [--screenshot-readings N] [--close control|none]
 
 Starts :class:`gui.app.Application` with the reference character, then steps
 through a scenario with ``root.after`` (so every widget call is made on the Tk
 main thread, as the application itself does): wait for the models, check that
 Confirm is disabled during the first play-through and enabled after one loop,
 move a slider, press a preset with a real X click (xdotool), Confirm, and wait
-for the edit to reach the character (the screenshot is taken then, or
-``--screenshot-delay`` seconds later); then the controls of
+for the edit to reach the character (the screenshot is taken then, or once
+``--screenshot-readings`` classifier readings have come since); then the controls of
 ``tests/gui/control_steps.py`` (PAD plane, method, compare, reference, save, reset,
 pause, open).  Every observation goes to RESULT.json, which the pytest side checks
 (the files the steps write go beside it).  Needs DISPLAY (Xvfb) and xdotool.
@@ -50,11 +50,11 @@ def xdotool(*args: str) -> str:
 
 class Scenario(ControlSteps):
     def __init__(self, app, result_path: Path, screenshot: Path | None, close: str,
-                 screenshot_delay: float = 0.0):
+                 screenshot_readings: int = 0):
         self.app = app
         self.result_path = result_path
         self.screenshot = screenshot
-        self.screenshot_delay = screenshot_delay
+        self.screenshot_readings = screenshot_readings
         self.close = close
         self.results: dict = {"steps": []}
         self.step = self.wait_for_models
@@ -186,13 +186,18 @@ class Scenario(ControlSteps):
         if applied is None:
             return None
         if "edit_applied_seconds" not in self.results:
+            self.mark("applied")
             self.note(edit_applied_seconds=time.perf_counter() - self.marks["confirm"],
                       applied_pad=list(applied.pad))
         if self.difference() > 0.02 and "edit_visible_seconds" not in self.results:
             self.note(edit_visible_seconds=time.perf_counter() - self.marks["confirm"])
         waited = time.perf_counter() - self.marks["confirm"]
-        if waited < applied.synthesis_seconds + 1.5 + self.screenshot_delay:
+        if waited < applied.synthesis_seconds + 1.5:
             return None
+        since = [when for when, _ in self.app.window.pad_contents.readings
+                 if when > self.marks["applied"]]
+        if len(since) < self.screenshot_readings and waited < 120:
+            return None     # the docs' picture: readings of the edited motion on the trail
         readings = self.app.last_messages
         if ("latest" not in readings or "final" not in readings) and waited < 60:
             return None  # a slow machine shows few frames: the batches take longer
@@ -202,12 +207,29 @@ class Scenario(ControlSteps):
                               "latest": _reading(self.app.last_messages.get("latest")),
                               "final": _reading(self.app.last_messages.get("final")),
                               "pad_view": self.app.window.pad_contents.shown()})
-        if self.screenshot is not None:
-            from PIL import ImageGrab
+        if self.screenshot is None:
+            return self.click_plane
+        if self.screenshot_readings and self.app.engine.reference_shown:
+            # the slower sad walk has fallen metres behind its reference by now, out of
+            # the picture: the docs' picture shows the main character alone
+            self.app.window.reference_button.invoke()
+        self.mark("screenshot")
+        return self.take_screenshot
 
-            image = ImageGrab.grab(xdisplay=os.environ["DISPLAY"])
-            image.save(self.screenshot)
-            self.note(screenshot=str(self.screenshot), screenshot_size=list(image.size))
+    def take_screenshot(self):
+        if self.app.tick_times[-1] < self.marks["screenshot"] + 0.2:
+            return None             # the display and the PAD view have drawn what is new
+        from PIL import ImageGrab
+
+        view = self.app.window.pad_view
+        if not self.app.window.pad_view_pending:
+            view.redraw(time.perf_counter())
+        self.app.root.update_idletasks()
+        image = ImageGrab.grab(xdisplay=os.environ["DISPLAY"])
+        image.save(self.screenshot)
+        self.note(screenshot=str(self.screenshot), screenshot_size=list(image.size))
+        if not self.app.engine.reference_shown:
+            self.app.window.reference_button.invoke()
         return self.click_plane
 
     def finish(self):
@@ -244,8 +266,9 @@ def main() -> int:
     parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--screenshot", default=None)
-    parser.add_argument("--screenshot-delay", type=float, default=0.0,
-                        help="seconds more to wait after the edit before the screenshot")
+    parser.add_argument("--screenshot-readings", type=int, default=0,
+                        help="wait for this many classifier readings after the edit before "
+                             "the screenshot")
     parser.add_argument("--close", choices=("control", "none"), default="control")
     args = parser.parse_args()
     from gui.app import Application
@@ -256,7 +279,7 @@ def main() -> int:
 
     def on_start(app):
         scenario = Scenario(app, Path(args.result), Path(args.screenshot) if args.screenshot
-                            else None, args.close, args.screenshot_delay)
+                            else None, args.close, args.screenshot_readings)
         scenario.note(generator="stub" if factory else "shipped")
         holder["scenario"] = scenario
         app.root.after(50, scenario.poll)
