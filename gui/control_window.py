@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import tkinter as tk
 from dataclasses import dataclass
-from tkinter import ttk
+from tkinter import font, ttk
 from typing import Callable
 
 from eemc.app.messages import (EditApplied, EditSaved, Failure, ModelsReady, PadReading,
                                Showing, SystemState)
 from eemc.emotions import PRESETS
 from eemc.synthesis.synthesizer import METHODS
+from gui.pad_view import Contents, PadView, Placeholder
 
 WINDOW_TITLE = "EEMC - Motion Controller & Emotion Classifier"
 LOADING_TEXT = ("Loading the emotion classification and motion synthesis models...\n"
@@ -94,8 +95,6 @@ class ControlWindow:
         root.title(WINDOW_TITLE)
         root.protocol("WM_DELETE_WINDOW", actions.close)
         root.resizable(False, False)
-        from tkinter import font
-
         for name in ("TkDefaultFont", "TkTextFont", "TkMenuFont"):
             font.nametofont(name, root).configure(size=FONT_SIZE)
         self._build_menus()
@@ -114,8 +113,6 @@ class ControlWindow:
         left.configure(width=LEFT_PIXELS, height=left.winfo_reqheight())
         left.grid_propagate(False)
         left.columnconfigure(0, weight=1)
-        from gui.pad_view import Contents, Placeholder
-
         self.pad_contents = Contents()
         """What the PAD view shows (kept while the view waits to be built)."""
         self._pad_view_wanted = pad_view
@@ -249,14 +246,10 @@ class ControlWindow:
     @property
     def pad_view_pending(self) -> bool:
         """The PAD view is wanted and not built yet (:meth:`build_pad_view`)."""
-        from gui.pad_view import Placeholder
-
         return self._pad_view_wanted and isinstance(self.pad_view, Placeholder)
 
     def build_pad_view(self) -> None:
         """Put the PAD view in its frame (once matplotlib is imported, :mod:`gui.pad_view`)."""
-        from gui.pad_view import PadView
-
         frame = self.pad_view.widget
         self.pad_view = PadView(frame, self._plane_clicked, self.pad_contents)
         self.pad_view.widget.grid(row=0, column=0, sticky="nw")
