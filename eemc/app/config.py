@@ -37,7 +37,7 @@ class LiveConfig:
     """The generators folder (default: the shipped ``models/generators``)."""
 
     def __post_init__(self) -> None:
-        from eemc.synthesis.synthesizer import check_method
+        from eemc.synthesis.config import check_method
 
         check_method(self.method)
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):

@@ -69,10 +69,6 @@ from eemc.synthesis.rule_coefficients import RuleCoefficients
 from eemc.synthesis.rules import RulePose, apply_rules, g5_feet_offsets, rotate
 from eemc.synthesis.style_edit import apply_style, style_pace, style_pace_note
 
-# eemc/app (being edited on another branch) imports these from here; once it imports
-# them from eemc.synthesis.frame_synthesizer and eemc.synthesis.config, drop this line.
-from eemc.synthesis.frame_synthesizer import FrameSynthesizer  # noqa: F401
-
 
 @dataclass(frozen=True, eq=False)
 class SynthesisResult:

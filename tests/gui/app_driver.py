@@ -1,15 +1,19 @@
 """Drives the running application from its own Tk main thread (a test hook, not a test).
 
-    python tests/gui/app_driver.py RESULT.json [--mocap FILE] [--stub-generator]
-                                   [--screenshot PNG] [--close display|control]
+    python tests/gui/app_driver.py RESULT.json [--mocap FILE] [--ms style|ae|direct]
+                                   [--stub-generator] [--screenshot PNG]
+                                   [--screenshot-readings N] [--close control|none]
 
 Starts :class:`gui.app.Application` with the reference character, then steps
 through a scenario with ``root.after`` (so every widget call is made on the Tk
 main thread, as the application itself does): wait for the models, check that
 Confirm is disabled during the first play-through and enabled after one loop,
 move a slider, press a preset with a real X click (xdotool), Confirm, and wait
-for the edit to reach the character.  Every observation goes to RESULT.json,
-which the pytest side checks.  Needs DISPLAY (Xvfb) and xdotool.
+for the edit to reach the character (the screenshot is taken then, or once
+``--screenshot-readings`` classifier readings have come since); then the controls of
+``tests/gui/control_steps.py`` (PAD plane, method, compare, reference, save, reset,
+pause, open).  Every observation goes to RESULT.json, which the pytest side checks
+(the files the steps write go beside it).  Needs DISPLAY (Xvfb) and xdotool.
 """
 from __future__ import annotations
 
@@ -32,6 +36,9 @@ from eemc.app.sources import load_source  # noqa: E402
 from eemc.emotions import PRESETS  # noqa: E402
 from gui.unattended import generator_factory_for  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from control_steps import ControlSteps  # noqa: E402
+
 
 def link_positions(pose) -> np.ndarray:
     return np.array(pose.link_frames[0][0])
@@ -41,15 +48,17 @@ def xdotool(*args: str) -> str:
     return subprocess.run(["xdotool", *args], capture_output=True, text=True, timeout=20).stdout
 
 
-class Scenario:
-    def __init__(self, app, result_path: Path, screenshot: Path | None, close: str):
+class Scenario(ControlSteps):
+    def __init__(self, app, result_path: Path, screenshot: Path | None, close: str,
+                 screenshot_readings: int = 0):
         self.app = app
         self.result_path = result_path
         self.screenshot = screenshot
+        self.screenshot_readings = screenshot_readings
         self.close = close
         self.results: dict = {"steps": []}
         self.step = self.wait_for_models
-        self.deadline = time.perf_counter() + float(os.environ.get("EEMC_DRIVER_TIMEOUT", 180))
+        self.deadline = time.perf_counter() + float(os.environ.get("EEMC_DRIVER_TIMEOUT", 400))
         self.marks: dict[str, float] = {}
 
     def note(self, **values) -> None:
@@ -177,6 +186,7 @@ class Scenario:
         if applied is None:
             return None
         if "edit_applied_seconds" not in self.results:
+            self.mark("applied")
             self.note(edit_applied_seconds=time.perf_counter() - self.marks["confirm"],
                       applied_pad=list(applied.pad))
         if self.difference() > 0.02 and "edit_visible_seconds" not in self.results:
@@ -184,6 +194,10 @@ class Scenario:
         waited = time.perf_counter() - self.marks["confirm"]
         if waited < applied.synthesis_seconds + 1.5:
             return None
+        since = [when for when, _ in self.app.window.pad_contents.readings
+                 if when > self.marks["applied"]]
+        if len(since) < self.screenshot_readings and waited < 120:
+            return None     # the docs' picture: readings of the edited motion on the trail
         readings = self.app.last_messages
         if ("latest" not in readings or "final" not in readings) and waited < 60:
             return None  # a slow machine shows few frames: the batches take longer
@@ -191,14 +205,32 @@ class Scenario:
                               "difference_m": self.difference(),
                               "confirm_enabled": self.confirm_enabled(),
                               "latest": _reading(self.app.last_messages.get("latest")),
-                              "final": _reading(self.app.last_messages.get("final"))})
-        if self.screenshot is not None:
-            from PIL import ImageGrab
+                              "final": _reading(self.app.last_messages.get("final")),
+                              "pad_view": self.app.window.pad_contents.shown()})
+        if self.screenshot is None:
+            return self.click_plane
+        if self.screenshot_readings and self.app.engine.reference_shown:
+            # the slower sad walk has fallen metres behind its reference by now, out of
+            # the picture: the docs' picture shows the main character alone
+            self.app.window.reference_button.invoke()
+        self.mark("screenshot")
+        return self.take_screenshot
 
-            image = ImageGrab.grab(xdisplay=os.environ["DISPLAY"])
-            image.save(self.screenshot)
-            self.note(screenshot=str(self.screenshot), screenshot_size=list(image.size))
-        return self.finish
+    def take_screenshot(self):
+        if self.app.tick_times[-1] < self.marks["screenshot"] + 0.2:
+            return None             # the display and the PAD view have drawn what is new
+        from PIL import ImageGrab
+
+        view = self.app.window.pad_view
+        if not self.app.window.pad_view_pending:
+            view.redraw(time.perf_counter())
+        self.app.root.update_idletasks()
+        image = ImageGrab.grab(xdisplay=os.environ["DISPLAY"])
+        image.save(self.screenshot)
+        self.note(screenshot=str(self.screenshot), screenshot_size=list(image.size))
+        if not self.app.engine.reference_shown:
+            self.app.window.reference_button.invoke()
+        return self.click_plane
 
     def finish(self):
         times = np.diff(np.array(self.app.tick_times))
@@ -234,6 +266,9 @@ def main() -> int:
     parser.add_argument("--ms", choices=("ae", "direct", "style"), default="style")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--screenshot", default=None)
+    parser.add_argument("--screenshot-readings", type=int, default=0,
+                        help="wait for this many classifier readings after the edit before "
+                             "the screenshot")
     parser.add_argument("--close", choices=("control", "none"), default="control")
     args = parser.parse_args()
     from gui.app import Application
@@ -244,7 +279,7 @@ def main() -> int:
 
     def on_start(app):
         scenario = Scenario(app, Path(args.result), Path(args.screenshot) if args.screenshot
-                            else None, args.close)
+                            else None, args.close, args.screenshot_readings)
         scenario.note(generator="stub" if factory else "shipped")
         holder["scenario"] = scenario
         app.root.after(50, scenario.poll)
