@@ -382,12 +382,18 @@ def bvh_to_motion(bvh: Bvh, source: str | os.PathLike = "<bvh>",
         InputError: naming ``source``, for a skeleton no map fits or a clip that
             yields no valid motion.
     """
-    pose = bandai_pose(bvh, source, skeleton_map)
+    return pose_to_motion(bandai_pose(bvh, source, skeleton_map), bvh.frame_time, source, config)
+
+
+def pose_to_motion(pose: BandaiPose, frame_time: float, source: str | os.PathLike = "<bvh>",
+                   config: RetargetConfig = RetargetConfig()) -> Motion:
+    """:func:`bvh_to_motion` of a clip's already computed world pose (``frame_time`` seconds
+    a frame)."""
     try:
-        motion = retarget_pose(pose, bvh.frame_time, config)
+        motion = retarget_pose(pose, frame_time, config)
     except ValueError as exc:
         raise InputError(f"cannot convert this clip: {exc}", source) from None
-    if motion.num_frames > 1 and abs(bvh.frame_time * HUMANOID_FPS - 1.0) > 1e-3:
+    if motion.num_frames > 1 and abs(frame_time * HUMANOID_FPS - 1.0) > 1e-3:
         # as near 30 fps as keeps the clip's duration exactly
         count = int(round(motion.duration * HUMANOID_FPS)) + 1
         motion = motion.sample(np.linspace(0.0, motion.duration, count))

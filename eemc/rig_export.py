@@ -49,12 +49,13 @@ from eemc.motion import Motion
 
 DRIVERS: dict[str, str] = {
     "Hips": "root", "Spine": "chest", "Chest": "chest", "Neck": "neck", "Head": "neck",
-    **{f"{role}_{s}": f"{side}_{link}" for s, side in (("L", "left"), ("R", "right"))
+    **{f"{role}_{s}": link if link == "chest" else f"{side}_{link}"
+       for s, side in (("L", "left"), ("R", "right"))
        for role, link in (("Shoulder", "chest"), ("UpperArm", "shoulder"), ("LowerArm", "elbow"),
                           ("Hand", "wrist"), ("UpperLeg", "hip"), ("LowerLeg", "knee"),
                           ("Foot", "ankle"), ("Toes", "ankle"))}}
 """Which humanoid3d link's change turns the source joint playing each role (a clavicle
-moves with the chest; ``*_chest`` is the chest)."""
+moves with the chest)."""
 
 TEMPO_RANGE = (0.3, 3.0)
 """Edited-to-source speed ratios accepted: outside it the motion is not an edit of the source."""
@@ -77,8 +78,7 @@ def _driven_joints(index: dict[str, int], num_joints: int) -> dict[int, str]:
     for role in skeletons.ROLES:
         joint = index.get(role)
         if joint is not None and joint < num_joints:
-            link = DRIVERS[role]
-            driven[joint] = "chest" if link.endswith("_chest") else link
+            driven[joint] = DRIVERS[role]
     return driven
 
 
@@ -104,10 +104,10 @@ def export_like(edited: Motion, source: Bvh, source_name: str | os.PathLike = "<
         InputError: naming ``source_name``, when no skeleton map fits the source, or when
             the edit's duration is not that of an edit of the source (:data:`TEMPO_RANGE`).
     """
-    from eemc.retarget import bandai_pose, bvh_to_motion, leg_length_ratio
+    from eemc.retarget import bandai_pose, leg_length_ratio, pose_to_motion
 
     pose = bandai_pose(source, source_name, skeleton_map)
-    baseline = bvh_to_motion(source, source_name, skeleton_map=skeleton_map)   # what was edited
+    baseline = pose_to_motion(pose, source.frame_time, source_name)   # what was edited
     tempo = baseline.duration / edited.duration if edited.duration > 0 else 1.0
     if not TEMPO_RANGE[0] <= tempo <= TEMPO_RANGE[1]:
         raise InputError(f"the motion lasts {edited.duration:.2f} s against the source's "

@@ -91,10 +91,14 @@ def landing_order(motion: Motion, contact_height: float = 0.02) -> list[int]:
 
 
 def foot_report(baseline: Motion, edited: Motion, contact_height: float = 0.02,
-                planted_speed: float = STILL_SPEED) -> FootReport:
-    """Floor contact and foot skating of ``edited`` against ``baseline`` (see module docstring)."""
-    tempo = tempo_of(baseline, edited)
-    baseline = aligned_baseline(baseline, edited)
+                planted_speed: float = STILL_SPEED, tempo: float | None = None) -> FootReport:
+    """Floor contact and foot skating of ``edited`` against ``baseline`` (see module docstring).
+
+    ``tempo``: given, ``baseline`` is already :func:`aligned_baseline` and the edit runs at
+    this tempo (how :func:`evaluate_edit` calls it, having aligned it once)."""
+    if tempo is None:
+        tempo = tempo_of(baseline, edited)
+        baseline = aligned_baseline(baseline, edited)
     base_positions, base_orientations = foot_frames(baseline)
     positions, orientations = foot_frames(edited)
     base_soles = lowest_sole_heights(base_positions, base_orientations)
@@ -219,7 +223,7 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor: PadMo
         root_path_error=root_path_error(baseline, edited),
         route_error=route_error(baseline, edited),
         duration_error=abs(edited.duration - baseline.duration / tempo),
-        feet=foot_report(baseline, edited, contact_height),
+        feet=foot_report(aligned, edited, contact_height, tempo=tempo),
         contact_order_kept=landing_order(edited, contact_height) == landing_order(baseline,
                                                                                 contact_height),
         tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0)
