@@ -443,6 +443,16 @@ def lma_config_of(regressor: PadModel):
     return LMAConfig.from_manifest(regressor.manifest)
 
 
+def at_classifier_rate(motion):
+    """``motion`` resampled to :data:`CLASSIFIER_FRAME_SECONDS` where its frames are another
+    step (beyond :data:`RESAMPLE_TOLERANCE`), else ``motion`` itself: the step the training
+    clips' LMA windows were extracted at."""
+    steps = np.asarray(motion.frame_durations[:-1], dtype=float)
+    if steps.size and np.max(np.abs(steps / CLASSIFIER_FRAME_SECONDS - 1.0)) > RESAMPLE_TOLERANCE:
+        return motion.resample(1.0 / CLASSIFIER_FRAME_SECONDS)
+    return motion
+
+
 def classify_motion(regressor: PadModel, motion, batch_size: int = DEFAULT_BATCH_SIZE,
                     lma_config=None) -> Classification:
     """Extract a motion's LMA feature sets (with the training data's LMA config, the motion
@@ -451,10 +461,7 @@ def classify_motion(regressor: PadModel, motion, batch_size: int = DEFAULT_BATCH
     from eemc.lma import extract_lma_features
 
     config = lma_config if lma_config is not None else lma_config_of(regressor)
-    steps = np.asarray(motion.frame_durations[:-1], dtype=float)
-    if steps.size and np.max(np.abs(steps / CLASSIFIER_FRAME_SECONDS - 1.0)) > RESAMPLE_TOLERANCE:
-        motion = motion.resample(1.0 / CLASSIFIER_FRAME_SECONDS)
-    features = np.asarray(extract_lma_features(motion, config), dtype=float)
+    features = np.asarray(extract_lma_features(at_classifier_rate(motion), config), dtype=float)
     if features.ndim != 2 or features.shape[0] == 0:
         raise InputError("the motion is too short for one LMA feature set")
     return classify_feature_sets(regressor, features, batch_size=batch_size)

@@ -261,7 +261,7 @@ class LiveEngine:
             raise RuntimeError("edits are possible once the animation has played through once")
         self._next_request += 1
         request = EditRequest(self._next_request, pad, intensity, method, time.perf_counter(),
-                              self._reader.baseline_pad if method == "style" else None)
+                              self._reader.baseline_pad)
         if self.mode == "physics":
             self._edit_per_frame(request)
         else:

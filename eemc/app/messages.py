@@ -183,8 +183,9 @@ class EditRequest:
     submitted: float
     """time.perf_counter() at the request."""
     baseline_pad: tuple[float, float, float] | None = None
-    """Style method: what the classifier read the unedited first play-through as (its
-    layer is taken away before the target's is added); None: taken as neutral."""
+    """What the classifier read the unedited first play-through as; None: taken as
+    neutral.  The style method takes its layer away before adding the target's; the
+    rules aim at the generator's change from it to the target."""
 
 
 @dataclass(frozen=True, eq=False)

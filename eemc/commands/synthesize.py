@@ -66,10 +66,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default models/generators)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--from-emotion", metavar="NAME",
-                        help="style method: the preset emotion the baseline already shows "
-                             "(its layer is taken away first; default Neutral)")
+                        help="the preset emotion the baseline already shows (default Neutral): "
+                             "the style method takes its layer away first, the rules add the "
+                             "generator's change from it to the target")
     source.add_argument("--from-pad", nargs=3, type=_float, metavar=("P", "A", "D"),
-                        help="style method: the PAD the baseline already shows")
+                        help="the PAD the baseline already shows (as --from-emotion)")
     add_overwrite_input(parser)
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")

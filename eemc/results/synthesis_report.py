@@ -59,8 +59,9 @@ OTHER_BASELINES: dict[str, OtherBaseline] = {
     "active run": OtherBaseline(REPO / "data" / "motions" / "bandai_run_active.json", "Active",
                                 ("Tired",)),
 }
-"""Baselines that are not neutral (issue: synthesis round two); the style method is told
-what each shows (``baseline_pad``), the rules compare with its own features anyway."""
+"""Baselines that are not neutral (issue: synthesis round two); every method is told what
+each shows (``baseline_pad``): the style method takes that layer away, the rules aim at the
+generator's change from it to the target."""
 
 
 @dataclass(frozen=True)
@@ -230,7 +231,8 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                     row = edit_row(clip, method, emotion, motion, result, regressor,
                                    synthesis_config.ik.foot_contact_height)
                     speeds = speed_ratios(result)
-                    row.update(baseline_pad=list(base_final.pad),
+                    row.update(fit=fit_description(synthesis_config),
+                               baseline_pad=list(base_final.pad),
                                baseline_pad_error=float(math.dist(base_final.pad, target)),
                                coefficients=result.coefficients.to_dict(),
                                speed_ratio_asked=speeds[0], speed_ratio_edited=speeds[1])
@@ -297,6 +299,21 @@ def _other_rows(synthesizer: Synthesizer, regressor, methods, contact_height: fl
     return others
 
 
+def fit_description(config: SynthesisConfig) -> str:
+    """How the rules' parameters were fitted, for the coefficient tables."""
+    if config.response.fit == "response":
+        low, high = config.response.coefficient_bounds
+        return (f"closed loop through the measured response, Powell, bounds [{low:g}, {high:g}]; "
+                "`eemc/synthesis/response.py`")
+    low, high = config.coefficient_bounds
+    return f"Eq. 4.1 by Powell, bounds [{low:g}, {high:g}]"
+
+
+def _bounds(record: dict, part: str, name: str) -> str:
+    low, high = record["synthesis_config"][part][name]
+    return f"[{low:g}, {high:g}]"
+
+
 def results_markdown(record: dict) -> str:
     """The Markdown tables of a report record."""
     rows = record["rows"]
@@ -336,8 +353,10 @@ def _intro_lines(record: dict) -> list[str]:
              ") of the generated target and of the edited motion, as multiples of the "
              "baseline's. *Tempo / stride*: the edit's cadence (baseline duration / edited "
              "duration) and its ground distance over the baseline's (the rules' tempo and "
-             "stride, bounded to [0.6, 1.6] and [0.7, 1.3]; the style method's own, learned "
-             "from the actors, bounded to [0.5, 2.0] and [0.45, 1.6]). The style method has "
+             f"stride, bounded to {_bounds(record, 'pace', 'tempo_bounds')} and "
+             f"{_bounds(record, 'pace', 'stride_bounds')}; the style method's own, learned "
+             f"from the actors, bounded to {_bounds(record, 'style', 'tempo_bounds')} and "
+             f"{_bounds(record, 'style', 'stride_bounds')}). The style method has "
              "no generated target, so no speed asked. *Route*: the largest lateral "
              "distance of the edited root from the baseline's root path; *contacts*: the feet "
              "land in the same order. Every edited frame is compared with the baseline at the "
@@ -407,7 +426,7 @@ def _clip_lines(clip: str, method: str, group: list[dict]) -> list[str]:
     if method == "style":
         lines.append("")
         return lines
-    lines += ["", "Coefficients (Eq. 4.1 by Powell, bounds [0.5, 1.5]):", "",
+    lines += ["", f"Coefficients ({group[0].get('fit') or 'Eq. 4.1 by Powell, bounds [0.5, 1.5]'}):", "",
               "| emotion | " + " | ".join(COEFFICIENT_NAMES) + " |",
               "| --- |" + " --- |" * len(COEFFICIENT_NAMES)]
     for r in group:

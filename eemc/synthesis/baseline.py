@@ -21,6 +21,7 @@ from eemc.synthesis import style as style_layers
 from eemc.synthesis.config import SynthesisConfig
 from eemc.synthesis.ik import lowest_sole_heights
 from eemc.synthesis.pose_offsets import PoseArrays
+from eemc.synthesis.response import Response
 from eemc.synthesis.rule_pose import (BodyStats, RulePose, body_stats, multiply, rotate,
                                       rule_pose, smoothed_headings)
 from eemc.synthesis.rules import leg_length, max_pelvis_raise
@@ -60,6 +61,9 @@ class Baseline:
     sole_heights: np.ndarray | None = None
     """(F, 2) metres of each foot's lowest corner above the floor (:attr:`planted` is these
     at most the contact height)."""
+    response: "Response | None" = None
+    """How the mean features follow tempo, stride and the rule coefficients
+    (:func:`batch_edit.with_response`), None until measured."""
 
     @property
     def pace_note(self) -> str | None:

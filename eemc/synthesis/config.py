@@ -19,6 +19,7 @@ from eemc.errors import InputError
 from eemc.synthesis.coefficients import DEFAULT_BOUNDS
 from eemc.synthesis.ik import IKConfig
 from eemc.synthesis.pace import PaceConfig
+from eemc.synthesis.response import ResponseConfig
 from eemc.synthesis.rules import RuleConfig
 
 GENERATOR_METHODS: tuple[str, ...] = generators.METHODS
@@ -80,6 +81,9 @@ class SynthesisConfig:
     """Gains and limits of the six rules."""
     pace: PaceConfig = field(default_factory=PaceConfig)
     """The tempo and stride rules (pace.py)."""
+    response: ResponseConfig = field(default_factory=ResponseConfig)
+    """How tempo, stride and the rule coefficients are fitted: closed-loop through the
+    edit's measured response (response.py, the default) or the thesis's Eq. 4.1."""
     style: "StyleConfig" = field(default_factory=lambda: StyleConfig())
     """The style method's limits."""
     ik: IKConfig = field(default_factory=IKConfig)
@@ -102,6 +106,7 @@ class SynthesisConfig:
     def to_dict(self) -> dict:
         data = dataclasses.asdict(self)
         data["coefficient_bounds"] = list(self.coefficient_bounds)
+        data["response"]["coefficient_bounds"] = list(self.response.coefficient_bounds)
         for part in ("pace", "style"):
             for name in ("tempo_bounds", "stride_bounds"):
                 data[part][name] = list(data[part][name])
@@ -118,6 +123,11 @@ class SynthesisConfig:
             data["rules"] = RuleConfig(**data["rules"])
         if "ik" in data:
             data["ik"] = IKConfig(**data["ik"])
+        if "response" in data:
+            response = dict(data["response"])
+            if "coefficient_bounds" in response:
+                response["coefficient_bounds"] = tuple(response["coefficient_bounds"])
+            data["response"] = ResponseConfig(**response)
         if "pace" in data:
             pace = dict(data["pace"])
             for name in ("tempo_bounds", "stride_bounds"):

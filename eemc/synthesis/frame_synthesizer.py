@@ -27,7 +27,9 @@ from eemc.synthesis.baseline import (Baseline, analyse_baseline, cycle_seconds, 
 from eemc.synthesis.config import (STYLE_METHOD, Generator, SynthesisConfig, check_intensity,
                                    check_method)
 from eemc.synthesis.ik import IKSolver, SolverOwner, lowest_sole_heights
-from eemc.synthesis.lma_target import fit_pace_and_coefficients, generator_lma_config
+from eemc.synthesis.batch_edit import with_response
+from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_feature_scale,
+                                       generator_lma_config, target_features)
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
                                          offsets_between, scale_offsets)
@@ -189,9 +191,12 @@ class FrameSynthesizer(SolverOwner):
                                        layer), now)
             self._target = (pad, method)
             return coefficients
-        generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
-        pace, coefficients = fit_pace_and_coefficients(generated, self._analysed(method),
-                                                       self.config)
+        analysed = self._analysed(method)
+        generated, reference = target_features(self.generator, pad, method, baseline_pad,
+                                               analysed.features.shape[1])
+        pace, coefficients = fit_pace_and_coefficients(
+            generated, analysed, self.config, reference,
+            generator_feature_scale(self.generator, method))
         calibration = self.rules.calibrate(self._keyframe_pose, coefficients, self.stats)
         self._start_fade(EditState(coefficients, calibration, intensity, pace), now)
         self._target = (pad, method)
@@ -216,7 +221,9 @@ class FrameSynthesizer(SolverOwner):
         if analysed is None:
             analysed = analyse_baseline(self._recorded, self.config, lma_config, measure_pace=False,
                                         features=self.baseline_features(method))
-        self._baselines[lma_config] = analysed = with_pace_sensitivities(analysed, self.config)
+        analysed = with_response(with_pace_sensitivities(analysed, self.config), self._solver,
+                                 self.config)
+        self._baselines[lma_config] = analysed
         return analysed
 
     def baseline_features(self, method: str = "ae") -> np.ndarray:

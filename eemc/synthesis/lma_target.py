@@ -8,6 +8,7 @@ replace it here with a stub.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -15,11 +16,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from eemc import generators
-from eemc.lma import LMAConfig
+from eemc.lma import NUM_FEATURES, LMAConfig
 from eemc.synthesis import pace as pace_rules
 from eemc.synthesis.coefficients import fit_coefficients
 from eemc.synthesis.config import STYLE_METHOD, Generator, SynthesisConfig
 from eemc.synthesis.pace import PaceFactors
+from eemc.synthesis.response import fit_response, relative_target
 from eemc.synthesis.rules import RuleCoefficients
 
 if TYPE_CHECKING:
@@ -53,6 +55,10 @@ class ModelGenerator:
 
     def lma_config(self, method: str) -> LMAConfig:
         return LMAConfig.from_manifest(self._model(method).manifest, f"the {method} generator")
+
+    def feature_scale(self, method: str) -> np.ndarray:
+        """(F,) the generator's standardisation scale (its scaler's), raw units."""
+        return np.asarray(self._model(method).scaler.scale, dtype=float)
 
 
 _SHIPPED = ModelGenerator()
@@ -93,19 +99,101 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
             manifest = {}
     return LMAConfig.from_manifest(manifest, f"the {method} generator")
 
-def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline,
-                              config: SynthesisConfig) -> tuple[PaceFactors, RuleCoefficients]:
+def generator_feature_scale(generator: Generator, method: str) -> np.ndarray | None:
+    """(F,) the units the response fit measures feature errors in: the generator's own
+    standardisation (:class:`ModelGenerator`, or an :class:`eemc.generators.Generator`'s
+    scaler); None for a plain function without one."""
+    if generator is _shipped_generator:
+        generator = _SHIPPED
+    scale_of = getattr(generator, "feature_scale", None)
+    if callable(scale_of):
+        return np.asarray(scale_of(method), dtype=float)
+    scaler = getattr(generator, "scaler", None)
+    return None if scaler is None else np.asarray(scaler.scale, dtype=float)
+
+
+def target_features(generator: Generator, pad: tuple[float, float, float], method: str,
+                    baseline_pad=None, num_features: int | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The generator's features (F,) for ``pad`` and for the emotion the baseline shows
+    (``baseline_pad``; None: Table 5.1's Neutral), checked to be ``num_features`` finite
+    values (the width of the baseline's feature sets)."""
+    from eemc.emotions import pad_of
+    from eemc.lma import validate_pad
+
+    source = pad_of("Neutral") if baseline_pad is None else validate_pad(baseline_pad)
+    result = []
+    for point in (pad, source):
+        features = np.asarray(generator(point, method), dtype=float).reshape(-1)
+        if (num_features is not None and features.shape != (num_features,)) \
+                or not np.all(np.isfinite(features)):
+            raise ValueError(f"the generator returned {features.shape} features, expected "
+                             f"{num_features} finite values (the baseline's feature sets)")
+        result.append(features)
+    return result[0], result[1]
+
+
+def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline, config: SynthesisConfig,
+                              reference: np.ndarray | None = None,
+                              scale: np.ndarray | None = None
+                              ) -> tuple[PaceFactors, RuleCoefficients]:
+    """Tempo, stride and the rule coefficients for the generated features (F,).
+
+    With ``config.response.fit == "response"`` and the baseline's measured response,
+    closed-loop (:func:`fit_by_response`): ``reference`` (F,) are the generator's features
+    for the emotion the baseline shows (None: the target is compared with the baseline
+    itself, as Eq. 4.1 does), ``scale`` (F,) the generator's standardisation.  Otherwise
+    the thesis's open-loop fit (:func:`fit_open_loop`)."""
+    if config.response.fit == "response" and baseline.response is not None:
+        return fit_by_response(generated, baseline, config, reference, scale)
+    return fit_open_loop(generated, baseline, config)
+
+
+def fit_by_response(generated: np.ndarray, baseline: Baseline, config: SynthesisConfig,
+                    reference: np.ndarray | None = None, scale: np.ndarray | None = None
+                    ) -> tuple[PaceFactors, RuleCoefficients]:
+    """Closed-loop fit through ``baseline.response`` (:mod:`eemc.synthesis.response`): the
+    edit aims at the baseline's features plus the generator's change from ``reference``
+    to ``generated``, in units of ``scale`` (default: the baseline's own mean feature
+    magnitudes, i.e. relative errors, as Eq. 4.1's scaling)."""
+    response = baseline.response
+    generated = np.asarray(generated, dtype=float)
+    target = generated if reference is None else relative_target(response.base, generated,
+                                                                 reference)
+    if scale is None:
+        scale = np.maximum(np.abs(response.base), 1e-6)
+    rules = config.rules.rule_set
+    count = len(rules.Coefficients().as_array())
+    low, high = config.response.coefficient_bounds
+    lower, upper = [low] * count, [high] * count
+    if response.with_pace:
+        (k_low, k_high), (s_low, s_high) = config.pace.tempo_bounds, config.pace.stride_bounds
+        lower = [math.log(k_low), math.log(s_low)] + lower
+        upper = [math.log(k_high), math.log(s_high)] + upper
+    theta = fit_response(target, response, scale, lower, upper, config.response)
+    if not response.with_pace:
+        return PaceFactors(), rules.Coefficients.from_array(theta)
+    pace = PaceFactors(float(math.exp(theta[0])), float(math.exp(theta[1])))
+    return pace, rules.Coefficients.from_array(theta[2:])
+
+
+def fit_open_loop(generated: np.ndarray, baseline: Baseline,
+                  config: SynthesisConfig) -> tuple[PaceFactors, RuleCoefficients]:
     """Tempo and stride (Powell on the Effort features, :func:`pace.fit_pace`), then the
     posture coefficients (Eq. 4.1 by Powell) against the baseline's feature sets as the
     measured sensitivities predict them after that tempo and stride: the hands' speeds
     a faster tempo already raises are not asked of the arm swing a second time.  The rules
     are those of ``config.rules`` (its ``rule_set``)."""
+    # Eq. 4.1 and the rules' feature subsets speak the thesis's 25 features, which lead
+    # every feature set (eemc.lma.FEATURE_SETS).
+    generated = np.asarray(generated, dtype=float)[:NUM_FEATURES]
+    features = baseline.features[:, :NUM_FEATURES]
     if baseline.sensitivities is None:
-        pace, features = PaceFactors(), baseline.features
+        pace = PaceFactors()
     else:
-        pace = pace_rules.fit_pace(generated, baseline.features, baseline.sensitivities,
-                                   config.pace)
-        features = baseline.sensitivities.scale(baseline.features, pace)
+        sensitivities = pace_rules.Sensitivities(*(v[:NUM_FEATURES] for v in baseline.sensitivities))
+        pace = pace_rules.fit_pace(generated, features, sensitivities, config.pace)
+        features = sensitivities.scale(features, pace)
     coefficients = fit_coefficients(generated, features, config.coefficient_bounds,
                                     config.relative_coefficients, config.rules.rule_set)
     return pace, coefficients

@@ -48,23 +48,20 @@ from typing import Mapping
 
 import numpy as np
 
-from eemc import rotations as rot
 from eemc.files import atomic_write
-from eemc.lma import LMAConfig, NUM_FEATURES, validate_pad
+from eemc.lma import LMAConfig, validate_pad
 from eemc.motion import Motion
 from eemc.synthesis import lma_target
-from eemc.synthesis import pace as pace_rules
 from eemc.synthesis import style as style_layers
-from eemc.synthesis.baseline import (Baseline, analyse_baseline, finish_feet, keyframe_indices,
+from eemc.synthesis.baseline import (Baseline, analyse_baseline, keyframe_indices,
                                      with_pace_sensitivities)
 from eemc.synthesis.config import (STYLE_METHOD, Generator, SynthesisConfig, check_intensity,
                                    check_method)
 from eemc.synthesis.ik import IKSolver, SolverOwner
-from eemc.synthesis.lma_target import fit_pace_and_coefficients, generator_lma_config
+from eemc.synthesis.batch_edit import edit_baseline, with_response
+from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_feature_scale,
+                                       generator_lma_config, target_features)
 from eemc.synthesis.pace import PaceFactors
-from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
-                                         interpolate_offsets, offsets_between, scale_offsets)
-from eemc.synthesis.rule_pose import RulePose, rotate
 from eemc.synthesis.rules import RuleCoefficients
 from eemc.synthesis.style_edit import apply_style, style_pace, style_pace_note
 
@@ -146,17 +143,6 @@ def save_synthesis_record(result: SynthesisResult, path: str | os.PathLike,
         handle.write("\n")
 
 
-def _foot_offsets(baseline: Baseline, coefficients: RuleCoefficients, config: SynthesisConfig,
-                  intensity: float) -> np.ndarray:
-    """(F, 2, 3) world sideways offsets of the feet (g5) for every frame, scaled by intensity."""
-    local = config.rules.rule_set.foot_offsets(coefficients, baseline.stats,
-                                               config.rules) * intensity
-    turn = rot.from_axis_angle(rot.UP, baseline.headings)
-    offsets = rotate(turn[:, None], np.broadcast_to(local, (turn.shape[0], 2, 3)))
-    return hold_planted(offsets, baseline.planted, baseline.motion.frame_durations,
-                        config.foot_follow_speed)
-
-
 # ------------------------------------------------------------ synthesizer
 class Synthesizer(SolverOwner):
     """Kinematic batch synthesis with one IK solver (thesis §4.3.2: "for all keyframes as
@@ -206,8 +192,9 @@ class Synthesizer(SolverOwner):
         cached = self._baseline
         if cached is None or cached.motion is not motion or cached.lma_config != lma_config:
             cached = analyse_baseline(motion, self.config, lma_config, measure_pace=False)
-        if method != STYLE_METHOD:      # the rules' pace fit needs the sensitivities
-            cached = with_pace_sensitivities(cached, self.config)
+        if method != STYLE_METHOD:      # the rules' fit needs the response (or sensitivities)
+            cached = with_response(with_pace_sensitivities(cached, self.config), self.solver,
+                                   self.config)
         self._baseline = cached
         return cached
 
@@ -215,9 +202,9 @@ class Synthesizer(SolverOwner):
                    intensity: float = 1.0, baseline_pad=None) -> SynthesisResult:
         """The baseline ``motion`` performed with the emotion ``target_pad``.
 
-        ``baseline_pad``: the emotion the baseline already shows, for the style method
-        (None: neutral; :meth:`style.StyleModel.layer`); the rules compare features
-        with the baseline's own and need none.
+        ``baseline_pad``: the emotion the baseline already shows (None: neutral).  The
+        style method takes that layer away (:meth:`style.StyleModel.layer`); the rules aim
+        at the generator's change from it to the target (:func:`lma_target.target_features`).
 
         Raises:
             InputError: PAD outside [-1, 1], intensity outside [0, 1], an unknown
@@ -242,12 +229,11 @@ class Synthesizer(SolverOwner):
         if method == STYLE_METHOD:
             source = None if baseline_pad is None else validate_pad(baseline_pad)
             return self._synthesize_style(baseline, pad, intensity, timings, start, lap, source)
-        generated = np.asarray(self.generator(pad, method), dtype=float).reshape(-1)
-        if generated.shape != (NUM_FEATURES,) or not np.all(np.isfinite(generated)):
-            raise ValueError(f"the generator returned {generated.shape} features, expected "
-                             f"{NUM_FEATURES} finite values")
+        generated, reference = target_features(self.generator, pad, method, baseline_pad,
+                                               baseline.features.shape[1])
         lap("generate")
-        pace, coefficients = fit_pace_and_coefficients(generated, baseline, config)
+        pace, coefficients = fit_pace_and_coefficients(
+            generated, baseline, config, reference, generator_feature_scale(self.generator, method))
         lap("coefficients")
         keys = keyframe_indices(motion.num_frames, config.keyframe_step)
         if intensity == 0.0:
@@ -285,29 +271,8 @@ class Synthesizer(SolverOwner):
 
     def _edit(self, baseline: Baseline, coefficients: RuleCoefficients, pace: PaceFactors,
               keys: np.ndarray, intensity: float, lap) -> Motion:
-        motion, config = baseline.motion, self.config
-        rules = config.rules.rule_set
-        pose = RulePose(*(values[keys] for values in baseline.pose))
-        targets = rules.apply(pose, coefficients, baseline.planted[keys], baseline.stats,
-                              config.rules)
-        ik_targets = targets.ik_targets(motion.root_positions[keys], baseline.headings[keys])
-        lap("rules")
-        solved = self.solver.solve_motion(motion, ik_targets, keys)
-        solved = rules.after_ik(PoseArrays.of(solved, keys), baseline.headings[keys],
-                                coefficients, config.rules)
-        lap("ik")
-        offsets = interpolate_offsets(motion.frame_times[keys], motion.frame_times,
-                                      *offsets_between(PoseArrays.of(motion, keys), solved))
-        edited = apply_offsets(PoseArrays.of(motion), *scale_offsets(*offsets, intensity))
-        lap("interpolate")
-        edited = finish_feet(baseline, edited,
-                             _foot_offsets(baseline, coefficients, config, intensity), config,
-                             pace.stride)
-        result = edited.to_motion(motion)
-        lap("feet")
-        result = pace_rules.retime(result, pace.tempo)
-        lap("tempo")
-        return result
+        return edit_baseline(baseline, coefficients, pace, keys, intensity, self.solver,
+                             self.config, lap)
 
 
 def synthesize(motion: Motion, target_pad, method: str = "ae", intensity: float = 1.0,

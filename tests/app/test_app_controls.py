@@ -99,7 +99,7 @@ def test_method_compare_reset_reference_and_pause(walk):
     state, applied, result, shows_baseline = seen["reset"]
     assert state.showing is Showing.BASELINE and applied is None and result is None
     assert shows_baseline and state.reference_shown
-    assert stub.calls[-1] == PRESETS["Sad"]
+    assert stub.calls[-2] == PRESETS["Sad"]   # then the reference: the baseline's reading
 
 
 def test_saving_a_bvh_edit_puts_it_back_on_the_source_rig(tmp_path):

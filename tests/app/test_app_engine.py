@@ -73,7 +73,7 @@ def test_a_session_reads_loops_and_applies_an_edit(walk):
     assert seen["refused"]
     assert summary.edits == 1 and not summary.failures
     assert seen["difference"] > 0.02       # the main character changed, the reference did not
-    assert stub.calls[-1] == PRESETS["Sad"]
+    assert stub.calls[-2] == PRESETS["Sad"]   # then the reference: the baseline's reading
     assert summary.latest is not None and summary.final is not None and summary.final.final
     assert summary.cycles == 1 and not summary.ended
 
@@ -104,8 +104,10 @@ def test_newer_requests_supersede_older_ones_and_nothing_queues(walk):
                      on_tick=on_tick, generator_factory=lambda: stub)
     finally:
         LiveEngine._applied = original
-    # Warm-up's call, the first request (running when the others came), the newest one.
-    assert stub.calls[1:] == [PRESETS["Sad"], PRESETS["Angry"]]
+    # Warm-up's call, the first request (running when the others came), the newest one;
+    # each request asks for its target and then for the reference (the baseline's reading).
+    assert stub.calls[1::2] == [PRESETS["Sad"], PRESETS["Angry"]]
+    assert len(stub.calls) == 5
     assert applied == [requests[-1]]
     engine = engine_holder["engine"]
     assert engine.state().synthesis == "standby"
@@ -157,7 +159,7 @@ def test_policy_character_is_edited_per_frame_without_falling():
                            on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and seen["falls"] == 0
-    assert stub.calls[-1] == PRESETS["Sad"]
+    assert stub.calls[-2] == PRESETS["Sad"]   # then the reference: the baseline's reading
 
 
 def test_spacetime_policy_plays_classifies_and_takes_an_edit():
@@ -177,7 +179,7 @@ def test_spacetime_policy_plays_classifies_and_takes_an_edit():
                            on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and not summary.failures
-    assert stub.calls[-1] == PRESETS["Sad"]
+    assert stub.calls[-2] == PRESETS["Sad"]   # then the reference: the baseline's reading
     assert summary.latest is not None and summary.final is not None   # classified
     assert summary.playback_seconds == pytest.approx(4.0, abs=0.05)
     walked = seen["roots"][-1] - seen["roots"][0]

@@ -21,6 +21,7 @@ from eemc.synthesis.pace import PaceConfig
 from eemc.synthesis.rule_pose import POINT, RulePose, rule_points, to_heading_frame
 from eemc.synthesis.rule_set import Coefficient, Gain, Rule, RuleSet, RuleStep
 from eemc.synthesis.rules import RULES, RuleCoefficients, RuleConfig
+from eemc.synthesis.response import ResponseConfig
 from eemc.synthesis.synthesizer import Synthesizer
 
 WALK = (Path(__file__).resolve().parents[1] / "fixtures" / "bandai" / "converted"
@@ -136,8 +137,9 @@ class HandSpeedGenerator:
 
 
 def test_the_synthesizer_runs_a_table_it_is_given(walk):
-    """SynthesisConfig.rules names its table: the new rule is fitted, applied and saved."""
-    posture = SynthesisConfig(pace=PaceConfig(enabled=False))
+    """SynthesisConfig.rules names its table: the new rule is fitted (by Eq. 4.1, whose
+    answer is known: 1.3), applied and saved."""
+    posture = SynthesisConfig(pace=PaceConfig(enabled=False), response=ResponseConfig(fit="eq_4_1"))
     with IKSolver() as solver:
         results = [Synthesizer(config, generator=HandSpeedGenerator(walk), solver=solver)
                    .synthesize(walk, (0.0, 0.5, 0.0))

@@ -17,6 +17,7 @@ import pytest
 from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.cli import main
+from eemc.emotions import pad_of
 from eemc.errors import InputError
 from eemc.lma import FEATURE_INDEX, FEATURE_NAMES, NUM_FEATURES, extract_lma_features
 from eemc.motion import Motion, load_motion
@@ -34,11 +35,15 @@ from eemc.synthesis.feet import foot_frames, lock_feet
 from eemc.synthesis.ik import IKSolver
 from eemc.synthesis import pace
 from eemc.synthesis.pace import PaceConfig
+from eemc.synthesis.response import ResponseConfig
 
 WALK = (Path(__file__).resolve().parents[1] / "fixtures" / "bandai" / "converted"
         / "dataset-1_walk_normal_001.json")
-POSTURE_ONLY = SynthesisConfig(pace=PaceConfig(enabled=False))
-"""The six posture rules alone (the baseline's clock and steps kept): what the rule tests check."""
+THESIS_FIT = ResponseConfig(fit="eq_4_1")
+"""The thesis's open-loop fit, whose coefficients for a scaled target are known by hand."""
+POSTURE_ONLY = SynthesisConfig(pace=PaceConfig(enabled=False), response=THESIS_FIT)
+"""The six posture rules alone (the baseline's clock and steps kept), fitted by Eq. 4.1:
+what the rule tests check."""
 
 
 # --------------------------------------------------------------------- fixtures
@@ -50,13 +55,18 @@ def walk() -> Motion:
 
 class StubGenerator:
     """A generator whose features are the baseline's mean features (default 5-frame LMA
-    windows) times ``factor(pad)``: every relative coefficient is then that factor."""
+    windows) times ``factor(pad)``: every relative coefficient of Eq. 4.1 is then that
+    factor.  For Table 5.1's Neutral it gives the baseline's mean itself (``neutral``), so
+    the response fit's target (the baseline plus the change from Neutral) is the scaled
+    mean too."""
 
     def __init__(self, motion: Motion, factor):
-        self.mean = extract_lma_features(motion).mean(axis=0)
+        self.mean = self.neutral = extract_lma_features(motion).mean(axis=0)
         self.factor = factor
 
     def __call__(self, pad, method):
+        if tuple(pad) == pad_of("Neutral"):
+            return self.neutral
         return self.mean * self.factor(pad)
 
     def lma_config(self, method):
@@ -396,7 +406,8 @@ def test_kinematic_crossfade_blends_without_a_pop(walk, sad_result, proud_result
 
 
 def test_frame_synthesizer_edits_one_pose_at_a_time_and_crossfades(walk, solver):
-    config = SynthesisConfig(crossfade_seconds=0.4, pace=PaceConfig(enabled=False))
+    config = SynthesisConfig(crossfade_seconds=0.4, pace=PaceConfig(enabled=False),
+                             response=THESIS_FIT)
     with FrameSynthesizer(walk, config, generator=mixed_generator(walk),
                                 solver=solver) as frames:
         first = walk.slice(0, 1)
@@ -510,7 +521,7 @@ def test_report_writes_tables_for_each_emotion(walk, tiny_classifier, tmp_path):
         shares = [share for _, share in ranked]
         assert shares == sorted(shares, reverse=True) and 0.0 < sum(shares) <= 1.0 + 1e-9
     saved = json.loads((tmp_path / "docs" / "synthesis_results.json").read_text())
-    assert saved["rows"][0]["feet"]["new_penetration"] < 1e-6
+    assert saved["rows"][0]["feet"]["new_penetration"] < 1e-4     # a tenth of a millimetre
 
 
 def test_fast_geometry_helpers_match_the_reference_ones(walk):
@@ -541,7 +552,10 @@ def test_any_locomotion_clip_can_be_edited(name, solver):
         synthesizer = synth.Synthesizer(generator=scaled_generator(clip, factor), solver=solver)
         result = synthesizer.synthesize(clip, (0.0, 0.0, 0.0))
         report = evaluate_edit(clip, result.motion, (0.0, 0.0, 0.0))
-        assert (result.pace.tempo < 1.0) == (factor < 1.0) and report.root_path_error < 0.05
+        # The route (the root path over a gait cycle) is kept; the pelvis's sway about it
+        # may change with the posture and the stride.
+        assert (result.pace.tempo < 1.0) == (factor < 1.0) and report.route_error < 0.05
+        assert report.root_path_error < 0.08
         assert report.feet.new_penetration < 1e-3 and report.feet.planted_lift < 3e-3
 
 

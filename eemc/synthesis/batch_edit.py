@@ -1,0 +1,128 @@
+"""The rules' edit of a whole baseline in kinematic batch mode (thesis §4.3.2: "for all
+keyframes as a batch"): rules on the keyframes, one PyBullet IK batch, the neck tilt,
+offsets interpolated to the frames in between, intensity, stride and feet, then tempo.
+
+:func:`edit_baseline` is what :class:`~eemc.synthesis.synthesizer.Synthesizer` runs for a
+request and what :mod:`~eemc.synthesis.response` runs to measure how the features follow
+the rule parameters.
+
+Glossary: F frames, K keyframes; heading frame as in :mod:`eemc.rotations`; ``intensity``
+in [0, 1] (0 = the baseline, 1 = the full edit).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from eemc import rotations as rot
+from eemc.errors import InputError
+from eemc.lma import LMAConfig, check_long_enough, extract_lma_features
+from eemc.motion import Motion
+from eemc.synthesis import pace as pace_rules
+from eemc.synthesis.baseline import Baseline, analyse_baseline, finish_feet, keyframe_indices
+from eemc.synthesis.config import SynthesisConfig
+from eemc.synthesis.ik import IKSolver
+from eemc.synthesis.pace import PaceFactors
+from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
+                                         interpolate_offsets, offsets_between, scale_offsets)
+from eemc.synthesis.response import measure_response
+from eemc.synthesis.rule_pose import RulePose, rotate
+from eemc.synthesis.rules import RuleCoefficients
+
+
+def foot_offsets(baseline: Baseline, coefficients: RuleCoefficients, config: SynthesisConfig,
+                 intensity: float) -> np.ndarray:
+    """(F, 2, 3) world sideways offsets of the feet (g5) for every frame, scaled by intensity."""
+    local = config.rules.rule_set.foot_offsets(coefficients, baseline.stats,
+                                               config.rules) * intensity
+    turn = rot.from_axis_angle(rot.UP, baseline.headings)
+    offsets = rotate(turn[:, None], np.broadcast_to(local, (turn.shape[0], 2, 3)))
+    return hold_planted(offsets, baseline.planted, baseline.motion.frame_durations,
+                        config.foot_follow_speed)
+
+
+def edit_baseline(baseline: Baseline, coefficients: RuleCoefficients, pace: PaceFactors,
+                  keys: np.ndarray, intensity: float, solver: IKSolver, config: SynthesisConfig,
+                  lap: Callable[[str], None] | None = None) -> Motion:
+    """``baseline``'s motion edited by the rules with ``coefficients``, played at ``pace``.
+
+    Args:
+        keys: (K,) indices of the keyframes the rules and the IK solve.
+        intensity: how much of the rules' offsets is applied (``pace`` is taken as given:
+            the caller scales it).
+        lap: called with each stage's name as it ends ("rules", "ik", "interpolate",
+            "feet", "tempo"), for timings.
+    Returns the edited motion (duration = the baseline's / ``pace.tempo``).
+    """
+    lap = lap or (lambda name: None)
+    motion = baseline.motion
+    rules = config.rules.rule_set
+    pose = RulePose(*(values[keys] for values in baseline.pose))
+    targets = rules.apply(pose, coefficients, baseline.planted[keys], baseline.stats, config.rules)
+    ik_targets = targets.ik_targets(motion.root_positions[keys], baseline.headings[keys])
+    lap("rules")
+    solved = solver.solve_motion(motion, ik_targets, keys)
+    solved = rules.after_ik(PoseArrays.of(solved, keys), baseline.headings[keys], coefficients,
+                            config.rules)
+    lap("ik")
+    offsets = interpolate_offsets(motion.frame_times[keys], motion.frame_times,
+                                  *offsets_between(PoseArrays.of(motion, keys), solved))
+    edited = apply_offsets(PoseArrays.of(motion), *scale_offsets(*offsets, intensity))
+    lap("interpolate")
+    edited = finish_feet(baseline, edited, foot_offsets(baseline, coefficients, config, intensity),
+                         config, pace.stride)
+    result = edited.to_motion(motion)
+    lap("feet")
+    result = pace_rules.retime(result, pace.tempo)
+    lap("tempo")
+    return result
+
+
+# ------------------------------------------------------------ response
+def mean_features(motion: Motion, lma_config: LMAConfig) -> np.ndarray:
+    """(F,) the mean LMA feature set of ``motion``, read as the classifier reads it
+    (resampled to its frame step where the motion's frames are another, e.g. after a
+    tempo change)."""
+    from eemc.classifier import at_classifier_rate
+
+    features = np.asarray(extract_lma_features(at_classifier_rate(motion), lma_config), dtype=float)
+    if features.ndim != 2 or features.shape[0] == 0:
+        raise ValueError("the probe edit is too short for one LMA feature set")
+    return features.mean(axis=0)
+
+
+def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig) -> Baseline:
+    """``baseline`` with its measured :class:`~eemc.synthesis.response.Response` (1 + 2P
+    probe edits of at most ``config.response.seconds`` of it, each read by
+    :func:`mean_features`).  Returns ``baseline`` itself when it has one already or the
+    configuration fits by Eq. 4.1.  The pace parameters take part only where the clip
+    steps and the pace rules are on."""
+    settings = config.response
+    if baseline.response is not None or settings.fit != "response":
+        return baseline
+    probe = baseline
+    motion = baseline.motion
+    if motion.duration > settings.seconds:
+        count = int(np.searchsorted(motion.frame_times, settings.seconds, side="right"))
+        cropped = motion.slice(0, max(count, 2)).replace(loop=False)
+        try:
+            check_long_enough(cropped, baseline.lma_config)
+            probe = analyse_baseline(cropped, config, baseline.lma_config, measure_pace=False)
+        except InputError:     # the crop holds no full window or step: probe the whole clip
+            probe = baseline
+    with_pace = bool(config.pace.enabled and probe.gait.has_steps)
+    rules = config.rules.rule_set
+    num_coefficients = len(rules.Coefficients().as_array())
+    keys = keyframe_indices(probe.motion.num_frames, config.keyframe_step)
+
+    def edit_features(theta: np.ndarray) -> np.ndarray:
+        pace = PaceFactors(float(np.exp(theta[0])), float(np.exp(theta[1]))) if with_pace \
+            else PaceFactors()
+        coefficients = rules.Coefficients.from_array(theta[2:] if with_pace else theta)
+        edited = edit_baseline(probe, coefficients, pace, keys, 1.0, solver, config)
+        return mean_features(edited, probe.lma_config)
+
+    measured = measure_response(edit_features, num_coefficients, with_pace, settings)
+    return dataclasses.replace(baseline, response=measured)

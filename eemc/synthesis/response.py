@@ -1,0 +1,184 @@
+"""Closed-loop fitting of the rule parameters through the edit's measured response.
+
+The thesis fits each rule coefficient open-loop (Eq. 4.1, :mod:`coefficients`): it
+assumes that the features a rule affects scale with its coefficient.  They do not:
+a time warp scales accelerations by about k^2 and leaves distances alone, the chest
+rule g2 slumps for c2 < 1 and straightens for c2 > 1 (two different movements), and
+the rules move each other's features (a slumped chest brings the hands and the neck
+forward).  The edit that results lands far from the target (2 of 12 nearest-emotion
+hits in ``docs/synthesis_results.md`` before this module).  So the default fit reads
+the features of the *actually edited* motion, through a measured linearisation:
+
+1. **Response** (:func:`measure_response`, once per baseline): the rule parameters
+   theta = (log tempo, log stride, c1, ..., c6) are stepped one at a time up and down
+   from the identity theta0 = (0, 0, 1, ..., 1) and the baseline is edited with each
+   (1 + 2P edits, P parameters); the mean feature set of every probe gives one-sided
+   slopes (F, P) per parameter.  The model is piecewise linear: a parameter above its
+   identity moves the features along its upward slope, below along its downward one,
+   so g2's two movements are each measured.
+2. **Target** (:func:`relative_target`): the generator's features for the target PAD,
+   *relative* to its features for the PAD the baseline already shows (neutral unless
+   known): baseline mean + G(target) - G(reference).  A generator trained on many
+   actors gives each emotion's features of an average actor; the baseline is one
+   actor, with its own size and pace, and an absolute target would ask the edit to
+   turn it into the average actor first.  The difference between two emotions is what
+   the rules should add.
+3. **Fit** (:func:`fit_response`): SciPy's bounded Powell minimises the squared error
+   between the modelled features and the target, each feature in the generator's
+   standardised units (its scaler), plus a small ridge pulling every parameter to the
+   identity (so parameters the features do not see stay put), started at the bounded
+   least-squares answer of the averaged slopes.
+
+Conventions: ``theta`` (P,) is (log k, log s, c1, ..., c6) in :data:`PARAMETER_NAMES`
+order for the shipped rules (the coefficients in their rule table's order); features
+(F,) are raw LMA features in the generator's units.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, NamedTuple, Sequence
+
+import numpy as np
+
+PACE_PARAMETERS: tuple[str, ...] = ("tempo", "stride")
+"""The two pace parameters ahead of the rule coefficients in ``theta`` (as logarithms)."""
+
+
+@dataclass(frozen=True)
+class ResponseConfig:
+    """How the rule parameters are fitted; part of :class:`SynthesisConfig`."""
+
+    fit: str = "response"
+    """"response": closed-loop through the measured response (this module);
+    "eq_4_1": the thesis's open-loop Eq. 4.1 (:mod:`coefficients`, :func:`pace.fit_pace`)."""
+    coefficient_step: float = 0.25
+    """How far each rule coefficient is stepped up and down to measure its response."""
+    pace_step: float = 1.25
+    """Factor the tempo and the stride are stepped by (up, and down by its inverse)."""
+    coefficient_bounds: tuple[float, float] = (0.4, 1.8)
+    """Bounds of every rule coefficient in this fit.  Eq. 4.1 keeps [0.5, 1.5] because it
+    cannot see what a coefficient does to the pose; here the measured response does, and
+    the arm swing (c3.1) and the head (c6) of the angry and confident Bandai clips ask for
+    more than +50 %.  The pose stays feasible: the IK solver and the foot lock bound it."""
+    ridge: float = 0.05
+    """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
+    seconds: float = 4.0
+    """The response is measured on at most this much of the baseline (its first
+    seconds; a longer clip's windows repeat its gait cycles)."""
+
+    def __post_init__(self) -> None:
+        low, high = (float(v) for v in self.coefficient_bounds)
+        if not (math.isfinite(low) and math.isfinite(high) and 0.0 < low <= 1.0 <= high):
+            raise ValueError("ResponseConfig.coefficient_bounds must satisfy 0 < low <= 1 <= high")
+        object.__setattr__(self, "coefficient_bounds", (low, high))
+        if self.fit not in FITS:
+            raise ValueError(f"ResponseConfig.fit must be one of {FITS}, not {self.fit!r}")
+        if not (math.isfinite(self.coefficient_step) and 0.0 < self.coefficient_step < 0.5):
+            raise ValueError("ResponseConfig.coefficient_step must be in (0, 0.5)")
+        if not (math.isfinite(self.pace_step) and self.pace_step > 1.0):
+            raise ValueError("ResponseConfig.pace_step must be > 1")
+        if not (math.isfinite(self.ridge) and self.ridge >= 0.0):
+            raise ValueError("ResponseConfig.ridge must be >= 0")
+        if not (math.isfinite(self.seconds) and self.seconds > 0.0):
+            raise ValueError("ResponseConfig.seconds must be > 0")
+
+    def steps(self, num_coefficients: int, with_pace: bool) -> np.ndarray:
+        """(P,) the probe step of each parameter (pace first, as logarithms)."""
+        pace = [math.log(self.pace_step)] * len(PACE_PARAMETERS) if with_pace else []
+        return np.array(pace + [self.coefficient_step] * num_coefficients)
+
+
+FITS: tuple[str, ...] = ("response", "eq_4_1")
+
+
+def identity_theta(num_coefficients: int, with_pace: bool) -> np.ndarray:
+    """(P,) the parameters of no edit: log pace 0, coefficients 1."""
+    pace = [0.0] * len(PACE_PARAMETERS) if with_pace else []
+    return np.array(pace + [1.0] * num_coefficients)
+
+
+class Response(NamedTuple):
+    """How a baseline's mean features follow the rule parameters (piecewise linear)."""
+
+    base: np.ndarray
+    """(F,) mean features of the baseline edited at the identity (the IK's own round trip
+    included, so that a probe's change is the rule's alone)."""
+    up: np.ndarray
+    """(F, P) change per unit of each parameter above its identity."""
+    down: np.ndarray
+    """(F, P) change per unit of each parameter below its identity."""
+    identity: np.ndarray
+    """(P,) the identity parameters theta0."""
+    with_pace: bool
+    """Whether theta starts with (log tempo, log stride)."""
+
+    def predict(self, theta: np.ndarray) -> np.ndarray:
+        """(F,) the modelled mean features after an edit with ``theta`` (P,)."""
+        delta = np.asarray(theta, dtype=float) - self.identity
+        return self.base + self.up @ np.maximum(delta, 0.0) + self.down @ np.minimum(delta, 0.0)
+
+
+def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coefficients: int,
+                     with_pace: bool, config: ResponseConfig = ResponseConfig()) -> Response:
+    """The response of ``edit_features(theta) -> (F,)`` (the mean features of the baseline
+    edited with ``theta``) from 1 + 2P probe edits, each parameter stepped by its
+    :meth:`ResponseConfig.steps` up and down."""
+    identity = identity_theta(num_coefficients, with_pace)
+    steps = config.steps(num_coefficients, with_pace)
+    base = np.asarray(edit_features(identity), dtype=float)
+    up = np.zeros((base.shape[0], identity.shape[0]))
+    down = np.zeros_like(up)
+    for i, step in enumerate(steps):
+        for slopes, sign in ((up, 1.0), (down, -1.0)):
+            theta = identity.copy()
+            theta[i] += sign * step
+            slopes[:, i] = (np.asarray(edit_features(theta), dtype=float) - base) / (sign * step)
+    return Response(base=base, up=up, down=down, identity=identity, with_pace=with_pace)
+
+
+def relative_target(baseline_mean: np.ndarray, generated: np.ndarray,
+                    reference: np.ndarray) -> np.ndarray:
+    """(F,) the features the edit aims at: the baseline's mean plus the generator's change
+    from the PAD the baseline shows (``reference``, its features) to the target
+    (``generated``)."""
+    return (np.asarray(baseline_mean, dtype=float) + np.asarray(generated, dtype=float)
+            - np.asarray(reference, dtype=float))
+
+
+def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
+                 lower: Sequence[float], upper: Sequence[float],
+                 config: ResponseConfig = ResponseConfig()) -> np.ndarray:
+    """(P,) parameters within [``lower``, ``upper``] whose modelled features come closest
+    to ``target`` (F,) in units of ``scale`` (F,), with the ridge of ``config``.
+
+    Bounded Powell (SciPy), started at the bounded linear least-squares answer of the
+    averaged up and down slopes.  A target equal to ``response.base`` gives the identity.
+    """
+    from scipy.optimize import lsq_linear, minimize
+
+    scale = np.maximum(np.asarray(scale, dtype=float), 1e-12)
+    wanted = (np.asarray(target, dtype=float) - response.base) / scale
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    identity = response.identity
+    if np.allclose(wanted, 0.0):
+        return identity.copy()
+    steps = config.steps(identity.shape[0] - (2 if response.with_pace else 0), response.with_pace)
+    ridge = math.sqrt(config.ridge) / steps
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        return np.concatenate([(response.predict(theta) - response.base) / scale - wanted,
+                               ridge * (theta - identity)])
+
+    def objective(theta: np.ndarray) -> float:
+        r = residual(theta)
+        return float(r @ r)
+
+    mean_slope = 0.5 * (response.up + response.down) / scale[:, None]
+    system = np.vstack([mean_slope, np.diag(ridge)])
+    rhs = np.concatenate([wanted + mean_slope @ identity, ridge * identity])
+    start = lsq_linear(system, rhs, bounds=(lower, upper)).x
+    result = minimize(objective, x0=np.clip(start, lower, upper), method="Powell",
+                      bounds=list(zip(lower, upper)), options={"xtol": 1e-4, "ftol": 1e-9})
+    best = np.clip(result.x, lower, upper)
+    return best if objective(best) <= objective(start) else start

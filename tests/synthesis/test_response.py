@@ -1,0 +1,141 @@
+"""The closed-loop fit through the edit's measured response (eemc.synthesis.response).
+
+The module's arithmetic is checked on a made-up edit whose features are a known
+piecewise-linear function of the parameters; the synthesizer's use of it on the
+bundled Bandai walk fixture.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eemc.emotions import pad_of
+from eemc.lma import extract_lma_features
+from eemc.motion import load_motion
+from eemc.synthesis.batch_edit import mean_features
+from eemc.synthesis.config import SynthesisConfig
+from eemc.synthesis.ik import IKSolver
+from eemc.synthesis.response import (ResponseConfig, fit_response, identity_theta,
+                                     measure_response, relative_target)
+from eemc.synthesis.synthesizer import Synthesizer
+
+WALK = (Path(__file__).resolve().parents[1] / "fixtures" / "bandai" / "converted"
+        / "dataset-1_walk_normal_001.json")
+UP = np.array([[1.0, 0.0, 2.0], [0.0, 3.0, 0.0], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]])
+"""(F=4, P=3) the made-up edit's slopes above the identity (pace off: three coefficients)."""
+DOWN = np.array([[1.0, 0.0, 0.5], [0.0, 3.0, 0.0], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]])
+"""Below the identity: the third parameter moves its feature four times as slowly (a kink,
+as g2's slump and straightening are two movements)."""
+BASE = np.array([10.0, 5.0, 2.0, 1.0])
+
+
+def kinked_edit(theta: np.ndarray) -> np.ndarray:
+    delta = theta - 1.0
+    return BASE + UP @ np.maximum(delta, 0.0) + DOWN @ np.minimum(delta, 0.0)
+
+
+def test_the_response_of_a_known_edit_is_measured_exactly():
+    response = measure_response(kinked_edit, 3, with_pace=False)
+    np.testing.assert_allclose(response.base, BASE)
+    np.testing.assert_allclose(response.up, UP, atol=1e-12)
+    np.testing.assert_allclose(response.down, DOWN, atol=1e-12)
+    np.testing.assert_array_equal(response.identity, [1.0, 1.0, 1.0])
+    theta = np.array([0.8, 1.3, 0.7])
+    np.testing.assert_allclose(response.predict(theta), kinked_edit(theta), atol=1e-12)
+
+
+def test_the_probes_step_each_parameter_up_and_down_once():
+    calls = []
+    config = ResponseConfig(coefficient_step=0.2, pace_step=1.5)
+    measure_response(lambda theta: calls.append(theta.copy()) or np.zeros(2), 2, True, config)
+    assert len(calls) == 1 + 2 * 4
+    np.testing.assert_array_equal(calls[0], identity_theta(2, True))
+    steps = np.abs(np.array(calls[1:]) - calls[0]).max(axis=1)
+    np.testing.assert_allclose(steps, np.repeat([np.log(1.5)] * 2 + [0.2] * 2, 2))
+
+
+def test_a_reachable_target_is_met_and_the_baseline_asks_for_nothing():
+    response = measure_response(kinked_edit, 3, with_pace=False)
+    scale = np.ones(4)
+    wanted = np.array([0.75, 1.2, 0.6])
+    exact = ResponseConfig(ridge=0.0)
+    theta = fit_response(kinked_edit(wanted), response, scale, [0.4] * 3, [1.8] * 3, exact)
+    np.testing.assert_allclose(theta, wanted, atol=1e-4)
+    same = fit_response(BASE, response, scale, [0.4] * 3, [1.8] * 3)
+    np.testing.assert_array_equal(same, [1.0, 1.0, 1.0])
+
+
+def test_bounds_hold_and_parameters_the_features_do_not_see_stay_put():
+    blind = lambda theta: kinked_edit(np.array([theta[0], theta[1], 1.0]))   # third: no effect
+    response = measure_response(blind, 3, with_pace=False)
+    target = BASE + np.array([5.0, 0.3, 0.0, 0.0])     # feature 0 wants c1 = 6: beyond the bound
+    theta = fit_response(target, response, np.ones(4), [0.5] * 3, [1.5] * 3)
+    assert theta[0] == pytest.approx(1.5)
+    assert theta[2] == pytest.approx(1.0)              # the ridge keeps it at the identity
+
+
+def test_feature_errors_count_in_the_units_given():
+    # Feature 0 and 1 disagree about c1 (one wants 2, one wants 0.5); the scale decides.
+    edit = lambda theta: np.array([theta[0], theta[0]])
+    response = measure_response(edit, 1, with_pace=False)
+    target = np.array([2.0, 0.5])
+    first = fit_response(target, response, np.array([1.0, 100.0]), [0.4], [2.5],
+                         ResponseConfig(ridge=0.0))
+    second = fit_response(target, response, np.array([100.0, 1.0]), [0.4], [2.5],
+                          ResponseConfig(ridge=0.0))
+    assert first[0] == pytest.approx(2.0, abs=1e-3) and second[0] == pytest.approx(0.5, abs=1e-3)
+
+
+def test_the_target_is_the_generators_change_added_to_the_baseline():
+    np.testing.assert_allclose(relative_target([1.0, 2.0], [3.0, 1.0], [2.0, 2.0]), [2.0, 1.0])
+
+
+@pytest.mark.parametrize("changes", [dict(fit="open"), dict(coefficient_step=0.0),
+                                     dict(pace_step=1.0), dict(ridge=-1.0), dict(seconds=0.0),
+                                     dict(coefficient_bounds=(1.2, 1.8))])
+def test_bad_settings_are_refused(changes):
+    with pytest.raises(ValueError):
+        ResponseConfig(**changes)
+
+
+def test_the_settings_are_saved_with_the_synthesis_config():
+    config = SynthesisConfig(response=ResponseConfig(ridge=0.2, coefficient_bounds=(0.6, 1.4)))
+    assert SynthesisConfig.from_dict(config.to_dict()) == config
+
+
+class ChangeGenerator:
+    """Neutral: the walk's own mean features; any other PAD: 0.8 of them (slower, smaller)."""
+
+    def __init__(self, motion):
+        self.mean = extract_lma_features(motion).mean(axis=0)
+
+    def __call__(self, pad, method):
+        return self.mean if tuple(pad) == pad_of("Neutral") else 0.8 * self.mean
+
+    def lma_config(self, method):
+        from eemc.lma import LMAConfig
+
+        return LMAConfig()
+
+
+def test_the_edit_lands_closer_to_its_target_than_the_open_loop_fit():
+    """Closed loop: the mean features of the edited walk are nearer the target (in relative
+    units) than the baseline's were, and nearer than Eq. 4.1's edit gets."""
+    walk = load_motion(WALK).slice(0, 61)
+    generator = ChangeGenerator(walk)
+    target = 0.8 * mean_features(walk, generator.lma_config("ae"))
+    errors = {}
+    with IKSolver() as solver:
+        for fit in ("response", "eq_4_1"):
+            config = SynthesisConfig(response=ResponseConfig(fit=fit))
+            with Synthesizer(config, generator=generator, solver=solver) as synthesizer:
+                result = synthesizer.synthesize(walk, (-0.6, -0.4, -0.3))
+                if fit == "response":
+                    assert synthesizer.baseline(walk).response is not None
+            edited = mean_features(result.motion, result.lma_config)
+            errors[fit] = np.linalg.norm((edited - target) / target)
+    before = np.linalg.norm((mean_features(walk, generator.lma_config("ae")) - target) / target)
+    assert errors["response"] < 0.8 * before
+    assert errors["response"] < errors["eq_4_1"]
