@@ -142,6 +142,10 @@ class SynthesisWorker:
             frames = FrameSynthesizer(job.baseline, synthesizer.config,
                                       generator=models.generate,
                                       style_model=models.methods.style_model())
+            try:     # the rules' response, measured here and not on the display thread
+                frames.prepare()
+            except Exception:  # noqa: BLE001 -- a method that cannot prepare says so when chosen
+                pass
             self.inbox.put(FrameSynthesizerBuilt(frames))
         except Exception as exc:  # noqa: BLE001
             self.inbox.put(SynthesisFailed(0, f"per-frame synthesis unavailable: {exc}"))

@@ -104,32 +104,17 @@ def speed_ratios(result) -> tuple[float, float]:
     return asked / baseline, reached
 
 
-PACE_FEATURES = ("max_stride_length", "l_foot_speed", "r_foot_speed", "neck_speed",
-                 "l_foot_acceleration_magnitude", "r_foot_acceleration_magnitude",
-                 "neck_acceleration_magnitude")
-"""Features an edit keeping the root path, the timing and the footprints cannot change
-(``scripts/synthesis_ceiling.py``)."""
-HAND_SPEED_FEATURES = ("l_hand_speed", "r_hand_speed", "l_hand_acceleration_magnitude",
-                       "r_hand_acceleration_magnitude")
-CEILING_CASES: dict[str, tuple[str, ...]] = {
-    "pace kept": PACE_FEATURES,
-    "pace and hand speeds kept": PACE_FEATURES + HAND_SPEED_FEATURES,
-    "nothing kept": (),
-}
-
-
-def best_case_reading(regressor, baseline_sets: np.ndarray, target_features: np.ndarray,
-                      kept: tuple[str, ...]) -> np.ndarray:
-    """Final PAD (3,) of the baseline's feature sets (N, 25) with every feature not in
-    ``kept`` shifted by the target's (25,) difference from the baseline's mean."""
+def shifted_reading(regressor, sets: np.ndarray, change: np.ndarray,
+                    columns: Sequence[int]) -> np.ndarray:
+    """Final PAD (3,) (Algorithm 4.2) of the feature sets ``sets`` (N, F) with ``change``
+    (C,) added to their ``columns`` (C,): what the classifier would read of the baseline
+    had an edit changed exactly those features by exactly that much
+    (``scripts/synthesis_ceiling.py``)."""
     from eemc.classifier import final_pad_prediction
-    from eemc.lma import FEATURE_INDEX, NUM_FEATURES
 
-    kept_columns = {FEATURE_INDEX[name] for name in kept}
-    moved = [column for column in range(NUM_FEATURES) if column not in kept_columns]
-    sets = np.array(baseline_sets, dtype=float)
-    sets[:, moved] += target_features[moved] - sets[:, moved].mean(axis=0)
-    return np.asarray(final_pad_prediction(regressor.predict(sets)), dtype=float)   # predict clips
+    moved = np.array(sets, dtype=float)
+    moved[:, list(columns)] += np.asarray(change, dtype=float)
+    return np.asarray(final_pad_prediction(regressor.predict(moved)), dtype=float)
 
 
 def fmt_route(row: dict) -> str:

@@ -94,7 +94,7 @@ def mean_features(motion: Motion, lma_config: LMAConfig) -> np.ndarray:
 
 
 def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig) -> Baseline:
-    """``baseline`` with its measured :class:`~eemc.synthesis.response.Response` (1 + 2P
+    """``baseline`` with its measured :class:`~eemc.synthesis.response.Response` (1 + 4P
     probe edits of at most ``config.response.seconds`` of it, each read by
     :func:`mean_features`).  Returns ``baseline`` itself when it has one already or the
     configuration fits by Eq. 4.1.  The pace parameters take part only where the clip

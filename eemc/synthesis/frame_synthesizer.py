@@ -24,11 +24,11 @@ from eemc.synthesis import lma_target
 from eemc.synthesis import style as style_layers
 from eemc.synthesis.baseline import (Baseline, analyse_baseline, cycle_seconds, finish_feet,
                                      keyframe_indices, with_pace_sensitivities)
-from eemc.synthesis.config import (STYLE_METHOD, Generator, SynthesisConfig, check_intensity,
-                                   check_method)
+from eemc.synthesis.config import (GENERATOR_METHODS, STYLE_METHOD, Generator, SynthesisConfig,
+                                   check_intensity, check_method)
 from eemc.synthesis.ik import IKSolver, SolverOwner, lowest_sole_heights
 from eemc.synthesis.batch_edit import with_response
-from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_feature_scale,
+from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_units,
                                        generator_lma_config, target_features)
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
@@ -196,7 +196,7 @@ class FrameSynthesizer(SolverOwner):
                                                analysed.features.shape[1])
         pace, coefficients = fit_pace_and_coefficients(
             generated, analysed, self.config, reference,
-            generator_feature_scale(self.generator, method))
+            generator_units(self.generator, method))
         calibration = self.rules.calibrate(self._keyframe_pose, coefficients, self.stats)
         self._start_fade(EditState(coefficients, calibration, intensity, pace), now)
         self._target = (pad, method)
@@ -213,6 +213,14 @@ class FrameSynthesizer(SolverOwner):
         (a kinematic player advances its clip this many times as fast)."""
         state = self.state(now)
         return state.pace.scaled(state.intensity).tempo
+
+    def prepare(self, methods=GENERATOR_METHODS) -> None:
+        """Analyse the recorded baseline for each of ``methods`` now: the response fit's
+        probe edits (:func:`batch_edit.with_response`) take about a second, which the first
+        :meth:`set_target` would otherwise spend on the caller's (display) thread."""
+        for method in methods:
+            if check_method(method) != STYLE_METHOD:
+                self._analysed(method)
 
     def _analysed(self, method: str) -> Baseline:
         """The recorded baseline analysed with ``method``'s generator's LMA settings (cached)."""

@@ -56,9 +56,10 @@ class ModelGenerator:
     def lma_config(self, method: str) -> LMAConfig:
         return LMAConfig.from_manifest(self._model(method).manifest, f"the {method} generator")
 
-    def feature_scale(self, method: str) -> np.ndarray:
-        """(F,) the generator's standardisation scale (its scaler's), raw units."""
-        return np.asarray(self._model(method).scaler.scale, dtype=float)
+    def feature_units(self, method: str) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (F,), scale (F,)) of the generator's standardisation (its scaler), raw units."""
+        scaler = self._model(method).scaler
+        return np.asarray(scaler.mean, dtype=float), np.asarray(scaler.scale, dtype=float)
 
 
 _SHIPPED = ModelGenerator()
@@ -99,17 +100,20 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
             manifest = {}
     return LMAConfig.from_manifest(manifest, f"the {method} generator")
 
-def generator_feature_scale(generator: Generator, method: str) -> np.ndarray | None:
-    """(F,) the units the response fit measures feature errors in: the generator's own
-    standardisation (:class:`ModelGenerator`, or an :class:`eemc.generators.Generator`'s
-    scaler); None for a plain function without one."""
+def generator_units(generator: Generator, method: str
+                    ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(centre (F,), scale (F,)): the units the response fit measures feature errors in,
+    the generator's own standardisation (:class:`ModelGenerator`, or an
+    :class:`eemc.generators.Generator`'s scaler); None for a plain function without one."""
     if generator is _shipped_generator:
         generator = _SHIPPED
-    scale_of = getattr(generator, "feature_scale", None)
-    if callable(scale_of):
-        return np.asarray(scale_of(method), dtype=float)
+    units_of = getattr(generator, "feature_units", None)
+    if callable(units_of):
+        return units_of(method)
     scaler = getattr(generator, "scaler", None)
-    return None if scaler is None else np.asarray(scaler.scale, dtype=float)
+    if scaler is None:
+        return None
+    return np.asarray(scaler.mean, dtype=float), np.asarray(scaler.scale, dtype=float)
 
 
 def target_features(generator: Generator, pad: tuple[float, float, float], method: str,
@@ -135,33 +139,34 @@ def target_features(generator: Generator, pad: tuple[float, float, float], metho
 
 def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline, config: SynthesisConfig,
                               reference: np.ndarray | None = None,
-                              scale: np.ndarray | None = None
+                              units: tuple[np.ndarray, np.ndarray] | None = None
                               ) -> tuple[PaceFactors, RuleCoefficients]:
     """Tempo, stride and the rule coefficients for the generated features (F,).
 
     With ``config.response.fit == "response"`` and the baseline's measured response,
     closed-loop (:func:`fit_by_response`): ``reference`` (F,) are the generator's features
     for the emotion the baseline shows (None: the target is compared with the baseline
-    itself, as Eq. 4.1 does), ``scale`` (F,) the generator's standardisation.  Otherwise
+    itself, as Eq. 4.1 does), ``units`` the generator's standardisation (centre, scale).  Otherwise
     the thesis's open-loop fit (:func:`fit_open_loop`)."""
     if config.response.fit == "response" and baseline.response is not None:
-        return fit_by_response(generated, baseline, config, reference, scale)
+        return fit_by_response(generated, baseline, config, reference, units)
     return fit_open_loop(generated, baseline, config)
 
 
 def fit_by_response(generated: np.ndarray, baseline: Baseline, config: SynthesisConfig,
-                    reference: np.ndarray | None = None, scale: np.ndarray | None = None
+                    reference: np.ndarray | None = None,
+                    units: tuple[np.ndarray, np.ndarray] | None = None
                     ) -> tuple[PaceFactors, RuleCoefficients]:
     """Closed-loop fit through ``baseline.response`` (:mod:`eemc.synthesis.response`): the
     edit aims at the baseline's features plus the generator's change from ``reference``
-    to ``generated``, in units of ``scale`` (default: the baseline's own mean feature
-    magnitudes, i.e. relative errors, as Eq. 4.1's scaling)."""
+    to ``generated``, in the generator's standard scores ``units`` = (centre, scale)
+    (default: relative to the baseline's own mean feature magnitudes, as Eq. 4.1's
+    scaling, without saturation)."""
     response = baseline.response
     generated = np.asarray(generated, dtype=float)
     target = generated if reference is None else relative_target(response.base, generated,
                                                                  reference)
-    if scale is None:
-        scale = np.maximum(np.abs(response.base), 1e-6)
+    centre, scale = (None, np.maximum(np.abs(response.base), 1e-6)) if units is None else units
     rules = config.rules.rule_set
     count = len(rules.Coefficients().as_array())
     low, high = config.response.coefficient_bounds
@@ -170,7 +175,7 @@ def fit_by_response(generated: np.ndarray, baseline: Baseline, config: Synthesis
         (k_low, k_high), (s_low, s_high) = config.pace.tempo_bounds, config.pace.stride_bounds
         lower = [math.log(k_low), math.log(s_low)] + lower
         upper = [math.log(k_high), math.log(s_high)] + upper
-    theta = fit_response(target, response, scale, lower, upper, config.response)
+    theta = fit_response(target, response, scale, lower, upper, config.response, centre)
     if not response.with_pace:
         return PaceFactors(), rules.Coefficients.from_array(theta)
     pace = PaceFactors(float(math.exp(theta[0])), float(math.exp(theta[1])))

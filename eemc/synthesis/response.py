@@ -10,12 +10,14 @@ hits in ``docs/synthesis_results.md`` before this module).  So the default fit r
 the features of the *actually edited* motion, through a measured linearisation:
 
 1. **Response** (:func:`measure_response`, once per baseline): the rule parameters
-   theta = (log tempo, log stride, c1, ..., c6) are stepped one at a time up and down
-   from the identity theta0 = (0, 0, 1, ..., 1) and the baseline is edited with each
-   (1 + 2P edits, P parameters); the mean feature set of every probe gives one-sided
-   slopes (F, P) per parameter.  The model is piecewise linear: a parameter above its
-   identity moves the features along its upward slope, below along its downward one,
-   so g2's two movements are each measured.
+   theta = (log tempo, log stride, c1, ..., c6) are stepped one at a time one and two
+   steps up and down from the identity theta0 = (0, 0, 1, ..., 1) and the baseline is
+   edited with each (1 + 4P edits, P parameters); the mean feature sets of the probes
+   give, per parameter and side, a parabola through the identity and its two probes.  A
+   parameter above its identity moves the features along its upper parabola, below along
+   its lower one, so g2's two movements are each measured, and a change that grows
+   faster than the coefficient (a bowed head brings the neck to the chest as 1 - cos of
+   its angle) is not extrapolated as a straight line.
 2. **Target** (:func:`relative_target`): the generator's features for the target PAD,
    *relative* to its features for the PAD the baseline already shows (neutral unless
    known): baseline mean + G(target) - G(reference).  A generator trained on many
@@ -63,6 +65,9 @@ class ResponseConfig:
     more than +50 %.  The pose stays feasible: the IK solver and the foot lock bound it."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
+    z_limit: float | None = None
+    """Standard scores (of the generator's training clips) at which a feature's error
+    saturates (:func:`fit_response`); None (the default): plain squared errors."""
     seconds: float = 4.0
     """The response is measured on at most this much of the baseline (its first
     seconds; a longer clip's windows repeat its gait cycles)."""
@@ -80,6 +85,8 @@ class ResponseConfig:
             raise ValueError("ResponseConfig.pace_step must be > 1")
         if not (math.isfinite(self.ridge) and self.ridge >= 0.0):
             raise ValueError("ResponseConfig.ridge must be >= 0")
+        if self.z_limit is not None and not (math.isfinite(self.z_limit) and self.z_limit > 0.0):
+            raise ValueError("ResponseConfig.z_limit must be > 0 or None")
         if not (math.isfinite(self.seconds) and self.seconds > 0.0):
             raise ValueError("ResponseConfig.seconds must be > 0")
 
@@ -99,42 +106,60 @@ def identity_theta(num_coefficients: int, with_pace: bool) -> np.ndarray:
 
 
 class Response(NamedTuple):
-    """How a baseline's mean features follow the rule parameters (piecewise linear)."""
+    """How a baseline's mean features follow the rule parameters: on each side of the
+    identity, per parameter, a parabola through the identity and two probes."""
 
     base: np.ndarray
     """(F,) mean features of the baseline edited at the identity (the IK's own round trip
     included, so that a probe's change is the rule's alone)."""
     up: np.ndarray
-    """(F, P) change per unit of each parameter above its identity."""
+    """(F, P) slope at the identity of each parameter moving up."""
     down: np.ndarray
-    """(F, P) change per unit of each parameter below its identity."""
+    """(F, P) slope at the identity of each parameter moving down."""
+    up_curvature: np.ndarray
+    """(F, P) second-order term above the identity (change = up d + up_curvature d^2)."""
+    down_curvature: np.ndarray
+    """(F, P) second-order term below the identity (d < 0)."""
     identity: np.ndarray
     """(P,) the identity parameters theta0."""
     with_pace: bool
     """Whether theta starts with (log tempo, log stride)."""
 
     def predict(self, theta: np.ndarray) -> np.ndarray:
-        """(F,) the modelled mean features after an edit with ``theta`` (P,)."""
+        """(F,) the modelled mean features after an edit with ``theta`` (P,): the sum of
+        each parameter's own change (interactions between rules are not modelled)."""
         delta = np.asarray(theta, dtype=float) - self.identity
-        return self.base + self.up @ np.maximum(delta, 0.0) + self.down @ np.minimum(delta, 0.0)
+        above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
+        return (self.base + self.up @ above + self.up_curvature @ (above * above)
+                + self.down @ below + self.down_curvature @ (below * below))
 
 
 def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coefficients: int,
                      with_pace: bool, config: ResponseConfig = ResponseConfig()) -> Response:
     """The response of ``edit_features(theta) -> (F,)`` (the mean features of the baseline
-    edited with ``theta``) from 1 + 2P probe edits, each parameter stepped by its
-    :meth:`ResponseConfig.steps` up and down."""
+    edited with ``theta``) from 1 + 4P probe edits: each parameter stepped one and two of its
+    :meth:`ResponseConfig.steps` up and down.  The two probes on a side fix that side's
+    parabola, f(d) = a d + b d^2: b = (f(2s) - 2 f(s)) / (2 s^2), a = (4 f(s) - f(2s)) / (2 s)
+    (f relative to the identity's features)."""
     identity = identity_theta(num_coefficients, with_pace)
     steps = config.steps(num_coefficients, with_pace)
     base = np.asarray(edit_features(identity), dtype=float)
-    up = np.zeros((base.shape[0], identity.shape[0]))
-    down = np.zeros_like(up)
+    shape = (base.shape[0], identity.shape[0])
+    slopes = {1.0: np.zeros(shape), -1.0: np.zeros(shape)}
+    curvatures = {1.0: np.zeros(shape), -1.0: np.zeros(shape)}
     for i, step in enumerate(steps):
-        for slopes, sign in ((up, 1.0), (down, -1.0)):
-            theta = identity.copy()
-            theta[i] += sign * step
-            slopes[:, i] = (np.asarray(edit_features(theta), dtype=float) - base) / (sign * step)
-    return Response(base=base, up=up, down=down, identity=identity, with_pace=with_pace)
+        for sign in (1.0, -1.0):
+            changes = []
+            for multiple in (1.0, 2.0):
+                theta = identity.copy()
+                theta[i] += sign * multiple * step
+                changes.append(np.asarray(edit_features(theta), dtype=float) - base)
+            near, far = changes
+            signed = sign * step
+            curvatures[sign][:, i] = (far - 2.0 * near) / (2.0 * signed * signed)
+            slopes[sign][:, i] = (4.0 * near - far) / (2.0 * signed)
+    return Response(base=base, up=slopes[1.0], down=slopes[-1.0], up_curvature=curvatures[1.0],
+                    down_curvature=curvatures[-1.0], identity=identity, with_pace=with_pace)
 
 
 def relative_target(baseline_mean: np.ndarray, generated: np.ndarray,
@@ -148,9 +173,16 @@ def relative_target(baseline_mean: np.ndarray, generated: np.ndarray,
 
 def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
                  lower: Sequence[float], upper: Sequence[float],
-                 config: ResponseConfig = ResponseConfig()) -> np.ndarray:
+                 config: ResponseConfig = ResponseConfig(),
+                 centre: np.ndarray | None = None) -> np.ndarray:
     """(P,) parameters within [``lower``, ``upper``] whose modelled features come closest
     to ``target`` (F,) in units of ``scale`` (F,), with the ridge of ``config``.
+
+    With ``centre`` (F,) (the generator's training mean), each feature is compared in
+    standard scores z = (f - centre) / scale saturated at ``config.z_limit`` (L tanh(z / L)):
+    a feature the target or the edit takes beyond a few standard deviations of the
+    training clips counts no more than at that limit, so one that no rule can bring there
+    (a head lowered further than any actor's) does not outweigh the rest.
 
     Bounded Powell (SciPy), started at the bounded linear least-squares answer of the
     averaged up and down slopes.  A target equal to ``response.base`` gives the identity.
@@ -158,20 +190,28 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     from scipy.optimize import lsq_linear, minimize
 
     scale = np.maximum(np.asarray(scale, dtype=float), 1e-12)
-    wanted = (np.asarray(target, dtype=float) - response.base) / scale
+    target = np.asarray(target, dtype=float)
+    wanted = (target - response.base) / scale
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     identity = response.identity
     if np.allclose(wanted, 0.0):
         return identity.copy()
     steps = config.steps(identity.shape[0] - (2 if response.with_pace else 0), response.with_pace)
     ridge = math.sqrt(config.ridge) / steps
+    limit = config.z_limit
+    if centre is None or limit is None:
+        def error(features: np.ndarray) -> np.ndarray:
+            return (features - target) / scale
+    else:
+        centre = np.asarray(centre, dtype=float)
+        saturate = lambda features: limit * np.tanh((features - centre) / scale / limit)
+        goal = saturate(target)
 
-    def residual(theta: np.ndarray) -> np.ndarray:
-        return np.concatenate([(response.predict(theta) - response.base) / scale - wanted,
-                               ridge * (theta - identity)])
+        def error(features: np.ndarray) -> np.ndarray:
+            return saturate(features) - goal
 
     def objective(theta: np.ndarray) -> float:
-        r = residual(theta)
+        r = np.concatenate([error(response.predict(theta)), ridge * (theta - identity)])
         return float(r @ r)
 
     mean_slope = 0.5 * (response.up + response.down) / scale[:, None]

@@ -59,7 +59,7 @@ from eemc.synthesis.config import (STYLE_METHOD, Generator, SynthesisConfig, che
                                    check_method)
 from eemc.synthesis.ik import IKSolver, SolverOwner
 from eemc.synthesis.batch_edit import edit_baseline, with_response
-from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_feature_scale,
+from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_units,
                                        generator_lma_config, target_features)
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.rules import RuleCoefficients
@@ -233,7 +233,7 @@ class Synthesizer(SolverOwner):
                                                baseline.features.shape[1])
         lap("generate")
         pace, coefficients = fit_pace_and_coefficients(
-            generated, baseline, config, reference, generator_feature_scale(self.generator, method))
+            generated, baseline, config, reference, generator_units(self.generator, method))
         lap("coefficients")
         keys = keyframe_indices(motion.num_frames, config.keyframe_step)
         if intensity == 0.0:

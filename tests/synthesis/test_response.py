@@ -28,12 +28,16 @@ UP = np.array([[1.0, 0.0, 2.0], [0.0, 3.0, 0.0], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0
 DOWN = np.array([[1.0, 0.0, 0.5], [0.0, 3.0, 0.0], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]])
 """Below the identity: the third parameter moves its feature four times as slowly (a kink,
 as g2's slump and straightening are two movements)."""
+CURVED = np.array([0.0, 0.0, 0.0, 4.0])
+"""Feature 3 grows with the square of the first parameter's change on either side (as a
+bowed head's neck-chest distance goes with 1 - cos of the angle)."""
 BASE = np.array([10.0, 5.0, 2.0, 1.0])
 
 
 def kinked_edit(theta: np.ndarray) -> np.ndarray:
     delta = theta - 1.0
-    return BASE + UP @ np.maximum(delta, 0.0) + DOWN @ np.minimum(delta, 0.0)
+    return (BASE + UP @ np.maximum(delta, 0.0) + DOWN @ np.minimum(delta, 0.0)
+            + CURVED * delta[0] ** 2)
 
 
 def test_the_response_of_a_known_edit_is_measured_exactly():
@@ -41,19 +45,26 @@ def test_the_response_of_a_known_edit_is_measured_exactly():
     np.testing.assert_allclose(response.base, BASE)
     np.testing.assert_allclose(response.up, UP, atol=1e-12)
     np.testing.assert_allclose(response.down, DOWN, atol=1e-12)
+    curvature = np.zeros((4, 3))
+    curvature[3, 0] = 4.0
+    np.testing.assert_allclose(response.up_curvature, curvature, atol=1e-9)
+    np.testing.assert_allclose(response.down_curvature, curvature, atol=1e-9)
     np.testing.assert_array_equal(response.identity, [1.0, 1.0, 1.0])
-    theta = np.array([0.8, 1.3, 0.7])
-    np.testing.assert_allclose(response.predict(theta), kinked_edit(theta), atol=1e-12)
+    for theta in ([0.8, 1.3, 0.7], [0.4, 1.8, 1.6]):     # beyond the probes too: exact
+        np.testing.assert_allclose(response.predict(np.array(theta)), kinked_edit(np.array(theta)),
+                                   atol=1e-9)
 
 
-def test_the_probes_step_each_parameter_up_and_down_once():
+def test_the_probes_step_each_parameter_one_and_two_steps_up_and_down():
     calls = []
     config = ResponseConfig(coefficient_step=0.2, pace_step=1.5)
     measure_response(lambda theta: calls.append(theta.copy()) or np.zeros(2), 2, True, config)
-    assert len(calls) == 1 + 2 * 4
+    assert len(calls) == 1 + 4 * 4
     np.testing.assert_array_equal(calls[0], identity_theta(2, True))
-    steps = np.abs(np.array(calls[1:]) - calls[0]).max(axis=1)
-    np.testing.assert_allclose(steps, np.repeat([np.log(1.5)] * 2 + [0.2] * 2, 2))
+    moves = np.array(calls[1:]) - calls[0]
+    assert np.all(np.count_nonzero(moves, axis=1) == 1)       # one parameter at a time
+    steps = np.repeat([np.log(1.5)] * 2 + [0.2] * 2, 4) * np.tile([1, 2, -1, -2], 4)
+    np.testing.assert_allclose(moves.sum(axis=1), steps)
 
 
 def test_a_reachable_target_is_met_and_the_baseline_asks_for_nothing():
@@ -70,9 +81,10 @@ def test_a_reachable_target_is_met_and_the_baseline_asks_for_nothing():
 def test_bounds_hold_and_parameters_the_features_do_not_see_stay_put():
     blind = lambda theta: kinked_edit(np.array([theta[0], theta[1], 1.0]))   # third: no effect
     response = measure_response(blind, 3, with_pace=False)
-    target = BASE + np.array([5.0, 0.3, 0.0, 0.0])     # feature 0 wants c1 = 6: beyond the bound
+    # Feature 0 wants c1 = 6, beyond the bound; feature 3 asks for what c1 = 1.5 gives.
+    target = BASE + np.array([5.0, 0.3, 0.0, 4.0 * 0.5 ** 2])
     theta = fit_response(target, response, np.ones(4), [0.5] * 3, [1.5] * 3)
-    assert theta[0] == pytest.approx(1.5)
+    assert theta[0] == pytest.approx(1.5, abs=1e-3)
     assert theta[2] == pytest.approx(1.0)              # the ridge keeps it at the identity
 
 
@@ -94,7 +106,7 @@ def test_the_target_is_the_generators_change_added_to_the_baseline():
 
 @pytest.mark.parametrize("changes", [dict(fit="open"), dict(coefficient_step=0.0),
                                      dict(pace_step=1.0), dict(ridge=-1.0), dict(seconds=0.0),
-                                     dict(coefficient_bounds=(1.2, 1.8))])
+                                     dict(coefficient_bounds=(1.2, 1.8)), dict(z_limit=0.0)])
 def test_bad_settings_are_refused(changes):
     with pytest.raises(ValueError):
         ResponseConfig(**changes)
@@ -139,3 +151,17 @@ def test_the_edit_lands_closer_to_its_target_than_the_open_loop_fit():
     before = np.linalg.norm((mean_features(walk, generator.lma_config("ae")) - target) / target)
     assert errors["response"] < 0.8 * before
     assert errors["response"] < errors["eq_4_1"]
+
+
+def test_a_feature_far_beyond_the_training_range_stops_pulling_when_saturated():
+    # Both features follow c1; feature 0 sits ten standard deviations from the training
+    # mean (centre -10), where its saturated error is flat, and wants c1 = 0.4; feature 1
+    # wants c1 = 1.3.  Plain squared errors split the difference (0.85).
+    edit = lambda theta: np.array([theta[0], theta[0]])
+    response = measure_response(edit, 1, with_pace=False)
+    target, scale, centre = np.array([0.4, 1.3]), np.ones(2), np.array([-10.0, 0.0])
+    plain = fit_response(target, response, scale, [0.3], [2.0], ResponseConfig(ridge=0.0), centre)
+    saturated = fit_response(target, response, scale, [0.3], [2.0],
+                             ResponseConfig(ridge=0.0, z_limit=4.0), centre)
+    assert plain[0] == pytest.approx(0.85, abs=1e-3)
+    assert saturated[0] > 1.25

@@ -594,18 +594,17 @@ def test_generator_lma_config_is_read_from_a_model_manifest():
     assert generator_lma_config(stub, "ae") == LMAConfig()
 
 
-def test_best_case_reading_moves_only_the_features_not_kept(tiny_classifier):
+def test_shifted_reading_moves_only_the_columns_given(tiny_classifier):
     from eemc.classifier import final_pad_prediction, load_pad_regressor
-    from eemc.lma import FEATURE_NAMES
-    from eemc.results.synthesis_report import best_case_reading
+    from eemc.results.synthesis_report import shifted_reading
 
     regressor = load_pad_regressor(tiny_classifier)
     sets = np.random.default_rng(5).uniform(0.5, 1.5, (12, NUM_FEATURES))
     own = np.asarray(final_pad_prediction(np.clip(regressor.predict(sets), -1, 1)))
-    target = sets.mean(axis=0) + 0.4        # the tiny classifier reads f1-f3
-    np.testing.assert_allclose(best_case_reading(regressor, sets, target, FEATURE_NAMES), own)
-    np.testing.assert_allclose(best_case_reading(regressor, sets, sets.mean(axis=0), ()), own)
-    np.testing.assert_allclose(best_case_reading(regressor, sets, target, FEATURE_NAMES[3:]),
+    np.testing.assert_allclose(shifted_reading(regressor, sets, np.zeros(3), [0, 1, 2]), own)
+    # The tiny classifier reads f1-f3: a change elsewhere reads as the baseline.
+    np.testing.assert_allclose(shifted_reading(regressor, sets, np.full(4, 0.4), [5, 6, 7, 8]), own)
+    np.testing.assert_allclose(shifted_reading(regressor, sets, np.full(3, 0.4), [0, 1, 2]),
                                final_pad_prediction(np.clip(regressor.predict(
                                    np.column_stack([sets[:, :3] + 0.4, sets[:, 3:]])), -1, 1)))
 
