@@ -129,6 +129,7 @@ class FrameSynthesizer(SolverOwner):
         self._owns_solver = solver is None
         self._style_model = style_model
         self._recorded = baseline
+        self._references: dict = {}          # the generator's reference features (lma_target)
         analysed = analyse_baseline(baseline, config, measure_pace=False)
         self._features = {analysed.lma_config: analysed.features}
         # The recorded baseline analysed per LMA config; pace sensitivities added on first use.
@@ -193,7 +194,7 @@ class FrameSynthesizer(SolverOwner):
             return coefficients
         analysed = self._analysed(method)
         generated, reference = target_features(self.generator, pad, method, baseline_pad,
-                                               analysed.features.shape[1])
+                                               analysed.features.shape[1], self._references)
         pace, coefficients = fit_pace_and_coefficients(
             generated, analysed, self.config, reference,
             generator_units(self.generator, method))

@@ -117,24 +117,35 @@ def generator_units(generator: Generator, method: str
 
 
 def target_features(generator: Generator, pad: tuple[float, float, float], method: str,
-                    baseline_pad=None, num_features: int | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    baseline_pad=None, num_features: int | None = None,
+                    references: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The generator's features (F,) for ``pad`` and for the emotion the baseline shows
     (``baseline_pad``; None: Table 5.1's Neutral), checked to be ``num_features`` finite
-    values (the width of the baseline's feature sets)."""
+    values (the width of the baseline's feature sets).
+
+    ``references``: a dict the caller keeps for one generator, where the reference's
+    features are remembered by (method, PAD): every request on a baseline asks for the
+    same one, and a generator call costs tens of milliseconds (49 boosters)."""
     from eemc.emotions import pad_of
     from eemc.lma import validate_pad
 
     source = pad_of("Neutral") if baseline_pad is None else validate_pad(baseline_pad)
-    result = []
-    for point in (pad, source):
+
+    def generate(point) -> np.ndarray:
         features = np.asarray(generator(point, method), dtype=float).reshape(-1)
         if (num_features is not None and features.shape != (num_features,)) \
                 or not np.all(np.isfinite(features)):
             raise ValueError(f"the generator returned {features.shape} features, expected "
                              f"{num_features} finite values (the baseline's feature sets)")
-        result.append(features)
-    return result[0], result[1]
+        return features
+
+    wanted = generate(pad)
+    if references is None:
+        return wanted, generate(source)
+    key = (method, tuple(float(v) for v in source))
+    if key not in references:
+        references[key] = generate(source)
+    return wanted, references[key]
 
 
 def fit_pace_and_coefficients(generated: np.ndarray, baseline: Baseline, config: SynthesisConfig,

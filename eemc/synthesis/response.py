@@ -54,15 +54,17 @@ class ResponseConfig:
     fit: str = "response"
     """"response": closed-loop through the measured response (this module);
     "eq_4_1": the thesis's open-loop Eq. 4.1 (:mod:`coefficients`, :func:`pace.fit_pace`)."""
-    coefficient_step: float = 0.25
-    """How far each rule coefficient is stepped up and down to measure its response."""
+    coefficient_step: float = 0.3
+    """How far each rule coefficient is stepped up and down to measure its response (one
+    and two steps each way; the fit stays within two steps)."""
     pace_step: float = 1.25
-    """Factor the tempo and the stride are stepped by (up, and down by its inverse)."""
-    coefficient_bounds: tuple[float, float] = (0.4, 1.8)
-    """Bounds of every rule coefficient in this fit.  Eq. 4.1 keeps [0.5, 1.5] because it
-    cannot see what a coefficient does to the pose; here the measured response does, and
-    the arm swing (c3.1) and the head (c6) of the angry and confident Bandai clips ask for
-    more than +50 %.  The pose stays feasible: the IK solver and the foot lock bound it."""
+    """Factor the tempo and the stride are stepped by (up, and down by its inverse; once
+    and twice each way, so the fit reaches 1.25^2 = 1.56 and its inverse 0.64)."""
+    coefficient_bounds: tuple[float, float] = (0.4, 1.6)
+    """Bounds of every rule coefficient in this fit (and no further than two probe steps
+    from 1).  Eq. 4.1 keeps [0.5, 1.5] because it cannot see what a coefficient does to
+    the pose; here the measured response does.  The pose stays feasible: the IK solver
+    and the foot lock bound it."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
     z_limit: float | None = None
@@ -192,33 +194,43 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     scale = np.maximum(np.asarray(scale, dtype=float), 1e-12)
     target = np.asarray(target, dtype=float)
     wanted = (target - response.base) / scale
-    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     identity = response.identity
+    steps = config.steps(identity.shape[0] - (2 if response.with_pace else 0), response.with_pace)
+    # The model is never extrapolated: the fit stays within the farthest probes (a rule
+    # that saturates, as g2's straightening does at c2 = 1.5, would be read as going on).
+    lower = np.maximum(np.asarray(lower, dtype=float), identity - 2.0 * steps)
+    upper = np.minimum(np.asarray(upper, dtype=float), identity + 2.0 * steps)
     if np.allclose(wanted, 0.0):
         return identity.copy()
-    steps = config.steps(identity.shape[0] - (2 if response.with_pace else 0), response.with_pace)
     ridge = math.sqrt(config.ridge) / steps
+    # The model in standard scores, one matrix: z(theta) = z0 + M [above, above^2, below, below^2].
+    model = np.hstack([response.up, response.up_curvature, response.down,
+                       response.down_curvature]) / scale[:, None]
     limit = config.z_limit
     if centre is None or limit is None:
-        def error(features: np.ndarray) -> np.ndarray:
-            return (features - target) / scale
-    else:
-        centre = np.asarray(centre, dtype=float)
-        saturate = lambda features: limit * np.tanh((features - centre) / scale / limit)
-        goal = saturate(target)
+        offset = (response.base - target) / scale
 
-        def error(features: np.ndarray) -> np.ndarray:
-            return saturate(features) - goal
+        def error(change: np.ndarray) -> np.ndarray:
+            return change + offset
+    else:
+        z0 = (response.base - np.asarray(centre, dtype=float)) / scale
+        goal = limit * np.tanh((z0 + wanted) / limit)
+
+        def error(change: np.ndarray) -> np.ndarray:
+            return limit * np.tanh((z0 + change) / limit) - goal
 
     def objective(theta: np.ndarray) -> float:
-        r = np.concatenate([error(response.predict(theta)), ridge * (theta - identity)])
-        return float(r @ r)
+        delta = theta - identity
+        above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
+        r = error(model @ np.concatenate([above, above * above, below, below * below]))
+        penalty = ridge * delta
+        return float(r @ r + penalty @ penalty)
 
     mean_slope = 0.5 * (response.up + response.down) / scale[:, None]
     system = np.vstack([mean_slope, np.diag(ridge)])
     rhs = np.concatenate([wanted + mean_slope @ identity, ridge * identity])
     start = lsq_linear(system, rhs, bounds=(lower, upper)).x
     result = minimize(objective, x0=np.clip(start, lower, upper), method="Powell",
-                      bounds=list(zip(lower, upper)), options={"xtol": 1e-4, "ftol": 1e-9})
+                      bounds=list(zip(lower, upper)), options={"xtol": 1e-3, "ftol": 1e-5})
     best = np.clip(result.x, lower, upper)
     return best if objective(best) <= objective(start) else start

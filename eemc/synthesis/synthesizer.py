@@ -161,6 +161,7 @@ class Synthesizer(SolverOwner):
         self._solver = solver
         self._owns_solver = solver is None
         self._baseline: Baseline | None = None
+        self._references: dict = {}          # the generator's reference features (lma_target)
         self._style_model = style_model
 
     @property
@@ -230,7 +231,7 @@ class Synthesizer(SolverOwner):
             source = None if baseline_pad is None else validate_pad(baseline_pad)
             return self._synthesize_style(baseline, pad, intensity, timings, start, lap, source)
         generated, reference = target_features(self.generator, pad, method, baseline_pad,
-                                               baseline.features.shape[1])
+                                               baseline.features.shape[1], self._references)
         lap("generate")
         pace, coefficients = fit_pace_and_coefficients(
             generated, baseline, config, reference, generator_units(self.generator, method))
