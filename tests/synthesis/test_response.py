@@ -89,15 +89,22 @@ def test_bounds_hold_and_parameters_the_features_do_not_see_stay_put():
 
 
 def test_feature_errors_count_in_the_units_given():
-    # Feature 0 and 1 disagree about c1 (one wants 2, one wants 0.5); the scale decides.
+    # Feature 0 and 1 disagree about c1 (one wants 1.5, one wants 0.5); the scale decides.
     edit = lambda theta: np.array([theta[0], theta[0]])
     response = measure_response(edit, 1, with_pace=False)
-    target = np.array([2.0, 0.5])
-    first = fit_response(target, response, np.array([1.0, 100.0]), [0.4], [2.5],
+    target = np.array([1.5, 0.5])
+    first = fit_response(target, response, np.array([1.0, 100.0]), [0.4], [1.6],
                          ResponseConfig(ridge=0.0))
-    second = fit_response(target, response, np.array([100.0, 1.0]), [0.4], [2.5],
+    second = fit_response(target, response, np.array([100.0, 1.0]), [0.4], [1.6],
                           ResponseConfig(ridge=0.0))
-    assert first[0] == pytest.approx(2.0, abs=1e-3) and second[0] == pytest.approx(0.5, abs=1e-3)
+    assert first[0] == pytest.approx(1.5, abs=1e-3) and second[0] == pytest.approx(0.5, abs=1e-3)
+
+
+def test_the_fit_stays_within_the_probes():
+    # The target asks for c1 = 3; the probes reach 1 + 2 * 0.3, and so does the fit.
+    response = measure_response(lambda theta: np.array([theta[0]]), 1, with_pace=False)
+    theta = fit_response(np.array([3.0]), response, np.ones(1), [0.1], [5.0])
+    assert theta[0] == pytest.approx(1.6, abs=1e-3)
 
 
 def test_the_target_is_the_generators_change_added_to_the_baseline():
