@@ -65,7 +65,7 @@ def pick_generator(motion: Motion, stub: bool, folder: Path | None = None):
             import eemc.generators  # noqa: F401
 
             generator = ModelGenerator(folder) if folder else lma_target.default_generator
-            return generator, f"eemc.generators ({folder or 'models/generators'})"
+            return generator, f"eemc.generators ({folder or 'models/generators_gait'})"
         except ImportError:
             pass
     mean = extract_lma_features(motion).mean(axis=0)
@@ -94,7 +94,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=9)
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--generators", type=Path, default=None,
-                        help="folder with the generators' ae/ and direct/ (default models/generators)")
+                        help="folder with the generators' ae/ and direct/ (default models/generators_gait)")
     args = parser.parse_args()
 
     clip = ten_second_clip(load_motion(args.motion))

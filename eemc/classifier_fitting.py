@@ -90,10 +90,10 @@ class Preparation:
     window_frames: int = 5
     """LMA extraction window of the dataset used: 5 (every keyframe) or 15 frames (0.5 s at 30 fps)."""
     mirror: bool = False
-    """Add each training row's left/right mirror (:data:`eemc.lma.MIRRORED_FEATURES`: the
-    features the same motion reflected through its sagittal plane has), with the row's label:
-    an emotion does not depend on which side leads, and a style's walk-left clip becomes
-    evidence for its walk-right one.  Not a thesis step."""
+    """Add each training row's left/right mirror (:func:`eemc.lma.mirrored_columns` of the
+    dataset's feature set: the features the same motion reflected through its sagittal plane
+    has), with the row's label: an emotion does not depend on which side leads, and a style's
+    walk-left clip becomes evidence for its walk-right one.  Not a thesis step."""
 
     def __post_init__(self) -> None:
         if self.balancing not in BALANCING_CHOICES:
@@ -203,15 +203,18 @@ class PreparedTrainingData:
 
 def prepare_training_data(features: np.ndarray, targets: np.ndarray, emotions: np.ndarray,
                           preparation: Preparation, config: ClassifierTrainingConfig,
-                          seed: int) -> PreparedTrainingData:
-    """Apply ``preparation`` to training rows: mirror -> outliers -> standardise -> balance -> subsets."""
+                          seed: int, feature_names: Sequence[str] | None = None) -> PreparedTrainingData:
+    """Apply ``preparation`` to training rows: mirror -> outliers -> standardise -> balance -> subsets.
+
+    ``feature_names``: the F columns' names, which the mirror step swaps by
+    (:func:`eemc.lma.mirrored_columns`); by default the known feature set with F columns
+    (:data:`eemc.lma.FEATURE_SETS`, each of a different length).
+    """
     features = np.asarray(features, dtype=float)
     targets = np.asarray(targets, dtype=float)
     emotions = np.asarray(emotions)
     if preparation.mirror:
-        from eemc.lma import MIRRORED_FEATURES
-
-        features = np.concatenate([features, features[:, list(MIRRORED_FEATURES)]])
+        features = np.concatenate([features, features[:, list(_mirror_columns(features.shape[1], feature_names))]])
         targets, emotions = np.concatenate([targets, targets]), np.concatenate([emotions, emotions])
     keep = np.ones(features.shape[0], dtype=bool)
     if preparation.remove_outliers:
@@ -230,6 +233,20 @@ def prepare_training_data(features: np.ndarray, targets: np.ndarray, emotions: n
         indices = (tuple(range(num_features)),) * 3
     return PreparedTrainingData(scaler=scaler, features=scaled, targets=targets, feature_indices=indices,
                                 num_outliers_removed=int(np.sum(~keep)))
+
+
+def _mirror_columns(num_features: int, feature_names: Sequence[str] | None) -> tuple[int, ...]:
+    """Column order of the mirrored rows (:func:`eemc.lma.mirrored_columns`) of F = ``num_features`` columns."""
+    from eemc.lma import FEATURE_SETS, mirrored_columns
+
+    if feature_names is None:
+        feature_names = next((names for names in FEATURE_SETS.values() if len(names) == num_features), None)
+        if feature_names is None:
+            raise InputError(f"the mirror step needs the names of the {num_features} feature columns "
+                             f"(no known feature set has {num_features})")
+    if len(feature_names) != num_features:
+        raise ValueError(f"{len(feature_names)} feature names for {num_features} columns")
+    return mirrored_columns(tuple(feature_names))
 
 
 def _balance(features: np.ndarray, targets: np.ndarray, emotions: np.ndarray, method: str,
@@ -309,7 +326,8 @@ def fit_pad_regressor(features: np.ndarray, targets: np.ndarray, emotions: np.nd
                       seed: int | None = None) -> PadRegressor:
     """Prepare training rows and fit one booster per coordinate (``hyperparameters`` PAD order)."""
     seeds = run_seeds(config.seed if seed is None else seed)
-    prepared = prepare_training_data(features, targets, emotions, preparation, config, seeds["resampling"])
+    prepared = prepare_training_data(features, targets, emotions, preparation, config, seeds["resampling"],
+                                     feature_names=feature_names)
     boosters = []
     for coordinate in range(3):
         columns = list(prepared.feature_indices[coordinate])

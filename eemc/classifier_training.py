@@ -80,7 +80,7 @@ def cross_validate(dataset: LmaDataset, folds: Mapping[str, int], preparation: P
             raise InputError(f"cross-validation fold {fold} is empty; use fewer folds")
         prepared = prepare_training_data(dataset.features[train_rows], dataset.targets[train_rows],
                                          dataset.emotions[train_rows], preparation, config,
-                                         seeds["resampling"] + fold)
+                                         seeds["resampling"] + fold, feature_names=dataset.feature_names)
         validation = prepared.scaler.transform(dataset.features[validation_rows]).astype(np.float32)
         predictions = np.empty((len(candidates), validation_rows.size, 3))
         for coordinate in range(3):
@@ -420,8 +420,10 @@ def _other_aggregates(predictions: np.ndarray, clip_ids: np.ndarray, clip_names:
 
 def save_classifier(plan: ClassifierPlan, searched: ClassifierSearch, fitted: FittedClassifier,
                     evaluation: ClassifierEvaluation, model_dir: str | os.PathLike,
-                    config: ClassifierTrainingConfig, log: Callable[[str], None] = print) -> SavedClassifier:
-    """Write the model folder, with the run's choices, metrics and data source in its manifest (stage 5)."""
+                    config: ClassifierTrainingConfig, log: Callable[[str], None] = print,
+                    command: str = "") -> SavedClassifier:
+    """Write the model folder, with the run's choices, metrics and data source in its manifest (stage 5);
+    ``command``, the command line that started the run, goes in its ``extra`` when given."""
     chosen, train = fitted.chosen, fitted.train
     lma_config = _lma_config_json(chosen.source)  # the runtime must extract windows like the chosen data
     run_config = {"training": config.to_json(), "chosen_preparation": dataclasses.asdict(searched.preparation),
@@ -432,7 +434,7 @@ def save_classifier(plan: ClassifierPlan, searched: ClassifierSearch, fitted: Fi
               "sha256": artifacts.sha256_of_file(chosen.source),
               "training_clips": int(plan.train_clips.size), "training_rows": train.num_rows},
         extra={"lma_config": lma_config, "batch_size": config.batch_size,
-               "test_clips": plan.test_clips.tolist()})
+               "test_clips": plan.test_clips.tolist(), **({"command": command} if command else {})})
     num_bytes = sum(f["bytes"] for f in manifest["files"].values())
     log(f"model written to {model_dir} ({num_bytes / 1e6:.2f} MB)")
     return SavedClassifier(folder=Path(model_dir), manifest=manifest, num_bytes=num_bytes)
@@ -471,7 +473,7 @@ def train_classifier(data_path: str | os.PathLike, model_dir: str | os.PathLike,
     timings = {**searched.timings, "final_fit_seconds": fitted.seconds,
                "row_split_seconds": evaluation.row_split_seconds,
                "total_seconds": round(time.perf_counter() - started, 1)}
-    saved = save_classifier(plan, searched, fitted, evaluation, model_dir, config, log=log)
+    saved = save_classifier(plan, searched, fitted, evaluation, model_dir, config, log=log, command=command)
     report = {"command": command, "config": config.to_json(), "seeds": plan.seeds, "timings": timings,
               "dataset": {"source": plan.dataset.source, "num_rows": plan.dataset.num_rows,
                           "num_clips": int(plan.clips.size), "windows": sorted(plan.datasets)},

@@ -26,7 +26,7 @@ OBJECTIVES = ("reg:absoluteerror", "reg:squarederror")
 SEARCH_MODES = ("per-feature", "shared")
 
 THESIS_ARCHITECTURE: tuple[int, ...] = (20, 15, 10)
-"""Figure 5.8: 25-20-15-10-5 and the mirror."""
+"""Figure 5.8: 25-20-15-10-5 and the mirror (the encoder's hidden sizes, whatever F is)."""
 
 
 # ---------------------------------------------------------------------------
@@ -53,8 +53,8 @@ class GeneratorTrainingConfig:
     simplicity_tolerance: float = 0.02
     """Among the draws whose CV MAE is within this fraction of the best, take the simplest
     (shallowest trees, then the largest ``min_child_weight``, then the lowest CV MAE).  The
-    draws differ by a few per cent at most, but depth-15 trees on 3 inputs make a 25-model
-    Direct generator of 11 MB instead of 3; 0 takes the plain best."""
+    draws differ by a few per cent at most, but depth-15 trees on 3 inputs make the thesis
+    features' 25-model Direct generator 11 MB instead of 3; 0 takes the plain best."""
     objective: str = "reg:absoluteerror"
     """XGBoost loss of the generator regressors (:mod:`eemc.generator_training` says why the median)."""
     num_boost_rounds: int = 100
@@ -124,8 +124,9 @@ def run_seeds(seed: int) -> dict[str, int]:
             for name, child in zip(names, sequence.spawn(len(names)))}
 
 
-def architecture_name(hidden: Sequence[int], latent_dim: int, num_features: int = 25) -> str:
-    """E.g. (20, 15, 10), 5 -> "25-20-15-10-5-10-15-20-25"."""
+def architecture_name(hidden: Sequence[int], latent_dim: int, num_features: int) -> str:
+    """The layer sizes F-hidden-latent-mirror-F, e.g. (20, 15, 10), 5, 25 -> "25-20-15-10-5-10-15-20-25"
+    (and 49 -> "49-20-15-10-5-10-15-20-49" for the gait set)."""
     sizes = [num_features, *hidden, latent_dim, *reversed(hidden), num_features]
     return "-".join(str(size) for size in sizes)
 
@@ -148,7 +149,7 @@ class TrainingData:
     scaler: Standardizer
     """Fit on the training rows; the generators' own."""
     standardised: np.ndarray
-    """(N, 25)."""
+    """(N, F), F = the dataset's feature count (``dataset.feature_names``)."""
 
 
 # ---------------------------------------------------------------------------
@@ -323,7 +324,7 @@ def train_autoencoder(hidden: Sequence[int], fit: np.ndarray, validation: np.nda
 
 
 def encode(encoder, standardised: np.ndarray) -> np.ndarray:
-    """Latent features (N, latent_dim) of standardised rows (N, 25)."""
+    """Latent features (N, latent_dim) of standardised rows (N, F)."""
     return np.asarray(encoder(standardised.astype(np.float32), training=False), dtype=np.float32)
 
 

@@ -1,9 +1,11 @@
 """Training and evaluating the PAD -> LMA generators (thesis §5.4), without leakage between clips.
 
-Glossary (as in :mod:`eemc.classifier` and :mod:`eemc.generators`): ``features`` (N, 25)
-raw LMA feature sets, ``standardised`` (N, 25) the same through the generators' own
+Glossary (as in :mod:`eemc.classifier` and :mod:`eemc.generators`): ``features`` (N, F)
+raw LMA feature sets, ``standardised`` (N, F) the same through the generators' own
 scaler, ``pad`` (N, 3), ``latent`` (N, 5); "row" = one feature set, "clip" = one motion
-file; *relabelled PAD* = the classifier's prediction for a row (below).
+file; *relabelled PAD* = the classifier's prediction for a row (below).  F and the
+features' names are the dataset's feature set (``dataset.feature_names``, which must be
+the classifier's inputs): the thesis's 25 or the gait set's 49 (:data:`eemc.lma.FEATURE_SETS`).
 
 The pieces (configuration, regressors and their random search, the Keras autoencoder)
 are in :mod:`eemc.generator_fitting`.  :func:`train_generators` runs them in stages,
@@ -24,11 +26,11 @@ for each method :func:`search_method`, :func:`fit_method`, :func:`evaluate_metho
    the shipped classifier's prediction, which never saw them either.  The features
    are standardised with a scaler fit on the training rows (saved with each generator).
 3. **Direct** (§5.4.1, Fig. 5.6): a random search over Table 5.3's grid with
-   clip-grouped K-fold CV for each of the 25 regressors relabelled PAD -> standardised
+   clip-grouped K-fold CV for each of the F regressors relabelled PAD -> standardised
    feature (each feature keeps its own draw, or one shared draw: the simplest within 2% of
    the lowest CV MAE, see ``simplicity_tolerance``), then the final fit.
-4. **AutoEncoder** (§5.4.2, Figs. 5.7-5.8): Keras autoencoders 25 -> hidden -> 5 ->
-   mirror -> 25 for each candidate architecture, trained on the training clips minus a
+4. **AutoEncoder** (§5.4.2, Figs. 5.7-5.8): Keras autoencoders F -> hidden -> 5 ->
+   mirror -> F for each candidate architecture, trained on the training clips minus a
    validation part (clip-grouped) with early stopping; the lowest validation
    reconstruction loss wins.  Then the same random search and fit for 5 regressors
    relabelled PAD -> latent (the chosen encoder's codes of the training rows).
@@ -76,7 +78,7 @@ from eemc.errors import InputError
 from eemc.generator_fitting import (OBJECTIVES, GeneratorTrainingConfig, TrainingData, baseline_metrics, encode,
                                     evaluate_generator, fit_regressors, label_pads, run_seeds, search_regressors,
                                     train_autoencoder, validation_split)
-from eemc.lma import FEATURE_NAMES, LMAConfig
+from eemc.lma import LMAConfig
 from eemc.lma_dataset import clip_folds, fold_rows, load_lma_dataset
 
 DEFAULT_DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -182,6 +184,11 @@ class GeneratorPlan:
         return ~self.data.is_test
 
     @property
+    def feature_names(self) -> tuple[str, ...]:
+        """The F generated features, in order: the dataset's (and the classifier's) columns."""
+        return self.data.dataset.feature_names
+
+    @property
     def train_pad(self) -> np.ndarray:
         """(N_train, 3) relabelled PAD of the training rows: the regressors' inputs."""
         return self.data.relabelled[self.train]
@@ -204,7 +211,7 @@ class MethodSearch:
     method: str
     """"direct" or "ae"."""
     target_names: tuple[str, ...]
-    """The regressors' targets: the 25 features (Direct) or the latent features (AutoEncoder)."""
+    """The regressors' targets: the F features (Direct) or the latent features (AutoEncoder)."""
     targets: np.ndarray
     """(N, T) every row's targets: standardised features, or the chosen encoder's latent codes."""
     search: Mapping
@@ -266,7 +273,12 @@ def plan_generators(classifier_dir: str | os.PathLike, config: GeneratorTraining
     data_path = classifier_data_path(classifier, data_path)
     training_config, _, _ = classifier_config_of(classifier)
     dataset = load_lma_dataset(data_path, core_only=training_config.core_only)
-    log(f"dataset: {dataset.num_rows} feature sets from {np.unique(dataset.clip_ids).size} clips ({data_path})")
+    if tuple(dataset.feature_names) != tuple(classifier.feature_names):
+        raise InputError(f"holds {len(dataset.feature_names)} LMA features, the classifier reads "
+                         f"{len(classifier.feature_names)}; the generators must use the classifier's data",
+                         data_path)
+    log(f"dataset: {dataset.num_rows} feature sets of {len(dataset.feature_names)} LMA features from "
+        f"{np.unique(dataset.clip_ids).size} clips ({data_path})")
 
     log(f"relabelling with out-of-fold classifiers ({config.relabel_folds} clip-grouped folds)")
     start = time.perf_counter()
@@ -279,13 +291,13 @@ def plan_generators(classifier_dir: str | os.PathLike, config: GeneratorTraining
 
 def search_method(plan: GeneratorPlan, method: str, config: GeneratorTrainingConfig,
                   log: Callable[[str], None] = print) -> MethodSearch:
-    """Direct: the random search of the 25 feature regressors.  AutoEncoder: the architecture
+    """Direct: the random search of the F feature regressors.  AutoEncoder: the architecture
     choice, then the random search of the latent regressors (stage 2)."""
     data, train = plan.data, plan.train
     if gen.check_method(method) == "direct":
         log(f"Direct: random search, {config.num_draws} draws x {config.num_folds}-fold clip-grouped CV "
-            f"x 25 regressors ({config.search})")
-        architecture, target_names, targets = None, tuple(FEATURE_NAMES), data.standardised
+            f"x {len(plan.feature_names)} regressors ({config.search})")
+        architecture, target_names, targets = None, tuple(plan.feature_names), data.standardised
         timings: dict[str, float] = {}
     else:
         start = time.perf_counter()
@@ -335,11 +347,11 @@ def fit_method(plan: GeneratorPlan, searched: MethodSearch, config: GeneratorTra
     boosters = tuple(fit_regressors(plan.train_pad, searched.targets[plan.train], hyperparameters, config))
     seconds = round(time.perf_counter() - start, 1)
     if searched.architecture is None:
-        generator = gen.Generator("direct", tuple(FEATURE_NAMES), plan.data.scaler, boosters)
+        generator = gen.Generator("direct", plan.feature_names, plan.data.scaler, boosters)
         return FittedMethod(generator=generator, boosters=boosters, hyperparameters=hyperparameters,
                             seconds=seconds)
     decoder = searched.architecture.chosen["decoder"]
-    generator = gen.Generator("ae", tuple(FEATURE_NAMES), plan.data.scaler, boosters,
+    generator = gen.Generator("ae", plan.feature_names, plan.data.scaler, boosters,
                               gen.DenseStack.from_keras(decoder))
     latent = searched.targets[:64]
     difference = float(np.max(np.abs(generator.decoder(latent) - np.asarray(decoder(latent)))))
@@ -377,7 +389,7 @@ def reconstruction_metrics(searched: MethodSearch, classifier: PadRegressor, dat
     reconstruction_error = np.abs(reconstruction - data.standardised[data.is_test])
     return {"mae": float(reconstruction_error.mean()),
             "mse": float(np.mean(reconstruction_error ** 2)),
-            "per_feature": dict(zip(FEATURE_NAMES, reconstruction_error.mean(axis=0).tolist())),
+            "per_feature": dict(zip(data.dataset.feature_names, reconstruction_error.mean(axis=0).tolist())),
             "round_trip_of_reconstruction": pad_errors(
                 classifier.predict(data.scaler.mean + reconstruction * data.scaler.scale),
                 data.relabelled[data.is_test])}
@@ -402,15 +414,16 @@ def loss_ablation(plan: GeneratorPlan, searched: MethodSearch, fitted: FittedMet
 
 def save_method(plan: GeneratorPlan, searched: MethodSearch, fitted: FittedMethod,
                 evaluation: MethodEvaluation, model_dir: str | os.PathLike, config: GeneratorTrainingConfig,
-                log: Callable[[str], None] = print) -> SavedMethod:
-    """Write the method's model folder ``model_dir/<method>``, reload it and check it (stage 5)."""
+                log: Callable[[str], None] = print, command: str = "") -> SavedMethod:
+    """Write the method's model folder ``model_dir/<method>``, reload it and check it (stage 5);
+    ``command``, the command line that started the run, goes in the manifest's ``extra`` when given."""
     folder = Path(model_dir) / searched.method
     hyperparameters = dict(zip(searched.target_names, fitted.hyperparameters))
-    common = dict(scaler=plan.data.scaler, feature_names=FEATURE_NAMES, metrics=evaluation.metrics,
+    common = dict(scaler=plan.data.scaler, feature_names=plan.feature_names, metrics=evaluation.metrics,
                   data=_data_block(plan.data_path, plan.classifier, plan.data))
     extra = {"test_clips": sorted(np.unique(plan.data.dataset.clip_ids[plan.data.is_test]).tolist()),
              "lma_config": LMAConfig.from_manifest(plan.classifier.manifest, "the classifier").to_dict(),
-             "window_frames": plan.data.dataset.window_frames}
+             "window_frames": plan.data.dataset.window_frames, **({"command": command} if command else {})}
     if searched.architecture is None:
         manifest = gen.save_direct_generator(
             folder, boosters=fitted.boosters, extra=extra,
@@ -488,7 +501,7 @@ def train_generators(classifier_dir: str | os.PathLike, model_dir: str | os.Path
         searched = search_method(plan, method, config, log=log)
         fitted = fit_method(plan, searched, config)
         evaluation = evaluate_method(plan, searched, fitted, config)
-        saved = save_method(plan, searched, fitted, evaluation, model_dir, config, log=log)
+        saved = save_method(plan, searched, fitted, evaluation, model_dir, config, log=log, command=command)
         timings.update(searched.timings)
         timings[f"{method}_fit_seconds"] = fitted.seconds
         methods[method] = _method_report(searched, evaluation, saved)
@@ -519,7 +532,7 @@ def _run_report(plan: GeneratorPlan, classifier_dir: str | os.PathLike, config: 
                         "num_clips": int(np.unique(dataset.clip_ids).size),
                         "num_train_rows": int((~is_test).sum()), "num_test_rows": int(is_test.sum()),
                         "num_test_clips": int(np.unique(dataset.clip_ids[is_test]).size),
-                        "window_frames": dataset.window_frames},
+                        "window_frames": dataset.window_frames, "feature_names": list(plan.feature_names)},
             "classifier": {"folder": str(classifier_dir), "created_utc": classifier.manifest.get("created_utc"),
                            "test_clips_metrics": classifier.manifest.get("metrics", {})
                            .get("clip_split", {}).get("test_clips")},

@@ -1,17 +1,20 @@
 """PAD -> LMA feature generation, Direct and AutoEncoder (thesis §4.3.1, §5.4, Figures 5.6-5.8).
 
-Given a desired emotion as PAD coordinates, a generator returns the 25 LMA
+Given a desired emotion as PAD coordinates, a generator returns the F LMA
 features a motion with that emotion would have; the synthesis rules then move
-the body towards them (thesis §4.3.2).
+the body towards them (thesis §4.3.2).  F is the generator's own feature set
+(:data:`eemc.lma.FEATURE_SETS`), the one its classifier's dataset has: the thesis's
+25 (the shipped ``models/generators``) or the 49 of the ``gait`` set.
 
 Glossary (as in :mod:`eemc.classifier`):
 
 - ``pad`` (3,) or (N, 3) -- Pleasure, Arousal, Dominance, each in [-1, 1]
   (:data:`eemc.classifier.PAD_NAMES` order).  Values outside are refused
   (:func:`check_pad`), never clipped.
-- ``features`` (25,) or (N, 25) -- raw LMA features in :data:`eemc.lma.FEATURE_NAMES`
-  order (thesis Listing 5.1) and :data:`eemc.lma.FEATURE_UNITS` (metres, m^2, m^3,
-  m/s, m/s^2).
+- ``features`` (F,) or (N, F) -- raw LMA features in the generator's ``feature_names``
+  order (for the thesis's 25, :data:`eemc.lma.FEATURE_NAMES`, thesis Listing 5.1) and
+  :data:`eemc.lma.FEATURE_SET_UNITS` (metres, m^2, m^3, m/s, m/s^2; the gait extras in
+  leg lengths ``L``, ``L/s``, ``1/s``).
 - *standardised* -- ``(features - mean) / scale`` with the generator's own scaler
   (``scaler.json`` in each generator folder, fit on the generators' training
   clips).  It is a separate artifact from the classifier's scaler, although both
@@ -21,27 +24,30 @@ Glossary (as in :mod:`eemc.classifier`):
 
 Methods (:data:`METHODS`):
 
-- ``"direct"`` (Fig. 5.6): 25 XGBoost regressors, regressor f maps PAD to
+- ``"direct"`` (Fig. 5.6): F XGBoost regressors, regressor f maps PAD to
   standardised feature f.
 - ``"ae"`` (Figs. 5.7, 5.8): 5 XGBoost regressors map PAD to the latent features;
   the autoencoder's decoder (a stack of Dense layers) maps them to the standardised
   features.  The default method, as in thesis Table 6.1.
 
-Both return features clipped below at 0: every LMA feature is a distance, area,
-volume, speed or acceleration magnitude, and the decoder's linear output layer
-(or, rarely, a sum of tree leaves) can undershoot 0 for PADs far from the data.
-The PAD input is never clipped.
+Both return the thesis's 25 features (:data:`eemc.lma.FEATURE_NAMES`) clipped below
+at 0: each is a distance, area, volume, speed or acceleration magnitude, and the
+decoder's linear output layer (or, rarely, a sum of tree leaves) can undershoot 0 for
+PADs far from the data.  The gait set's extras are left unclipped: several are signed
+offsets (``trunk_lean``, ``head_forward``, ``l/r_hand_forward``, ``l/r_hand_height``,
+``l/r_knee_lift`` can be negative).  The PAD input is never clipped.
 
 Model folders (written by :func:`save_direct_generator` /
 :func:`save_autoencoder_generator` through :mod:`eemc.artifacts`, one manifest each)::
 
-    models/generators/direct/   manifest.json, scaler.json, f01_<feature>.ubj ... f25_<feature>.ubj
+    models/generators/direct/   manifest.json, scaler.json, f01_<feature>.ubj ... f25_<feature>.ubj (... f49 for gait)
     models/generators/ae/       manifest.json, scaler.json, latent_1.ubj ... latent_5.ubj,
                                 decoder.keras, encoder.keras, decoder.npz
 
-In both manifests ``feature_names`` are the 25 *generated* LMA features (the
-outputs; the inputs are always P, A, D), so a generator trained on other
-features is refused at load time.
+In both manifests ``feature_names`` are the F *generated* LMA features (the
+outputs; the inputs are always P, A, D).  :func:`load_generator` accepts them when
+they are a known feature set and agree with the manifest's ``extra.lma_config``
+(or equal the caller's ``feature_names``); other features are refused at load time.
 
 Runtime: :func:`load_generator` once at start-up, then :meth:`Generator.generate`
 (or the module-level :func:`generate`, which caches one generator per method and
@@ -73,8 +79,14 @@ DEFAULT_METHOD = "ae"
 
 METHOD_NAMES: dict[str, str] = {"ae": "AutoEncoder", "direct": "Direct"}
 
-DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "generators"
-"""Parent of the shipped generator folders ``direct/`` and ``ae/``."""
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "generators_gait"
+"""Parent of the default generator folders ``direct/`` and ``ae/``: the 49 features of the
+gait set, relabelled with ``models/classifier_gait`` (``python -m eemc train generators``
+rewrites them).  The synthesis rules aim at every feature they give, and the default
+classifier reads the same set (``docs/synthesis.md``, "Fitting")."""
+THESIS_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "generators"
+"""The thesis's generators of its 25 features, relabelled with ``models/classifier``
+(``python -m eemc train generators --classifier models/classifier --out models/generators``)."""
 
 MODEL_KINDS: dict[str, str] = {"direct": "pad_to_lma_direct", "ae": "pad_to_lma_autoencoder"}
 """``kind`` in each generator's manifest (see :mod:`eemc.artifacts`)."""
@@ -267,11 +279,11 @@ def _check_inplace_input(pad: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Generator:
-    """PAD -> 25 raw LMA features; the one interface of both methods.
+    """PAD -> F raw LMA features (``feature_names``); the one interface of both methods.
 
     ``method`` is "direct" or "ae"; ``scaler`` de-standardises the generated
     features; ``boosters`` are the PAD -> standardised-feature regressors (Direct,
-    25) or PAD -> latent regressors (AutoEncoder, 5); ``decoder`` is the
+    F) or PAD -> latent regressors (AutoEncoder, 5); ``decoder`` is the
     AutoEncoder's latent -> standardised-feature network (None for Direct).
     """
 
@@ -281,9 +293,17 @@ class Generator:
     boosters: tuple
     decoder: DenseStack | None = None
     manifest: dict = field(default_factory=dict, repr=False)
+    magnitudes: np.ndarray = field(init=False, repr=False)
+    """(F,) bool, read-only: the features clipped at 0 (the thesis's 25, see :meth:`destandardise`)."""
 
     def __post_init__(self) -> None:
+        from eemc.lma import FEATURE_INDEX
+
         check_method(self.method)
+        object.__setattr__(self, "feature_names", tuple(self.feature_names))
+        magnitudes = np.array([name in FEATURE_INDEX for name in self.feature_names], dtype=bool)
+        magnitudes.setflags(write=False)
+        object.__setattr__(self, "magnitudes", magnitudes)
         num_features = len(self.feature_names)
         if self.scaler.num_features != num_features:
             raise ValueError(f"scaler has {self.scaler.num_features} features, expected {num_features}")
@@ -312,18 +332,24 @@ class Generator:
         return outputs
 
     def generate_standardised(self, pad) -> np.ndarray:
-        """Standardised features (N, 25) for PAD (3,) or (N, 3) (checked, see :func:`check_pad`)."""
+        """Standardised features (N, F) for PAD (3,) or (N, 3) (checked, see :func:`check_pad`)."""
         pad = check_pad(pad)
         outputs = self.predict_boosters(pad)
         return outputs if self.decoder is None else self.decoder(outputs)
 
     def destandardise(self, standardised: np.ndarray) -> np.ndarray:
-        """Raw features (N, 25), clipped below at 0 (LMA features are magnitudes)."""
+        """Raw features (N, F) of standardised ones (N, F).
+
+        The thesis's 25 (:data:`eemc.lma.FEATURE_NAMES`, :attr:`magnitudes`) are clipped
+        below at 0: they are distances, areas, volumes, speeds and acceleration magnitudes.
+        The gait set's extras are not clipped: several are signed offsets (a trunk leaning
+        back, a hand behind the pelvis or below it, a knee below the pelvis's level).
+        """
         raw = self.scaler.mean + np.asarray(standardised, dtype=float) * self.scaler.scale
-        return np.maximum(raw, 0.0)
+        return np.where(self.magnitudes, np.maximum(raw, 0.0), raw)
 
     def generate(self, pad) -> np.ndarray:
-        """Raw LMA features: (25,) for one PAD (3,), (N, 25) for PAD (N, 3).
+        """Raw LMA features: (F,) for one PAD (3,), (N, F) for PAD (N, 3).
 
         Raises:
             InputError: a PAD value outside [-1, 1], NaN, or the wrong shape.
@@ -338,15 +364,20 @@ class Generator:
 # ---------------------------------------------------------------------------
 
 def _labels(method: str, feature_names: Sequence[str], models: Mapping) -> dict:
-    from eemc.lma import FEATURE_UNITS
+    from eemc.lma import FEATURE_NAMES, FEATURE_SET_UNITS
 
+    if tuple(feature_names) == FEATURE_NAMES:
+        outputs = "the 25 LMA features in feature_names order (thesis Listing 5.1), raw units"
+    else:
+        outputs = (f"the {len(feature_names)} LMA features in feature_names order (the thesis's 25 of "
+                   "Listing 5.1 first), raw units; only the thesis's 25 are clipped at 0")
     return {
         "inputs": list(PAD_NAMES),
         "input_range": [-1.0, 1.0],
         "input_meaning": "desired Pleasure, Arousal, Dominance (PAD model, thesis §2.6); values "
                          "outside the range are refused",
-        "outputs": "the 25 LMA features in feature_names order (thesis Listing 5.1), raw units",
-        "units": {name: FEATURE_UNITS.get(name, "") for name in feature_names},
+        "outputs": outputs,
+        "units": {name: FEATURE_SET_UNITS.get(name, "") for name in feature_names},
         "method": method,
         "scaler": SCALER_FILE,
         "models": dict(models),
@@ -356,7 +387,7 @@ def _labels(method: str, feature_names: Sequence[str], models: Mapping) -> dict:
 def save_direct_generator(folder: str | os.PathLike, *, scaler: Standardizer, boosters: Sequence,
                           feature_names: Sequence[str], config: Mapping, metrics: Mapping,
                           data: Mapping, extra: Mapping | None = None) -> dict:
-    """Write a Direct generator folder (25 boosters ``.ubj``, scaler JSON, manifest); returns the manifest."""
+    """Write a Direct generator folder (F boosters ``.ubj``, scaler JSON, manifest); returns the manifest."""
     if len(boosters) != len(feature_names):
         raise ValueError(f"{len(boosters)} regressors for {len(feature_names)} features")
     models = {name: direct_model_file(i, name) for i, name in enumerate(feature_names)}
@@ -422,7 +453,10 @@ def load_generator(method: str = DEFAULT_METHOD, folder: str | os.PathLike = DEF
         decoder_source: AutoEncoder only: "npz" reads the decoder weights from
             ``decoder.npz`` (no TensorFlow); "keras" loads ``decoder.keras`` with
             ``safe_mode=True`` (imports TensorFlow) and copies its Dense weights.
-        feature_names: expected ordered feature names; defaults to :data:`eemc.lma.FEATURE_NAMES`.
+        feature_names: expected ordered feature names; by default the manifest's when they
+            are a known feature set (:data:`eemc.lma.FEATURE_SETS`: the thesis's 25 or the
+            gait set's 49) and the one its ``extra.lma_config`` names (the thesis's 25 when
+            it names none, as the shipped generators' do).
         nthread: XGBoost threads for prediction (one PAD at a time gains nothing from more).
 
     Raises:
@@ -432,9 +466,9 @@ def load_generator(method: str = DEFAULT_METHOD, folder: str | os.PathLike = DEF
     check_method(method)
     if decoder_source not in DECODER_SOURCES:
         raise InputError(f"unknown decoder source {decoder_source!r}; choose one of {', '.join(DECODER_SOURCES)}")
-    if feature_names is None:
-        from eemc.lma import FEATURE_NAMES as feature_names
     path = method_folder(folder, method)
+    if feature_names is None:
+        feature_names = _default_feature_names(path)
     artifact = artifacts.load_artifact(path, kind=MODEL_KINDS[method], feature_names=feature_names)
     manifest_path = artifact.folder / artifacts.MANIFEST_NAME
     models = artifact.manifest["labels"].get("models")
@@ -464,11 +498,30 @@ def load_generator(method: str = DEFAULT_METHOD, folder: str | os.PathLike = DEF
         raise InputError(f"inconsistent model folder ({exc})", artifact.folder) from None
 
 
+def _default_feature_names(folder: Path) -> tuple[str, ...]:
+    """The feature names a generator folder may hold without the caller naming them: the
+    feature set its manifest's ``extra.lma_config`` names (the thesis's 25 by default), when the
+    manifest's ``feature_names`` are a known feature set; the thesis's 25 otherwise (so that
+    :func:`eemc.artifacts.load_artifact` says which feature differs)."""
+    from eemc.lma import FEATURE_NAMES, FEATURE_SETS, LMAConfig
+
+    manifest = artifacts.read_manifest_json(folder)   # a missing folder or manifest is said here
+    names = manifest.get("feature_names")
+    if not isinstance(names, list) or tuple(names) not in FEATURE_SETS.values():
+        return FEATURE_NAMES
+    configured = LMAConfig.from_manifest(manifest, "the generator")
+    if tuple(names) != configured.feature_names:
+        raise InputError(f"corrupted manifest: its {len(names)} feature_names are not the "
+                         f"{configured.feature_set!r} feature set its extra.lma_config names "
+                         f"({configured.num_features} features)", folder / artifacts.MANIFEST_NAME)
+    return tuple(names)
+
+
 _CACHE: dict[tuple[str, str, str], Generator] = {}
 
 
 def generate(pad, method: str = DEFAULT_METHOD, folder: str | os.PathLike = DEFAULT_MODEL_DIR) -> np.ndarray:
-    """Raw LMA features for ``pad`` with ``method``: (25,) for (3,), (N, 25) for (N, 3).
+    """Raw LMA features for ``pad`` with ``method``: (F,) for (3,), (N, F) for (N, 3).
 
     Loads the generator on first use and keeps it (one per method and folder); call
     :func:`load_generator` at start-up to pay the loading time there instead.

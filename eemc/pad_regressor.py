@@ -36,6 +36,9 @@ MODEL_KIND = "lma_to_pad_regressors"
 THESIS_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "classifier"
 """The thesis's three XGBoost regressors (``python -m eemc train classifier`` rewrites
 them; the generators are relabelled with their recipe)."""
+GAIT_REGRESSORS_DIR = Path(__file__).resolve().parent.parent / "models" / "classifier_gait"
+"""The thesis's recipe of three XGBoost regressors on the gait feature set: what the default
+generators (``models/generators_gait``) are relabelled with."""
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "classifier_softmax"
 """The classifier the runtime reads by default: the emotion softmax on the gait feature set
 (``python -m eemc train softmax-classifier`` rewrites it), which names the emotion of takes

@@ -338,6 +338,28 @@ def test_mirror_step_adds_each_row_mirrored_with_its_label():
     assert training.experiment_plan("none", [5]) == []
 
 
+def test_mirror_step_swaps_the_gait_sets_left_and_right_columns():
+    """49 columns: the thesis's 25 and the 24 gait extras, both swapped l_ <-> r_ by name."""
+    names = FEATURE_SETS["gait"]
+    features = np.arange(2 * len(names), dtype=float).reshape(2, len(names))
+    targets = np.zeros((2, 3))
+    for feature_names in (names, None):   # named, or told by the column count
+        prepared = fitting.prepare_training_data(features, targets, np.array(["Sad", "Happy"]),
+                                                  fitting.Preparation(mirror=True),
+                                                  fitting.ClassifierTrainingConfig(), seed=0,
+                                                  feature_names=feature_names)
+        raw = prepared.features * prepared.scaler.scale + prepared.scaler.mean
+        mirrored = dict(zip(names, raw[2]))
+        original = dict(zip(names, features[0]))
+        for left, right in (("l_hand_speed", "r_hand_speed"), ("l_hand_forward", "r_hand_forward"),
+                            ("l_knee_lift", "r_knee_lift")):
+            assert mirrored[left] == original[right] and mirrored[right] == original[left]
+        assert mirrored["trunk_lean"] == original["trunk_lean"]
+    with pytest.raises(InputError, match="no known feature set has 7"):
+        fitting.prepare_training_data(np.zeros((2, 7)), targets, np.array(["Sad", "Happy"]),
+                                      fitting.Preparation(mirror=True), fitting.ClassifierTrainingConfig(), seed=0)
+
+
 # ---------------------------------------------------------------------------
 # End to end: train on a synthetic CSV, save, load, classify from the CLI
 # ---------------------------------------------------------------------------

@@ -27,7 +27,7 @@ from eemc import generators as gen
 from eemc import lma_dataset
 from eemc.errors import InputError
 from eemc.results import generators_report
-from eemc.lma import FEATURE_NAMES, NUM_FEATURES
+from eemc.lma import FEATURE_NAMES, FEATURE_SETS, NUM_FEATURES
 from synthetic_lma import clip_rows, dataset_table, write_dataset
 
 # ---------------------------------------------------------------------------
@@ -364,3 +364,141 @@ def test_generate_cli_bad_pad_exits_2_and_prints_nothing(trained, monkeypatch, c
 def test_generate_cli_missing_model_exits_2(tmp_path, monkeypatch, capsys):
     assert _run_cli(monkeypatch, "generate", "--pad", "0", "0", "0", "--model", tmp_path / "none") == 2
     assert "model folder not found" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------
+# The gait feature set: 49 features, the 24 extras unclipped
+# ---------------------------------------------------------------------------
+
+GAIT_NAMES = FEATURE_SETS["gait"]
+TRUNK_LEAN = GAIT_NAMES.index("trunk_lean")
+
+
+def synthetic_gait_table(clips_per_emotion: int = 5, rows_per_clip: int = 8, seed: int = 3):
+    """The thesis's 25 as in :func:`synthetic_table` (positive), then the 24 gait extras
+    0.5 * (W @ PAD) around 0 (signed), except ``trunk_lean`` = 0.5 * arousal - 0.1 by hand:
+    about -0.3 for Sad (arousal -0.4), +0.3 for Angry (arousal 0.8)."""
+    rng = np.random.default_rng(seed)
+    weights = rng.normal(size=(len(GAIT_NAMES), 3))
+    offsets = np.where(np.arange(len(GAIT_NAMES)) < NUM_FEATURES, 2.0, 0.0)
+    weights[TRUNK_LEAN], offsets[TRUNK_LEAN] = (0.0, 1.0, 0.0), -0.1
+    clips = []
+    for name, pad in emotions.EMOTIONS.items():
+        for clip in range(clips_per_emotion):
+            sub = 2 if name in ("Neutral", "Tired 2", "Exhausted", "Happy 2", "Confident 3", "Active") else 1
+            mean = offsets + 0.5 * weights @ np.asarray(pad) + rng.normal(size=len(GAIT_NAMES)) * 0.03
+            features = mean + rng.normal(size=(rows_per_clip, len(GAIT_NAMES))) * 0.03
+            clips.append(clip_rows(f"dataset-{sub}_walk_{name.lower().replace(' ', '')}_{clip:03d}", sub, name,
+                                   pad, features))
+    return dataset_table(clips, feature_set="gait")
+
+
+GAIT_CONFIG = gf.GeneratorTrainingConfig(num_draws=1, num_folds=2, relabel_folds=2, num_boost_rounds=20,
+                                         architectures=((12,),), max_epochs=30, patience=10, batch_size=64,
+                                         learning_rate=3e-3, ablation=False)
+
+
+@pytest.fixture(scope="module")
+def trained_gait(tmp_path_factory):
+    """A gait classifier (mirror step on: it swaps the gait set's l_/r_ columns too) and both
+    gait generators, then their report."""
+    folder = tmp_path_factory.mktemp("gait_generators")
+    data = write_dataset(synthetic_gait_table(), folder / "lma_dataset_gait.csv.gz")
+    classifier_config = cf.ClassifierTrainingConfig(num_draws=1, num_folds=2, experiments="none",
+                                                    preparation=cf.Preparation(mirror=True),
+                                                    num_boost_rounds=20, nthread=1)
+    ct.train_classifier(data, folder / "classifier", classifier_config, log=lambda message: None,
+                        command="test gait classifier")
+    result = gt.train_generators(folder / "classifier", folder / "generators", GAIT_CONFIG,
+                                 data_path=data, log=lambda message: None, command="test gait")
+    generators_report.write_generators_report(result, folder / "docs")
+    return folder, result
+
+
+def test_gait_generators_are_written_with_the_datasets_49_features(trained_gait):
+    folder, result = trained_gait
+    classifier_manifest = json.loads((folder / "classifier" / "manifest.json").read_text())
+    assert classifier_manifest["feature_names"] == list(GAIT_NAMES)
+    assert classifier_manifest["extra"]["command"] == "test gait classifier"
+    for method in gen.METHODS:
+        manifest = json.loads((folder / "generators" / method / "manifest.json").read_text())
+        assert manifest["feature_names"] == list(GAIT_NAMES)
+        assert manifest["extra"]["lma_config"]["feature_set"] == "gait"
+        assert manifest["extra"]["command"] == "test gait"
+        assert manifest["labels"]["units"]["trunk_lean"] == "L" and manifest["labels"]["units"]["cadence"] == "1/s"
+        assert manifest["labels"]["outputs"].startswith("the 49 LMA features")
+    direct = json.loads((folder / "generators" / "direct" / "manifest.json").read_text())
+    assert set(direct["files"]) == {gen.direct_model_file(i, n) for i, n in enumerate(GAIT_NAMES)} | {"scaler.json"}
+    assert gen.direct_model_file(48, "trunk_sway") == "f49_trunk_sway.ubj"
+    architecture = result.report["methods"]["ae"]["metrics"]["architecture"]
+    assert architecture["chosen"] == gf.architecture_name((12,), 5, 49) == "49-12-5-12-49"
+    assert result.report["dataset"]["feature_names"] == list(GAIT_NAMES)
+    assert list(result.report["methods"]["ae"]["metrics"]["reconstruction"]["per_feature"]) == list(GAIT_NAMES)
+    results = (folder / "docs" / generators_report.RESULTS_FILE).read_text()
+    assert "of 49 LMA features (the 'gait' feature set)" in results
+    assert "| f49 trunk_sway |" in results and " L |" in results
+    for name in generators_report.FIGURE_FILES.values():
+        assert (folder / "docs" / "figures" / name).stat().st_size > 1000
+
+
+def test_gait_generators_load_generate_49_features_and_leave_the_extras_unclipped(trained_gait):
+    folder, result = trained_gait
+    sad, angry = emotions.EMOTIONS["Sad"], emotions.EMOTIONS["Angry"]
+    for method in gen.METHODS:
+        generator = gen.load_generator(method, folder / "generators")   # names from the manifest
+        assert generator.feature_names == GAIT_NAMES
+        assert generator.magnitudes.tolist() == [True] * NUM_FEATURES + [False] * (len(GAIT_NAMES) - NUM_FEATURES)
+        one = generator.generate(np.array(sad))
+        assert one.shape == (49,) and np.all(np.isfinite(one))
+        many = generator.generate(np.array([sad, angry, (0.0, 0.0, 0.0)]))
+        assert many.shape == (3, 49)
+        np.testing.assert_allclose(many[0], one, rtol=1e-6)
+        assert np.all(many[:, :NUM_FEATURES] >= 0)
+        # trunk_lean is about 0.5 * arousal - 0.1: leaning back for Sad, forward for Angry.
+        assert many[0, TRUNK_LEAN] < 0 < many[1, TRUNK_LEAN], (method, many[:, TRUNK_LEAN])
+        np.testing.assert_array_equal(generator.generate(np.array(sad)), one)   # deterministic
+        with pytest.raises(InputError, match="different LMA features"):
+            gen.load_generator(method, folder / "generators", feature_names=FEATURE_NAMES)
+    reloaded = gen.load_generator("ae", folder / "generators", decoder_source="keras")
+    np.testing.assert_allclose(reloaded.generate(np.array(sad)),
+                               gen.load_generator("ae", folder / "generators").generate(np.array(sad)),
+                               rtol=1e-6, atol=1e-7)
+    # The gait classifier reads the generated features back: the round trip beats, by a wide
+    # margin, a generator that ignores the PAD.
+    baseline = result.report["baselines"]["constant_median_round_trip_heldout"]
+    for method in gen.METHODS:
+        round_trip = result.report["methods"][method]["metrics"]["round_trip_heldout"]
+        for name in clf.PAD_NAMES:
+            assert round_trip[f"mae_{name}"] < 0.5 * baseline[f"mae_{name}"], (method, name)
+
+
+def test_destandardise_clips_only_the_thesis_magnitudes():
+    """By hand: mean 0, scale 2; standardised -1 is raw -2, clipped to 0 for the 25 only."""
+    scaler = clf.Standardizer(mean=np.zeros(len(GAIT_NAMES)), scale=np.full(len(GAIT_NAMES), 2.0))
+    generator = gen.Generator("direct", GAIT_NAMES, scaler, boosters=(None,) * len(GAIT_NAMES))
+    raw = generator.destandardise(np.array([[-1.0] * len(GAIT_NAMES), [0.5] * len(GAIT_NAMES)]))
+    np.testing.assert_array_equal(raw[0], [0.0] * NUM_FEATURES + [-2.0] * (len(GAIT_NAMES) - NUM_FEATURES))
+    np.testing.assert_array_equal(raw[1], [1.0] * len(GAIT_NAMES))
+    thesis = gen.Generator("direct", FEATURE_NAMES, clf.Standardizer(mean=np.zeros(NUM_FEATURES),
+                                                                      scale=np.ones(NUM_FEATURES)),
+                           boosters=(None,) * NUM_FEATURES)
+    np.testing.assert_array_equal(thesis.destandardise(np.full((1, NUM_FEATURES), -3.0)), 0.0)
+
+
+def test_gait_manifest_whose_lma_config_names_another_feature_set_is_refused(trained_gait, tmp_path):
+    folder, _ = trained_gait
+    copy = tmp_path / "direct"
+    shutil.copytree(folder / "generators" / "direct", copy)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    manifest["extra"]["lma_config"]["feature_set"] = "thesis"
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(InputError, match="not the 'thesis' feature set"):
+        gen.load_generator("direct", copy)
+
+
+def test_generate_cli_lists_the_gait_features(trained_gait, monkeypatch, capsys):
+    folder, _ = trained_gait
+    assert _run_cli(monkeypatch, "generate", "--pad", "-0.6", "-0.4", "-0.3", "--model", folder / "generators") == 0
+    out = capsys.readouterr().out
+    assert "f25 neck_acceleration_magnitude" in out and "f49 trunk_sway" in out
+    assert len([line for line in out.splitlines() if line.startswith("  f")]) == 49

@@ -55,11 +55,36 @@ def test_the_classifier_loads_and_is_a_pad_model():
 @pytest.mark.parametrize("method, decoder_source", [("direct", "npz"), ("ae", "npz"),
                                                     ("ae", "keras")])
 def test_the_generators_load(method, decoder_source):
-    from eemc.generators import load_generator
+    """The default generators speak the gait set, the thesis's the 25 features."""
+    from eemc.generators import THESIS_MODEL_DIR, load_generator
+    from eemc.lma import FEATURE_SETS
 
-    generator = load_generator(method, decoder_source=decoder_source)
-    features = generator.generate([0.5, 0.2, -0.1])
-    assert np.asarray(features).shape[-1] == NUM_FEATURES and np.all(np.isfinite(features))
+    for folder, count in ((None, len(FEATURE_SETS["gait"])), (THESIS_MODEL_DIR, NUM_FEATURES)):
+        options = {} if folder is None else {"folder": folder}
+        generator = load_generator(method, decoder_source=decoder_source, **options)
+        features = generator.generate([0.5, 0.2, -0.1])
+        assert np.asarray(features).shape[-1] == count and np.all(np.isfinite(features))
+
+
+def test_the_gait_classifier_and_generators_load():
+    """models/classifier_gait and models/generators_gait: the 49 features of the gait set;
+    the generators were relabelled by that classifier (its payloads' sha256 are in their manifests)."""
+    from eemc.classifier import load_pad_regressor
+    from eemc.generators import load_generator
+    from eemc.lma import FEATURE_SETS
+
+    classifier = load_pad_regressor(MODELS / "classifier_gait")
+    assert classifier.feature_names == FEATURE_SETS["gait"]
+    assert classifier.manifest["data"]["training_file"] == "lma_dataset_gait_15.csv.gz"
+    assert classifier.manifest["data"]["licence"] == "CC BY-NC 4.0"
+    assert classifier.manifest["config"]["chosen_preparation"]["mirror"]
+    for method in ("ae", "direct"):
+        generator = load_generator(method, MODELS / "generators_gait")
+        assert generator.feature_names == FEATURE_SETS["gait"]
+        assert generator.manifest["data"]["relabelled_by"]["files"] == classifier.manifest["files"]
+        features = generator.generate([-0.6, -0.4, -0.3])
+        assert features.shape == (49,) and np.all(np.isfinite(features)) and np.all(features[:NUM_FEATURES] >= 0)
+        assert classifier.predict(features[None, :]).shape == (1, 3)
 
 
 def test_the_style_model_loads():

@@ -34,7 +34,7 @@ class LiveConfig:
     classifier_folder: str | None = None
     """The LMA -> PAD model folder (default: the shipped one)."""
     generator_folder: str | None = None
-    """The generators folder (default: the shipped ``models/generators``)."""
+    """The generators folder (default: the shipped ``models/generators_gait``)."""
 
     def __post_init__(self) -> None:
         from eemc.synthesis.config import check_method

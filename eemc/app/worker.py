@@ -104,15 +104,21 @@ class SynthesisWorker:
             models = self._given_models or self._load()
             synthesizer = Synthesizer(generator=models.generate,
                                       style_model=models.methods.style_model())
-            if _loads(models.methods, method):     # else the state line says "unavailable"
+            loads = _loads(models.methods, method)     # else the state line says "unavailable"
+            if loads:
                 synthesizer.warm_up(method)
-                if self.baseline is not None:
-                    synthesizer.baseline(self.baseline, method)  # before any request
         except Exception as exc:  # noqa: BLE001 - reported in the window, not as a traceback
             self.inbox.put(LoadFailed(f"cannot load the models ({exc.__class__.__name__}: {exc})"))
             return
         self.inbox.put(ModelsLoaded(models))
         with synthesizer:
+            if loads and self.baseline is not None:
+                # Before any request, after the window is told the models are in: the rules'
+                # response (batch_edit.with_response) takes a second or two.
+                try:
+                    synthesizer.baseline(self.baseline, method)
+                except Exception:  # noqa: BLE001 -- the first request reports it
+                    pass
             while (job := self._next_job()) is not None:
                 if isinstance(job, FrameSynthesisRequest):
                     self._build_frames(job, synthesizer, models)

@@ -4,11 +4,12 @@ The LMA features a motion with each desired emotion would have (thesis §4.3.1),
 from the trained generators (:mod:`eemc.generators`).  With ``--json``, one line
 per PAD::
 
-    {"pad": [p, a, d], "method": "ae", "lma_features": [25 numbers]}
+    {"pad": [p, a, d], "method": "ae", "lma_features": [F numbers]}
 
-features in thesis Listing 5.1 order and :data:`eemc.lma.FEATURE_UNITS`.  Saved as
-``.jsonl`` these lines are Listing 5.1 records (``lma_features``) that
-``python -m eemc classify`` reads.
+features in the generator's ``feature_names`` order (the shipped generators: the 25 of thesis
+Listing 5.1; a ``gait`` generator: those 25, then the 24 gait features) and
+:data:`eemc.lma.FEATURE_SET_UNITS`.  Saved as ``.jsonl`` these lines are Listing 5.1 records
+(``lma_features``) that ``python -m eemc classify`` reads with a classifier of the same feature set.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from eemc.generators import DECODER_SOURCES, DEFAULT_METHOD, DEFAULT_MODEL_DIR, METHODS
 
-HELP = "Generate the 25 LMA features of desired emotions (PAD -> LMA, Direct or AutoEncoder)."
+HELP = "Generate the LMA features of desired emotions (PAD -> LMA, Direct or AutoEncoder)."
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from eemc.generators import check_pad, load_generator
-    from eemc.lma import FEATURE_NAMES, FEATURE_UNITS
+    from eemc.lma import FEATURE_SET_UNITS
 
     pads = check_pad(args.pad)  # every PAD is checked before anything is printed
     generator = load_generator(args.method, args.model, decoder_source=args.decoder)
@@ -49,6 +50,6 @@ def run(args: argparse.Namespace) -> int:
                               "lma_features": [float(value) for value in row]}), flush=True)
             continue
         print(f"PAD ({pad[0]:+.3f}, {pad[1]:+.3f}, {pad[2]:+.3f}) via {args.method}:")
-        for number, (name, value) in enumerate(zip(FEATURE_NAMES, row), start=1):
-            print(f"  f{number:<2d} {name:32s} {value:10.5f} {FEATURE_UNITS[name]}")
+        for number, (name, value) in enumerate(zip(generator.feature_names, row), start=1):
+            print(f"  f{number:<2d} {name:32s} {value:10.5f} {FEATURE_SET_UNITS.get(name, '')}".rstrip())
     return 0

@@ -63,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "models/classifier_softmax)")
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder holding the generators' ae/ and direct/ model folders "
-                             "(default models/generators)")
+                             "(default models/generators_gait; models/generators holds the thesis's 25-feature ones)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--from-emotion", metavar="NAME",
                         help="the preset emotion the baseline already shows (default Neutral): "

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from eemc.classifier import THESIS_MODEL_DIR as DEFAULT_CLASSIFIER_DIR
+from eemc.pad_regressor import GAIT_REGRESSORS_DIR as DEFAULT_CLASSIFIER_DIR
 from eemc.commands.train import add_docs_argument, make_config, run_training
 from eemc.generators import DEFAULT_MODEL_DIR
 
@@ -35,7 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=("ae", "direct", "both"), default="both",
                         help="which generator to train (default both)")
     parser.add_argument("--classifier", type=Path, default=DEFAULT_CLASSIFIER_DIR,
-                        help=f"trained classifier folder (default {DEFAULT_CLASSIFIER_DIR})")
+                        help=f"trained PAD regressors whose data and recipe relabel the generators' "
+                             f"(default {DEFAULT_CLASSIFIER_DIR}, the gait set; models/classifier "
+                             f"gives the thesis's 25 features)")
     parser.add_argument("--data", type=Path, default=None,
                         help="dataset CSV (default: the classifier's training file under data/; must match it)")
     parser.add_argument("--out", type=Path, default=DEFAULT_MODEL_DIR,

@@ -16,7 +16,7 @@ from eemc import generators as gen
 from eemc import reports
 from eemc.classifier import PAD_NAMES
 from eemc.generator_training import GeneratorTrainingResult
-from eemc.lma import FEATURE_NAMES, FEATURE_UNITS
+from eemc.lma import FEATURE_NAMES, FEATURE_SET_UNITS, FEATURE_SETS
 
 THESIS_ROUND_TRIP_MAE: dict[str, tuple[float, float, float]] = {
     "direct": (0.20, 0.30, 0.18), "ae": (0.19, 0.24, 0.14)}
@@ -51,6 +51,16 @@ def write_generators_report(result: GeneratorTrainingResult, docs_dir: str | os.
     reports.write_report(docs_dir, report, REPORT_FILE, RESULTS_FILE, results_markdown, log)
 
 
+def feature_names_of(report: Mapping) -> tuple[str, ...]:
+    """The generators' F features, in order: the report's ``dataset.feature_names`` (reports
+    written before it was recorded: the order of the first method's per-feature errors)."""
+    names = report["dataset"].get("feature_names")
+    if names:
+        return tuple(names)
+    first = next(iter(report["methods"].values()))
+    return tuple(first["metrics"]["features"]["per_feature"])
+
+
 # ---------------------------------------------------------------------------
 # Figures
 # ---------------------------------------------------------------------------
@@ -58,19 +68,21 @@ def write_generators_report(result: GeneratorTrainingResult, docs_dir: str | os.
 def plot_feature_errors(report: Mapping, path: str | os.PathLike) -> None:
     """Per-feature held-out MAE (standardised units) of each method, and the AE reconstruction."""
     plt = reports.pyplot()
+    names = feature_names_of(report)
     methods = [m for m in ("direct", "ae") if m in report["methods"]]
     series = [(f"{gen.METHOD_NAMES[m]}: generated from PAD", [report["methods"][m]["metrics"]["features"]
-                                                               ["per_feature"][n]["mae"] for n in FEATURE_NAMES])
+                                                               ["per_feature"][n]["mae"] for n in names])
               for m in methods]
     if "ae" in report["methods"]:
         recon = report["methods"]["ae"]["metrics"]["reconstruction"]["per_feature"]
-        series.append(("AutoEncoder: reconstruction of the real features", [recon[n] for n in FEATURE_NAMES]))
-    figure, axis = plt.subplots(figsize=(12, 5.5), constrained_layout=True)
+        series.append(("AutoEncoder: reconstruction of the real features", [recon[n] for n in names]))
+    # 12 inches hold the thesis's 25 features' labels; more features get more width.
+    figure, axis = plt.subplots(figsize=(max(12.0, 0.48 * len(names)), 5.5), constrained_layout=True)
     width = 0.8 / max(1, len(series))
-    positions = np.arange(len(FEATURE_NAMES))
+    positions = np.arange(len(names))
     for i, (label, values) in enumerate(series):
         axis.bar(positions + (i - (len(series) - 1) / 2) * width, values, width, label=label)
-    axis.set_xticks(positions, [f"f{i + 1} {name}" for i, name in enumerate(FEATURE_NAMES)], rotation=70,
+    axis.set_xticks(positions, [f"f{i + 1} {name}" for i, name in enumerate(names)], rotation=70,
                     ha="right", fontsize=8)
     axis.set_ylabel("MAE on held-out clips (standardised units)")
     axis.set_title("PAD -> LMA: per-feature error on the held-out clips")
@@ -154,7 +166,12 @@ def _triple(values: Mapping, kind: str = "mae") -> str:
 
 def _round_trip_section(report: Mapping, methods: Sequence[str]) -> list[str]:
     dataset, baselines = report["dataset"], report["baselines"]
-    lines = [f"Dataset: {dataset['num_rows']} feature sets ({dataset['window_frames']}-frame windows) from "
+    names = feature_names_of(report)
+    feature_set = next((name for name, members in FEATURE_SETS.items() if members == names), None)
+    # The thesis's 25 go unnamed, as in the reports written before other feature sets existed.
+    features = "" if names == FEATURE_NAMES else (f" of {len(names)} LMA features (the "
+                                                   f"{feature_set or 'custom'!r} feature set)")
+    lines = [f"Dataset: {dataset['num_rows']} feature sets{features} ({dataset['window_frames']}-frame windows) from "
              f"{dataset['num_clips']} clips; held-out: the classifier's {dataset['num_test_clips']} test clips "
              f"({dataset['num_test_rows']} feature sets). Training PADs: out-of-fold classifier predictions "
              f"({report['config']['relabel_folds']} folds).", "",
@@ -203,11 +220,12 @@ def _feature_section(report: Mapping, methods: Sequence[str]) -> list[str]:
                                         f"{gen.METHOD_NAMES[m]} raw MAE" for m in methods)
              + (" | AE reconstruction MAE |" if "ae" in methods else " |"),
              "| --- |" + " --- | --- | --- |" * len(methods) + (" --- |" if "ae" in methods else "")]
-    for i, name in enumerate(FEATURE_NAMES):
+    for i, name in enumerate(feature_names_of(report)):
         cells = []
         for method in methods:
             entry = report["methods"][method]["metrics"]["features"]["per_feature"][name]
-            cells += [f"{entry['mae']:.3f}", f"{entry['mse']:.3f}", f"{entry['mae_raw']:.4g} {FEATURE_UNITS[name]}"]
+            unit = FEATURE_SET_UNITS.get(name, "")
+            cells += [f"{entry['mae']:.3f}", f"{entry['mse']:.3f}", f"{entry['mae_raw']:.4g} {unit}".rstrip()]
         if "ae" in methods:
             cells.append(f"{report['methods']['ae']['metrics']['reconstruction']['per_feature'][name]:.3f}")
         lines.append(f"| f{i + 1} {name} | " + " | ".join(cells) + " |")

@@ -126,7 +126,7 @@ def style_markdown(record: dict) -> str:
     lines = ["# Style method results", "", "Written by `scripts/style_report.py`; the command:", "",
              "```bash", record["command"] or "python scripts/style_report.py", "```", "",
              f"Made {record['created']} with the classifier of kind `{record.get('classifier_kind')}`, the style "
-             "layers in `models/style` and the generators in `models/generators` (for the "
+             "layers in `models/style` and the generators in `models/generators_gait` (for the "
              "rules' rows), default `SynthesisConfig`, intensity 1. How each number is measured: "
              "`eemc/synthesis/evaluation.py`; the method: `docs/style.md`.", "",
              "## Generalisation in PAD: each emotion left out", "",

@@ -241,7 +241,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "classifier": regressor.manifest.get("created_utc"),
         "classifier_kind": regressor.manifest.get("kind"),
-        "generators": str(generators) if generators is not None else "models/generators",
+        "generators": str(generators) if generators is not None else "models/generators_gait",
         "style_model": (synthesizer.style_model.manifest.get("created_utc")
                         if "style" in config.methods else None),
         "style_folder": str(style_model) if isinstance(style_model, (str, Path)) else None,
@@ -325,7 +325,7 @@ def _intro_lines(record: dict) -> list[str]:
              f"Made {record['created']} with the classifier of kind `{record.get('classifier_kind')}` "
              "(`models/classifier_softmax` is the emotion softmax, `models/classifier` the thesis's "
              "regressors) and the "
-             f"generators in `{record.get('generators', 'models/generators')}`; the "
+             f"generators in `{record.get('generators', 'models/generators_gait')}`; the "
              "synthesizer's default `SynthesisConfig` "
              "(saved in `synthesis_results.json`) and the style layers in "
              f"`{record.get('style_folder') or 'models/style'}`. "
@@ -491,7 +491,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=["style", "ae", "direct"],
                         help="methods to compare (default all; the first one is rendered)")
     parser.add_argument("--generators", type=Path, default=None,
-                        help="folder with the generators' ae/ and direct/ (default models/generators)")
+                        help="folder with the generators' ae/ and direct/ (default models/generators_gait)")
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")
 

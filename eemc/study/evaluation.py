@@ -139,7 +139,7 @@ def classifier_section(fig_dir: Path) -> Section:
 def generator_section(fig_dir: Path) -> Section:
     section = Section("Generators: PAD -> LMA round trips (thesis §5.4)")
     if not _generators_present():
-        section.missing.append("the generator models (models/generators/ae, models/generators/direct) "
+        section.missing.append("the generator models (models/generators_gait/ae, models/generators_gait/direct) "
                                "are not in this checkout yet: train them "
                                "(`python -m eemc train generators ...`, generator issue) and rerun")
         return section
@@ -207,7 +207,7 @@ def _synthesis_measurements(regressor, emotions) -> dict:
 def synthesis_section(fig_dir: Path, regressor, emotions) -> tuple[Section, dict | None]:
     section = Section("Synthesis: classifier-judged PAD error, latency, foot skating (thesis §5.6)")
     if not _generators_present():
-        section.missing.append("needs the generator models (models/generators/): not trained yet")
+        section.missing.append("needs the generator models (models/generators_gait/): not trained yet")
         return section, None
     results = _synthesis_measurements(regressor, emotions)
     section.lines += ["The neutral Bandai walk and run edited to each emotion "
@@ -376,7 +376,7 @@ def identification_section(fig_dir: Path, regressor, emotions, data_dir: Path | 
                 row.append(f"{sum(hits)}/2")
             section.lines.append(f"| {label} | " + " | ".join(row) + " |")
     else:
-        section.missing.append("edited clips: need the generator models (models/generators/), "
+        section.missing.append("edited clips: need the generator models (models/generators_gait/), "
                                "not trained yet; only the mocap row is measured")
     if physics:
         label = "edited, physics (AutoEncoder)"

@@ -57,6 +57,16 @@ def edit_baseline(baseline: Baseline, coefficients: RuleCoefficients, pace: Pace
     Returns the edited motion (duration = the baseline's / ``pace.tempo``).
     """
     lap = lap or (lambda name: None)
+    posed = posture_edit(baseline, coefficients, keys, intensity, solver, config, lap)
+    return finish_edit(baseline, posed, coefficients, pace, intensity, config, lap)
+
+
+def posture_edit(baseline: Baseline, coefficients: RuleCoefficients, keys: np.ndarray,
+                 intensity: float, solver: IKSolver, config: SynthesisConfig,
+                 lap: Callable[[str], None]) -> PoseArrays:
+    """The rules on the keyframes, their IK batch and neck tilt, and the edit offsets
+    interpolated to every frame at ``intensity``: the part of the edit the pace does not
+    change (F frames, the baseline's clock and steps)."""
     motion = baseline.motion
     rules = config.rules.rule_set
     pose = RulePose(*(values[keys] for values in baseline.pose))
@@ -71,9 +81,17 @@ def edit_baseline(baseline: Baseline, coefficients: RuleCoefficients, pace: Pace
                                   *offsets_between(PoseArrays.of(motion, keys), solved))
     edited = apply_offsets(PoseArrays.of(motion), *scale_offsets(*offsets, intensity))
     lap("interpolate")
-    edited = finish_feet(baseline, edited, foot_offsets(baseline, coefficients, config, intensity),
+    return edited
+
+
+def finish_edit(baseline: Baseline, posed: PoseArrays, coefficients: RuleCoefficients,
+                pace: PaceFactors, intensity: float, config: SynthesisConfig,
+                lap: Callable[[str], None]) -> Motion:
+    """A :func:`posture_edit` put on its footprints (g5 and the stride) and played at the
+    tempo."""
+    edited = finish_feet(baseline, posed, foot_offsets(baseline, coefficients, config, intensity),
                          config, pace.stride)
-    result = edited.to_motion(motion)
+    result = edited.to_motion(baseline.motion)
     lap("feet")
     result = pace_rules.retime(result, pace.tempo)
     lap("tempo")
@@ -115,13 +133,20 @@ def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig)
     with_pace = bool(config.pace.enabled and probe.gait.has_steps)
     rules = config.rules.rule_set
     num_coefficients = len(rules.Coefficients().as_array())
-    keys = keyframe_indices(probe.motion.num_frames, config.keyframe_step)
+    keys = keyframe_indices(probe.motion.num_frames, settings.keyframe_step)
+
+    identity = rules.Coefficients()
+    unposed = (lambda name: None)
+    identity_pose = posture_edit(probe, identity, keys, 1.0, solver, config, unposed)
 
     def edit_features(theta: np.ndarray) -> np.ndarray:
         pace = PaceFactors(float(np.exp(theta[0])), float(np.exp(theta[1]))) if with_pace \
             else PaceFactors()
         coefficients = rules.Coefficients.from_array(theta[2:] if with_pace else theta)
-        edited = edit_baseline(probe, coefficients, pace, keys, 1.0, solver, config)
+        # The tempo and stride probes keep the identity's posture: its IK is solved once.
+        posed = identity_pose if coefficients == identity else posture_edit(
+            probe, coefficients, keys, 1.0, solver, config, unposed)
+        edited = finish_edit(probe, posed, coefficients, pace, 1.0, config, unposed)
         return mean_features(edited, probe.lma_config)
 
     measured = measure_response(edit_features, num_coefficients, with_pace, settings)

@@ -66,7 +66,7 @@ _SHIPPED = ModelGenerator()
 
 
 def _shipped_generator(pad: tuple[float, float, float], method: str) -> np.ndarray:
-    """The shipped PAD -> LMA generators (``models/generators``)."""
+    """The shipped PAD -> LMA generators (``models/generators_gait``)."""
     return _SHIPPED(pad, method)
 
 
@@ -81,7 +81,7 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
     In order: the generator's own ``lma_config(method)`` (:class:`ModelGenerator`);
     the ``extra.lma_config`` of its ``manifest`` (an :class:`eemc.generators.Generator`);
     for a plain function, that of the shipped generator of ``method``
-    (``models/generators/<method>/manifest.json``), which such a function most
+    (``models/generators_gait/<method>/manifest.json``), which such a function most
     likely wraps; the default :class:`LMAConfig` when there is none.
     """
     if method == STYLE_METHOD:

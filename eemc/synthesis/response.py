@@ -70,6 +70,11 @@ class ResponseConfig:
     z_limit: float | None = None
     """Standard scores (of the generator's training clips) at which a feature's error
     saturates (:func:`fit_response`); None (the default): plain squared errors."""
+    keyframe_step: int = 10
+    """Frames between the keyframes the probe edits solve (the edit itself solves every
+    ``SynthesisConfig.keyframe_step``-th): the rules' offsets change slowly over a gait
+    cycle, and the window means the response reads hardly see the difference, at half the
+    IK's cost."""
     seconds: float = 4.0
     """The response is measured on at most this much of the baseline (its first
     seconds; a longer clip's windows repeat its gait cycles)."""
@@ -89,6 +94,8 @@ class ResponseConfig:
             raise ValueError("ResponseConfig.ridge must be >= 0")
         if self.z_limit is not None and not (math.isfinite(self.z_limit) and self.z_limit > 0.0):
             raise ValueError("ResponseConfig.z_limit must be > 0 or None")
+        if int(self.keyframe_step) != self.keyframe_step or self.keyframe_step < 1:
+            raise ValueError("ResponseConfig.keyframe_step must be a whole number >= 1")
         if not (math.isfinite(self.seconds) and self.seconds > 0.0):
             raise ValueError("ResponseConfig.seconds must be > 0")
 

@@ -15,6 +15,7 @@ from eemc.app.headless import run_headless
 from eemc.app.sources import KinematicSource, PolicySource, load_source
 from eemc.emotions import PRESETS
 from eemc.lma import extract_lma_features
+from eemc.synthesis.lma_target import generator_lma_config
 from eemc.motion import load_motion
 
 REPO = Path(__file__).resolve().parents[2]
@@ -25,7 +26,10 @@ class StubGenerator:
     """PAD -> the walk's mean features scaled by arousal; optionally slow; counts its calls."""
 
     def __init__(self, motion, delay: float = 0.0):
-        self.mean = extract_lma_features(motion).mean(axis=0)
+        # The app hands the synthesizer its ``generate`` alone, which is read with the
+        # shipped generators' LMA settings (their feature set).
+        config = generator_lma_config(lambda pad, method: None, "ae")
+        self.mean = extract_lma_features(motion, config).mean(axis=0)
         self.delay = delay
         self.calls: list[tuple] = []
 

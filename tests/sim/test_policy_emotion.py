@@ -219,8 +219,11 @@ def test_a_policy_that_falls_anyway_tries_every_level_and_uses_the_reference_bas
 
 # ------------------------------------------------------------------ real policies
 def _stub_generator(baseline: Motion):
-    """PAD -> the baseline's mean LMA features scaled by 1 + 0.5 * arousal."""
-    mean = extract_lma_features(baseline).mean(axis=0)
+    """PAD -> the baseline's mean LMA features (the shipped generators' settings, which a
+    plain function is read with) scaled by 1 + 0.5 * arousal."""
+    from eemc.synthesis.lma_target import generator_lma_config
+
+    mean = extract_lma_features(baseline, generator_lma_config(lambda p, m: None, "ae")).mean(axis=0)
     return lambda pad, method: mean * (1.0 + 0.5 * float(pad[1]))
 
 
@@ -230,7 +233,9 @@ def _physics_of(character) -> pc.PhysicsCharacter:
 
 @pytest.mark.parametrize("run_file", [DEEPMIMIC_RUN, SPACETIME_RUN], ids=["deepmimic", "spacetime"])
 def test_an_emotion_changes_the_pd_targets_the_simulation_gets(run_file):
+    from eemc.synthesis.config import SynthesisConfig
     from eemc.synthesis.frame_synthesizer import FrameSynthesizer
+    from eemc.synthesis.response import ResponseConfig
 
     run = policy_run.load_run_file(run_file)
     policy, reference = policy_run.load_policy(run)
@@ -254,7 +259,11 @@ def test_an_emotion_changes_the_pd_targets_the_simulation_gets(run_file):
             set_pd_targets(joints, hinges)
 
         physics.set_pd_targets = spy
-        with FrameSynthesizer(baseline, generator=_stub_generator(baseline)) as synthesizer:
+        # The thesis's fit, whose edit of a 1.4 times larger target is known to be large
+        # (every coefficient at its bound): the plumbing to the PD targets is under test.
+        thesis_fit = SynthesisConfig(response=ResponseConfig(fit="eq_4_1"))
+        with FrameSynthesizer(baseline, thesis_fit,
+                              generator=_stub_generator(baseline)) as synthesizer:
             synthesizer.set_target(PRESETS["Angry"], "ae", 1.0, now=0.0)
             editor = pe.FrameEditor(synthesizer, character)
 

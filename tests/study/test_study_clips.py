@@ -24,10 +24,13 @@ TINY = dict(seconds=1.0, width=48, height=32, fps=5)
 
 @pytest.fixture(scope="module")
 def stub_generator():
-    from eemc.lma import LMAConfig, extract_lma_features
+    from eemc.lma import extract_lma_features
     from eemc.motion import load_motion
+    from eemc.synthesis.lma_target import generator_lma_config
 
-    mean = extract_lma_features(load_motion(study_clips.DEFAULT_BASELINE), LMAConfig()).mean(axis=0)
+    # A plain function is read with the shipped generators' LMA settings (their feature set).
+    config = generator_lma_config(lambda pad, method: None, "ae")
+    mean = extract_lma_features(load_motion(study_clips.DEFAULT_BASELINE), config).mean(axis=0)
 
     def generate(pad, method):
         return mean * (1.0 + 0.15 * float(np.mean(pad)) * (1.0 if method == "ae" else 0.5))
