@@ -55,8 +55,8 @@ from eemc.app.characters import KinematicCharacter, PolicyCharacter
 from eemc.app.config import LiveConfig
 from eemc.app.messages import (Animation, EditApplied, EditRequest, EditSynthesized, Failure,
                                FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, ModelsReady,
-                               Prediction, Showing, Synthesis, SynthesisFailed, SystemState,
-                               TickInfo, drain)
+                               Prediction, Showing, Synthesis, SynthesisFailed, SynthesizerWarm,
+                               SystemState, TickInfo, drain)
 from eemc.app.models import Models
 from eemc.app.phases import (ANIMATION, FALL, GET_UP, PASS_END, PLAYED_THROUGH, Phase)
 from eemc.app.reading import EmotionReader
@@ -82,8 +82,9 @@ class LiveEngine:
         generator_factory: tests and benchmarks may replace the shipped PAD -> LMA
             generators (a callable returning an object with ``generate(pad)``).
         play_while_loading: a motion file plays while the models load (its frames are
-            classified once the classifier is ready); False waits, as Fig. 4.8 does (the
-            headless runner, whose readings must not depend on how long the load took).
+            classified once the classifier is ready); False waits, as Fig. 4.8 does, for the
+            models and for the synthesis worker's analysis of the baseline (the headless
+            runner, whose readings and edits must not depend on how long either took).
         models: the models of an engine that played another file in this window
             (:attr:`models`): not loaded again.
     """
@@ -110,6 +111,9 @@ class LiveEngine:
         self._given_models = models
         self._phase = Phase.LOADING
         self._models: Models | None = None
+        self.synthesizer_warm = False
+        """The worker has analysed the baseline and waits for requests (a first edit takes
+        the edit's own time); set by its ``SynthesizerWarm``."""
         self._reader = EmotionReader(config, self.messages)
         self._method = config.method
         self._load_start = time.perf_counter()
@@ -385,8 +389,8 @@ class LiveEngine:
         self.num_ticks += 1
         if self.paused and self.last_pose is not None:
             return self._info(self.last_pose, self.last_reference_pose)
-        if not self.ready and (self.mode == "physics" or self.fatal
-                               or not self.play_while_loading):
+        waiting = not self.ready or (not self.play_while_loading and not self.synthesizer_warm)
+        if waiting and (self.mode == "physics" or self.fatal or not self.play_while_loading):
             return self._info(*self._show(0.0))
         if self._play_start is None:
             self._play_start = now
@@ -474,6 +478,8 @@ class LiveEngine:
         """One message of the synthesis worker (:mod:`eemc.app.messages`)."""
         if isinstance(message, ModelsLoaded):
             self._on_ready(message.models)
+        elif isinstance(message, SynthesizerWarm):
+            self.synthesizer_warm = True
         elif isinstance(message, LoadFailed):
             self._phase = Phase.FAILED
             self.messages.put(Failure(message.message, fatal=True))

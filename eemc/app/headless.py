@@ -69,7 +69,8 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
                  load_timeout: float = 120.0) -> SessionSummary:
     """A session without windows, paced at ``config.rate_hz`` by the wall clock.
 
-    Plays ``seconds`` of animation after the models load (default: one pass
+    Plays ``seconds`` of animation after the models load and the synthesis worker has
+    analysed the baseline (a benchmark's edits then take their own time; default: one pass
     of the motion, or one reference cycle of a policy), then waits for the
     whole-animation prediction.  ``on_tick(engine, info, now)`` is called after
     every tick (the benchmarks request edits from it).
@@ -110,13 +111,13 @@ def run_headless(source: KinematicSource | PolicySource, config: LiveConfig = Li
 
 
 def _wait_for_models(engine: LiveEngine, load_timeout: float) -> None:
-    """Tick (the first pose) until the models are loaded.
+    """Tick (the first pose) until the models are loaded and the synthesizer is warm.
 
     Raises:
         InputError: they failed to load, or took more than ``load_timeout`` seconds.
     """
     start = time.perf_counter()
-    while not engine.ready:
+    while not (engine.ready and engine.synthesizer_warm):
         if engine.fatal or time.perf_counter() - start > load_timeout:
             break
         engine.tick(time.perf_counter())

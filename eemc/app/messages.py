@@ -205,6 +205,12 @@ class ModelsLoaded:
 
 
 @dataclass(frozen=True)
+class SynthesizerWarm:
+    """The worker has analysed the baseline (for the rules: measured its response) and waits
+    for requests; a first edit now takes the edit's own time."""
+
+
+@dataclass(frozen=True)
 class LoadFailed:
     """The models could not be loaded at all: the session cannot go on."""
 

@@ -21,7 +21,8 @@ from typing import Callable
 
 from eemc.app.config import LiveConfig
 from eemc.app.messages import (EditRequest, EditSynthesized, FrameSynthesisRequest,
-                               FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, SynthesisFailed)
+                               FrameSynthesizerBuilt, LoadFailed, ModelsLoaded, SynthesisFailed,
+                               SynthesizerWarm)
 from eemc.app.models import MethodModels, Models
 from eemc.errors import InputError
 from eemc.motion import Motion
@@ -119,6 +120,7 @@ class SynthesisWorker:
                     synthesizer.baseline(self.baseline, method)
                 except Exception:  # noqa: BLE001 -- the first request reports it
                     pass
+            self.inbox.put(SynthesizerWarm())
             while (job := self._next_job()) is not None:
                 if isinstance(job, FrameSynthesisRequest):
                     self._build_frames(job, synthesizer, models)

@@ -12,6 +12,9 @@ in [0, 1] (0 = the baseline, 1 = the full edit).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+import threading
 from typing import Callable
 
 import numpy as np
@@ -27,7 +30,7 @@ from eemc.synthesis.ik import IKSolver
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
                                          interpolate_offsets, offsets_between, scale_offsets)
-from eemc.synthesis.response import measure_response
+from eemc.synthesis.response import Response, measure_response
 from eemc.synthesis.rule_pose import RulePose, rotate
 from eemc.synthesis.rules import RuleCoefficients
 
@@ -120,6 +123,41 @@ def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig)
     settings = config.response
     if baseline.response is not None or settings.fit != "response":
         return baseline
+    key = _response_key(baseline, config)
+    with _RESPONSES_LOCK:
+        measured = _RESPONSES.get(key)
+    if measured is None:
+        measured = _measure(baseline, solver, config)      # outside the lock: seconds
+        with _RESPONSES_LOCK:
+            _RESPONSES[key] = measured
+            while len(_RESPONSES) > RESPONSE_CACHE_SIZE:    # the oldest goes first
+                _RESPONSES.pop(next(iter(_RESPONSES)))
+    return dataclasses.replace(baseline, response=measured)
+
+
+RESPONSE_CACHE_SIZE = 16
+"""Responses remembered per process (the app reopening a clip, a report editing one baseline
+with several synthesizers): each costs 37 probe edits."""
+_RESPONSES: dict[tuple, Response] = {}
+_RESPONSES_LOCK = threading.Lock()
+
+
+def _response_key(baseline: Baseline, config: SynthesisConfig) -> tuple:
+    """What a response depends on: the motion's frames (by content), the LMA settings and
+    every synthesis setting."""
+    digest = hashlib.sha256()
+    motion = baseline.motion
+    for values in (motion.frame_durations, motion.root_positions, motion.root_rotations,
+                   motion.joint_quaternions, motion.hinge_angles):
+        digest.update(np.ascontiguousarray(values, dtype=float).tobytes())
+    digest.update(bytes([motion.loop]))
+    return (digest.hexdigest(), json.dumps(baseline.lma_config.to_dict(), sort_keys=True),
+            json.dumps(config.to_dict(), sort_keys=True))
+
+
+def _measure(baseline: Baseline, solver: IKSolver, config: SynthesisConfig) -> Response:
+    """The probe edits of :func:`with_response`."""
+    settings = config.response
     probe = baseline
     motion = baseline.motion
     if motion.duration > settings.seconds:
@@ -149,5 +187,4 @@ def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig)
         edited = finish_edit(probe, posed, coefficients, pace, 1.0, config, unposed)
         return mean_features(edited, probe.lma_config)
 
-    measured = measure_response(edit_features, num_coefficients, with_pace, settings)
-    return dataclasses.replace(baseline, response=measured)
+    return measure_response(edit_features, num_coefficients, with_pace, settings)

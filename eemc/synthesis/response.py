@@ -55,16 +55,22 @@ class ResponseConfig:
     """"response": closed-loop through the measured response (this module);
     "eq_4_1": the thesis's open-loop Eq. 4.1 (:mod:`coefficients`, :func:`pace.fit_pace`)."""
     coefficient_step: float = 0.3
-    """How far each rule coefficient is stepped up and down to measure its response (one
-    and two steps each way; the fit stays within two steps)."""
+    """Half the distance of the farthest probe of each rule coefficient, up and down (the
+    probes sit at two steps, and with ``probes_per_side`` 2 at one step too); the fit stays
+    within two steps."""
     pace_step: float = 1.25
-    """Factor the tempo and the stride are stepped by (up, and down by its inverse; once
-    and twice each way, so the fit reaches 1.25^2 = 1.56 and its inverse 0.64)."""
+    """Factor the tempo and the stride are stepped by, up and down by its inverse (the
+    farthest probes at 1.25^2 = 1.56 and its inverse 0.64, as far as the fit goes)."""
     coefficient_bounds: tuple[float, float] = (0.4, 1.6)
     """Bounds of every rule coefficient in this fit (and no further than two probe steps
     from 1).  Eq. 4.1 keeps [0.5, 1.5] because it cannot see what a coefficient does to
     the pose; here the measured response does.  The pose stays feasible: the IK solver
     and the foot lock bound it."""
+    probes_per_side: int = 2
+    """2: probes one and two steps out on each side and a parabola through them (37 probe
+    edits for the shipped rules), which follows the curvature of, e.g., a bowed head's
+    neck-chest distance; 1: one probe two steps out and a straight line to it (19, half
+    the time, and edits that land further from their targets)."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
     z_limit: float | None = None
@@ -94,6 +100,8 @@ class ResponseConfig:
             raise ValueError("ResponseConfig.ridge must be >= 0")
         if self.z_limit is not None and not (math.isfinite(self.z_limit) and self.z_limit > 0.0):
             raise ValueError("ResponseConfig.z_limit must be > 0 or None")
+        if self.probes_per_side not in (1, 2):
+            raise ValueError("ResponseConfig.probes_per_side must be 1 or 2")
         if int(self.keyframe_step) != self.keyframe_step or self.keyframe_step < 1:
             raise ValueError("ResponseConfig.keyframe_step must be a whole number >= 1")
         if not (math.isfinite(self.seconds) and self.seconds > 0.0):
@@ -146,25 +154,32 @@ class Response(NamedTuple):
 def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coefficients: int,
                      with_pace: bool, config: ResponseConfig = ResponseConfig()) -> Response:
     """The response of ``edit_features(theta) -> (F,)`` (the mean features of the baseline
-    edited with ``theta``) from 1 + 4P probe edits: each parameter stepped one and two of its
-    :meth:`ResponseConfig.steps` up and down.  The two probes on a side fix that side's
-    parabola, f(d) = a d + b d^2: b = (f(2s) - 2 f(s)) / (2 s^2), a = (4 f(s) - f(2s)) / (2 s)
-    (f relative to the identity's features)."""
+    edited with ``theta``) from probe edits, each parameter stepped up and down alone.
+
+    ``config.probes_per_side`` 1 (1 + 2P edits): one probe two of its
+    :meth:`ResponseConfig.steps` out on each side, and a straight line to it (no curvature).
+    2 (1 + 4P edits): probes one and two steps out, which fix that side's parabola
+    f(d) = a d + b d^2: b = (f(2s) - 2 f(s)) / (2 s^2), a = (4 f(s) - f(2s)) / (2 s) (f
+    relative to the identity's features)."""
     identity = identity_theta(num_coefficients, with_pace)
     steps = config.steps(num_coefficients, with_pace)
     base = np.asarray(edit_features(identity), dtype=float)
     shape = (base.shape[0], identity.shape[0])
     slopes = {1.0: np.zeros(shape), -1.0: np.zeros(shape)}
     curvatures = {1.0: np.zeros(shape), -1.0: np.zeros(shape)}
+    multiples = (2.0,) if config.probes_per_side == 1 else (1.0, 2.0)
     for i, step in enumerate(steps):
         for sign in (1.0, -1.0):
             changes = []
-            for multiple in (1.0, 2.0):
+            for multiple in multiples:
                 theta = identity.copy()
                 theta[i] += sign * multiple * step
                 changes.append(np.asarray(edit_features(theta), dtype=float) - base)
-            near, far = changes
             signed = sign * step
+            if len(changes) == 1:          # a straight line to the probe two steps out
+                slopes[sign][:, i] = changes[0] / (2.0 * signed)
+                continue
+            near, far = changes
             curvatures[sign][:, i] = (far - 2.0 * near) / (2.0 * signed * signed)
             slopes[sign][:, i] = (4.0 * near - far) / (2.0 * signed)
     return Response(base=base, up=slopes[1.0], down=slopes[-1.0], up_curvature=curvatures[1.0],

@@ -104,7 +104,8 @@ def test_newer_requests_supersede_older_ones_and_nothing_queues(walk):
 
     LiveEngine._applied = record
     try:
-        run_headless(KinematicSource(WALK, walk), LiveConfig(), seconds=4.5,
+        # Six seconds: each request asks the slow stub for its target and its reference.
+        run_headless(KinematicSource(WALK, walk), LiveConfig(), seconds=6.0,
                      on_tick=on_tick, generator_factory=lambda: stub)
     finally:
         LiveEngine._applied = original
@@ -159,7 +160,9 @@ def test_policy_character_is_edited_per_frame_without_falling():
         seen["falls"] = engine.num_falls + int(engine.fallen)
         seen["mode"] = engine.mode
 
-    summary = run_headless(source, LiveConfig(show_reference=True), seconds=4.0,
+    # Seven seconds: the per-frame synthesizer measures the rules' response before the
+    # first edit (a few seconds on a busy machine).
+    summary = run_headless(source, LiveConfig(show_reference=True), seconds=7.0,
                            on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and seen["falls"] == 0
@@ -179,13 +182,15 @@ def test_spacetime_policy_plays_classifies_and_takes_an_edit():
         seen["mode"] = engine.mode
         seen["reference"] = engine.last_reference_pose
 
-    summary = run_headless(source, LiveConfig(show_reference=True), seconds=4.0,
+    # Seven seconds: the per-frame synthesizer measures the rules' response before the
+    # first edit (a few seconds on a busy machine).
+    summary = run_headless(source, LiveConfig(show_reference=True), seconds=7.0,
                            on_tick=on_tick, generator_factory=lambda: stub)
     assert seen["mode"] == "physics" and "edit" in seen
     assert summary.edits == 1 and not summary.failures
     assert stub.calls[-2] == PRESETS["Sad"]   # then the reference: the baseline's reading
     assert summary.latest is not None and summary.final is not None   # classified
-    assert summary.playback_seconds == pytest.approx(4.0, abs=0.05)
+    assert summary.playback_seconds == pytest.approx(7.0, abs=0.05)
     walked = seen["roots"][-1] - seen["roots"][0]
     assert walked[0] > 2.0                      # the green character walks along +X
     assert seen["reference"] is not None        # and the orange reference beside it

@@ -172,3 +172,26 @@ def test_a_feature_far_beyond_the_training_range_stops_pulling_when_saturated():
                              ResponseConfig(ridge=0.0, z_limit=4.0), centre)
     assert plain[0] == pytest.approx(0.85, abs=1e-3)
     assert saturated[0] > 1.25
+
+
+def test_a_response_is_measured_once_per_motion_and_settings(monkeypatch):
+    """The probe edits run once for a motion's frames and settings, whichever object holds them."""
+    from eemc.synthesis import batch_edit
+    from eemc.synthesis.baseline import analyse_baseline
+
+    calls = []
+    real = batch_edit._measure
+    monkeypatch.setattr(batch_edit, "_RESPONSES", {})
+    monkeypatch.setattr(batch_edit, "_measure",
+                        lambda *args: calls.append(args) or real(*args))
+    walk = load_motion(WALK).slice(0, 40)
+    config = SynthesisConfig()
+    with IKSolver() as solver:
+        first = batch_edit.with_response(analyse_baseline(walk, config, measure_pace=False),
+                                         solver, config)
+        copy = walk.replace(root_positions=np.array(walk.root_positions))    # same frames
+        second = batch_edit.with_response(analyse_baseline(copy, config, measure_pace=False),
+                                          solver, config)
+        other = SynthesisConfig(response=ResponseConfig(ridge=0.2))
+        batch_edit.with_response(analyse_baseline(walk, other, measure_pace=False), solver, other)
+    assert len(calls) == 2 and second.response is first.response
