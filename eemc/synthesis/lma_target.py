@@ -75,6 +75,11 @@ default_generator: Generator = _shipped_generator
 test may replace it with a stub)."""
 
 
+def _resolved(generator: Generator):
+    """The object that answers for ``generator``: the shipped function's :class:`ModelGenerator`."""
+    return _SHIPPED if generator is _shipped_generator else generator
+
+
 def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
     """The LMA extraction settings that match ``generator``'s features.
 
@@ -86,8 +91,7 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
     """
     if method == STYLE_METHOD:
         return LMAConfig()          # no generated target to compare with; the default windows
-    if generator is _shipped_generator:
-        generator = _SHIPPED
+    generator = _resolved(generator)
     config_of = getattr(generator, "lma_config", None)
     if callable(config_of):
         return config_of(method)
@@ -100,13 +104,13 @@ def generator_lma_config(generator: Generator, method: str) -> LMAConfig:
             manifest = {}
     return LMAConfig.from_manifest(manifest, f"the {method} generator")
 
+
 def generator_units(generator: Generator, method: str
                     ) -> tuple[np.ndarray, np.ndarray] | None:
     """(centre (F,), scale (F,)): the units the response fit measures feature errors in,
     the generator's own standardisation (:class:`ModelGenerator`, or an
     :class:`eemc.generators.Generator`'s scaler); None for a plain function without one."""
-    if generator is _shipped_generator:
-        generator = _SHIPPED
+    generator = _resolved(generator)
     units_of = getattr(generator, "feature_units", None)
     if callable(units_of):
         return units_of(method)
