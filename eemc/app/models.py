@@ -80,8 +80,25 @@ class MethodModels:
             return self._errors.get(method)
 
     def generate(self, pad, method: str) -> np.ndarray:
-        """(25,) LMA features for ``pad`` (3,): the synthesizer's ``generator(pad, method)``."""
+        """(F,) LMA features for ``pad`` (3,) from ``method``'s generator."""
         return self.load(method).generate(pad)
+
+    def lma_config(self, method: str):
+        """The LMA settings ``method``'s generator was trained with (the synthesizer reads the
+        baseline the same way; :func:`eemc.synthesis.lma_target.generator_lma_config`)."""
+        from eemc.synthesis.config import STYLE_METHOD
+        from eemc.synthesis.lma_target import generator_lma_config
+
+        model = None if method == STYLE_METHOD else self.load(method)
+        return generator_lma_config(model, method)
+
+    def feature_units(self, method: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """(centre (F,), scale (F,)) of ``method``'s generator's standardisation, the units
+        the rules' fit measures feature errors in (None for a generator without a scaler;
+        :func:`eemc.synthesis.lma_target.generator_units`)."""
+        from eemc.synthesis.lma_target import generator_units
+
+        return generator_units(self.load(method), method)
 
     def style_model(self):
         """The style method's layers (loaded now if need be); None when they cannot be."""
@@ -105,5 +122,16 @@ class Models:
     """What failed to load at start-up (shown once in the window)."""
 
     def generate(self, pad, method: str) -> np.ndarray:
-        """(25,) LMA features for ``pad`` (3,) (the synthesizer's ``generator``)."""
+        """(F,) LMA features for ``pad`` (3,) from ``method``'s generator."""
         return self.methods.generate(pad, method)
+
+    # The synthesizer's generator (eemc.synthesis.config.Generator): called with (pad,
+    # method), asked for the generator's LMA settings and feature units, so that a session
+    # started with --generator-folder fits its rules as the command line does.
+    __call__ = generate
+
+    def lma_config(self, method: str):
+        return self.methods.lma_config(method)
+
+    def feature_units(self, method: str) -> tuple[np.ndarray, np.ndarray] | None:
+        return self.methods.feature_units(method)

@@ -103,7 +103,7 @@ class SynthesisWorker:
         method = self.config.method
         try:
             models = self._given_models or self._load()
-            synthesizer = Synthesizer(generator=models.generate,
+            synthesizer = Synthesizer(generator=models,
                                       style_model=models.methods.style_model())
             loads = _loads(models.methods, method)     # else the state line says "unavailable"
             if loads:
@@ -148,7 +148,7 @@ class SynthesisWorker:
             _loads(models.methods, method)
         try:
             frames = FrameSynthesizer(job.baseline, synthesizer.config,
-                                      generator=models.generate,
+                                      generator=models,
                                       style_model=models.methods.style_model())
             try:     # the rules' response, measured here and not on the display thread
                 frames.prepare()

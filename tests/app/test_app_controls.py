@@ -164,3 +164,21 @@ def test_a_method_that_cannot_load_says_why_once(tmp_path):
     assert methods.style_model() is not None         # the shipped style layers
     with pytest.raises(InputError):
         methods.load("nonsense")
+
+
+def test_the_sessions_generator_answers_for_its_own_folder():
+    """The synthesizer asks the session's models for the generator's LMA settings and
+    feature units: a session on the thesis's 25-feature generators fits its rules in their
+    units, not the default folder's 49."""
+    from eemc.app.models import Models
+    from eemc.generators import THESIS_MODEL_DIR, load_generator
+    from eemc.synthesis.lma_target import generator_lma_config, generator_units
+
+    models = Models(None, MethodModels(generator_folder=str(THESIS_MODEL_DIR)))
+    direct = load_generator("direct", THESIS_MODEL_DIR)
+    centre, scale = generator_units(models, "direct")
+    assert centre.shape == scale.shape == (len(direct.feature_names),) == (25,)
+    np.testing.assert_allclose(scale, direct.scaler.scale)
+    assert generator_lma_config(models, "direct") == generator_lma_config(direct, "direct")
+    assert generator_lma_config(models, "style") == generator_lma_config(None, "style")
+    np.testing.assert_allclose(models((0.1, -0.2, 0.3), "direct"), direct.generate((0.1, -0.2, 0.3)))
