@@ -1,9 +1,11 @@
-"""Train a motion-learning policy: ``python scripts/train.py ARGS.json [--id NAME] [--workers N] [--ckpt PATH] [--iters N]``.
+"""Train a motion-learning policy: ``python scripts/train.py ARGS.json [--id NAME] [--workers N] [--ckpt PATH | --init PATH] [--iters N]``.
 
 ARGS.json holds ``env_name``, ``env_args``, ``model_args`` and ``train_args``
 (thesis Table 5.5, Listing 5.3; see :mod:`spacetime.launch`).  Output goes to
 ``models/policies/NAME/`` (``--out`` changes the parent folder).  ``--ckpt``
-resumes a run exactly, e.g. ``--ckpt models/policies/walk``.
+resumes a run exactly, e.g. ``--ckpt models/policies/walk``; ``--init`` starts a new run
+from another's policy (a warm start: its networks, observation normaliser and action
+noise, with fresh optimisers and counters), e.g. an emotion walk from the shipped walk.
 """
 from __future__ import annotations
 
@@ -22,6 +24,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=None,
                         help="rollout worker processes (default: all CPU cores)")
     parser.add_argument("--ckpt", help="checkpoint or run folder to resume from")
+    parser.add_argument("--init", help="checkpoint or run folder a new run starts from (its "
+                        "networks and normaliser: a warm start, e.g. --init models/policies/walk)")
     parser.add_argument("--iters", type=int, default=None,
                         help="stop at this many iterations in total (default: train_args.iter_num)")
     parser.add_argument("--out", default="models/policies", help="parent folder of runs")
@@ -35,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         result = run_training(args.arguments, run_id=args.run_id, workers=args.workers,
-                              ckpt=args.ckpt, iterations=args.iters, out=args.out,
+                              ckpt=args.ckpt, init=args.init, iterations=args.iters, out=args.out,
                               seed=args.seed, progress=not args.no_progress)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)

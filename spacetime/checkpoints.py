@@ -168,8 +168,9 @@ def _normalizer_from(arrays: dict[str, np.ndarray]) -> RunningNormalizer:
         {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)})
 
 
-def load_into(path: str | Path, learner, config) -> TrainerState:
-    """Restore ``learner`` from a checkpoint; return the saved :class:`TrainerState`.
+def load_weights(path: str | Path, learner, config) -> tuple[artifacts.Artifact, dict]:
+    """Give ``learner`` a checkpoint's networks, observation normaliser and action noise;
+    return the opened checkpoint and its arrays (the optimiser and counters untouched).
 
     Raises:
         InputError: a missing or corrupted checkpoint, or one whose networks do not fit ``learner``.
@@ -191,6 +192,19 @@ def load_into(path: str | Path, learner, config) -> TrainerState:
         network.set_weights(checkpoint.load_keras(name).get_weights())
     learner.normalizer = _normalizer_from(arrays)
     learner.log_std.assign(arrays["log_std"].astype(np.float32))
+    learner.refresh_inference_weights()
+    return checkpoint, arrays
+
+
+def load_into(path: str | Path, learner, config) -> TrainerState:
+    """Restore ``learner`` from a checkpoint exactly (:func:`load_weights`, the optimisers'
+    moments); return the saved :class:`TrainerState`.
+
+    Raises:
+        InputError: a missing or corrupted checkpoint, or one whose networks do not fit ``learner``.
+    """
+    checkpoint, arrays = load_weights(path, learner, config)
+    folder = checkpoint.folder
     for prefix, optimizer in (("actor_opt", learner.actor_optimizer),
                               ("critic_opt", learner.critic_optimizer)):
         saved = sorted(key for key in arrays if key.startswith(prefix + "_"))
@@ -204,7 +218,7 @@ def load_into(path: str | Path, learner, config) -> TrainerState:
     learner.actor_optimizer.learning_rate.assign(config.actor_learning_rate)
     learner.critic_optimizer.learning_rate.assign(config.critic_learning_rate)
     learner.refresh_inference_weights()
-    trainer = manifest["trainer"]
+    trainer = checkpoint.manifest["trainer"]
     return TrainerState(**{f.name: trainer[f.name] for f in dataclasses.fields(TrainerState)
                            if f.name in trainer})
 

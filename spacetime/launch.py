@@ -141,7 +141,7 @@ def check_environment(args: TrainingArguments) -> None:
 
 def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None,
                  workers: int | None = None, ckpt: str | None = None,
-                 iterations: int | None = None, out: str | os.PathLike = DEFAULT_OUT,
+                 init: str | None = None, iterations: int | None = None, out: str | os.PathLike = DEFAULT_OUT,
                  seed: int | None = None, progress: bool = True) -> dict:
     """Train (or resume) the run an arguments file describes; returns the final metrics.
 
@@ -150,12 +150,17 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
         run_id: run name, the output folder ``out/run_id`` (default: the task or env name).
         workers: rollout subprocesses (default: all CPU cores).
         ckpt: checkpoint or run folder to resume from (exactly: weights, optimiser, normaliser, RNG).
+        init: checkpoint or run folder a new run starts from (its networks, normaliser and
+            action noise; e.g. an emotion walk from the shipped walk).  Not with ``ckpt``.
         iterations: total iterations to stop at (default: ``train_args.iter_num``).
         seed: overrides ``train_args.seed``.
     """
     from spacetime.training import train
 
     args = read_arguments(arguments_file)
+    if ckpt is not None and init is not None:
+        raise InputError("give --ckpt (resume this run) or --init (start from another run's "
+                         "policy), not both", arguments_file)
     config = ppo_config(args, seed)
     name = run_id or str(args.env_args.get("task", args.env_name))
     run_dir = Path(out) / name
@@ -171,8 +176,16 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
         handle.write("\n")
     spacetime = args.env_name == SPACETIME
     metadata = {"id": name, **args.to_json(), "workers": num_workers, "num_envs": num_envs}
+    from spacetime import checkpoints
+
+    if init is not None:         # where a warm-started run came from, in every checkpoint
+        metadata["init"] = str(checkpoints.resolve(init))
+    elif ckpt is not None:
+        saved = checkpoints.open_checkpoint(checkpoints.resolve(ckpt)).manifest.get("metadata", {})
+        if "init" in saved:
+            metadata["init"] = saved["init"]
     return train(config, env_factories(args, num_envs), run_dir, num_workers=num_workers,
-                 resume_from=ckpt, num_iterations=iterations,
+                 resume_from=ckpt, init_from=init, num_iterations=iterations,
                  seconds_per_step=(1.0 / 30.0) if spacetime else None,
                  milestone_seconds=SURVIVAL_MILESTONES if spacetime else (),
                  eval_max_steps=100_000 if spacetime else 1000, progress=progress,

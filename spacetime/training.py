@@ -104,9 +104,11 @@ class Restored(NamedTuple):
 
 
 def restore(config: PPOConfig, vec_env, rng: np.random.Generator,
-            resume_from: str | Path | None) -> Restored:
+            resume_from: str | Path | None, init_from: str | Path | None = None) -> Restored:
     """A new learner for ``vec_env``'s spaces, restored exactly from ``resume_from`` when given
-    (weights, optimiser moments, normaliser, counters, and ``rng``'s state)."""
+    (weights, optimiser moments, normaliser, counters, and ``rng``'s state), or warm-started
+    from ``init_from`` (another run's networks, normaliser and action noise: a new run, its
+    optimiser and counters fresh)."""
     obs_dim = int(np.prod(vec_env.observation_space.shape))
     act_dim = int(np.prod(vec_env.action_space.shape))
     learner = PPOLearner(config, obs_dim, act_dim, vec_env.action_space.low, vec_env.action_space.high)
@@ -115,6 +117,8 @@ def restore(config: PPOConfig, vec_env, rng: np.random.Generator,
         trainer_state = checkpoints.load_into(resume_from, learner, config)
         if trainer_state.rng_state is not None:
             rng.bit_generator.state = trainer_state.rng_state
+    elif init_from is not None:
+        checkpoints.load_weights(init_from, learner, config)
     return Restored(learner, trainer_state)
 
 
@@ -376,12 +380,13 @@ def configure_tensorflow(threads: int) -> None:
 
 
 def open_session(config: PPOConfig, vec_env, run_dir: Path, rng: np.random.Generator, *,
-                 resume_from: str | Path | None, **plan_options) -> Session:
+                 resume_from: str | Path | None, init_from: str | Path | None = None,
+                 **plan_options) -> Session:
     """Learner, trainer state, plan, start-phase sampler, first training reset and logger of a run
     (``plan_options``: the keyword arguments of :func:`plan`)."""
     from spacetime.logger import TrainingLogger
 
-    learner, state = restore(config, vec_env, rng, resume_from)
+    learner, state = restore(config, vec_env, rng, resume_from, init_from)
     run_plan = plan(config, vec_env.num_envs, state.iteration, run_dir, **plan_options)
     sampler = start_phase_sampler(config, state, vec_env)   # before the reset draws start phases
     rollout = training_reset(vec_env, run_plan)
@@ -392,7 +397,7 @@ def open_session(config: PPOConfig, vec_env, run_dir: Path, rng: np.random.Gener
 
 def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir: str | Path, *,
           num_workers: int, resume_from: str | Path | None = None,
-          num_iterations: int | None = None, seconds_per_step: float | None = None,
+          init_from: str | Path | None = None, num_iterations: int | None = None, seconds_per_step: float | None = None,
           milestone_seconds: Sequence[float] = (), eval_max_steps: int = 1000,
           learner_threads: int | None = None, progress: bool = True,
           metadata: dict | None = None,
@@ -407,6 +412,9 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
         num_workers: rollout subprocesses (0: step environments in this process).
         resume_from: a checkpoint folder, or a run folder (its latest checkpoint), to continue
             exactly from: weights, optimiser moments, normaliser, RNG, counters.
+        init_from: a checkpoint or run folder whose networks, normaliser and action noise a
+            new run starts from (a warm start; ignored when ``resume_from`` is given, which
+            already carries them).
         num_iterations: stop after this many iterations *in total* (default ``config.num_iterations``).
         seconds_per_step: control period of the environment, to report evaluations in seconds.
         milestone_seconds: evaluation survival times (seconds) whose first reaching is recorded.
@@ -428,6 +436,7 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
     metrics: dict[str, float] = {}
     with VectorEnv(env_factories, num_workers) as vec_env:
         session = open_session(config, vec_env, run_dir, rng, resume_from=resume_from,
+                               init_from=init_from,
                                num_iterations=num_iterations, seconds_per_step=seconds_per_step,
                                milestone_seconds=milestone_seconds, eval_max_steps=eval_max_steps,
                                metadata=metadata)

@@ -100,6 +100,39 @@ def test_training_a_spacetime_run(tiny_run):
                             out=run_dir.parent, progress=False)
 
 
+def test_a_warm_started_run_begins_with_the_other_runs_policy(tiny_run, tmp_path):
+    """--init: the new run's first learner has the other run's weights and normaliser, and
+    its own counters and optimiser start at zero."""
+    import numpy as np
+
+    from spacetime import checkpoints
+
+    run_dir, _ = tiny_run
+    source = checkpoints.open_checkpoint(checkpoints.resolve(run_dir))
+    args_file = _write(tmp_path, TINY)
+    result = launch.run_training(args_file, run_id="warm", workers=0, out=tmp_path,
+                                 init=str(run_dir), progress=False)
+    assert result["iteration"] == 1 and result["total_samples"] == 64     # counted afresh
+    first = checkpoints.open_checkpoint(tmp_path / "warm" / "checkpoints" / "iter_000001")
+    assert first.manifest["metadata"]["init"] == str(source.folder)
+    assert first.manifest["trainer"]["iteration"] == 1
+    before = source.load_npz("state.npz")
+    after = first.load_npz("state.npz")
+    # One small update moves the weights a little from the source's, not from a fresh draw.
+    start = source.load_keras("actor.keras").get_weights()
+    moved = first.load_keras("actor.keras").get_weights()
+    assert all(np.abs(a - b).max() < 0.05 for a, b in zip(start, moved))
+    np.testing.assert_allclose(after["log_std"], before["log_std"], atol=0.05)
+    with pytest.raises(InputError, match="not both"):
+        launch.run_training(args_file, run_id="both", workers=0, out=tmp_path, ckpt=str(run_dir),
+                            init=str(run_dir), progress=False)
+    with pytest.raises(InputError, match="hidden layers"):
+        other = _write(tmp_path, {**TINY, "model_args": {**TINY["model_args"],
+                                                         "hidden_sizes": [4, 4]}}, "other.json")
+        launch.run_training(other, run_id="other", workers=0, out=tmp_path, init=str(run_dir),
+                            progress=False)
+
+
 def test_play_command_on_a_run_file(tiny_run, tmp_path):
     run_dir, _ = tiny_run
     run_file = _write(tmp_path, {"env_name": "spacetime", "env_args": {"task": "walk"},

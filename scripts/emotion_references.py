@@ -1,0 +1,136 @@
+"""Emotion references for the physics characters: the walk's gait cycle edited to each emotion.
+
+    python scripts/emotion_references.py [--method style] [--emotions Sad Tired ...]
+                                         [--out data/motions/emotions]
+                                         [--train-args data/train_args]
+
+For each of the six emotions of the thesis's user test, the spacetime walk's reference
+(``humanoid3d_walk.txt``, the cycle ``data/train_args/walk.json`` imitates) is edited by the
+synthesizer at intensity 1 and written as a looping DeepMimic motion,
+``OUT/humanoid3d_walk_<emotion>.txt``, on its own clock (the edit's tempo and stride), with a
+training-arguments file ``walk_<emotion>.json`` beside the walk's: the walk's settings, the
+same spacetime bounds (``data/bounds/default.txt``) and allowed contacts (the feet,
+``data/contacts/humanoid3d_walk.txt``), and the new reference (``env_args.motion``).
+``OUT/manifest.json`` records the command, the classifier's reading of each reference and
+its tempo and stride.  An emotion policy is then trained warm from the shipped walk::
+
+    python scripts/train.py data/train_args/walk_sad.json --id walk_sad --init models/policies/walk
+
+The style layers are learned from the Bandai clips, so the references carry their
+CC BY-NC 4.0 notice (``OUT/ATTRIBUTION.md``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from eemc import emotions  # noqa: E402
+from eemc.errors import InputError  # noqa: E402
+from eemc.files import atomic_write  # noqa: E402
+
+ATTRIBUTION = """# Emotion references: attribution and licence
+
+Every `humanoid3d_walk_<emotion>.txt` here is DeepMimic's `humanoid3d_walk.txt` (shipped with
+pybullet) edited by EEMC's synthesizer (`scripts/emotion_references.py`, `manifest.json`
+names the command).  The style layers that make the edit are learned from the
+**Bandai-Namco-Research-Motiondataset** by Bandai Namco Research Inc.
+(github.com/BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset), licensed
+**CC BY-NC 4.0** (https://creativecommons.org/licenses/by-nc/4.0/): non-commercial use, with
+attribution.  These derived files carry the same licence.
+"""
+
+
+def reference_name(emotion: str) -> str:
+    """``humanoid3d_walk_<emotion>.txt``, lower case."""
+    return f"humanoid3d_walk_{emotion.lower()}.txt"
+
+
+def train_arguments(walk_arguments: dict, motion: Path) -> dict:
+    """The walk's training arguments with ``motion`` as the reference (repository-relative
+    where it is inside the repository)."""
+    try:
+        shown = motion.resolve().relative_to(REPO)
+    except ValueError:
+        shown = motion.resolve()
+    arguments = json.loads(json.dumps(walk_arguments))
+    arguments["env_args"]["motion"] = str(shown)
+    return arguments
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--method", default="style", choices=("style", "ae", "direct"),
+                        help="synthesis method (default style: its edits read as the emotion)")
+    parser.add_argument("--emotions", nargs="+", default=list(emotions.USER_TEST_EMOTIONS),
+                        help="emotion names (default the six of the user test)")
+    parser.add_argument("--out", type=Path, default=REPO / "data" / "motions" / "emotions")
+    parser.add_argument("--train-args", type=Path, default=REPO / "data" / "train_args",
+                        help="folder of the training-arguments files (the walk's is read there)")
+    args = parser.parse_args(argv)
+    command = ("python scripts/emotion_references.py "
+               + shlex.join(argv if argv is not None else sys.argv[1:])).strip()
+    try:
+        return _write_references(args, command)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _write_references(args, command: str) -> int:
+    from eemc.classifier import classify_motion, load_pad_regressor
+    from eemc.motion import load_motion, save_motion
+    from eemc.synthesis.synthesizer import Synthesizer
+    from spacetime.env import motion_file_for
+
+    names = [emotions.preset_emotion(e)[0] for e in args.emotions]
+    walk_args_path = args.train_args / "walk.json"
+    try:
+        walk_arguments = json.loads(walk_args_path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read the walk's training arguments ({exc})", walk_args_path) from None
+    source = motion_file_for(walk_arguments.get("env_args", {}).get("task", "walk"))
+    baseline = load_motion(source)
+    regressor = load_pad_regressor()
+    rows = {}
+    with Synthesizer() as synthesizer:
+        for emotion in names:
+            result = synthesizer.synthesize(baseline, emotions.PRESETS[emotion], args.method, 1.0)
+            path = args.out / reference_name(emotion)
+            save_motion(result.motion, path)
+            reading = classify_motion(regressor, result.motion).final
+            arguments_path = args.train_args / f"walk_{emotion.lower()}.json"
+            with atomic_write(arguments_path) as handle:
+                json.dump(train_arguments(walk_arguments, path), handle, indent=2)
+                handle.write("\n")
+            rows[emotion] = {
+                "file": path.name, "train_args": arguments_path.name,
+                "target_pad": list(emotions.PRESETS[emotion]),
+                "classifier_pad": [round(float(v), 4) for v in reading.pad],
+                "classifier_emotion": reading.emotion,
+                "tempo": round(float(result.pace.tempo), 4),
+                "stride_scale": round(float(result.pace.stride), 4),
+                "cycle_seconds": round(float(result.motion.duration), 4),
+            }
+            print(f"{emotion:9s} tempo {result.pace.tempo:.2f} stride {result.pace.stride:.2f} "
+                  f"cycle {result.motion.duration:.2f} s, read as {reading.emotion} -> {path}")
+    manifest = {"command": command, "source": source.name, "method": args.method,
+                "intensity": 1.0, "classifier": str(regressor.manifest.get("kind", "")),
+                "bounds": walk_arguments["env_args"].get("bound"),
+                "contacts": walk_arguments["env_args"].get("contact"),
+                "licence": "CC BY-NC 4.0 (ATTRIBUTION.md)", "references": rows}
+    with atomic_write(args.out / "manifest.json") as handle:
+        json.dump(manifest, handle, indent=2)
+        handle.write("\n")
+    with atomic_write(args.out / "ATTRIBUTION.md") as handle:
+        handle.write(ATTRIBUTION)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""scripts/emotion_references.py: the walk's cycle edited to an emotion, as a reference a
+spacetime run trains on."""
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from spacetime import launch
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("emotion_references",
+                                                  REPO / "scripts" / "emotion_references.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_tired_reference_trains_like_the_walk(tmp_path):
+    from eemc.motion import load_motion
+    from spacetime.env import SpacetimeEnv, motion_file_for
+
+    script = _script()
+    shutil.copy(REPO / "data" / "train_args" / "walk.json", tmp_path / "walk.json")
+    out = tmp_path / "emotions"
+    assert script.main(["--emotions", "tired", "--out", str(out), "--train-args", str(tmp_path)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    row = manifest["references"]["Tired"]
+    assert manifest["command"].startswith("python scripts/emotion_references.py --emotions tired")
+    assert "CC BY-NC 4.0" in (out / "ATTRIBUTION.md").read_text()
+
+    walk = load_motion(motion_file_for("walk"))
+    tired = load_motion(out / row["file"])
+    assert tired.loop and walk.loop
+    # Its own clock: the cycle lasts the walk's divided by the edit's tempo.
+    np.testing.assert_allclose(tired.duration, walk.duration / row["tempo"], rtol=0.02)
+    assert row["tempo"] != 1.0 and row["classifier_emotion"]
+
+    arguments = launch.read_arguments(tmp_path / row["train_args"])
+    walk_arguments = launch.read_arguments(tmp_path / "walk.json")
+    assert arguments.train_args == walk_arguments.train_args
+    assert {k: v for k, v in arguments.env_args.items() if k != "motion"} == walk_arguments.env_args
+    assert Path(arguments.env_args["motion"]) == out / row["file"]
+    launch.check_environment(arguments)            # the environment builds on the new reference
+    env = SpacetimeEnv(motion=arguments.env_args["motion"])
+    try:
+        assert env.motion_source == str(out / row["file"])
+    finally:
+        env.close()
+
+
+def test_bad_emotion_is_one_line_and_writes_nothing(tmp_path, capsys):
+    script = _script()
+    shutil.copy(REPO / "data" / "train_args" / "walk.json", tmp_path / "walk.json")
+    assert script.main(["--emotions", "bogus", "--out", str(tmp_path / "e"),
+                        "--train-args", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("error: unknown emotion 'bogus'") and error.count("\n") == 1
+    assert not (tmp_path / "e").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["walk.json"]
