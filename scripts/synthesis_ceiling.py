@@ -17,7 +17,10 @@ baseline are shifted and read (Algorithm 4.2 over the sets) in three ways:
 - **the edit**: the synthesized motion itself, read as the synthesis report reads it.
 
 The gap between the first two is what the six rules and the pace cannot do; between the
-last two, what the linearised response gets wrong.  Then the ceiling of any edit that
+last two, what the linearised response gets wrong.  With ``--groups``, that first gap is
+taken apart: for each group of features (:data:`FEATURE_GROUPS`, those the generator
+speaks), the hits and error of the rules' reach with that group met as the perfect edit
+meets it -- what a new rule moving those features would add at most.  Then the ceiling of any edit that
 imitates the Bandai actors: the classifier on the dataset-1 clips of the same content and
 style (their feature sets from the classifier's training file, which it was trained on:
 an optimistic ceiling).
@@ -50,6 +53,24 @@ from eemc.synthesis.synthesizer import Synthesizer  # noqa: E402
 
 CASES = ("perfect edit", "the rules' reach", "the edit")
 
+FEATURE_GROUPS: dict[str, tuple[str, ...]] = {
+    "pelvis bounce": ("bounce",),
+    "chest-pelvis distance": ("average_chest_pelvis_distance",),
+    "shoulder width": ("shoulder_width",),
+    "trunk sway": ("trunk_sway",),
+    "head": ("head_forward", "head_rise", "neck_height", "average_neck_chest_distance"),
+    "trunk lean": ("trunk_lean",),
+    "hands forward": ("l_hand_forward", "r_hand_forward"),
+    "hands out": ("l_hand_out", "r_hand_out"),
+    "hand height": ("l_hand_height", "r_hand_height"),
+    "arm swing": ("l_hand_swing", "r_hand_swing"),
+    "elbows out": ("l_elbow_out", "r_elbow_out"),
+    "knee and foot lift": ("l_knee_lift", "r_knee_lift", "foot_lift"),
+    "bounce, chest-pelvis": ("bounce", "average_chest_pelvis_distance"),
+}
+"""Features a rule could move together (names of the ``gait`` set, :mod:`eemc.gait_features`,
+and the thesis's 25); a group the generator does not speak is left out."""
+
 ACTOR_STYLES = {"Sad": "sad", "Confident": "giant", "Tired": "tired", "Afraid": "not-confident",
                 "Angry": "angry", "Happy": "happy"}
 """The dataset-1 style of each user-test emotion (the Bandai README's table)."""
@@ -67,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", choices=("ae", "direct"), nargs="+", default=["ae", "direct"])
     parser.add_argument("--generators", type=Path, default=Path(GENERATORS_DIR))
     parser.add_argument("--classifier", type=Path, default=Path(DEFAULT_MODEL_DIR))
+    parser.add_argument("--groups", action="store_true",
+                        help="also the rules' reach with each group of features met (FEATURE_GROUPS)")
     args = parser.parse_args(argv)
     regressor = load_pad_regressor(args.classifier)
     names = list(regressor.feature_names)
@@ -81,6 +104,10 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"the classifier does not read the generator's {missing[0]}")
             columns = [names.index(name) for name in spoken]
             units = generator_units(generator, method)
+            groups = {label: [spoken.index(name) for name in members]
+                      for label, members in FEATURE_GROUPS.items()
+                      if all(name in spoken for name in members)} if args.groups else {}
+            grouped: dict[str, list[tuple[str, np.ndarray]]] = {label: [] for label in groups}
             for clip, path in DEFAULT_BASELINES.items():
                 motion = load_motion(path)
                 sets = extract_lma_features(motion, lma_config_of(regressor))
@@ -97,13 +124,23 @@ def main(argv: list[str] | None = None) -> int:
                     theta = coefficients.as_array()
                     if response.with_pace:
                         theta = np.concatenate([[math.log(pace.tempo), math.log(pace.stride)], theta])
+                    reached = response.predict(theta) - response.base
                     readings["the rules' reach"][emotion] = shifted_reading(
-                        regressor, sets, response.predict(theta) - response.base, columns)
+                        regressor, sets, reached, columns)
+                    for label, members in groups.items():
+                        met = reached.copy()
+                        met[members] = (wanted - reference)[members]
+                        grouped[label].append((emotion, shifted_reading(regressor, sets, met, columns)))
                     edited = synthesizer.synthesize(motion, pad, method).motion
                     readings["the edit"][emotion] = np.asarray(
                         classify_motion(regressor, edited).final.pad, dtype=float)
                 for case in CASES:
                     print(_line(f"{clip:4s} {method:6s} {case}", readings[case]))
+            for label, rows in grouped.items():
+                hits = sum(closest_emotion(pad).name == emotion for emotion, pad in rows)
+                error = np.mean([math.dist(pad, emotions.PRESETS[emotion]) for emotion, pad in rows])
+                print(f"walk+run {method:6s} the rules' reach + {label:24s} hits {hits}/{len(rows)}  "
+                      f"error {error:.2f}")
     actors_own_clips(regressor)
     return 0
 
