@@ -11,7 +11,8 @@ for 10 s at 30 fps: 301 frames, 61 keyframes at the default step of 5.
   the six rules on every keyframe, PyBullet IK of all keyframes, interpolation
   and the foot lock.  ``warm`` requests reuse the analysed baseline (its LMA
   feature sets and heading frames, recorded once per baseline, thesis §5.5);
-  ``cold`` ones analyse it as part of the request.  Start-up (PyBullet, model
+  ``cold`` ones analyse it as part of the request, the rules' response (its probe edits,
+  remembered per process by the clip's content) included.  Start-up (PyBullet, model
   loading) is excluded, as the thesis's timings exclude it.
 - **Per-frame mode**: milliseconds per frame of
   :meth:`FrameSynthesizer.edit` over the 301 frames (rules, one IK solve,
@@ -43,7 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from eemc.emotions import PRESETS  # noqa: E402
 from eemc.lma import extract_lma_features  # noqa: E402
 from eemc.motion import Motion, load_motion  # noqa: E402
-from eemc.synthesis import lma_target  # noqa: E402
+from eemc.synthesis import batch_edit, lma_target  # noqa: E402
 from eemc.synthesis import synthesizer as synth  # noqa: E402
 from eemc.synthesis.config import METHODS  # noqa: E402
 from eemc.synthesis.frame_synthesizer import FrameSynthesizer  # noqa: E402
@@ -107,7 +108,8 @@ def main() -> int:
         synthesizer.warm_up(args.method)
         cold_wall, cold_cpu, warm_wall, warm_cpu, stages = [], [], [], [], []
         for _ in range(args.repeats):
-            synthesizer._baseline = None           # analyse the baseline inside the request
+            synthesizer._baseline = None           # analyse the baseline inside the request,
+            batch_edit.forget_responses()          # the rules' response too
             result, wall, cpu = timed(lambda: synthesizer.synthesize(clip, pad, args.method))
             cold_wall.append(wall)
             cold_cpu.append(cpu)

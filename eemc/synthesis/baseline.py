@@ -64,6 +64,9 @@ class Baseline:
     response: "Response | None" = None
     """How the mean features follow tempo, stride and the rule coefficients
     (:func:`batch_edit.with_response`), None until measured."""
+    pelvis_rise: np.ndarray | None = None
+    """(F,) metres the pelvis is above its gait-cycle mean height (:func:`pelvis_rise`): the
+    rise and fall the bounce rule scales; None (no bounce) for a motion that does not step."""
 
     @property
     def pace_note(self) -> str | None:
@@ -110,7 +113,33 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
                         stats=body_stats(pose), gait=gait, sensitivities=None,
                         phase=style_layers.gait_phase(planted, motion.frame_times),
                         sole_heights=soles)
+    cycle = cycle_seconds(baseline)
+    if cycle is not None:
+        baseline = dataclasses.replace(baseline, pelvis_rise=pelvis_rise(
+            motion.root_positions[:, 1], motion.frame_durations, cycle, motion.loop))
     return with_pace_sensitivities(baseline, config) if measure_pace else baseline
+
+
+def pelvis_rise(heights: np.ndarray, durations: np.ndarray, cycle: float, loop: bool) -> np.ndarray:
+    """(F,) metres each of ``heights`` (F,) (the root's) is above their mean over the gait
+    cycle around it: a centred moving average one cycle (``cycle`` seconds, at the median
+    frame step of ``durations`` (F-1,)) wide, wrapping around a looping clip, the ends held
+    otherwise."""
+    from scipy.ndimage import uniform_filter1d
+
+    heights = np.asarray(heights, dtype=float)
+    step = float(np.median(durations)) if len(durations) else 0.0
+    width = int(round(cycle / step)) if step > 0 else 0
+    if width < 2 or heights.shape[0] < 2:
+        return np.zeros_like(heights)
+    if loop:
+        # A DeepMimic loop's last frame is its first again: the period is F - 1 frames.
+        period = heights[:-1]
+        mean = uniform_filter1d(period, min(width, period.shape[0]), mode="wrap")
+        mean = np.append(mean, mean[0])
+    else:
+        mean = uniform_filter1d(heights, min(width, heights.shape[0]), mode="nearest")
+    return heights - mean
 
 
 def with_pace_sensitivities(baseline: Baseline, config: SynthesisConfig) -> Baseline:
@@ -129,11 +158,13 @@ def with_pace_sensitivities(baseline: Baseline, config: SynthesisConfig) -> Base
 
 
 def finish_feet(baseline: Baseline, pose: PoseArrays, foot_offsets: np.ndarray,
-                 config: SynthesisConfig, stride: float = 1.0) -> PoseArrays:
+                 config: SynthesisConfig, stride: float = 1.0, bounce: float = 1.0) -> PoseArrays:
     """Apply the stride rule (``stride`` != 1: the root further along the same route, the
-    steps longer, :func:`pace.stride_layout`), keep the pelvis low enough for planted feet
-    to reach their targets (:func:`max_pelvis_raise`; below the baseline where a wider
-    stance or a longer step needs it), then lock every ankle on its target."""
+    steps longer, :func:`pace.stride_layout`) and the bounce (``bounce`` != 1: the pelvis's
+    rise and fall about its cycle mean, :attr:`Baseline.pelvis_rise`, scaled by it), keep the
+    pelvis low enough for planted feet to reach their targets (:func:`max_pelvis_raise`;
+    below the baseline where a wider stance or a longer step needs it), then lock every
+    ankle on its target."""
     base_roots = baseline.motion.root_positions
     roots = np.array(pose.root_positions)
     rotations = pose.root_rotations
@@ -158,6 +189,8 @@ def finish_feet(baseline: Baseline, pose: PoseArrays, foot_offsets: np.ndarray,
                                                    baseline.planted)
         targets = targets + rotate(turn[:, None], foot_offsets)
         orientations = rot.normalize(multiply(turn[:, None], orientations))
+    if bounce != 1.0 and baseline.pelvis_rise is not None:
+        roots[:, 1] += (bounce - 1.0) * baseline.pelvis_rise
     allowed = max_pelvis_raise(baseline.hip_positions + shift[:, None], targets,
                                baseline.foot_positions + shift[:, None],
                                leg_length(), config.rules.max_leg_extension)

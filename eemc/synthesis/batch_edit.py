@@ -90,10 +90,12 @@ def posture_edit(baseline: Baseline, coefficients: RuleCoefficients, keys: np.nd
 def finish_edit(baseline: Baseline, posed: PoseArrays, coefficients: RuleCoefficients,
                 pace: PaceFactors, intensity: float, config: SynthesisConfig,
                 lap: Callable[[str], None]) -> Motion:
-    """A :func:`posture_edit` put on its footprints (g5 and the stride) and played at the
-    tempo."""
+    """A :func:`posture_edit` put on its footprints (g5 and the stride), with the pelvis's
+    bounce (c7), played at the tempo."""
+    rules = config.rules.rule_set
     edited = finish_feet(baseline, posed, foot_offsets(baseline, coefficients, config, intensity),
-                         config, pace.stride)
+                         config, pace.stride,
+                         rules.bounce_scale(coefficients, config.rules, intensity))
     result = edited.to_motion(baseline.motion)
     lap("feet")
     result = pace_rules.retime(result, pace.tempo)
@@ -137,9 +139,15 @@ def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig)
 
 RESPONSE_CACHE_SIZE = 16
 """Responses remembered per process (the app reopening a clip, a report editing one baseline
-with several synthesizers): each costs 37 probe edits."""
+with several synthesizers): each costs 41 probe edits."""
 _RESPONSES: dict[tuple, Response] = {}
 _RESPONSES_LOCK = threading.Lock()
+
+
+def forget_responses() -> None:
+    """Empty the per-process memory of responses (a benchmark's cold request measures one)."""
+    with _RESPONSES_LOCK:
+        _RESPONSES.clear()
 
 
 def _response_key(baseline: Baseline, config: SynthesisConfig) -> tuple:

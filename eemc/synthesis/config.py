@@ -78,7 +78,7 @@ class SynthesisConfig:
     foot_follow_speed: float = 0.5
     """m/s: how fast a lifted foot may move to a new sideways offset (a planted one holds)."""
     rules: RuleConfig = field(default_factory=RuleConfig)
-    """Gains and limits of the six rules."""
+    """Gains and limits of the rules (g1-g6 and the bounce, c7)."""
     pace: PaceConfig = field(default_factory=PaceConfig)
     """The tempo and stride rules (pace.py)."""
     response: ResponseConfig = field(default_factory=ResponseConfig)

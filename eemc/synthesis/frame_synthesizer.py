@@ -156,6 +156,7 @@ class FrameSynthesizer(SolverOwner):
         self._feet: np.ndarray | None = None        # (2, 3) world offsets of the feet
         self._ik_start: tuple[Motion, Motion] | None = None   # last (pose, IK solution)
         self._planted: np.ndarray | None = None
+        self._pelvis_mean: float | None = None      # metres, the root's running mean height
         self._phase = (style_layers.PhaseTracker(self._cycle_seconds)
                        if self._cycle_seconds is not None else None)
 
@@ -275,6 +276,7 @@ class FrameSynthesizer(SolverOwner):
                    <= config.ik.foot_contact_height)[0]
         feet = self._follow_feet(coefficients, intensity, heading, planted, dt)
         phase = None if self._phase is None else self._phase.update(planted, dt)
+        rise = self._pelvis_rise(float(pose.root_positions[0, 1]), dt)
         if intensity == 0.0:
             return pose
 
@@ -303,8 +305,24 @@ class FrameSynthesizer(SolverOwner):
                             pose=local, planted=planted[None], foot_positions=foot_positions,
                             foot_orientations=foot_orientations,
                             hip_positions=positions[:, feet_ik.HIP_LINKS], stats=self.stats,
-                            gait=None, sensitivities=None)
-        return finish_feet(baseline, solved, feet[None], config).to_motion(pose)
+                            gait=None, sensitivities=None,
+                            pelvis_rise=None if rise is None else np.array([rise]))
+        bounce = self.rules.bounce_scale(coefficients, config.rules, intensity)
+        return finish_feet(baseline, solved, feet[None], config, bounce=bounce).to_motion(pose)
+
+    def _pelvis_rise(self, height: float, dt: float) -> float | None:
+        """Metres the root is above its running mean height (an exponential mean with a time
+        constant of half the recorded gait cycle: per-frame mode's stand-in for batch mode's
+        centred cycle mean, :func:`eemc.synthesis.baseline.pelvis_rise`); None for a baseline
+        that does not step."""
+        if self._cycle_seconds is None:
+            return None
+        if self._pelvis_mean is None:
+            self._pelvis_mean = height
+        else:
+            keep = math.exp(-dt / (0.5 * self._cycle_seconds))
+            self._pelvis_mean = keep * self._pelvis_mean + (1.0 - keep) * height
+        return height - self._pelvis_mean
 
     def _smoothed_heading(self, pose: Motion, dt: float) -> np.ndarray:
         """Exponentially smoothed heading angle (scalar array), time constant half the window."""

@@ -67,9 +67,9 @@ class ResponseConfig:
     the pose; here the measured response does.  The pose stays feasible: the IK solver
     and the foot lock bound it."""
     probes_per_side: int = 2
-    """2: probes one and two steps out on each side and a parabola through them (37 probe
+    """2: probes one and two steps out on each side and a parabola through them (41 probe
     edits for the shipped rules), which follows the curvature of, e.g., a bowed head's
-    neck-chest distance; 1: one probe two steps out and a straight line to it (19, half
+    neck-chest distance; 1: one probe two steps out and a straight line to it (21, half
     the time, and edits that land further from their targets)."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""

@@ -16,7 +16,8 @@ a rule is added by adding its row and nothing else:
   gain, saved in ``SynthesisConfig.rules``); each knows its rule set (``.rule_set``);
 - the IK targets (:attr:`RuleSet.target_groups`) and the edit of K poses
   (:meth:`RuleSet.apply`), with what comes around it: clip-wide calibrations, the feet's
-  sideways offsets that the foot lock holds in every frame, and edits of the solved pose.
+  sideways offsets that the foot lock holds in every frame, the pelvis's bounce it scales
+  in every frame (:meth:`RuleSet.bounce_scale`), and edits of the solved pose.
 
 How the rows combine
 --------------------
@@ -125,6 +126,11 @@ class Rule:
     after_ik: Callable[[Any, np.ndarray, Any, Any], Any] | None = None
     """``after_ik(pose, headings, coefficients, config)``: an edit of the solved poses
     (a :class:`~eemc.synthesis.pose_offsets.PoseArrays` and their (K,) heading angles)."""
+    bounce: Callable[[Any, Any], float] | None = None
+    """``bounce(coefficients, config)``: the factor (>= 0, 1 = unchanged) on the pelvis's
+    rise and fall about its gait-cycle mean, applied to every frame by the foot lock
+    (:func:`eemc.synthesis.baseline.finish_feet`): an oscillation at the step rate, which
+    keyframes a few frames apart cannot carry."""
 
 
 class RuleTargets(NamedTuple):
@@ -331,6 +337,15 @@ class RuleSet:
             if rule.after_ik is not None:
                 pose = rule.after_ik(pose, headings, coefficients, config)
         return pose
+
+    def bounce_scale(self, coefficients, config, intensity: float = 1.0) -> float:
+        """The factor on the pelvis's rise and fall about its cycle mean (the product of the
+        rules' :attr:`Rule.bounce`, 1 when none), moved from 1 by ``intensity``."""
+        scale = 1.0
+        for rule in self.rules:
+            if rule.bounce is not None:
+                scale *= max(float(rule.bounce(coefficients, config)), 0.0)
+        return 1.0 + (scale - 1.0) * float(intensity)
 
     def foot_offsets(self, coefficients, stats: BodyStats, config) -> np.ndarray:
         """(2, 3) heading-frame sideways offsets of the left and right foot, metres, that

@@ -342,6 +342,11 @@ def _bow_neck(pose: PoseArrays, headings: np.ndarray, coefficients: RuleCoeffici
     return edit_neck(pose, headings, g6_neck(coefficients.c6, config))
 
 
+def _bounce(coefficients: RuleCoefficients, config: RuleConfig) -> float:
+    """c7: the factor on the pelvis's rise and fall (:attr:`RuleSet.bounce_scale`)."""
+    return max(1.0 + config.bounce_gain * (coefficients.c7 - 1.0), 0.0)
+
+
 # ----------------------------------------------------------------- the table
 # Feature subsets: Table 5.4's, whose f-numbers follow Table 4.1 (Table 4.2 of the thesis
 # numbers the same features from 0, one lower), plus the hand speeds and accelerations
@@ -406,6 +411,17 @@ RULES = RuleSet((
                 Gain("neck_straighten_gain", 2.0, "g6, c6 > 1: fraction of the way to an "
                      "upright head per unit of (c6 - 1).")),
          after_ik=_bow_neck),
+    Rule("bounce", "(ours)", (
+        Coefficient("c7", ("neck_speed", "neck_acceleration_magnitude",
+                           "average_lower_body_volume", "triangle_area_between_feet_and_root"),
+                    "the pelvis's rise and fall over each step about its gait-cycle mean: "
+                    "above 1 a springier gait, below 1 a flatter one (not in the thesis; the "
+                    "neck's speed and acceleration carry it among the 25, the gait set's "
+                    "bounce directly)."),),
+         gains=(Gain("bounce_gain", 1.0, "the pelvis's rise and fall is scaled by "
+                     "1 + gain (c7 - 1); planted feet still reach the floor (the pelvis rises "
+                     "no further than they allow)."),),
+         bounce=_bounce),
 ), shared_gains=(
     Gain("max_leg_extension", 0.995, "g1 and the foot lock: the pelvis rises only as far as "
          "every planted foot's hip stays within this fraction of the leg length from the foot "
@@ -416,7 +432,7 @@ above it: :mod:`eemc.synthesis.rule_set`).  Adding a rule is adding a row here."
 
 RuleCoefficients = RULES.Coefficients
 """One coefficient per rule (dimensionless; 1.0 = leave the joint as it is): c1, c2, c3_1,
-c3_2, c4, c5, c6."""
+c3_2, c4, c5, c6, and c7 (the bounce, ours)."""
 RuleConfig = RULES.Config
 """How far each rule moves its joint per unit of (c - 1), and the limits it respects."""
 COEFFICIENT_NAMES: tuple[str, ...] = RULES.coefficient_names
