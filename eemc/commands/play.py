@@ -6,10 +6,12 @@ with an ``"env_name"`` key is a policy run file instead and is handed to
 
 ``play RUN.json --emotion NAME [--intensity X] [--method ae|direct]`` plays
 the policy character performing one of the ten preset emotions, physically
-simulated: per-frame synthesis edits the PD targets
-(:mod:`eemc.sim.policy_emotion`), the intensity is lowered (the episode
-rewound) instead of letting the character fall, and the classifier reads the
-recorded motion.
+simulated.  Where the run file lists a policy trained on that emotion's walk
+(``emotion_policies``, :mod:`eemc.sim.policy_run`) and neither an intensity below 1,
+a method nor ``--pd-edit`` asks for an edit, that policy is played; otherwise
+per-frame synthesis edits the PD targets (:mod:`eemc.sim.policy_emotion`), the
+intensity is lowered (the episode rewound) instead of letting the character fall.
+Either way the classifier reads the recorded motion.
 """
 from __future__ import annotations
 
@@ -50,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "automatically if the character would fall)")
     parser.add_argument("--method", metavar="ae|direct|style",
                         help="with --emotion: the synthesis method, ae (default), direct or style")
+    parser.add_argument("--pd-edit", action="store_true",
+                        help="with --emotion: edit this policy's PD targets even where the run "
+                             "file lists a policy trained on that emotion (emotion_policies)")
     parser.add_argument("--keep-clock", action="store_true",
                         help="with --emotion: keep a DeepMimic policy's own phase clock instead "
                              "of running it at the edit's tempo")
@@ -160,9 +165,13 @@ def play_run_file(args) -> int:
     run = load_run_file(args.input)
     gui = not getattr(args, "headless", False)
     extra: dict = {}
+    trained = None if emotion is None else _trained_policy(args, run, emotion)
     if emotion is None:
         result = play_policy(args.input, gui=gui, seconds=getattr(args, "seconds", None),
                              seed=seed)
+    elif trained is not None:
+        run = load_run_file(trained)
+        result, extra = _play_trained(args, emotion, trained, gui, seed)
     else:
         result, extra = _play_emotion(args, emotion, gui, seed)
     if record:
@@ -185,6 +194,42 @@ def play_run_file(args) -> int:
                 print(line)
     sys.stdout.flush()
     return 0
+
+
+def _trained_policy(args, run, emotion: str) -> Path | None:
+    """The run file of the policy trained on ``emotion`` that ``play`` uses instead of an
+    edit, or None: none listed, or the command asks for an edit (an intensity below 1, a
+    method, ``--pd-edit``)."""
+    from eemc.emotions import preset_emotion
+
+    path = run.emotion_policy(preset_emotion(emotion)[0])
+    intensity = getattr(args, "intensity", None)
+    if (path is None or getattr(args, "pd_edit", False) or getattr(args, "method", None)
+            or (intensity is not None and float(intensity) < 1.0)):
+        return None
+    return path
+
+
+def _play_trained(args, emotion: str, run_file: Path, gui: bool, seed: int):
+    """``play RUN.json --emotion NAME`` with a policy trained on that emotion: its episode,
+    unedited, and the report's emotion fields (as :func:`_play_emotion`'s)."""
+    from eemc.emotions import preset_emotion
+    from eemc.sim import policy_emotion as pe
+    from eemc.sim.policy_run import play_policy
+
+    name, pad = preset_emotion(emotion)
+    result = play_policy(run_file, gui=gui, seconds=getattr(args, "seconds", None), seed=seed)
+    prediction = pe.classify_recording(result.motion)
+    extra = {
+        "emotion": name, "target_pad": list(pad), "method": "emotion policy",
+        "emotion_policy": str(run_file), "requested_intensity": 1.0, "intensity": 1.0,
+        "intensity_reduced": False, "attempts": [], "follow_tempo": None,
+        "baseline": f"the policy trained on the {name.lower()} walk ({run_file.name})",
+        "predicted_pad": None if prediction is None else list(prediction.pad),
+        "predicted_emotion": None if prediction is None else prediction.emotion,
+        "predicted_sse": None if prediction is None else prediction.distance,
+    }
+    return result, extra
 
 
 def _play_emotion(args, emotion: str, gui: bool, seed: int):

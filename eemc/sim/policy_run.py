@@ -29,6 +29,11 @@ Fields
                        trainer (:mod:`spacetime.checkpoints`), registered by
                        :mod:`spacetime.policy_format`.
     ``ckpt``           the policy.
+    ``emotion_policies``
+                       optional: {emotion: run file} of policies trained to walk in a preset
+                       emotion (on an emotion reference, ``scripts/emotion_references.py``),
+                       which ``play RUN.json --emotion NAME`` plays instead of editing this
+                       policy's PD targets.
 
 Relative paths are looked up, in order, beside the run file, in the
 repository, and in ``pybullet_data`` (where pybullet's own policies and
@@ -83,6 +88,12 @@ class RunFile:
     """The reference motion."""
     self_collision: bool
     fall_contact_links: frozenset[int]
+    emotion_policies: tuple[tuple[str, Path], ...] = ()
+    """(preset emotion name, run file) of the policies trained on that emotion's walk."""
+
+    def emotion_policy(self, emotion: str) -> Path | None:
+        """The run file of the policy trained to walk in ``emotion`` (a preset name), or None."""
+        return dict(self.emotion_policies).get(emotion)
 
 
 @dataclass(frozen=True)
@@ -234,7 +245,31 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
     return RunFile(path=path, env_name=env_name, task=task, model=model,
                    policy_format=policy_format, policy_path=policy_path.resolve(),
                    motion_path=motion_path.resolve(), self_collision=self_collision,
-                   fall_contact_links=fall_contact_links)
+                   fall_contact_links=fall_contact_links,
+                   emotion_policies=_emotion_policies(data.get("emotion_policies", {}), run_dir,
+                                                      path))
+
+
+def _emotion_policies(entries, run_dir: Path, path: Path) -> tuple[tuple[str, Path], ...]:
+    """The run file's ``emotion_policies``: each a preset emotion and an existing run file."""
+    from eemc.emotions import preset_emotion
+
+    if not isinstance(entries, dict):
+        raise InputError('"emotion_policies" must be an object {emotion: run file}', path)
+    found = []
+    for emotion, name in entries.items():
+        try:
+            emotion = preset_emotion(emotion)[0]
+        except InputError as exc:
+            raise InputError(f'"emotion_policies": {exc}', path) from None
+        if not isinstance(name, str) or not name:
+            raise InputError(f'"emotion_policies.{emotion}" must name a run file', path)
+        candidate = next((p for p in _candidates(run_dir, name) if p.is_file()), None)
+        if candidate is None:
+            raise InputError(f'the run file of "emotion_policies.{emotion}" ({name!r}) was not '
+                             "found beside the run file or in the repository", path)
+        found.append((emotion, candidate.resolve()))
+    return tuple(found)
 
 
 def load_policy(run: RunFile):

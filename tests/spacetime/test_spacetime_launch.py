@@ -151,3 +151,48 @@ def test_play_command_on_a_run_file(tiny_run, tmp_path):
 
     played = load_motion(record)
     assert played.num_frames == summary["control_steps"] + 1
+
+
+def test_play_picks_the_policy_trained_on_the_emotion(tiny_run, tmp_path):
+    """A run file's emotion_policies: --emotion plays the listed policy unedited (on its own
+    reference) and classifies it; an unknown emotion or a missing run file is one line."""
+    run_dir, _ = tiny_run
+    checkpoint = str(run_dir / "checkpoints" / "best")
+    sad_reference = str(REPO / "data" / "motions" / "emotions" / "humanoid3d_walk_sad.txt")
+    _write(tmp_path, {"env_name": "spacetime",
+                      "env_args": {"task": "walk", "motion_file": sad_reference},
+                      "policy_format": "spacetime_ppo", "ckpt": checkpoint}, "walk_sad.json")
+    walk = {"env_name": "spacetime", "env_args": {"task": "walk"}, "policy_format": "spacetime_ppo",
+            "ckpt": checkpoint, "emotion_policies": {"sad": "walk_sad.json"}}
+    run_file = _write(tmp_path, walk, "walk.json")
+    from eemc.sim.policy_run import load_run_file
+
+    assert load_run_file(run_file).emotion_policy("Sad") == (tmp_path / "walk_sad.json").resolve()
+    assert load_run_file(run_file).emotion_policy("Happy") is None
+    completed = subprocess.run(
+        [sys.executable, "-m", "eemc", "play", str(run_file), "--headless", "--seconds", "1",
+         "--emotion", "SAD", "--json"], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert completed.returncode == 0, completed.stderr
+    summary = json.loads(completed.stdout)
+    assert summary["method"] == "emotion policy" and summary["emotion"] == "Sad"
+    assert summary["emotion_policy"] == str((tmp_path / "walk_sad.json").resolve())
+    assert summary["reference"] == sad_reference and summary["intensity"] == 1.0
+    assert 0 < summary["survived_seconds"] <= 1.0
+
+    from eemc.commands.play import _trained_policy
+    import argparse
+
+    run = load_run_file(run_file)
+    asked = dict(intensity=None, method=None, pd_edit=False)
+    assert _trained_policy(argparse.Namespace(**asked), run, "Sad") is not None
+    for change in ({"pd_edit": True}, {"method": "ae"}, {"intensity": 0.5}):
+        assert _trained_policy(argparse.Namespace(**{**asked, **change}), run, "Sad") is None
+
+    for entries, message in (({"gloomy": "walk_sad.json"}, "unknown emotion 'gloomy'"),
+                             ({"sad": "nowhere.json"}, "was not found")):
+        bad = _write(tmp_path, {**walk, "emotion_policies": entries}, "bad.json")
+        completed = subprocess.run(
+            [sys.executable, "-m", "eemc", "play", str(bad), "--headless", "--seconds", "1"],
+            cwd=REPO, capture_output=True, text=True, timeout=600)
+        assert completed.returncode == 2 and message in completed.stderr
+        assert completed.stderr.count("\n") == 1 and str(bad) in completed.stderr
