@@ -1,6 +1,7 @@
 """Throughput of motion learning: control steps per second of the sampler, and PPO update time.
 
     python benchmarks/ppo_throughput.py [--repeats 5] [--steps 600] [--json OUT.json]
+                                        [--backend local|ray|both]
 
 Reports medians over ``--repeats`` runs of:
 
@@ -8,7 +9,8 @@ Reports medians over ``--repeats`` runs of:
    actions, auto-reset), at 240 Hz and 600 Hz simulation;
 2. the PPO sampler (:func:`spacetime.ppo.collect_rollout`: subprocess
    workers + batched numpy policy of 512-256 units) for several worker /
-   environment layouts;
+   environment layouts, with the rollout workers as local subprocesses or Ray actors
+   (``--backend``; ``both`` measures each layout on both, the Ray-vs-local ratio);
 3. one PPO update of 4096 samples (4 epochs of minibatches of 256) for the
    512-256 and Spacetime Bounds' 1024-512 networks;
 
@@ -52,18 +54,18 @@ def env_steps_per_second(sim_hz: int, steps: int, seed: int) -> float:
 
 
 def sampler_steps_per_second(num_workers: int, envs_per_worker: int, samples: int,
-                             repeats: int) -> list[float]:
+                             repeats: int, backend: str = "local") -> list[float]:
     from spacetime.env import make_env
     from eemc.blas import single_threaded_blas
     from spacetime.ppo import (PPOConfig, PPOLearner, RolloutState, RolloutStorage,
                                collect_rollout)
-    from spacetime.workers import VectorEnv
+    from spacetime.workers import make_vector_env
 
     num_envs = max(1, num_workers) * envs_per_worker
     config = PPOConfig(hidden_sizes=(512, 256), value_range=(0.0, 20.0), normalizer_skip=(0,))
     factories = [functools.partial(make_env, {}, True) for _ in range(num_envs)]
     rates = []
-    with VectorEnv(factories, num_workers) as vec:
+    with make_vector_env(factories, num_workers, backend) as vec:
         learner = PPOLearner(config, 197, 28, vec.action_space.low, vec.action_space.high)
         state = RolloutState(vec.reset(seeds=list(range(num_envs))))
         rng = np.random.default_rng(0)
@@ -104,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--layouts", default="1x1,2x1,2x2,2x4",
                         help="WORKERSxENVS_PER_WORKER sampler layouts (0xE: in-process)")
     parser.add_argument("--json", help="also write the figures to this JSON file")
+    parser.add_argument("--backend", choices=("local", "ray", "both"), default="local",
+                        help="where the sampler's rollout workers run (default local)")
     args = parser.parse_args(argv)
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
     import tensorflow as tf
@@ -121,13 +125,24 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\n2. PPO sampler: workers x envs per worker (control steps/s, median)")
     best = 0.0
+    backends = ("local", "ray") if args.backend == "both" else (args.backend,)
     for layout in args.layouts.split(","):
         workers, per_worker = (int(v) for v in layout.split("x"))
-        rates = sampler_steps_per_second(workers, per_worker, args.samples, args.repeats)
-        median = statistics.median(rates)
-        best = max(best, median)
-        results[f"sampler_{layout}"] = median
-        print(f"   {layout:>5}: {median:7.0f}   (min {min(rates):.0f}, max {max(rates):.0f})")
+        for backend in backends:
+            if backend == "ray" and workers == 0:
+                continue                     # in-process has no workers to place
+            rates = sampler_steps_per_second(workers, per_worker, args.samples, args.repeats,
+                                             backend)
+            median = statistics.median(rates)
+            best = max(best, median)
+            key = f"sampler_{layout}" + ("" if backend == "local" else f"_{backend}")
+            results[key] = median
+            print(f"   {layout:>5} {backend:5s}: {median:7.0f}   (min {min(rates):.0f}, "
+                  f"max {max(rates):.0f})")
+        if len(backends) == 2 and f"sampler_{layout}_ray" in results:
+            ratio = results[f"sampler_{layout}_ray"] / results[f"sampler_{layout}"]
+            results[f"ray_over_local_{layout}"] = ratio
+            print(f"   {layout:>5} ray / local: {ratio:.2f}")
 
     print("\n3. PPO update of 4096 samples, 4 epochs x 16 minibatches (seconds, median)")
     for hidden in ((512, 256), (1024, 512)):

@@ -31,6 +31,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="models/policies", help="parent folder of runs")
     parser.add_argument("--seed", type=int, default=None, help="overrides train_args.seed")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="rollout workers as local subprocesses (default) or Ray actors "
+                             "(pip install -e .[ray]); the same results for the same seeds")
+    parser.add_argument("--address", default=None,
+                        help="with --backend ray: the cluster's address (default: a local Ray)")
     args = parser.parse_args(argv)
 
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
@@ -40,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         result = run_training(args.arguments, run_id=args.run_id, workers=args.workers,
                               ckpt=args.ckpt, init=args.init, iterations=args.iters, out=args.out,
-                              seed=args.seed, progress=not args.no_progress)
+                              seed=args.seed, progress=not args.no_progress,
+                              backend=args.backend, address=args.address)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -141,8 +141,9 @@ def check_environment(args: TrainingArguments) -> None:
 
 def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None,
                  workers: int | None = None, ckpt: str | None = None,
-                 init: str | None = None, iterations: int | None = None, out: str | os.PathLike = DEFAULT_OUT,
-                 seed: int | None = None, progress: bool = True) -> dict:
+                 init: str | None = None, iterations: int | None = None,
+                 out: str | os.PathLike = DEFAULT_OUT, seed: int | None = None, progress: bool = True, backend: str = "local",
+                 address: str | None = None) -> dict:
     """Train (or resume) the run an arguments file describes; returns the final metrics.
 
     Args:
@@ -154,9 +155,17 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
             action noise; e.g. an emotion walk from the shipped walk).  Not with ``ckpt``.
         iterations: total iterations to stop at (default: ``train_args.iter_num``).
         seed: overrides ``train_args.seed``.
+        backend: "local" (rollout workers as subprocesses) or "ray" (Ray actors, on a local
+            Ray or the cluster at ``address``); the same results for the same seeds.
     """
     from spacetime.training import train
 
+    from spacetime.workers import BACKENDS
+
+    if backend not in BACKENDS:
+        raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+    if address is not None and backend != "ray":
+        raise InputError("--address is the Ray cluster's: use it with --backend ray")
     args = read_arguments(arguments_file)
     if ckpt is not None and init is not None:
         raise InputError("give --ckpt (resume this run) or --init (start from another run's "
@@ -175,7 +184,8 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
         json.dump(args.to_json(), handle, indent=2)
         handle.write("\n")
     spacetime = args.env_name == SPACETIME
-    metadata = {"id": name, **args.to_json(), "workers": num_workers, "num_envs": num_envs}
+    metadata = {"id": name, **args.to_json(), "workers": num_workers, "num_envs": num_envs,
+                "backend": backend}
     from spacetime import checkpoints
 
     if init is not None:         # where a warm-started run came from, in every checkpoint
@@ -189,7 +199,7 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
                  seconds_per_step=(1.0 / 30.0) if spacetime else None,
                  milestone_seconds=SURVIVAL_MILESTONES if spacetime else (),
                  eval_max_steps=100_000 if spacetime else 1000, progress=progress,
-                 metadata=metadata)
+                 metadata=metadata, backend=backend, address=address)
 
 
 def progress_summary(run_dir: str | os.PathLike) -> dict:

@@ -401,7 +401,8 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
           milestone_seconds: Sequence[float] = (), eval_max_steps: int = 1000,
           learner_threads: int | None = None, progress: bool = True,
           metadata: dict | None = None,
-          on_iteration: Callable[[int, dict], None] | None = None) -> dict:
+          on_iteration: Callable[[int, dict], None] | None = None,
+          backend: str = "local", address: str | None = None) -> dict:
     """Train a PPO policy; write checkpoints and logs under ``run_dir``; return the last metrics.
 
     Args:
@@ -423,18 +424,21 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
         progress: show a progress bar.
         metadata: extra JSON (env name and arguments, ...) stored in each checkpoint manifest.
         on_iteration: called with (iteration, metrics) after each iteration.
+        backend: where the rollout workers run, "local" subprocesses or "ray" actors
+            (:func:`spacetime.workers.make_vector_env`; the same episodes for the same seeds).
+        address: the Ray cluster's address for the "ray" backend (None: a local Ray).
 
     Returns:
         The last iteration's metrics with ``iteration``, ``total_samples``, ``wall_seconds``
         and ``milestones``.
     """
-    from spacetime.workers import VectorEnv
+    from spacetime.workers import make_vector_env
 
     configure_tensorflow(learner_threads or os.cpu_count() or 1)
     rng = seed_everything(config.seed)   # after TensorFlow's import, so that Keras is seeded too
     run_dir = Path(run_dir)
     metrics: dict[str, float] = {}
-    with VectorEnv(env_factories, num_workers) as vec_env:
+    with make_vector_env(env_factories, num_workers, backend, address) as vec_env:
         session = open_session(config, vec_env, run_dir, rng, resume_from=resume_from,
                                init_from=init_from,
                                num_iterations=num_iterations, seconds_per_step=seconds_per_step,
