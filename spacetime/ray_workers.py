@@ -1,7 +1,7 @@
 """Rollout workers on Ray actors: :class:`RayVectorEnv`, the ``"ray"`` backend of
 :func:`spacetime.workers.make_vector_env`.
 
-Each worker is a Ray actor holding one :class:`spacetime.workers._EnvGroup` (the same
+Each worker is a Ray actor holding one :class:`spacetime.workers.EnvGroup` (the same
 environments, auto-reset and episode sums as a local subprocess worker), so for the same
 factories, seeds and layout the episodes are those of :class:`spacetime.workers.VectorEnv`.
 The actors need one CPU each.  Ray is an optional extra (``pip install -e .[ray]``):
@@ -18,7 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from eemc.errors import InputError
-from spacetime.workers import _THREAD_ENV_VARS, EnvFactory, StepResult, WorkerError, _EnvGroup
+from spacetime.workers import THREAD_ENV_VARS, EnvFactory, EnvGroup, StepResult, WorkerError
 
 try:
     import ray
@@ -30,15 +30,15 @@ def ensure_ray(address: str | None = None) -> None:
     """Start or join Ray once per process (quiet, no dashboard)."""
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {name: "1" for name in _THREAD_ENV_VARS}})
+                 runtime_env={"env_vars": {name: "1" for name in THREAD_ENV_VARS}})
 
 
 @ray.remote(num_cpus=1)
 class _RayEnvGroup:
-    """One rollout worker: an :class:`_EnvGroup` in a Ray actor."""
+    """One rollout worker: an :class:`EnvGroup` in a Ray actor."""
 
     def __init__(self, factories: Sequence[EnvFactory]):
-        self.group = _EnvGroup(factories)
+        self.group = EnvGroup(factories)
 
     def reset(self, seeds, options):
         return self.group.reset(seeds, options)

@@ -45,8 +45,9 @@ import numpy as np
 
 EnvFactory = Callable[[], Any]
 
-_THREAD_ENV_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                    "TF_NUM_INTRAOP_THREADS", "TF_NUM_INTEROP_THREADS")
+THREAD_ENV_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                   "TF_NUM_INTRAOP_THREADS", "TF_NUM_INTEROP_THREADS")
+"""Thread-count variables every worker sets to 1 (N workers use N cores)."""
 
 
 @dataclass(frozen=True)
@@ -65,7 +66,7 @@ class StepResult:
     """(num_envs,) steps of an episode that just ended; 0 elsewhere."""
 
 
-class _EnvGroup:
+class EnvGroup:
     """Environments of one worker, stepped sequentially, with auto-reset and episode sums."""
 
     def __init__(self, factories: Sequence[EnvFactory]):
@@ -124,11 +125,11 @@ class _EnvGroup:
 
 def _worker_main(connection, factories: Sequence[EnvFactory]) -> None:
     """Subprocess loop: build the environments, then serve commands until "close"."""
-    for name in _THREAD_ENV_VARS:
+    for name in THREAD_ENV_VARS:
         os.environ[name] = "1"
     group = None
     try:
-        group = _EnvGroup(factories)
+        group = EnvGroup(factories)
         connection.send(("ok", None))
         while True:
             command, payload = connection.recv()
@@ -193,7 +194,7 @@ class VectorEnv:
         self.num_workers = max(0, min(int(num_workers), self.num_envs))
         self._closed = False
         if self.num_workers == 0:
-            self._local = _EnvGroup(factories)
+            self._local = EnvGroup(factories)
             self._slices = [slice(0, self.num_envs)]
             self._connections = []
             self._processes = []
