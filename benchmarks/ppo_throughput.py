@@ -59,7 +59,7 @@ def sampler_steps_per_second(num_workers: int, envs_per_worker: int, samples: in
     from eemc.blas import single_threaded_blas
     from spacetime.ppo import (PPOConfig, PPOLearner, RolloutState, RolloutStorage,
                                collect_rollout)
-    from spacetime.workers import make_vector_env
+    from spacetime.backends import make_vector_env
 
     num_envs = max(1, num_workers) * envs_per_worker
     config = PPOConfig(hidden_sizes=(512, 256), value_range=(0.0, 20.0), normalizer_skip=(0,))

@@ -160,7 +160,7 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
     """
     from spacetime.training import train
 
-    from spacetime.workers import BACKENDS
+    from spacetime.backends import BACKENDS
 
     if backend not in BACKENDS:
         raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, not {backend!r}")

@@ -1,5 +1,5 @@
 """Rollout workers on Ray actors: :class:`RayVectorEnv`, the ``"ray"`` backend of
-:func:`spacetime.workers.make_vector_env`.
+:func:`spacetime.backends.make_vector_env`.
 
 Each worker is a Ray actor holding one :class:`spacetime.workers.EnvGroup` (the same
 environments, auto-reset and episode sums as a local subprocess worker), so for the same

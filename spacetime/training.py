@@ -425,14 +425,14 @@ def train(config: PPOConfig, env_factories: Sequence[Callable[[], Any]], run_dir
         metadata: extra JSON (env name and arguments, ...) stored in each checkpoint manifest.
         on_iteration: called with (iteration, metrics) after each iteration.
         backend: where the rollout workers run, "local" subprocesses or "ray" actors
-            (:func:`spacetime.workers.make_vector_env`; the same episodes for the same seeds).
+            (:func:`spacetime.backends.make_vector_env`; the same episodes for the same seeds).
         address: the Ray cluster's address for the "ray" backend (None: a local Ray).
 
     Returns:
         The last iteration's metrics with ``iteration``, ``total_samples``, ``wall_seconds``
         and ``milestones``.
     """
-    from spacetime.workers import make_vector_env
+    from spacetime.backends import make_vector_env
 
     configure_tensorflow(learner_threads or os.cpu_count() or 1)
     rng = seed_everything(config.seed)   # after TensorFlow's import, so that Keras is seeded too

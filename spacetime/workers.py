@@ -27,11 +27,8 @@ Conventions
 Environment factories must be picklable (module-level functions or
 ``functools.partial`` of them), e.g. ``partial(gymnasium.make, "Pendulum-v1")``.
 
-Backends (:func:`make_vector_env`): ``"local"`` (the default) runs the workers as
-subprocesses of this machine; ``"ray"`` runs each worker as a Ray actor
-(:mod:`spacetime.ray_workers`, the optional ``ray`` extra), on this machine
-(``ray.init()``) or on a cluster (``address``).  Both step the same worker code in the
-same layout, so the same seeds give the same episodes.
+This is the ``"local"`` backend of :func:`spacetime.backends.make_vector_env`; the
+``"ray"`` one (:mod:`spacetime.ray_workers`) runs the same :class:`EnvGroup` on Ray actors.
 """
 from __future__ import annotations
 
@@ -154,26 +151,6 @@ def _worker_main(connection, factories: Sequence[EnvFactory]) -> None:
     finally:
         if group is not None:
             group.close()
-
-
-BACKENDS = ("local", "ray")
-"""Where the rollout workers run: subprocesses here, or Ray actors."""
-
-
-def make_vector_env(factories: Sequence[EnvFactory], num_workers: int, backend: str = "local",
-                    address: str | None = None):
-    """A :class:`VectorEnv` (``backend`` "local") or a
-    :class:`spacetime.ray_workers.RayVectorEnv` ("ray", on the cluster at ``address``, or a
-    local Ray started for it when None); the same interface."""
-    if backend == "local":
-        if address is not None:
-            raise ValueError("an address is for the ray backend")
-        return VectorEnv(factories, num_workers)
-    if backend == "ray":
-        from spacetime.ray_workers import RayVectorEnv
-
-        return RayVectorEnv(factories, num_workers, address=address)
-    raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
 
 
 class WorkerError(RuntimeError):

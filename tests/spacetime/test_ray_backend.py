@@ -12,7 +12,7 @@ import pytest
 ray = pytest.importorskip("ray")
 
 from spacetime import launch  # noqa: E402
-from spacetime.workers import make_vector_env  # noqa: E402
+from spacetime.backends import make_vector_env  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
