@@ -217,7 +217,6 @@ def load_into(path: str | Path, learner, config) -> TrainerState:
     # resumed run may change it (with an unchanged configuration nothing changes).
     learner.actor_optimizer.learning_rate.assign(config.actor_learning_rate)
     learner.critic_optimizer.learning_rate.assign(config.critic_learning_rate)
-    learner.refresh_inference_weights()
     trainer = checkpoint.manifest["trainer"]
     return TrainerState(**{f.name: trainer[f.name] for f in dataclasses.fields(TrainerState)
                            if f.name in trainer})

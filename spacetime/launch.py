@@ -26,6 +26,7 @@ from pathlib import Path
 
 import gymnasium
 
+from eemc import artifacts
 from eemc.errors import InputError
 from eemc.files import atomic_write
 from spacetime.ppo import PPOConfig
@@ -142,7 +143,8 @@ def check_environment(args: TrainingArguments) -> None:
 def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None,
                  workers: int | None = None, ckpt: str | None = None,
                  init: str | None = None, iterations: int | None = None,
-                 out: str | os.PathLike = DEFAULT_OUT, seed: int | None = None, progress: bool = True, backend: str = "local",
+                 out: str | os.PathLike = DEFAULT_OUT, seed: int | None = None,
+                 progress: bool = True, backend: str = "local",
                  address: str | None = None) -> dict:
     """Train (or resume) the run an arguments file describes; returns the final metrics.
 
@@ -158,9 +160,9 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
         backend: "local" (rollout workers as subprocesses) or "ray" (Ray actors, on a local
             Ray or the cluster at ``address``); the same results for the same seeds.
     """
-    from spacetime.training import train
-
+    from spacetime import checkpoints
     from spacetime.backends import BACKENDS
+    from spacetime.training import train
 
     if backend not in BACKENDS:
         raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
@@ -186,12 +188,11 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
     spacetime = args.env_name == SPACETIME
     metadata = {"id": name, **args.to_json(), "workers": num_workers, "num_envs": num_envs,
                 "backend": backend}
-    from spacetime import checkpoints
-
     if init is not None:         # where a warm-started run came from, in every checkpoint
         metadata["init"] = str(checkpoints.resolve(init))
-    elif ckpt is not None:
-        saved = checkpoints.open_checkpoint(checkpoints.resolve(ckpt)).manifest.get("metadata", {})
+    elif ckpt is not None:       # the manifest only: the trainer verifies and loads it
+        manifest = checkpoints.resolve(ckpt) / artifacts.MANIFEST_NAME
+        saved = json.loads(manifest.read_text()).get("metadata", {})
         if "init" in saved:
             metadata["init"] = saved["init"]
     return train(config, env_factories(args, num_envs), run_dir, num_workers=num_workers,

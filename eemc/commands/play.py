@@ -171,7 +171,7 @@ def play_run_file(args) -> int:
                              seed=seed)
     elif trained is not None:
         run = load_run_file(trained)
-        result, extra = _play_trained(args, emotion, trained, gui, seed)
+        result, extra = _play_trained(args, emotion, run, gui, seed)
     else:
         result, extra = _play_emotion(args, emotion, gui, seed)
     if record:
@@ -210,7 +210,14 @@ def _trained_policy(args, run, emotion: str) -> Path | None:
     return path
 
 
-def _play_trained(args, emotion: str, run_file: Path, gui: bool, seed: int):
+def _reading(prediction) -> dict:
+    """The classifier's reading of the recorded motion, as the report's ``predicted_*`` keys."""
+    return {"predicted_pad": None if prediction is None else list(prediction.pad),
+            "predicted_emotion": None if prediction is None else prediction.emotion,
+            "predicted_sse": None if prediction is None else prediction.distance}
+
+
+def _play_trained(args, emotion: str, run, gui: bool, seed: int):
     """``play RUN.json --emotion NAME`` with a policy trained on that emotion: its episode,
     unedited, and the report's emotion fields (as :func:`_play_emotion`'s)."""
     from eemc.emotions import preset_emotion
@@ -218,16 +225,13 @@ def _play_trained(args, emotion: str, run_file: Path, gui: bool, seed: int):
     from eemc.sim.policy_run import play_policy
 
     name, pad = preset_emotion(emotion)
-    result = play_policy(run_file, gui=gui, seconds=getattr(args, "seconds", None), seed=seed)
-    prediction = pe.classify_recording(result.motion)
+    result = play_policy(run.path, gui=gui, seconds=getattr(args, "seconds", None), seed=seed)
     extra = {
         "emotion": name, "target_pad": list(pad), "method": "emotion policy",
-        "emotion_policy": str(run_file), "requested_intensity": 1.0, "intensity": 1.0,
+        "emotion_policy": str(run.path), "requested_intensity": 1.0, "intensity": 1.0,
         "intensity_reduced": False, "attempts": [], "follow_tempo": None,
-        "baseline": f"the policy trained on the {name.lower()} walk ({run_file.name})",
-        "predicted_pad": None if prediction is None else list(prediction.pad),
-        "predicted_emotion": None if prediction is None else prediction.emotion,
-        "predicted_sse": None if prediction is None else prediction.distance,
+        "baseline": f"the policy trained on the {name.lower()} walk ({run.path.name})",
+        **_reading(pe.classify_recording(result.motion)),
     }
     return result, extra
 
@@ -263,9 +267,7 @@ def _play_emotion(args, emotion: str, gui: bool, seed: int):
         "attempts": [attempt.to_dict() for attempt in episode.attempts],
         "follow_tempo": config.follow_tempo,
         "baseline": episode.baseline_source,
-        "predicted_pad": None if prediction is None else list(prediction.pad),
-        "predicted_emotion": None if prediction is None else prediction.emotion,
-        "predicted_sse": None if prediction is None else prediction.distance,
+        **_reading(prediction),
     }
     return episode.result, extra
 
