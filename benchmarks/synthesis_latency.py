@@ -1,6 +1,6 @@
 """Latency of emotionally expressive motion synthesis on a 10 s walk.
 
-    python benchmarks/synthesis_latency.py [--emotion Sad] [--method ae] [--repeats 9]
+    python benchmarks/synthesis_latency.py [--emotion Sad] [--method style ae direct] [--repeats 9]
                                            [--motion data/motions/bandai_walk_neutral.json]
 
 The baseline is the bundled neutral Bandai walk (a looping 2.1 s clip) played
@@ -87,33 +87,21 @@ class ColdIKSolver(IKSolver):
         return super().solve(pose, targets)
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--motion", type=Path, default=DEFAULT_MOTION)
-    parser.add_argument("--emotion", default="Sad", choices=sorted(PRESETS))
-    parser.add_argument("--method", default="ae", choices=METHODS)
-    parser.add_argument("--repeats", type=int, default=9)
-    parser.add_argument("--stub-generator", action="store_true")
-    parser.add_argument("--generators", type=Path, default=None,
-                        help="folder with the generators' ae/ and direct/ (default models/generators_gait)")
-    args = parser.parse_args()
-
-    clip = ten_second_clip(load_motion(args.motion))
-    generator, generator_name = pick_generator(clip, args.stub_generator, args.generators)
-    pad = PRESETS[args.emotion]
+def time_method(clip: Motion, generator, generator_name: str, pad, method: str, args) -> None:
+    """Print the batch and per-frame timings of one method."""
     print(f"baseline: {args.motion.name} played for {clip.duration:.1f} s ({clip.num_frames} frames), "
-          f"target {args.emotion} {pad}, method {args.method}, generator {generator_name}")
+          f"target {args.emotion} {pad}, method {method}, generator {generator_name}")
 
     with synth.Synthesizer(generator=generator) as synthesizer:
-        synthesizer.warm_up(args.method)
+        synthesizer.warm_up(method)
         cold_wall, cold_cpu, warm_wall, warm_cpu, stages = [], [], [], [], []
         for _ in range(args.repeats):
             synthesizer._baseline = None           # analyse the baseline inside the request,
             batch_edit.forget_responses()          # the rules' response too
-            result, wall, cpu = timed(lambda: synthesizer.synthesize(clip, pad, args.method))
+            result, wall, cpu = timed(lambda: synthesizer.synthesize(clip, pad, method))
             cold_wall.append(wall)
             cold_cpu.append(cpu)
-            result, wall, cpu = timed(lambda: synthesizer.synthesize(clip, pad, args.method))
+            result, wall, cpu = timed(lambda: synthesizer.synthesize(clip, pad, method))
             warm_wall.append(wall)
             warm_cpu.append(cpu)
             stages.append(result.timings)
@@ -130,7 +118,7 @@ def main() -> int:
 
     for label, solver in (("", None), (", IK from each pose itself (no warm start)", ColdIKSolver())):
         with FrameSynthesizer(clip, generator=generator, solver=solver) as frames:
-            frames.set_target(pad, args.method, now=-10.0)   # fade finished before frame 0
+            frames.set_target(pad, method, now=-10.0)   # fade finished before frame 0
             wall_ms, cpu_ms = [], []
             for frame, now in enumerate(clip.frame_times):
                 pose = clip.slice(frame, frame + 1)
@@ -142,6 +130,25 @@ def main() -> int:
         print(f"per-frame mode{label}, {clip.num_frames} frames: median {median(wall_ms):.2f} ms "
               f"wall ({median(cpu_ms):.2f} ms CPU), 95th percentile "
               f"{np.percentile(wall_ms, 95):.2f} ms wall")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--motion", type=Path, default=DEFAULT_MOTION)
+    parser.add_argument("--emotion", default="Sad", choices=sorted(PRESETS))
+    parser.add_argument("--method", nargs="+", default=list(METHODS), choices=METHODS,
+                        help="methods to time, one after the other (default: every method)")
+    parser.add_argument("--repeats", type=int, default=9)
+    parser.add_argument("--stub-generator", action="store_true")
+    parser.add_argument("--generators", type=Path, default=None,
+                        help="folder with the generators' ae/ and direct/ (default models/generators_gait)")
+    args = parser.parse_args()
+
+    clip = ten_second_clip(load_motion(args.motion))
+    generator, generator_name = pick_generator(clip, args.stub_generator, args.generators)
+    pad = PRESETS[args.emotion]
+    for method in args.method:
+        time_method(clip, generator, generator_name, pad, method, args)
     print("targets: batch <= 0.3 s median (thesis < 3 s, Aristidou et al. ~12 s); "
           "per-frame <= 5 ms")
     return 0

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -202,6 +203,9 @@ def forward_kinematics(
         positions (F, NUM_LINKS, 3) metres and orientations (F, NUM_LINKS, 4) of
         the link frames (PyBullet's ``worldLinkFramePosition``/``Orientation``).
     """
+    if np.shape(root_positions)[0] == 1:
+        return _forward_kinematics_one(root_positions, root_rotations, joint_quaternions,
+                                       hinge_angles)
     skel = skeleton()
     local = local_rotations(np.asarray(joint_quaternions), np.asarray(hinge_angles))
     num_frames = local.shape[0]
@@ -214,6 +218,49 @@ def forward_kinematics(
         positions[:, links] = positions[:, parents] + rot.rotate(above, skel.offsets[links])
         orientations[:, links] = rot.multiply(above, local[:, links])
     return positions, orientations
+
+
+def _forward_kinematics_one(root_positions, root_rotations, joint_quaternions, hinge_angles
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`forward_kinematics` of one frame in plain floats: per-frame synthesis calls it
+    every displayed frame, where numpy's cost per call (not per element) would dominate.
+    The same rotations (tests compare the two paths)."""
+    links = _chain_table()
+    quats = np.asarray(joint_quaternions, dtype=float).reshape(-1, 4).tolist()
+    hinges = np.asarray(hinge_angles, dtype=float).reshape(-1).tolist()
+    positions = [tuple(np.asarray(root_positions, dtype=float).reshape(3).tolist())]
+    orientations = [tuple(np.asarray(root_rotations, dtype=float).reshape(4).tolist())]
+    for parent, offset, kind, index in links:
+        px, py, pz = positions[parent]
+        above = orientations[parent]
+        ox, oy, oz = rot.rotate_floats(above, offset)
+        positions.append((px + ox, py + oy, pz + oz))
+        if kind == 0:
+            orientations.append(above)
+        elif kind == 1:
+            orientations.append(rot.multiply_floats(above, quats[index]))
+        else:
+            half = 0.5 * hinges[index]
+            orientations.append(rot.multiply_floats(above, (0.0, 0.0, math.sin(half),
+                                                            math.cos(half))))
+    return np.array(positions)[None], np.array(orientations)[None]
+
+
+@functools.cache
+def _chain_table() -> tuple[tuple[int, tuple[float, float, float], int, int], ...]:
+    """Per link below the root, in index order (parents first): (parent, offset (3 floats),
+    kind (0 fixed, 1 spherical, 2 hinge about +Z), index in the motion's quaternions or
+    hinges)."""
+    skel = skeleton()
+    tree_levels()                       # checks that parents come first
+    table = []
+    for link in range(1, NUM_LINKS):
+        name = LINK_NAMES[link]
+        kind, index = ((1, SPHERICAL_INDEX[name]) if name in SPHERICAL_INDEX else
+                       (2, HINGE_INDEX[name]) if name in HINGE_INDEX else (0, -1))
+        table.append((int(skel.parents[link]), tuple(float(v) for v in skel.offsets[link]),
+                      kind, index))
+    return tuple(table)
 
 
 @functools.cache

@@ -66,32 +66,46 @@ class Motion:
         if durations.ndim != 1 or durations.shape[0] < 1:
             raise ValueError("a motion needs at least one frame (frame_durations of shape (F,))")
         num_frames = durations.shape[0]
-        expected = {
-            "frame_durations": (num_frames,),
-            "root_positions": (num_frames, 3),
-            "root_rotations": (num_frames, 4),
-            "joint_quaternions": (num_frames, hum.NUM_SPHERICAL, 4),
-            "hinge_angles": (num_frames, hum.NUM_HINGE),
-        }
-        for name, shape in expected.items():
+        values = {}
+        for name, shape in (("frame_durations", (num_frames,)), ("root_positions", (num_frames, 3)),
+                            ("root_rotations", (num_frames, 4)),
+                            ("joint_quaternions", (num_frames, hum.NUM_SPHERICAL, 4)),
+                            ("hinge_angles", (num_frames, hum.NUM_HINGE))):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != shape:
                 raise ValueError(f"{name} has shape {value.shape}, expected {shape}")
-            if not np.all(np.isfinite(value)):
+            values[name] = value
+        for name, value in values.items():
+            # one test for the common case, the frame found only for the message
+            if not np.isfinite(value).all():
                 frame = int(np.argwhere(~np.isfinite(value.reshape(num_frames, -1)))[0, 0])
                 raise ValueError(f"{name} has a NaN or infinite value at frame {frame}")
-        if np.any(durations < 0) or (num_frames > 1 and np.any(durations[:-1] <= 0)):
+        if (durations < 0).any() or (num_frames > 1 and (durations[:-1] <= 0).any()):
             raise ValueError("frame durations must be positive (the last may be 0)")
         for name in ("root_rotations", "joint_quaternions"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            norm_error = np.abs(np.linalg.norm(value, axis=-1) - 1.0)
-            if np.any(norm_error > QUATERNION_TOLERANCE):
+            value = values[name]
+            norm_error = np.abs(np.sqrt((value * value).sum(axis=-1)) - 1.0)
+            if (norm_error > QUATERNION_TOLERANCE).any():
                 frame = int(np.argwhere(norm_error.reshape(num_frames, -1) > QUATERNION_TOLERANCE)[0, 0])
                 raise ValueError(f"{name} has a non-unit quaternion at frame {frame}")
-            object.__setattr__(self, name, _readonly(rot.normalize(value)))
-        for name in ("frame_durations", "root_positions", "hinge_angles"):
-            object.__setattr__(self, name, _readonly(getattr(self, name)))
+            values[name] = rot.normalize(value)
+        for name, value in values.items():
+            object.__setattr__(self, name, _readonly(value))
         object.__setattr__(self, "loop", bool(self.loop))
+
+    @classmethod
+    def _of_checked(cls, frame_durations, root_positions, root_rotations, joint_quaternions,
+                    hinge_angles, loop: bool) -> "Motion":
+        """A motion of arrays that are already a validated motion's (read-only views of
+        them, e.g. a slice): the checks of ``__post_init__`` are not repeated."""
+        motion = object.__new__(cls)
+        for name, value in (("frame_durations", frame_durations), ("root_positions", root_positions),
+                            ("root_rotations", root_rotations),
+                            ("joint_quaternions", joint_quaternions),
+                            ("hinge_angles", hinge_angles)):
+            object.__setattr__(motion, name, value)
+        object.__setattr__(motion, "loop", bool(loop))
+        return motion
 
     # ------------------------------------------------------------------ basics
     @property
@@ -124,9 +138,12 @@ class Motion:
     def slice(self, start: int, stop: int | None = None) -> "Motion":
         """Frames [start, stop) as a new non-looping motion."""
         index = slice(start, stop)
-        return Motion(self.frame_durations[index], self.root_positions[index],
-                      self.root_rotations[index], self.joint_quaternions[index],
-                      self.hinge_angles[index], loop=False)
+        if len(range(*index.indices(self.num_frames))) == 0:
+            raise ValueError("a motion needs at least one frame (frame_durations of shape (F,))")
+        # views of this motion's read-only, validated arrays: nothing to check again
+        return Motion._of_checked(self.frame_durations[index], self.root_positions[index],
+                                  self.root_rotations[index], self.joint_quaternions[index],
+                                  self.hinge_angles[index], loop=False)
 
     # ------------------------------------------------------------ kinematics
     @functools.cached_property

@@ -29,8 +29,9 @@ IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
 def normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) with a non-negative w (a canonical sign)."""
     q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., 3:4] < 0.0, -q, q)
+    # |q| carrying w's sign: one division both normalises and flips (a w of -0.0 flips
+    # too, to +0.0: the same rotation); faster than norm() and where() on small arrays
+    return q / np.copysign(np.sqrt((q * q).sum(axis=-1, keepdims=True)), q[..., 3:4])
 
 
 # The kernels below have two paths.  On the small arrays of one frame (per-frame
@@ -66,6 +67,26 @@ def _outer_to_matrix() -> np.ndarray:
 
 _OUTER_TO_MATRIX = _outer_to_matrix()
 _IDENTITY_FLAT = np.eye(3).reshape(9)
+
+
+# One rotation in plain floats, for code that works on one pose at a time (one-frame FK,
+# the one-frame foot lock): tuples (x, y, z, w) and (x, y, z), the same formulas as below.
+def multiply_floats(a, b) -> tuple[float, float, float, float]:
+    """:func:`multiply` of two quaternions given as 4 floats."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def rotate_floats(q, v) -> tuple[float, float, float]:
+    """:func:`rotate` of one vector (3 floats) by one unit quaternion (4 floats):
+    v + w t + u x t with u = (x, y, z) and t = 2 u x v."""
+    x, y, z, w = q
+    vx, vy, vz = v
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
+            vz + w * tz + x * ty - y * tx)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -153,3 +153,13 @@ def test_a_loop_sampled_at_its_end_is_its_last_frame_not_the_next_cycles_first()
     # t = end: the last frame (x = 3); 1.5 end: cycle 2's middle frame (3 + 1);
     # 2 end: cycle 2's last frame (3 + 3)
     assert np.allclose(sampled.root_positions[:, 0], [0.0, 3.0, 4.0, 6.0])
+
+
+def test_a_slice_shares_the_checked_arrays_and_stays_read_only(deepmimic_walk):
+    part = deepmimic_walk.slice(3, 5)
+    assert part.num_frames == 2 and part.loop is False
+    np.testing.assert_array_equal(part.joint_quaternions, deepmimic_walk.joint_quaternions[3:5])
+    with pytest.raises(ValueError):
+        part.root_positions[0, 0] = 1.0
+    with pytest.raises(ValueError, match="at least one frame"):
+        deepmimic_walk.slice(5, 5)

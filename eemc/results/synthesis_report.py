@@ -427,7 +427,8 @@ def _other_lines(record: dict, others: list[dict]) -> list[str]:
              "Each clip (`" + "`, `".join(b["path"] for b in record["other_baselines"].values())
              + "`) edited to an emotion it does not show. The style method is told what the "
              "clip shows (its Bandai label: `baseline_pad`, so that layer is taken away "
-             "first); the rules compare the target with the clip's own features.", "",
+             "first); the rules aim at the clip's own features plus the generator's change from "
+             "that emotion to the target.", "",
              "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
              "PAD error (baseline's) | nearest | tempo / stride | route (root path) | contacts | "
              "planted slide | new penetration |",

@@ -151,13 +151,15 @@ def forget_responses() -> None:
 
 
 def _response_key(baseline: Baseline, config: SynthesisConfig) -> tuple:
-    """What a response depends on: the motion's frames (by content), the LMA settings and
-    every synthesis setting."""
+    """What a response depends on: the motion's frames (by content, to 1e-12: a copy whose
+    quaternions were normalised once more is the same motion), the LMA settings and every
+    synthesis setting."""
     digest = hashlib.sha256()
     motion = baseline.motion
     for values in (motion.frame_durations, motion.root_positions, motion.root_rotations,
                    motion.joint_quaternions, motion.hinge_angles):
-        digest.update(np.ascontiguousarray(values, dtype=float).tobytes())
+        # + 0.0 turns a rounded -0.0 into 0.0, whose bytes differ
+        digest.update(np.ascontiguousarray(np.round(values, 12) + 0.0, dtype=float).tobytes())
     digest.update(bytes([motion.loop]))
     return (digest.hexdigest(), json.dumps(baseline.lma_config.to_dict(), sort_keys=True),
             json.dumps(config.to_dict(), sort_keys=True))

@@ -14,6 +14,8 @@ Conventions as in :mod:`eemc.rotations`: metres, radians, quaternions (x, y, z, 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from eemc import humanoid as hum
@@ -68,6 +70,12 @@ def lock_leg_joints(root_positions: np.ndarray, root_rotations: np.ndarray,
     (F, 4)); returns the new joint quaternions and hinge angles."""
     quats = np.array(joint_quaternions, dtype=float)
     hinges = np.array(hinge_angles, dtype=float)
+    if quats.shape[0] == 1:
+        _lock_one_frame(np.asarray(root_positions, dtype=float)[0],
+                        np.asarray(root_rotations, dtype=float)[0], quats[0], hinges[0],
+                        np.asarray(ankle_targets, dtype=float)[0],
+                        np.asarray(foot_orientations, dtype=float)[0], max_extension)
+        return rot.normalize(quats), hinges
     roots, turns = np.asarray(root_positions)[:, None], np.asarray(root_rotations)[:, None]
     # Both legs at once: arrays (F, 2, ...), left then right.
     hip = roots + rotate(turns, _HIP_OFFSETS)
@@ -88,6 +96,50 @@ def lock_leg_joints(root_positions: np.ndarray, root_rotations: np.ndarray,
     return rot.normalize(quats), hinges
 
 
+def _lock_one_frame(root: np.ndarray, turn: np.ndarray, quats: np.ndarray, hinges: np.ndarray,
+                    targets: np.ndarray, feet: np.ndarray, max_extension: float) -> None:
+    """:func:`lock_leg_joints` of one frame in plain floats, writing the legs' joints into
+    ``quats`` (8, 4) and ``hinges`` (4,) (per-frame synthesis runs it every displayed frame;
+    numpy's cost per call would dominate).  The same formulas, leg by leg."""
+    turn_t = tuple(turn.tolist())
+    turn_inverse = (-turn_t[0], -turn_t[1], -turn_t[2], turn_t[3])
+    root_t = root.tolist()
+    low, high = abs(_THIGH - _SHIN) + 1e-6, max_extension * (_THIGH + _SHIN)
+    for leg in range(2):
+        hx, hy, hz = rot.rotate_floats(turn_t, _HIP_FLOATS[leg])
+        hip = (root_t[0] + hx, root_t[1] + hy, root_t[2] + hz)
+        target = targets[leg].tolist()
+        wanted = (target[0] - hip[0], target[1] - hip[1], target[2] - hip[2])
+        distance = min(max(math.sqrt(wanted[0] ** 2 + wanted[1] ** 2 + wanted[2] ** 2), low), high)
+        cos_knee = (distance * distance - _THIGH ** 2 - _SHIN ** 2) / (2.0 * _THIGH * _SHIN)
+        knee = -math.acos(min(max(cos_knee, -1.0), 1.0))
+        knee_rotation = (0.0, 0.0, math.sin(0.5 * knee), math.cos(0.5 * knee))
+        hip_world = rot.multiply_floats(turn_t, tuple(quats[_HIPS[leg]].tolist()))
+        sx, sy, sz = rot.rotate_floats(knee_rotation, _SHIN_FLOATS[leg])
+        tx, ty, tz = _THIGH_FLOATS[leg]
+        leg_now = rot.rotate_floats(hip_world, (tx + sx, ty + sy, tz + sz))
+        hip_world = rot.multiply_floats(_rotation_between_floats(leg_now, wanted), hip_world)
+        quats[_HIPS[leg]] = rot.multiply_floats(turn_inverse, hip_world)
+        hinges[_KNEES[leg]] = knee
+        sx, sy, sz, sw = rot.multiply_floats(hip_world, knee_rotation)
+        quats[_ANKLES[leg]] = rot.multiply_floats((-sx, -sy, -sz, sw), tuple(feet[leg].tolist()))
+
+
+def _rotation_between_floats(a, b) -> tuple[float, float, float, float]:
+    """:func:`eemc.synthesis.rule_pose.rotation_between` of two vectors (3 floats each)."""
+    na = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+    nb = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
+    ax, ay, az = a[0] / na, a[1] / na, a[2] / na
+    bx, by, bz = b[0] / nb, b[1] / nb, b[2] / nb
+    q = (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx, 1.0 + ax * bx + ay * by + az * bz)
+    if q[3] < 1e-9:          # opposite directions: a half turn about an axis perpendicular to a
+        hx, hy, hz = (1.0, 0.0, 0.0) if abs(ax) < 0.9 else (0.0, 1.0, 0.0)
+        q = (ay * hz - az * hy, az * hx - ax * hz, ax * hy - ay * hx, 0.0)
+    norm = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    sign = -1.0 if q[3] < 0.0 else 1.0
+    return (sign * q[0] / norm, sign * q[1] / norm, sign * q[2] / norm, sign * q[3] / norm)
+
+
 def _leg_geometry():
     skel = hum.skeleton()
     offsets = lambda joint: np.array([skel.offsets[hum.LINK_INDEX[f"{side}_{joint}"]]
@@ -100,6 +152,9 @@ def _leg_geometry():
 
 
 _HIP_OFFSETS, _THIGH_OFFSETS, _SHIN_OFFSETS, _THIGH, _SHIN = _leg_geometry()
+_HIP_FLOATS, _THIGH_FLOATS, _SHIN_FLOATS = (tuple(tuple(float(v) for v in leg) for leg in offsets)
+                                            for offsets in (_HIP_OFFSETS, _THIGH_OFFSETS,
+                                                            _SHIN_OFFSETS))
 _HIPS = np.array([hum.SPHERICAL_INDEX[f"{side}_hip"] for side in SIDES])
 _ANKLES = np.array([hum.SPHERICAL_INDEX[f"{side}_ankle"] for side in SIDES])
 _KNEES = np.array([hum.HINGE_INDEX[f"{side}_knee"] for side in SIDES])

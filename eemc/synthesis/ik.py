@@ -250,6 +250,10 @@ class IKSolver:
         self._target_links = {name: link_index[link] for name, link in _TARGET_IK_LINKS.items()}
         self._target_slots: dict[int, list[list[float]]] = {}
         self._link_lists: dict[tuple[str, ...], list[int]] = {}
+        # The last one-frame solve: (pose, its solution, their joint angles (num_dofs,) each),
+        # so the next frame's warm start from it needs no conversion (solve).
+        self._last_solve: tuple[Motion, Motion, np.ndarray, np.ndarray] | None = None
+        self._last_angles: tuple[np.ndarray, np.ndarray] | None = None
         self._humanoid_links = {name: link_index[name] for name in hum.LINK_NAMES}
         skel = hum.skeleton()
         self._leg_length = skel.bone_length("right_knee") + skel.bone_length("right_ankle")
@@ -293,9 +297,15 @@ class IKSolver:
         guess = None
         if start is not None:
             before, after = start
-            guess = (self._pose_to_q(after.joint_quaternions, after.hinge_angles)
-                     - self._pose_to_q(before.joint_quaternions, before.hinge_angles))
-        return self.solve_motion(pose, per_frame, [0], _guess=guess)
+            last = self._last_solve
+            if last is not None and last[0] is before and last[1] is after:
+                guess = last[3] - last[2]          # the angles the last solve started and ended at
+            else:
+                guess = (self._pose_to_q(after.joint_quaternions, after.hinge_angles)
+                         - self._pose_to_q(before.joint_quaternions, before.hinge_angles))
+        solved = self.solve_motion(pose, per_frame, [0], _guess=guess)
+        self._last_solve = (pose, solved) + self._last_angles       # (1, num_dofs) each
+        return solved
 
     def solve_motion(self, motion: Motion, targets: Mapping[str, np.ndarray],
                      frames: Sequence[int] | np.ndarray | None = None, *,
@@ -426,6 +436,7 @@ class IKSolver:
         ``guess`` (K, num_dofs): joint-angle changes the steps start from (a warm start)."""
         quats = np.array(joint_quaternions)
         hinges = np.array(hinge_angles)
+        self._last_angles = (q0, q0)
         if not effector_targets:
             return quats, hinges
         moved_joints = sorted({joint for name in effector_targets
@@ -451,6 +462,9 @@ class IKSolver:
                 np.where(active, q0[k] + guess[k], q0[k]), lower[k], upper[k])
             q[k] = self._solve_keyframe(roots[k], root_rotations[k], q0[k], lower[k], upper[k],
                                         active, links, slots, start)
+        # The moved joints' angles before their quaternions (the next one-frame solve's warm
+        # start reads them: solve); the others are q0's.
+        self._last_angles = (q0, q)
         spherical = [hum.SPHERICAL_INDEX[j] for j in moved_joints if j in hum.SPHERICAL_INDEX]
         hinge = [hum.HINGE_INDEX[j] for j in moved_joints if j in hum.HINGE_INDEX]
         quats[:, spherical] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[spherical]])

@@ -232,6 +232,7 @@ def max_pelvis_raise(hips: np.ndarray, feet: np.ndarray, baseline_feet: np.ndarr
     return np.sqrt(np.maximum(reach ** 2 - horizontal, 0.0)) - offset[..., 1]
 
 
+@functools.cache
 def leg_length() -> float:
     """Hip to ankle with a straight knee, metres, of the humanoid3d."""
     skel = hum.skeleton()

@@ -44,13 +44,14 @@ def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
     (None: the phase-independent part): the root's tilt, the joints and the hinges rotated,
     the root raised by the layer's height."""
     rotations, hinges = layer.offsets(phase, pose.root_positions.shape[0])
-    heading = rot.heading_quaternion(pose.root_rotations)
-    tilt = rot.multiply(rot.conjugate(heading), pose.root_rotations)
-    root_rotations = rot.normalize(multiply(heading, multiply(tilt, rot.from_exp_map(rotations[:, 0]))))
-    joints = rot.normalize(multiply(pose.joint_quaternions, rot.from_exp_map(rotations[:, 1:])))
+    # The root's tilt offset is right-multiplied onto the tilt (the root rotation without
+    # its heading H): H (H^-1 R) E = R E, so it is right-multiplied onto the root rotation,
+    # in one product with the joints'.
+    current = np.concatenate([pose.root_rotations[:, None], pose.joint_quaternions], axis=1)
+    turned = rot.normalize(multiply(current, rot.from_exp_map(rotations)))
     roots = np.array(pose.root_positions)
     roots[:, 1] += layer.height
-    return PoseArrays(roots, root_rotations, joints, pose.hinge_angles + hinges)
+    return PoseArrays(roots, turned[:, 0], turned[:, 1:], pose.hinge_angles + hinges)
 
 
 def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: PaceFactors,

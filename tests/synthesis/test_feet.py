@@ -67,3 +67,20 @@ def test_shorter_steps_sway_off_the_root_path_but_keep_the_route():
     assert route_error(baseline, edited) < 2e-3
     moved = edited.replace(root_positions=edited.root_positions + [0.1, 0.0, 0.0])
     assert route_error(baseline, moved) == pytest.approx(0.1, abs=3e-3)
+
+
+def test_the_one_frame_foot_lock_is_the_vectorised_one(deepmimic_walk):
+    """Per-frame synthesis locks one frame at a time in plain floats: every frame gives the
+    joints the vectorised lock gives, targets within and beyond the leg's reach alike."""
+    motion = deepmimic_walk
+    positions, orientations = feet.foot_frames(motion)
+    rng = np.random.default_rng(1)
+    targets = positions + rng.normal(0.0, 0.05, positions.shape)
+    targets[::5, 0, 1] -= 0.5                      # out of reach: the leg straightens towards it
+    arrays = (motion.root_positions, motion.root_rotations, motion.joint_quaternions,
+              motion.hinge_angles, targets, orientations)
+    quats, hinges = feet.lock_leg_joints(*arrays)
+    for frame in range(motion.num_frames):
+        one_quats, one_hinges = feet.lock_leg_joints(*(a[frame:frame + 1] for a in arrays))
+        np.testing.assert_allclose(one_quats[0], quats[frame], atol=1e-12)
+        np.testing.assert_allclose(one_hinges[0], hinges[frame], atol=1e-12)

@@ -168,6 +168,23 @@ def test_a_warm_start_follows_a_moving_target_in_fewer_steps(solver, deepmimic_w
     assert max(errors[1:]) < 0.01 and errors[-1] < 0.005
 
 
+def test_the_warm_start_from_the_last_solve_is_the_one_read_from_its_poses(solver, deepmimic_walk):
+    """The solver remembers its last one-frame solve, so the next frame's warm start needs no
+    angle conversion; a start given as copies of the same poses (not remembered) is converted
+    from them, and both give the same answer."""
+    offsets = {"right_hand": np.array([0.04, 0.03, 0.02]), "left_foot": np.array([0.0, 0.02, 0.03])}
+    first = deepmimic_walk.slice(3, 4)
+    solved = solver.solve(first, {n: _point(first, n) + o for n, o in offsets.items()})
+    copies = (first.replace(root_positions=np.array(first.root_positions)),
+              solved.replace(root_positions=np.array(solved.root_positions)))
+    pose = deepmimic_walk.slice(4, 5)
+    targets = {n: _point(pose, n) + o for n, o in offsets.items()}
+    remembered = solver.solve(pose, targets, start=(first, solved))
+    solver.solve(first, {n: _point(first, n) + o for n, o in offsets.items()})  # forget it
+    converted = solver.solve(pose, targets, start=copies)
+    np.testing.assert_allclose(remembered.link_positions, converted.link_positions, atol=1e-9)
+
+
 def test_chest_and_neck_targets(solver, deepmimic_walk):
     pose = deepmimic_walk.slice(5, 6)
     forward = rot.rotate(pose.root_rotations[0], rot.FORWARD)
