@@ -27,12 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eemc import rotations as rot
 from eemc.errors import InputError
 from eemc.motion import Motion, load_motion
 from eemc.sim import physics_character as pc
 from eemc.sim import scene
 from spacetime.checkpoints import PolicySnapshot
-from spacetime.env import CONTROL_HZ, SpacetimeEnv, reference_motion_path
+from spacetime.env import (ACTION_LIMIT, CONTROL_HZ, ReferenceClip, SpacetimeEnv,
+                           action_to_targets, build_observation, reference_motion_path)
 from spacetime.runner import run_environment
 
 
@@ -78,12 +80,8 @@ class SpacetimeCharacter:
     """
 
     def __init__(self, policy: SpacetimePolicy, display_client: int | None = None):
-        env_args = dict(policy.env_args)
-        env_args["motion"] = policy.reference
         self.policy = policy
-        with scene.native_stdout_silenced():  # PyBullet printf()s on connect: keep stdout clean
-            self.env = SpacetimeEnv(**env_args, with_ffc=policy.with_ffc, mode="test",
-                                    enable_draw=False, max_episode_seconds=math.inf)
+        self.env = _test_env(policy)
         self.reference: Motion = self.env.clip.motion
         self.display_client = display_client
         self.display_body = (None if display_client is None
@@ -93,6 +91,7 @@ class SpacetimeCharacter:
         self.fell = False
         self.num_steps = 0
         self._observation: np.ndarray | None = None
+        self._fade: _PolicyFade | None = None
         self.reset(0.0)
 
     @property
@@ -111,6 +110,39 @@ class SpacetimeCharacter:
         self._observation, _ = self.env.reset(options={"phase": phase, "mode": "test"})
         self.num_steps = 0
         self.fell = False
+        self._fade = None
+        self._show()
+
+    def switch_policy(self, policy: SpacetimePolicy, fade_seconds: float = 0.5,
+                      carry_state: bool = True) -> None:
+        """Drive the character with ``policy`` from now on, without stopping it: the
+        simulated state (pose and velocities) is carried into the new policy's environment
+        at the same phase of its reference (a sad walk's cycle is longer: the same point of
+        the step, not the same second), and over ``fade_seconds`` the PD targets cross-fade
+        from the old policy's to the new one's (smoothstep; the old policy keeps reading
+        the character on its own reference clock meanwhile).  Used to switch between a
+        walk and its emotion policies (``emotion_policies`` of a run file).
+
+        ``carry_state`` False: the new policy starts from its own reference's pose and
+        velocities at that phase instead (a reference state, as an episode starts), moved
+        and turned to where the character stands and heads: the pose jumps, but a policy
+        that cannot take over another gait's state does not fall."""
+        phase = self.env.clip.phase(self.env.time)
+        state = self.env.simulated_pose()
+        env = _test_env(policy)
+        try:
+            env.reset(options={"phase": phase, "mode": "test"})
+            observation = env.place(state if carry_state else
+                                    _moved_to(env.simulated_pose(), state))
+        except BaseException:
+            env.close()
+            raise
+        old = _PolicyFade(self.policy, self.env.clip, self.env.time, self.elapsed,
+                          max(float(fade_seconds), 0.0), self.env.use_global_root_ori)
+        self.env.close()
+        self.env, self.policy, self.reference = env, policy, env.clip.motion
+        self._observation = observation
+        self._fade = old if old.seconds > 0.0 and not self.fell else None
         self._show()
 
     def control_step(self, edit_targets=None) -> bool:
@@ -123,7 +155,15 @@ class SpacetimeCharacter:
         if self.fell:
             return False
         action = self.policy.snapshot.act(self._observation)[0].astype(np.float32)
-        self._observation, _, terminated, _, _ = self.env.step(action, edit_targets=edit_targets)
+        edit = edit_targets
+        fade = self._fade
+        if fade is not None:
+            weight = float(rot.smoothstep((self.elapsed - fade.start) / fade.seconds))
+            if weight >= 1.0:
+                self._fade = None
+            else:
+                edit = fade.blend(self.env.character.link_states(), weight, edit_targets)
+        self._observation, _, terminated, _, _ = self.env.step(action, edit_targets=edit)
         self.num_steps += 1
         self._show()
         if terminated:
@@ -143,3 +183,62 @@ class SpacetimeCharacter:
         if self.display_body is not None:
             scene.set_pose(self.display_client, self.display_body,
                            self.env.simulated_pose().to_motion(), 0)
+
+
+def _moved_to(state: pc.PoseState, where: pc.PoseState) -> pc.PoseState:
+    """``state`` turned about the vertical and moved on the ground so that its root stands
+    where ``where``'s does, heading the same way (its height and joints kept; the root's
+    velocities turned with it)."""
+    turn = rot.from_axis_angle(rot.UP, rot.heading_angle(where.root_rotation)
+                               - rot.heading_angle(state.root_rotation))
+    position = np.array(state.root_position, dtype=float)
+    position[[0, 2]] = np.asarray(where.root_position)[[0, 2]]
+    return pc.PoseState(position, rot.normalize(rot.multiply(turn, state.root_rotation)),
+                        state.joint_quaternions, state.hinge_angles,
+                        rot.rotate(turn, state.root_linear_velocity),
+                        rot.rotate(turn, state.root_angular_velocity),
+                        state.joint_angular_velocities, state.hinge_velocities)
+
+
+def _test_env(policy: SpacetimePolicy) -> SpacetimeEnv:
+    """The policy's environment in test mode, on its reference, with no time limit."""
+    env_args = dict(policy.env_args)
+    env_args["motion"] = policy.reference
+    with scene.native_stdout_silenced():  # PyBullet printf()s on connect: keep stdout clean
+        return SpacetimeEnv(**env_args, with_ffc=policy.with_ffc, mode="test",
+                            enable_draw=False, max_episode_seconds=math.inf)
+
+
+@dataclass(eq=False)
+class _PolicyFade:
+    """The policy a switch fades from (:meth:`SpacetimeCharacter.switch_policy`): it goes
+    on reading the character on its own reference clock, and its PD targets are blended
+    into the new policy's."""
+
+    policy: SpacetimePolicy
+    clip: ReferenceClip
+    time: float
+    """Its reference clock, seconds (one control step further after every :meth:`blend`)."""
+    start: float
+    """The character's elapsed seconds at the switch."""
+    seconds: float
+    global_root: bool
+
+    def blend(self, links, weight: float, edit_targets=None):
+        """An ``edit_targets`` for :meth:`SpacetimeEnv.step`: the old policy's PD targets for
+        the character's ``links`` now, slerped towards the new policy's by ``weight``, then
+        ``edit_targets`` (the caller's own edit) if given."""
+        observation = build_observation(self.clip.phase(self.time), links, self.global_root)
+        action = np.clip(self.policy.snapshot.act(observation)[0].astype(np.float64),
+                         -ACTION_LIMIT, ACTION_LIMIT)
+        old_quaternions, old_hinges = action_to_targets(
+            action, self.clip.feed_forward(self.time) if self.policy.with_ffc else None)
+        self.time += 1.0 / CONTROL_HZ
+
+        def blended(quaternions, hinges):
+            quaternions = rot.slerp(old_quaternions, quaternions,
+                                    np.full(quaternions.shape[:-1], weight))
+            hinges = old_hinges + (np.asarray(hinges) - old_hinges) * weight
+            return (quaternions, hinges) if edit_targets is None else edit_targets(quaternions, hinges)
+
+        return blended

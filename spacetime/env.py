@@ -484,6 +484,17 @@ class SpacetimeEnv(gymnasium.Env):
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         return obs, 0.0 if terminated else 1.0, bool(terminated), bool(truncated), info
 
+    def place(self, state: pc.PoseState) -> np.ndarray:
+        """Put the simulated character in ``state`` (pose and velocities, world frame) at
+        the current reference time, the clock kept; the observation.  A policy switch
+        (:meth:`spacetime.character.SpacetimeCharacter.switch_policy`) carries the character
+        over from another environment this way."""
+        self.character.reset(state)
+        self._feed_forward = self.clip.feed_forward(self.time)
+        self._draw()
+        return build_observation(self.clip.phase(self.time), self.character.link_states(),
+                                 self.use_global_root_ori)
+
     # ------------------------------------------------------------ queries
     def simulated_pose(self) -> pc.PoseState:
         """The simulated character's current pose and velocities."""

@@ -20,12 +20,26 @@ import numpy as np
 from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.motion import Motion
-from eemc.sim.playback import (REFERENCE_SPACING, KinematicScene, ReferenceCharacter,
-                               world_roots)
+from eemc.sim.playback import (REFERENCE_SPACING, KinematicController, KinematicScene,
+                               ReferenceCharacter, world_roots)
 
 PARKED_AT = (0.0, -50.0, 0.0)
 """Where a hidden reference character waits, metres: under the ground, out of sight (moving
 it there is one PyBullet command; loading a character again is about 30)."""
+
+
+SWITCH_PHASE = 0.5
+"""Phase of the reference cycle (0 to 1) at which a physics character switches between its
+run's policy and an emotion policy (``docs/app.md``, "Emotion policies in physics mode")."""
+SWITCH_FADE_SECONDS = 0.3
+"""Seconds the PD targets cross-fade from the run's policy to an emotion policy at a switch
+(a switch back starts from the reference state, with nothing to fade from; ``docs/app.md``)."""
+
+
+def _cycle_distance(motion: Motion) -> float:
+    """Metres the root travels on the ground over a cycle of a looping motion."""
+    steps = np.diff(motion.root_positions[:, [0, 2]], axis=0)
+    return float(np.sum(np.linalg.norm(steps, axis=-1)))
 
 
 # ============================================================ pose helpers
@@ -239,7 +253,7 @@ class PolicyCharacter:
         ground = scene.load_ground(client)
         self.character = policy_run.make_character(source.run, source.policy, source.reference,
                                                    client, ground)
-        self._reference_motion = source.reference
+        self._reference_motion = self._reference_motion_base = source.reference
         self.reference: ReferenceCharacter | None = None
         self._parked_reference: ReferenceCharacter | None = None
         self.show_reference(show_reference)
@@ -251,6 +265,14 @@ class PolicyCharacter:
         self.frames = None
         """The per-frame PD-target editor (:class:`eemc.sim.policy_emotion.FrameEditor`),
         once the first cycle has been recorded."""
+        self._run, self._base_policy = source.run, source.policy
+        self._emotion_policies: dict[str, object] = {}   # emotion -> loaded policy
+        self.emotion_policy: str | None = None
+        """The preset whose emotion policy (the run file's ``emotion_policies``) drives the
+        character now; None: the run's own policy."""
+        self._chosen: tuple[str, object] | None = None   # the last target's emotion policy
+        self._pending: tuple[str | None, object] | None = None   # waiting for SWITCH_PHASE
+        self._last_phase: float | None = None
 
     @property
     def elapsed(self) -> float:
@@ -275,29 +297,110 @@ class PolicyCharacter:
         self.frames = FrameEditor(synthesizer, self.character)
 
     def set_target(self, pad, method: str, intensity: float, baseline_pad) -> None:
-        """The emotion the per-frame editor cross-fades to, from now (thesis §4.3.2)."""
-        self.frames.synthesizer.set_target(pad, method, intensity, now=self.elapsed,
-                                           baseline_pad=baseline_pad)
+        """The emotion the per-frame editor cross-fades to, from now (thesis §4.3.2).
+
+        A preset at full intensity whose emotion policy the run file lists
+        (``emotion_policies``, as ``play RUN.json --emotion NAME``) is performed by that
+        policy instead, unedited: the character switches to it at the next
+        :data:`SWITCH_PHASE` of its gait (:meth:`spacetime.character.SpacetimeCharacter.
+        switch_policy`).  Any other target goes back to the run's own policy and edits its
+        PD targets.  Raises InputError for a bad target or an emotion policy that does not
+        load."""
+        chosen = self._emotion_policy_for(pad, intensity)
+        # The editor holds the target either way (at intensity 0 under an emotion policy),
+        # so a later set_intensity below 1 fades the PD edit in on the run's own policy.
+        self.frames.synthesizer.set_target(pad, method, 0.0 if chosen else intensity,
+                                           now=self.elapsed, baseline_pad=baseline_pad)
+        self._chosen = chosen
+        self._drive(*(chosen or (None, self._base_policy)))
 
     def set_intensity(self, intensity: float) -> None:
-        """Fade the edit to ``intensity`` (0: the policy's own targets) from now."""
+        """Fade the edit to ``intensity`` (0: the policy's own targets) from now; a target
+        performed by an emotion policy goes back to the run's own policy below 1 (the
+        baseline, to compare) and to the emotion policy again at 1."""
+        if self._chosen is not None and intensity >= 1.0:
+            self.frames.synthesizer.set_intensity(0.0, now=self.elapsed)
+            self._drive(*self._chosen)
+            return
+        self._drive(None, self._base_policy)
         self.frames.synthesizer.set_intensity(intensity, now=self.elapsed)
 
     def target_pace(self) -> tuple[float, float]:
-        """(tempo, stride) factors of the edit being faded to, at its intensity."""
+        """(tempo, stride) factors of the edit being faded to, at its intensity; under an
+        emotion policy, its reference cycle's against the run's (cycle duration, ground
+        distance per cycle)."""
+        goal = self._pending[0] if self._pending is not None else self.emotion_policy
+        if goal is not None:
+            reference = self._emotion_policies[goal].reference
+            return (self._reference_motion_base.duration / reference.duration,
+                    _cycle_distance(reference) / max(_cycle_distance(self._reference_motion_base),
+                                                     1e-9))
         pace = self.frames.synthesizer.target_pace
         return pace.tempo, pace.stride
 
     def restart(self) -> None:
-        """A new episode from the same start (after a fall)."""
+        """A new episode from the same start (after a fall), with the policy driving now."""
         self.character.reset(self.start_time)
+        self._last_phase = None
         if self.frames is not None:
             self.frames.synthesizer.reset()
 
     def step(self) -> bool:
-        """One control step (with the per-frame edit of the PD targets); False on a fall."""
+        """One control step (with the per-frame edit of the PD targets); False on a fall.
+        A policy switch waiting for its phase happens first."""
+        self._switch_at_phase()
         edit = None if self.frames is None else self.frames.edit_targets
         return self.character.control_step(edit)
+
+    # ------------------------------------------------------------ emotion policies
+    def _emotion_policy_for(self, pad, intensity: float) -> tuple[str, object] | None:
+        """(preset, loaded policy) when ``pad`` is a preset at full intensity with an emotion
+        policy of this run's format; None otherwise."""
+        from eemc.emotions import PRESETS
+        from eemc.sim import policy_run
+
+        if intensity < 1.0 or not hasattr(self.character, "switch_policy"):
+            return None
+        emotion = next((name for name, preset in PRESETS.items()
+                        if max(abs(a - b) for a, b in zip(pad, preset)) < 1e-6), None)
+        path = None if emotion is None else self._run.emotion_policy(emotion)
+        if path is None:
+            return None
+        if emotion not in self._emotion_policies:
+            run = policy_run.load_run_file(path)
+            if run.policy_format != self._run.policy_format:
+                return None
+            self._emotion_policies[emotion] = policy_run.load_policy(run)[0]
+        return emotion, self._emotion_policies[emotion]
+
+    def _drive(self, emotion: str | None, policy) -> None:
+        """Have ``policy`` (``emotion``'s, or the run's own for None) drive from the next
+        :data:`SWITCH_PHASE`; nothing when it already does."""
+        if self._pending is None and emotion == self.emotion_policy:
+            return
+        self._pending = None if emotion == self.emotion_policy else (emotion, policy)
+
+    def _switch_at_phase(self) -> None:
+        if self._pending is None:
+            return
+        phase = float(self.character.env.clip.phase(self.character.time))
+        last, self._last_phase = self._last_phase, phase
+        if last is None or not (last < SWITCH_PHASE <= phase
+                                or (phase < last and (SWITCH_PHASE <= phase or last < SWITCH_PHASE))):
+            return
+        emotion, policy = self._pending
+        self._pending = None
+        # To an emotion policy the character carries its state over; back to the run's own
+        # it starts from that policy's reference state (docs/app.md: the walk policy falls
+        # when it takes over the tired walk's state, and not from its own).
+        carry = emotion is not None
+        self.character.switch_policy(policy, SWITCH_FADE_SECONDS if carry else 0.0,
+                                     carry_state=carry)
+        self.emotion_policy = emotion
+        self._last_phase = None
+        self._reference_motion = self.character.reference
+        if self.reference is not None:
+            self.reference.controller = KinematicController(self.character.reference)
 
     def show(self) -> tuple[Motion, Motion | None]:
         """The main and reference poses (one frame each; the reference's before its offset,

@@ -194,3 +194,45 @@ def test_spacetime_policy_plays_classifies_and_takes_an_edit():
     walked = seen["roots"][-1] - seen["roots"][0]
     assert walked[0] > 2.0                      # the green character walks along +X
     assert seen["reference"] is not None        # and the orange reference beside it
+
+
+def test_a_preset_with_an_emotion_policy_switches_the_physics_character_to_it():
+    """walk.json lists a Tired policy: confirming Tired at full intensity hands the character
+    to it at the next switch phase (no fall, the PD edit faded out, the reference follows),
+    and "Reset to baseline" hands it back to the run's own policy."""
+    from eemc.app.characters import SWITCH_PHASE
+
+    source = load_source(REPO / "data" / "policies" / "walk.json")
+    assert source.run.emotion_policy("Tired") is not None
+    stub = StubGenerator(source.reference)
+    seen = {"drivers": []}
+
+    def on_tick(engine, info, now):
+        character = engine.character
+        if engine.confirm_enabled and "edit" not in seen:
+            seen["edit"] = engine.request_edit(PRESETS["Tired"])
+            seen["pace"] = engine.applied.tempo, engine.applied.stride
+            seen["edit_time"] = character.elapsed
+        elif "edit" in seen and character.emotion_policy == "Tired" and "switched" not in seen:
+            seen["switched"] = character.elapsed
+            seen["phase"] = character.character.env.clip.phase(character.character.time)
+            seen["reference"] = character.reference.controller.motion is character.character.reference
+        elif "switched" in seen and character.elapsed > seen["switched"] + 2.0 and "back" not in seen:
+            engine.reset_to_baseline()
+            seen["back"] = True
+            seen["back_time"] = character.elapsed
+        elif "back_time" in seen and character.emotion_policy is None and "returned" not in seen:
+            seen["returned"] = character.elapsed
+        seen["drivers"].append(character.emotion_policy)
+        seen["falls"] = engine.num_falls + int(engine.fallen)
+
+    summary = run_headless(source, LiveConfig(show_reference=True), seconds=11.0,
+                           on_tick=on_tick, generator_factory=lambda: stub)
+    assert "switched" in seen and seen["falls"] == 0 and not summary.failures
+    assert seen["switched"] - seen["edit_time"] <= source.reference.duration + 0.1
+    # the switch happens within a control step of the phase
+    assert abs(seen["phase"] - SWITCH_PHASE) < 2.0 / (30 * source.reference.duration)
+    assert seen["reference"]
+    assert seen["pace"][0] < 1.0            # the tired reference's cycle is slower
+    assert "returned" in seen and seen["drivers"][-1] is None
+    assert seen["returned"] - seen["back_time"] <= 1.5     # a tired cycle at most

@@ -77,3 +77,43 @@ def test_edited_targets_reach_the_physics_and_the_display_follows(policy):
     finally:
         character.close()
         pb.disconnect(display)
+
+
+def test_a_policy_switch_keeps_the_state_and_the_phase_or_starts_from_the_reference_there(run, policy):
+    """switch_policy carries the simulated pose and velocities into the new policy's
+    environment at the same phase of its reference (a slower cycle: another reference time);
+    with carry_state False the new reference's state at that phase, moved to where the
+    character stands and heads.  The character walks on after either."""
+    from eemc import rotations as rot
+
+    tired = policy_run.load_policy(policy_run.load_run_file(run.emotion_policy("Tired")))[0]
+    character = policy.character()
+    try:
+        character.reset(0.3)
+        assert all(character.control_step() for _ in range(20))
+        before, phase = character.pose_state(), character.env.clip.phase(character.time)
+        steps = character.num_steps
+        character.switch_policy(tired, 0.3)
+        after = character.pose_state()
+        assert character.policy is tired and character.reference is character.env.clip.motion
+        assert character.env.clip.phase(character.time) == pytest.approx(phase, abs=1e-9)
+        assert character.time != pytest.approx(phase * policy.reference.duration)   # its own clock
+        np.testing.assert_allclose(after.root_position, before.root_position, atol=1e-6)
+        np.testing.assert_allclose(after.joint_quaternions, before.joint_quaternions, atol=1e-6)
+        np.testing.assert_allclose(after.root_linear_velocity, before.root_linear_velocity, atol=1e-6)
+        assert character.num_steps == steps                                # the same episode
+        assert all(character.control_step() for _ in range(15))          # through the fade
+
+        here = character.pose_state()
+        character.switch_policy(policy, carry_state=False)
+        started = character.pose_state()
+        np.testing.assert_allclose(started.root_position[[0, 2]], here.root_position[[0, 2]],
+                                   atol=1e-6)
+        assert float(rot.heading_angle(started.root_rotation)) == pytest.approx(
+            float(rot.heading_angle(here.root_rotation)), abs=1e-6)
+        reference = character.env.clip.pose(character.time)
+        np.testing.assert_allclose(started.joint_quaternions, reference.joint_quaternions[0],
+                                   atol=1e-6)
+        assert all(character.control_step() for _ in range(15))
+    finally:
+        character.close()

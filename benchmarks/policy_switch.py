@@ -1,0 +1,110 @@
+"""Switching a physics character between its run's policy and an emotion policy, mid-walk.
+
+    python benchmarks/policy_switch.py [RUN.json] [--emotion Tired] [--seeds 8]
+                                       [--phase 0.5] [--seconds 5] [--fade 0.3]
+                                       [--back-carries-state]
+
+For each seed the run's own policy walks from the seed's start for 1.5 s, then until its
+reference reaches ``--phase``; the character switches to the emotion policy listed in the
+run file's ``emotion_policies`` (carrying its simulated state over,
+:meth:`spacetime.character.SpacetimeCharacter.switch_policy`) and walks ``--seconds``; then,
+at the same phase, back to the run's own policy, which starts from its reference state moved
+to where the character stands (or, with ``--back-carries-state``, takes over the simulated
+state too, fading as the first switch) and walks ``--seconds`` more.  Printed: the seconds survived after each switch
+(``--seconds`` = no fall) and how far the root jumped going back.  This is what the
+application does when a preset with an emotion policy is confirmed in physics mode and then
+left (``docs/app.md``).  A report, not a test.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from eemc.emotions import preset_emotion  # noqa: E402
+from eemc.sim import policy_run  # noqa: E402
+from spacetime.env import CONTROL_HZ  # noqa: E402
+
+DEFAULT_RUN = ROOT / "data" / "policies" / "walk.json"
+
+
+def walk_to_phase(character, phase: float, limit_steps: int = 150) -> bool:
+    """Step until the reference's phase is within half a control step of ``phase``; False on
+    a fall."""
+    tolerance = 0.5 / (CONTROL_HZ * character.env.clip.duration)
+    for _ in range(limit_steps):
+        now = character.env.clip.phase(character.env.time)
+        if abs((now - phase + 0.5) % 1.0 - 0.5) <= tolerance:
+            return True
+        if not character.control_step():
+            return False
+    return True
+
+
+def survive(character, seconds: float) -> float:
+    """Seconds walked, up to ``seconds``, before a fall."""
+    steps = int(round(seconds * CONTROL_HZ))
+    for step in range(steps):
+        if not character.control_step():
+            return step / CONTROL_HZ
+    return seconds
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("run", nargs="?", type=Path, default=DEFAULT_RUN)
+    parser.add_argument("--emotion", default="Tired")
+    parser.add_argument("--seeds", type=int, default=8)
+    parser.add_argument("--phase", type=float, default=0.5)
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--fade", type=float, default=0.3,
+                        help="PD-target cross-fade of a switch that carries the state, seconds")
+    parser.add_argument("--back-carries-state", action="store_true")
+    args = parser.parse_args()
+
+    run = policy_run.load_run_file(args.run)
+    emotion = preset_emotion(args.emotion)[0]
+    path = run.emotion_policy(emotion)
+    if path is None:
+        print(f"{args.run}: lists no emotion policy for {emotion}", file=sys.stderr)
+        return 2
+    own, _ = policy_run.load_policy(run)
+    other, _ = policy_run.load_policy(policy_run.load_run_file(path))
+    print(f"{args.run.name} -> {emotion} ({path.name}) and back at phase {args.phase}, "
+          f"fade {args.fade} s, {args.seconds} s after each switch")
+    to, back, jumps = [], [], []
+    for seed in range(args.seeds):
+        character = own.character()
+        try:
+            character.reset(np.random.default_rng(seed).uniform(0.0, character.env.clip.duration))
+            if not (survive(character, 1.5) == 1.5 and walk_to_phase(character, args.phase)):
+                print(f"seed {seed}: the run's own policy fell before the switch")
+                continue
+            character.switch_policy(other, args.fade)
+            to.append(survive(character, args.seconds))
+            line = f"seed {seed}: {emotion} policy {to[-1]:.2f} s"
+            if to[-1] == args.seconds and walk_to_phase(character, args.phase):
+                before = character.env.simulated_pose().root_position
+                # a start from the reference state has nothing to fade from
+                character.switch_policy(own, args.fade if args.back_carries_state else 0.0,
+                                        carry_state=args.back_carries_state)
+                jumps.append(float(np.linalg.norm(character.env.simulated_pose().root_position
+                                                  - before)))
+                back.append(survive(character, args.seconds))
+                line += f", back {back[-1]:.2f} s (root moved {100 * jumps[-1]:.1f} cm)"
+            print(line)
+        finally:
+            character.close()
+    full = lambda values: sum(v == args.seconds for v in values)
+    print(f"to {emotion}: {full(to)} of {len(to)} walked {args.seconds} s; back: {full(back)} of "
+          f"{len(back)}" + (f", root moved at most {100 * max(jumps):.1f} cm" if jumps else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
