@@ -93,11 +93,14 @@ def find_bvh_files(input_dir: str | os.PathLike) -> list[Path]:
 
 def convert_directory(input_dir: str | os.PathLike, output_dir: str | os.PathLike,
                       jobs: int | None = None, loop: LoopConfig | None = None,
-                      progress: bool = True, skeleton_map=None) -> BatchResult:
+                      progress: bool = True, skeleton_map=None, backend: str = "local",
+                      address: str | None = None) -> BatchResult:
     """Convert every BVH under ``input_dir`` to ``output_dir`` (same relative paths, ``.json``).
 
     Runs ``jobs`` worker processes (default: every CPU core) with a tqdm progress
-    bar on stderr when ``progress``.  Every file ends up either converted or in
+    bar on stderr when ``progress``; ``backend`` "ray" runs each file as a Ray task
+    instead (:func:`eemc.parallel.process_map`; ``address`` joins a running Ray, whose
+    machines must see both folders).  Every file ends up either converted or in
     :attr:`BatchResult.failed` with its reason.
     """
     from tqdm import tqdm
@@ -111,7 +114,12 @@ def convert_directory(input_dir: str | os.PathLike, output_dir: str | os.PathLik
     result = BatchResult()
     bar = tqdm(total=len(work), unit="clip", desc="convert", disable=not progress)
     try:
-        if jobs == 1:
+        if backend != "local":
+            from eemc.parallel import process_map
+
+            _collect(process_map(_convert_job, work, jobs, backend=backend, address=address),
+                     work, result, bar)
+        elif jobs == 1:
             outcomes = map(_convert_job, work)
             _collect(outcomes, work, result, bar)
         else:

@@ -222,13 +222,16 @@ def _extract_task(task):
 
 def extract_clips(clips: Sequence[Clip], config: LMAConfig = LMAConfig(), jobs: int = 1,
                   loader: Callable[[Path], object] = default_loader,
-                  progress: bool = False) -> list[ClipResult]:
-    """:func:`extract_clip` for every clip, in order, over ``jobs`` processes."""
+                  progress: bool = False, backend: str = "local",
+                  address: str | None = None) -> list[ClipResult]:
+    """:func:`extract_clip` for every clip, in order, over ``jobs`` processes (``backend``
+    and ``address``: :func:`eemc.parallel.process_map`)."""
     tasks = [(clip, config, loader) for clip in clips]
     bar = _progress_bar(len(tasks), progress)
     results = []
     try:
-        for result in process_map(_extract_task, tasks, jobs, chunksize=4):
+        for result in process_map(_extract_task, tasks, jobs, chunksize=4, backend=backend,
+                                  address=address):
             results.append(result)
             bar.update(1)
     finally:
@@ -337,7 +340,8 @@ def build_dataset(data_dir: str | os.PathLike, output: str | os.PathLike,
                   contents: Sequence[str] = LOCOMOTION_CONTENTS, include_unlabelled: bool = False,
                   limit: int | None = None, progress: bool = False,
                   loader: Callable[[Path], object] = default_loader,
-                  command: str | None = None) -> BuildSummary:
+                  command: str | None = None, backend: str = "local",
+                  address: str | None = None) -> BuildSummary:
     """Build the LMA dataset of every Bandai locomotion clip under ``data_dir``.
 
     Writes ``output`` (.csv.gz) and its manifest (:func:`manifest_path_for`).
@@ -345,6 +349,9 @@ def build_dataset(data_dir: str | os.PathLike, output: str | os.PathLike,
 
     Args:
         jobs: worker processes (default: all CPU cores).
+        backend, address: where the clips are read (:func:`eemc.parallel.process_map`:
+            local processes, or Ray tasks on this machine or a cluster that sees
+            ``data_dir``); the table is the same either way.
         limit: only the first ``limit`` clips (by clip id), for quick checks.
         loader: BVH path -> Motion; a top-level function when ``jobs`` > 1.
         command: the command line recorded in the manifest.
@@ -359,7 +366,7 @@ def build_dataset(data_dir: str | os.PathLike, output: str | os.PathLike,
     if not clips:
         raise InputError("no Bandai locomotion clips found", data_dir)
     jobs = (os.cpu_count() or 1) if jobs is None else max(1, int(jobs))
-    results = extract_clips(clips, config, jobs, loader, progress)
+    results = extract_clips(clips, config, jobs, loader, progress, backend, address)
     frame = results_to_frame(results, config.feature_set)
     skipped = [{"clip_id": r.clip.clip_id, "reason": r.error or "too short for one feature set"}
                for r in results if r.features.shape[0] == 0]

@@ -17,6 +17,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from eemc import parallel
 from eemc.errors import InputError
 from spacetime.workers import THREAD_ENV_VARS, EnvFactory, EnvGroup, StepResult, WorkerError
 
@@ -27,10 +28,9 @@ except ImportError:  # pragma: no cover - the message is the point
 
 
 def ensure_ray(address: str | None = None) -> None:
-    """Start or join Ray once per process (quiet, no dashboard)."""
-    if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {name: "1" for name in THREAD_ENV_VARS}})
+    """Start or join Ray once per process (quiet, no dashboard), its workers' numerical
+    libraries on one thread each (:func:`eemc.parallel.ensure_ray`)."""
+    parallel.ensure_ray(address, {name: "1" for name in THREAD_ENV_VARS})
 
 
 @ray.remote(num_cpus=1)

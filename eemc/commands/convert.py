@@ -11,7 +11,7 @@ import sys
 from eemc.conversion import convert_directory, convert_file
 from eemc.cycles import LoopConfig
 from eemc.errors import InputError
-from eemc.commands import add_overwrite_input, guarded_inputs
+from eemc.commands import add_backend_arguments, add_overwrite_input, guarded_inputs
 
 HELP = ("convert BVH clips (Bandai, CMU, Mixamo, LaFAN1, Rigify, or any rig with --skeleton-map) "
         "to humanoid3d DeepMimic motion files (one file or a folder)")
@@ -26,6 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where batch outputs go, same relative paths as under --input-dir")
     parser.add_argument("--jobs", type=int, default=None, metavar="N",
                         help="worker processes for a folder (default: all CPU cores)")
+    add_backend_arguments(parser, "a folder's files")
     parser.add_argument("--loop", action="store_true",
                         help='cut a seamless loop of whole gait cycles and mark it "Loop": "wrap"')
     parser.add_argument("--min-loop-seconds", type=float, default=LoopConfig.min_duration,
@@ -51,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
         if args.jobs is not None and args.jobs < 1:
             raise InputError(f"--jobs must be at least 1, not {args.jobs}")
         result = convert_directory(args.input_dir, args.output_dir, jobs=args.jobs, loop=loop,
-                                   progress=not args.quiet, skeleton_map=skeleton_map)
+                                   progress=not args.quiet, skeleton_map=skeleton_map,
+                                   backend=args.backend, address=args.address)
         print(result.summary(), file=sys.stderr if result.failed else sys.stdout)
         return EXIT_SOME_FAILED if result.failed else 0
     if args.input is None or args.output is None or args.output_dir is not None:

@@ -5,6 +5,8 @@ import argparse
 import shlex
 import sys
 
+from eemc.commands import add_backend_arguments
+
 HELP = "build the LMA training dataset from the Bandai clips, or analyse it"
 
 
@@ -18,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        metavar="FILE.csv.gz", help="dataset table (manifest goes beside it)")
     build.add_argument("--jobs", type=int, default=None,
                        help="worker processes (default: all CPU cores)")
+    add_backend_arguments(build, "the clips' extraction")
     build.add_argument("--pool-rate", type=float, default=-1.0, metavar="S",
                        help="seconds per feature set; -1: every 5 frames (default), -2: 15")
     build.add_argument("--feature-set", choices=("thesis", "gait"), default="thesis",
@@ -61,7 +64,7 @@ def _build(args) -> int:
     summary = dataset.build_dataset(
         args.data_dir, args.output, config, jobs=args.jobs, contents=contents,
         include_unlabelled=args.include_unlabelled, limit=args.limit,
-        progress=not args.quiet, command=command)
+        progress=not args.quiet, command=command, backend=args.backend, address=args.address)
     print(f"{summary.num_rows} feature sets from {summary.num_clips} clips in "
           f"{summary.seconds:.1f} s -> {summary.output} (+ {summary.manifest.name})")
     for emotion, count in summary.rows_per_emotion.items():
