@@ -43,8 +43,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="folder of Bandai BVH files (or converted .json) for the reference "
                            "mocap; default: the clips bundled with EEMC, where they exist")
     make.add_argument("--policy", type=Path, default=None, metavar="RUN.json",
-                      help="policy run file for the physics clips (default data/policies/walk.json)")
-    make.add_argument("--no-physics", action="store_true", help="skip the physics-character clips")
+                      help="policy run file for the physics clips, its PD targets edited "
+                           "(default data/policies/deepmimic_walk.json)")
+    make.add_argument("--emotion-policies", type=Path, default=None, metavar="RUN.json",
+                      help="run file whose emotion_policies give the emotion-policy clips "
+                           "(default data/policies/walk.json)")
+    make.add_argument("--no-physics", action="store_true",
+                      help="skip the physics-character clips (the emotion policies' too)")
     make.add_argument("--format", choices=("mp4", "gif"), default="mp4",
                       help="video format (default mp4)")
     make.add_argument("--seconds", type=float, default=6.0,
@@ -92,7 +97,9 @@ def run(args: argparse.Namespace) -> int:
         config = StudyConfig(emotions=tuple(args.emotions), seconds=args.seconds,
                              width=args.size[0], height=args.size[1], fps=args.fps,
                              video_format=args.format, seed=args.seed, renderer=args.renderer,
-                             physics=not args.no_physics)
+                             physics=not args.no_physics,
+                             emotion_policies=None if args.emotion_policies is None
+                             else str(args.emotion_policies))
     except ValueError as exc:
         raise InputError(f"bad option: {exc}") from None
     result = make_study(args.out, config, baseline=args.baseline, data_dir=args.data_dir,

@@ -11,6 +11,8 @@ For each study emotion:
 - ``kinematic_direct`` / ``kinematic_ae``: the baseline (default the bundled
   neutral Bandai walk) edited to the emotion by the kinematic batch synthesizer
   with the Direct / AutoEncoder generator (thesis §4.3).
+- ``kinematic_style``: the same baseline edited by the learned style layers
+  (``--method style``, the application's default; ``docs/style.md``).
 - ``physics_direct`` / ``physics_ae``: the policy character (a policy run
   file, default ``data/policies/deepmimic_walk.json``) simulated headless for
   the clip's length with the emotion physically simulated: per-frame synthesis
@@ -19,6 +21,10 @@ For each study emotion:
   ``python -m eemc play RUN.json --emotion NAME``), its poses recorded at 30 Hz.
   Where the character would fall at the requested intensity, the episode is
   rewound at a lower one and the key's notes say which intensity was used.
+- ``emotion_policy``: for each emotion with a policy trained on it (the
+  ``emotion_policies`` of a run file, default ``data/policies/walk.json``), that
+  policy simulated unedited, as ``python -m eemc play RUN.json --emotion NAME`` plays
+  it; the key's notes name the emotions without one.
 
 Every clip is rendered alone (green character, no reference beside it) to
 ``clips/clip_NN.mp4``; the numbering is a seeded shuffle, so names say nothing
@@ -51,7 +57,9 @@ DEFAULT_BASELINE = REPOSITORY / "data" / "motions" / "bandai_walk_neutral.json"
 DEFAULT_POLICY = REPOSITORY / "data" / "policies" / "deepmimic_walk.json"
 FALLBACK_REFERENCE_DIRS = (REPOSITORY / "data" / "motions", REPOSITORY / "tests" / "fixtures" / "bandai")
 """Searched for reference mocap when no data folder is given (where they exist)."""
-METHOD_OF_TYPE = {"kinematic_direct": "direct", "kinematic_ae": "ae",
+DEFAULT_EMOTION_POLICIES = REPOSITORY / "data" / "policies" / "walk.json"
+"""The run file whose ``emotion_policies`` give the ``emotion_policy`` clips by default."""
+METHOD_OF_TYPE = {"kinematic_direct": "direct", "kinematic_ae": "ae", "kinematic_style": "style",
                   "physics_direct": "direct", "physics_ae": "ae"}
 
 
@@ -72,7 +80,10 @@ class StudyConfig:
     """Seed of the shuffled clip names and of the policy episode's start phase."""
     renderer: str = "tiny"
     physics: bool = True
-    """Whether to make the policy-character clips."""
+    """Whether to make the policy-character clips (the emotion policies' too)."""
+    emotion_policies: str | None = None
+    """The run file whose ``emotion_policies`` give the ``emotion_policy`` clips (None:
+    :data:`DEFAULT_EMOTION_POLICIES`)."""
     intensity: float = 1.0
 
     def __post_init__(self) -> None:
@@ -270,13 +281,14 @@ def _kinematic_clips(emotions, baseline_motion: Motion, baseline_path: Path, int
     clips = []
     with Synthesizer(SynthesisConfig(), generator) as synthesizer:
         for emotion in emotions:
-            for clip_type in ("kinematic_direct", "kinematic_ae"):
+            for clip_type in ("kinematic_direct", "kinematic_ae", "kinematic_style"):
                 method = METHOD_OF_TYPE[clip_type]
                 say(f"{clip_type} {emotion}")
                 edited = synthesizer.synthesize(baseline_motion, pad_of(emotion), method,
                                                 intensity).motion
                 clips.append((clip_type, emotion, edited,
-                              f"{baseline_path} edited by the {method} generator"))
+                              f"{baseline_path} edited by the {method} "
+                              + ("method" if method == "style" else "generator")))
     return clips
 
 
@@ -310,6 +322,35 @@ def _physics_clips(config: StudyConfig, policy, intensity: float, generator,
             raise
         notes.append(f"physics clips skipped: the policy could not run ({exc})")
         return []
+    return clips + _emotion_policy_clips(config, say, notes)
+
+
+def _emotion_policy_clips(config: StudyConfig, say: Callable[[str], None],
+                          notes: list[str]) -> list[Clip]:
+    """The ``emotion_policy`` clips: each study emotion's policy in
+    ``config.emotion_policies``'s run file, unedited (a note for each one it lacks)."""
+    from eemc.sim.policy_run import load_run_file, play_policy
+
+    run_file = Path(config.emotion_policies or DEFAULT_EMOTION_POLICIES)
+    if not run_file.exists():
+        if config.emotion_policies is not None:
+            raise InputError("emotion-policy run file not found", run_file)
+        notes.append(f"emotion-policy clips skipped: no run file at {run_file}")
+        return []
+    run = load_run_file(run_file)
+    clips = []
+    for emotion in config.emotions:
+        path = run.emotion_policy(emotion)
+        if path is None:
+            notes.append(f"no emotion policy of {emotion} in {run_file}")
+            continue
+        say(f"emotion_policy {emotion}: {path}")
+        result = play_policy(path, gui=False, seconds=config.seconds, seed=config.seed)
+        if result.summary.fell:
+            notes.append(f"{path.name} ({emotion}): the character fell after "
+                         f"{result.summary.survived_seconds:.1f} s; the clip is that long")
+        clips.append(("emotion_policy", emotion, result.motion,
+                      f"policy {path} (seed {config.seed}), trained on {emotion}, unedited"))
     return clips
 
 

@@ -49,15 +49,20 @@ from eemc.errors import InputError
 from eemc.files import atomic_write
 
 CLIP_TYPES: tuple[str, ...] = ("reference", "kinematic_direct", "kinematic_ae",
-                               "physics_direct", "physics_ae")
+                               "kinematic_style", "physics_direct", "physics_ae",
+                               "emotion_policy")
 """Reference mocap; Direct or AutoEncoder generator on the kinematic or the policy
-(physics) character (thesis §6.2, Fig. 6.3 a-e)."""
+(physics) character (thesis §6.2, Fig. 6.3 a-e); beyond the thesis, the learned style
+method on the kinematic character and a policy trained on the emotion (its run file's
+``emotion_policies``)."""
 CLIP_TYPE_LABELS: dict[str, str] = {
     "reference": "Reference mocap",
     "kinematic_direct": "Direct (kinematic)",
     "kinematic_ae": "AutoEncoder (kinematic)",
+    "kinematic_style": "Style layers (kinematic)",
     "physics_direct": "Direct (policy)",
     "physics_ae": "AutoEncoder (policy)",
+    "emotion_policy": "Emotion policy (physics)",
 }
 STUDY_EMOTIONS: tuple[str, ...] = USER_TEST_EMOTIONS
 """The emotions of the thesis's study (§6.2)."""

@@ -9,13 +9,18 @@ import pytest
 
 from eemc.cli import main
 from eemc.study.analysis import analyze, analyze_files, holm
-from eemc.study.sheets import (CLIP_TYPES, STUDY_EMOTIONS, Answer, AnswerSheet, ClipInfo,
+from eemc.study.sheets import (STUDY_EMOTIONS, Answer, AnswerSheet, ClipInfo,
                                StudyKey, default_answer_options, load_answers, load_key,
                                save_key, write_answers, write_templates)
 from eemc.study.synthetic import synthetic_answers
 
 
-def make_key(clip_types=CLIP_TYPES, emotions=STUDY_EMOTIONS) -> StudyKey:
+THESIS_CLIP_TYPES = ("reference", "kinematic_direct", "kinematic_ae", "physics_direct",
+                     "physics_ae")
+"""The thesis's five clip types (Fig. 6.3); the kit has two more (CLIP_TYPES)."""
+
+
+def make_key(clip_types=THESIS_CLIP_TYPES, emotions=STUDY_EMOTIONS) -> StudyKey:
     clips = {}
     for index, (clip_type, emotion) in enumerate(
             (t, e) for t in clip_types for e in emotions):
@@ -98,7 +103,7 @@ def test_files_round_trip_and_report(tmp_path):
     analysis = analyze_files(tmp_path / "answers.csv", tmp_path / "key.json", tmp_path / "out")
     report = (tmp_path / "out" / "report.md").read_text()
     assert "Friedman test per emotion" in report and "Wilcoxon" in report
-    for name in ["agreement_boxplots.png"] + [f"identification_{t}.png" for t in CLIP_TYPES]:
+    for name in ["agreement_boxplots.png"] + [f"identification_{t}.png" for t in THESIS_CLIP_TYPES]:
         assert (tmp_path / "out" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"]({name})" in report
     results = json.loads((tmp_path / "out" / "results.json").read_text())

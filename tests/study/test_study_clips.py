@@ -16,7 +16,7 @@ from eemc.cli import main
 from eemc.errors import InputError
 from eemc.study import clips as study_clips
 from eemc.study.clips import StudyConfig, find_reference_clips, make_study
-from eemc.study.sheets import load_answers, load_key
+from eemc.study.sheets import CLIP_TYPES, load_answers, load_key
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "bandai"
 TINY = dict(seconds=1.0, width=48, height=32, fps=5)
@@ -52,17 +52,19 @@ def test_make_writes_real_videos_key_and_templates(tmp_path, stub_generator):
     key = load_key(result.key_path)
     assert key.emotions == ("Sad", "Angry", "Happy")
     types = [(info.clip_type, info.emotion) for info in key.clips.values()]
-    # Reference for Sad and Angry (no Happy fixture); 4 generated clips per emotion.
+    # Reference for Sad and Angry (no Happy fixture); 5 generated clips per emotion; no
+    # emotion policy of these three in walk.json (it lists Tired's).
     assert sorted(t for t, e in types if t == "reference") == ["reference"] * 2
-    for clip_type in ("kinematic_direct", "kinematic_ae", "physics_direct", "physics_ae"):
+    for clip_type in ("kinematic_direct", "kinematic_ae", "kinematic_style", "physics_direct",
+                      "physics_ae"):
         assert sorted(e for t, e in types if t == clip_type) == ["Angry", "Happy", "Sad"]
-    assert len(key.clips) == 14
+    assert len(key.clips) == 17
     assert any("no reference mocap of Happy" in note for note in key.notes)
-    # Neutral names: numbered 01..14, nothing about the clip in them, and shuffled.
-    assert sorted(key.clips) == [f"clip_{i:02d}" for i in range(1, 15)]
+    assert any(note.startswith("no emotion policy of Sad in") for note in key.notes)
+    # Neutral names: numbered 01..17, nothing about the clip in them, and shuffled.
+    assert sorted(key.clips) == [f"clip_{i:02d}" for i in range(1, 18)]
     order = [key.clips[name].clip_type for name in sorted(key.clips)]
-    assert order != sorted(order, key=["reference", "kinematic_direct", "kinematic_ae",
-                                       "physics_direct", "physics_ae"].index)
+    assert order != sorted(order, key=list(CLIP_TYPES).index)
     import imageio.v3 as iio
 
     for name, info in key.clips.items():
@@ -77,7 +79,7 @@ def test_make_writes_real_videos_key_and_templates(tmp_path, stub_generator):
         assert [r["clip"] for r in rows] == [key.clips[n].file for n in sorted(key.clips)]
     text = result.templates[0].read_text().replace(",identification,,", ",identification,sad,")
     (tmp_path / "filled.csv").write_text(text.replace("\n,", "\nP1,"))
-    assert len(load_answers(tmp_path / "filled.csv", key).answers) == 14
+    assert len(load_answers(tmp_path / "filled.csv", key).answers) == 17
     recorded = json.loads((tmp_path / "study" / "study_config.json").read_text())
     assert recorded["seed"] == 0 and recorded["emotions"] == ["Sad", "Angry", "Happy"]
     with pytest.raises(InputError, match="already holds a study"):
@@ -109,7 +111,8 @@ def test_physics_skipped_with_a_reason(tmp_path, stub_generator, monkeypatch):
     fake = lambda motion, output, config, reference=None: None
     result = make_study(tmp_path / "a", StudyConfig(emotions=("Sad",), physics=False, **TINY),
                         data_dir=FIXTURES, generator=stub_generator, render=fake)
-    assert result.key.clip_types == ("reference", "kinematic_direct", "kinematic_ae")
+    assert result.key.clip_types == ("reference", "kinematic_direct", "kinematic_ae",
+                                     "kinematic_style")
     assert any("physics clips skipped: turned off" in n for n in result.key.notes)
     monkeypatch.setattr(study_clips, "DEFAULT_POLICY", tmp_path / "none.json")
     result = make_study(tmp_path / "b", StudyConfig(emotions=("Sad",), **TINY),
@@ -118,6 +121,30 @@ def test_physics_skipped_with_a_reason(tmp_path, stub_generator, monkeypatch):
     with pytest.raises(InputError, match="policy run file not found"):
         make_study(tmp_path / "c", StudyConfig(emotions=("Sad",), **TINY), data_dir=FIXTURES,
                    policy=tmp_path / "none.json", generator=stub_generator, render=fake)
+
+
+def test_an_emotion_with_an_emotion_policy_gets_its_clip(tmp_path, stub_generator):
+    """walk.json lists a Tired policy: the Tired study gets that policy's unedited episode
+    (what ``play walk.json --emotion tired`` plays); a named run file that is missing is an
+    error."""
+    from eemc.sim.policy_run import load_run_file, play_policy
+
+    rendered = {}
+
+    def fake_render(motion, output, config, reference=None):
+        rendered[Path(output).stem] = motion
+    result = make_study(tmp_path / "s", StudyConfig(emotions=("Tired",), physics=True, **TINY),
+                        data_dir=FIXTURES / "converted", generator=stub_generator,
+                        render=fake_render)
+    names = [n for n, info in result.key.clips.items() if info.clip_type == "emotion_policy"]
+    assert len(names) == 1 and "walk_tired.json" in result.key.clips[names[0]].source
+    tired = load_run_file(study_clips.DEFAULT_EMOTION_POLICIES).emotion_policy("Tired")
+    expected = play_policy(tired, gui=False, seconds=1.0, seed=0).motion
+    np.testing.assert_array_equal(rendered[names[0]].joint_quaternions, expected.joint_quaternions)
+    with pytest.raises(InputError, match="emotion-policy run file not found"):
+        make_study(tmp_path / "t", StudyConfig(emotions=("Tired",), emotion_policies=str(
+            tmp_path / "none.json"), **TINY), data_dir=FIXTURES, generator=stub_generator,
+            render=fake_render)
 
 
 def test_cli_rejects_bad_input(tmp_path, capsys):
