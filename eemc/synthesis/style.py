@@ -35,7 +35,10 @@ PAD -> layer
 Per content (walk, run) a Gaussian-kernel ridge regression from PAD to the
 layer vector over the labelled emotions, with Neutral's layer zero:
 ``layer(p) = sum_i alpha_i exp(-gamma |p - p_i|^2)``, so far from every label it
-fades to no change.  Each parameter is clamped to the range the labelled layers
+fades to no change; in two stages (:class:`ContentModel`): a wide trend, which
+carries what neighbouring labels share into the PAD between them, and a narrow
+detail fitted to what the trend leaves, which brings each label back to its own
+layer.  Each parameter is clamped to the range the labelled layers
 span (a PAD beyond the presets does not extrapolate); :meth:`StyleModel.layer`
 says when it clamped.  A baseline's content is not known: the walk and run layers
 are blended by its root speed between the neutral walk's and the neutral run's.
@@ -232,14 +235,17 @@ class StyleLayer:
 # ------------------------------------------------------------------ model
 @dataclass(frozen=True, eq=False)
 class ContentModel:
-    """PAD -> layer vector for one content: Gaussian-kernel ridge weights over labels."""
+    """PAD -> layer vector for one content: Gaussian-kernel ridge weights over labels, in two
+    stages: a smooth *trend* (a wide kernel, or none) and the *detail* that brings each
+    labelled emotion back to its own layer (a narrow kernel fitted to what the trend leaves).
+    Far from every label both fade to no change."""
 
     pads: np.ndarray
     """(M, 3) the labelled emotions' PAD (Neutral among them, with a zero layer)."""
     weights: np.ndarray
-    """(M, D) dual coefficients alpha."""
+    """(M, D) dual coefficients alpha of the detail stage."""
     gamma: float
-    """Kernel width, 1 / PAD units squared."""
+    """Detail kernel width, 1 / PAD units squared."""
     lower: np.ndarray
     """(D,) smallest value of each parameter over the labelled layers (and zero)."""
     upper: np.ndarray
@@ -249,25 +255,61 @@ class ContentModel:
     layers: np.ndarray
     """(M, D) the labelled emotions' own layers (what the weights were fitted to)."""
     alpha: float
-    """The ridge the weights were fitted with."""
+    """The ridge the detail weights were fitted with."""
     names: tuple[str, ...]
     """(M,) the labelled emotions, in :attr:`pads` order."""
+    trend_gamma: float = 0.0
+    """Trend kernel width (0: no trend stage)."""
+    trend_alpha: float = 0.0
+    """The ridge the trend weights were fitted with."""
+    trend_weights: np.ndarray | None = None
+    """(M, D) dual coefficients of the trend stage (None: none)."""
+
+    @classmethod
+    def fit(cls, pads: np.ndarray, layers: np.ndarray, gamma: float, alpha: float,
+            lower: np.ndarray, upper: np.ndarray, neutral_speed: float, names: tuple[str, ...],
+            trend_gamma: float = 0.0, trend_alpha: float = 0.0) -> "ContentModel":
+        """Both stages fitted to ``layers`` (M, D) at ``pads`` (M, 3)."""
+        pads, layers = np.asarray(pads, dtype=float), np.asarray(layers, dtype=float)
+        trend = None
+        detail_targets = layers
+        if trend_gamma > 0.0:
+            trend = fit_kernel_ridge(pads, layers, trend_gamma, trend_alpha)
+            detail_targets = layers - kernel(pads, pads, trend_gamma) @ trend
+        weights = fit_kernel_ridge(pads, detail_targets, gamma, alpha)
+        return cls(pads, weights, float(gamma), lower, upper, neutral_speed, layers, float(alpha),
+                   tuple(names), float(trend_gamma), float(trend_alpha), trend)
 
     def without(self, name: str) -> "ContentModel":
         """The same regression fitted without the labelled emotion ``name`` (its PAD left
         to the others: the generalisation test)."""
         keep = np.array([n != name for n in self.names])
-        pads, layers = self.pads[keep], self.layers[keep]
-        distance = np.sum((pads[:, None, :] - pads[None, :, :]) ** 2, axis=-1)
-        gram = np.exp(-self.gamma * distance)
-        weights = np.linalg.solve(gram + self.alpha * np.eye(gram.shape[0]), layers)
-        return ContentModel(pads, weights, self.gamma, self.lower, self.upper, self.neutral_speed,
-                            layers, self.alpha, tuple(n for n in self.names if n != name))
+        return ContentModel.fit(self.pads[keep], self.layers[keep], self.gamma, self.alpha,
+                                self.lower, self.upper, self.neutral_speed,
+                                tuple(n for n in self.names if n != name),
+                                self.trend_gamma, self.trend_alpha)
 
     def predict(self, pad: np.ndarray) -> np.ndarray:
         """(D,) unclamped layer vector at ``pad`` (3,)."""
-        distance = np.sum((self.pads - np.asarray(pad, dtype=float)) ** 2, axis=1)
-        return np.exp(-self.gamma * distance) @ self.weights
+        pad = np.asarray(pad, dtype=float)[None]
+        vector = kernel(pad, self.pads, self.gamma)[0] @ self.weights
+        if self.trend_weights is not None:
+            vector = vector + kernel(pad, self.pads, self.trend_gamma)[0] @ self.trend_weights
+        return vector
+
+
+def kernel(a: np.ndarray, b: np.ndarray, gamma: float) -> np.ndarray:
+    """Gaussian kernel matrix (len(a), len(b)) of PAD points a (N, 3) and b (M, 3)."""
+    distance = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1)
+    return np.exp(-gamma * distance)
+
+
+def fit_kernel_ridge(pads: np.ndarray, targets: np.ndarray, gamma: float, alpha: float
+                     ) -> np.ndarray:
+    """Dual weights (M, D) of the Gaussian-kernel ridge regression (no intercept: far from
+    every label it fades to zero)."""
+    gram = kernel(pads, pads, gamma)
+    return np.linalg.solve(gram + alpha * np.eye(gram.shape[0]), targets)
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,7 +376,11 @@ def save_style_model(folder: str | os.PathLike, harmonics: int,
         arrays.update({f"{name}_pads": model.pads, f"{name}_weights": model.weights,
                        f"{name}_lower": model.lower, f"{name}_upper": model.upper,
                        f"{name}_layers": model.layers,
-                       f"{name}_scalars": np.array([model.gamma, model.neutral_speed, model.alpha])})
+                       f"{name}_scalars": np.array([model.gamma, model.neutral_speed, model.alpha]),
+                       f"{name}_trend_scalars": np.array([model.trend_gamma, model.trend_alpha]),
+                       f"{name}_trend_weights": (np.zeros_like(model.weights)
+                                                 if model.trend_weights is None
+                                                 else model.trend_weights)})
     with artifacts.ArtifactWriter(folder) as writer:
         writer.save_npz(MODEL_FILE, **arrays)
         labels = {"inputs": ["pleasure", "arousal", "dominance"], "input_range": [-1.0, 1.0],
@@ -364,15 +410,22 @@ def load_style_model(folder: str | os.PathLike = DEFAULT_MODEL_DIR) -> StyleMode
         contents = {}
         for name in labels["contents"]:
             gamma, speed, alpha = (float(v) for v in arrays[f"{name}_scalars"])
+            # A model from before the trend stage has none (its files lack the arrays).
+            trend_gamma, trend_alpha = (
+                (float(v) for v in arrays[f"{name}_trend_scalars"])
+                if f"{name}_trend_scalars" in arrays else (0.0, 0.0))
+            trend = arrays[f"{name}_trend_weights"] if trend_gamma > 0.0 else None
             model = ContentModel(arrays[f"{name}_pads"], arrays[f"{name}_weights"], gamma,
                                  arrays[f"{name}_lower"], arrays[f"{name}_upper"], speed,
                                  arrays[f"{name}_layers"], alpha,
-                                 tuple(labels["emotions"][name]))
+                                 tuple(labels["emotions"][name]), trend_gamma, trend_alpha, trend)
             if (model.pads.ndim != 2 or model.pads.shape[1] != 3
                     or model.weights.shape != (model.pads.shape[0], size)
                     or model.layers.shape != model.weights.shape
                     or len(model.names) != model.pads.shape[0]
-                    or model.lower.shape != (size,) or model.upper.shape != (size,)):
+                    or model.lower.shape != (size,) or model.upper.shape != (size,)
+                    or (model.trend_weights is not None
+                        and model.trend_weights.shape != model.weights.shape)):
                 raise ValueError(f"arrays of content {name!r} have the wrong shapes")
             contents[name] = model
     except (KeyError, TypeError, ValueError) as exc:

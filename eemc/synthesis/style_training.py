@@ -48,7 +48,8 @@ from eemc.errors import InputError
 from eemc.motion import Motion
 from eemc.parallel import process_map
 from eemc.synthesis.style import (CONTENTS, ContentModel, StyleLayer, alternating_landings,
-                                  fit_fourier, gait_phase, save_style_model)
+                                  fit_fourier, fit_kernel_ridge, gait_phase, kernel,
+                                  save_style_model)
 from eemc.synthesis.style_calibration import CalibrationConfig, calibrate
 
 
@@ -182,19 +183,6 @@ def layer_between(styled: Profile, neutral: Profile, harmonics: int) -> StyleLay
 
 
 # ---------------------------------------------------------------- regression
-def kernel(a: np.ndarray, b: np.ndarray, gamma: float) -> np.ndarray:
-    """Gaussian kernel matrix (len(a), len(b)) of PAD points."""
-    distance = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1)
-    return np.exp(-gamma * distance)
-
-
-def fit_kernel_ridge(pads: np.ndarray, layers: np.ndarray, gamma: float, alpha: float) -> np.ndarray:
-    """Dual weights (M, D) of the Gaussian-kernel ridge regression (no intercept: far from
-    every label the layer fades to zero)."""
-    gram = kernel(pads, pads, gamma)
-    return np.linalg.solve(gram + alpha * np.eye(gram.shape[0]), layers)
-
-
 def fit_linear_ridge(pads: np.ndarray, layers: np.ndarray, alpha: float) -> np.ndarray:
     """(3, D) weights of layer = pad @ W (zero at PAD 0)."""
     return np.linalg.solve(pads.T @ pads + alpha * np.eye(3), pads.T @ layers)
@@ -235,10 +223,14 @@ def fit_content(pads: np.ndarray, layers: np.ndarray, neutral_speed: float,
     """Choose and fit PAD -> layer for one content (``pads`` (M, 3), ``layers`` (M, D),
     Neutral's row zero).
 
-    The choice: the kernel with the best leave-one-emotion-out score among those that
-    reproduce every labelled emotion's own layer to ``config.max_in_sample_error``
-    (a preset must move like its actors; the strongest ridge predicts unseen emotions
-    a little better by predicting almost nothing, which no user asked for)."""
+    The choice, in two stages (:class:`~eemc.synthesis.style.ContentModel`): the detail
+    kernel with the best leave-one-emotion-out score among those that reproduce every
+    labelled emotion's own layer to ``config.max_in_sample_error`` (a preset must move like
+    its actors; the strongest ridge predicts unseen emotions a little better by predicting
+    almost nothing, which no user asked for); then, under it, a wider trend kernel (or
+    none) by the same score: the detail alone fades to no change a short way from each
+    label, and the trend carries what neighbouring labels share into the PAD between
+    them, which is where an unseen emotion, or a slider between presets, lands."""
     scales = np.maximum(np.std(layers, axis=0), 1e-6)
     held = [i for i in range(pads.shape[0]) if np.any(layers[i] != 0)]
     scores: dict[str, float] = {}
@@ -260,15 +252,30 @@ def fit_content(pads: np.ndarray, layers: np.ndarray, neutral_speed: float,
     best = min(faithful, key=scores.get)
     gamma = float(best.split("gamma=")[1].split()[0])
     alpha = float(best.split("alpha=")[1])
-    weights = fit_kernel_ridge(pads, layers, gamma, alpha)
     lower = np.minimum(layers.min(axis=0), 0.0)
     upper = np.maximum(layers.max(axis=0), 0.0)
     best_linear = min((k for k in scores if k.startswith("linear")), key=scores.get)
     names = tuple(names) or tuple(f"label {i}" for i in range(pads.shape[0]))
-    return ContentFit(ContentModel(pads, weights, gamma, lower, upper, neutral_speed, layers,
-                                   alpha, names),
-                      {"leave_one_emotion_out": scores, "in_sample": in_sample, "chosen": best,
-                       "best_linear": best_linear})
+    # The trend stage under that detail kernel: the best leave-one-emotion-out score among
+    # the trends (and none) whose two-stage fit still reproduces every label.
+    fit = lambda p, l, tg, ta: ContentModel.fit(p, l, gamma, alpha, lower, upper,
+                                                neutral_speed, (), tg, ta)
+    trends = {f"{best} + no trend": (0.0, 0.0)}
+    trends.update({f"{best} + trend gamma={tg:g} alpha={ta:g}": (tg, ta)
+                   for tg, ta in itertools.product(config.gammas, config.alphas) if tg < gamma})
+    for name, (tg, ta) in trends.items():
+        scores[name] = leave_one_emotion_out(
+            pads, layers, scales, lambda p, l, x, tg=tg, ta=ta: fit(p, l, tg, ta).predict(x), held)
+        model = fit(pads, layers, tg, ta)
+        in_sample[name] = float(np.mean([
+            np.sum(((model.predict(pads[i]) - layers[i]) / scales) ** 2)
+            / max(np.sum((layers[i] / scales) ** 2), 1e-12) for i in held]))
+    chosen = min((k for k in trends if in_sample[k] <= config.max_in_sample_error),
+                 key=scores.get)
+    model = ContentModel.fit(pads, layers, gamma, alpha, lower, upper, neutral_speed, names,
+                             *trends[chosen])
+    return ContentFit(model, {"leave_one_emotion_out": scores, "in_sample": in_sample,
+                              "chosen": chosen, "detail": best, "best_linear": best_linear})
 
 
 # ---------------------------------------------------------------- the run

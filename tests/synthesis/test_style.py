@@ -125,6 +125,36 @@ def test_kernel_ridge_reproduces_labels_and_fades_far_away():
     assert np.all(np.abs(far) < 1e-3)
 
 
+def test_a_trend_carries_neighbouring_labels_between_them_and_keeps_each_label(tmp_path):
+    """Two labels 0.6 apart with the same layer, Neutral's zero further off.  Halfway between
+    them the narrow detail kernel alone has faded to no change (0.006); with a wide trend the
+    layer there is nearly theirs (0.94), each label still gets its own, and a label left out is
+    predicted from its neighbour (the generalisation test: 0.39 instead of nothing)."""
+    pads = np.array([[0.0, 0.0, 0.0], [0.6, 0.6, 0.0], [0.6, 0.0, 0.6]])
+    layers = np.array([[0.0], [1.0], [1.0]])
+    bounds, names = (np.zeros(1), np.ones(1)), ("Neutral", "B", "C")
+    detail = style.ContentModel.fit(pads, layers, 32.0, 0.01, *bounds, 1.0, names)
+    both = style.ContentModel.fit(pads, layers, 32.0, 0.01, *bounds, 1.0, names, 0.5, 0.1)
+    assert detail.trend_weights is None and both.trend_gamma == 0.5
+    halfway = [0.6, 0.3, 0.3]
+    assert detail.predict(halfway)[0] < 0.01 and both.predict(halfway)[0] > 0.9
+    for model in (detail, both):
+        np.testing.assert_allclose([model.predict(p)[0] for p in pads], layers[:, 0], atol=0.011)
+    assert detail.without("C").predict(pads[2])[0] < 1e-6
+    assert 0.3 < both.without("C").predict(pads[2])[0] < 0.5
+    assert both.without("C").trend_gamma == 0.5          # refitted in both stages
+    # Saved and loaded, the trend stage comes back (a model without one loads without one).
+    size = style.StyleLayer.vector_size(0)
+    wide = lambda m: style.ContentModel.fit(pads, np.repeat(layers, size, 1), 32.0, 0.01,
+                                            np.zeros(size), np.ones(size), 1.0, names,
+                                            m.trend_gamma, m.trend_alpha)
+    style.save_style_model(tmp_path / "m", 0, {"walk": wide(both), "run": wide(detail)},
+                           config={}, metrics={}, data={})
+    loaded = style.load_style_model(tmp_path / "m")
+    assert loaded.contents["walk"].trend_gamma == 0.5 and loaded.contents["run"].trend_weights is None
+    np.testing.assert_allclose(loaded.contents["walk"].predict(halfway), wide(both).predict(halfway))
+
+
 def test_model_clamps_beyond_the_labels_and_blends_contents_by_speed():
     pads = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]])
     size = style.StyleLayer.vector_size(0)
