@@ -36,12 +36,6 @@ SWITCH_FADE_SECONDS = 0.3
 (a switch back starts from the reference state, with nothing to fade from; ``docs/app.md``)."""
 
 
-def _cycle_distance(motion: Motion) -> float:
-    """Metres the root travels on the ground over a cycle of a looping motion."""
-    steps = np.diff(motion.root_positions[:, [0, 2]], axis=0)
-    return float(np.sum(np.linalg.norm(steps, axis=-1)))
-
-
 # ============================================================ pose helpers
 def blend_poses(old: Motion, new: Motion, weight: float) -> Motion:
     """One-frame poses blended: ``weight`` 0 gives ``old``, 1 gives ``new`` (lerp / slerp)."""
@@ -331,10 +325,10 @@ class PolicyCharacter:
         distance per cycle)."""
         goal = self._pending[0] if self._pending is not None else self.emotion_policy
         if goal is not None:
-            reference = self._emotion_policies[goal].reference
-            return (self._reference_motion_base.duration / reference.duration,
-                    _cycle_distance(reference) / max(_cycle_distance(self._reference_motion_base),
-                                                     1e-9))
+            reference, base = self._emotion_policies[goal].reference, self._reference_motion_base
+            distance = lambda cycle: cycle.root_speed() * cycle.duration   # ground metres per cycle
+            return base.duration / reference.duration, distance(reference) / max(distance(base),
+                                                                                  1e-9)
         pace = self.frames.synthesizer.target_pace
         return pace.tempo, pace.stride
 

@@ -197,10 +197,15 @@ def leave_one_emotion_out(pads: np.ndarray, layers: np.ndarray, scales: np.ndarr
     errors = []
     for i in held:
         keep = np.arange(pads.shape[0]) != i
-        guess = predict(pads[keep], layers[keep], pads[i])
-        truth = layers[i] / scales
-        errors.append(float(np.sum((guess / scales - truth) ** 2) / max(np.sum(truth ** 2), 1e-12)))
+        errors.append(relative_error(predict(pads[keep], layers[keep], pads[i]), layers[i], scales))
     return float(np.mean(errors))
+
+
+def relative_error(guess: np.ndarray, layer: np.ndarray, scales: np.ndarray) -> float:
+    """|guess - layer|^2 / |layer|^2 of one layer vector (D,), each parameter divided by
+    ``scales`` (D,)."""
+    truth = layer / scales
+    return float(np.sum((guess / scales - truth) ** 2) / max(np.sum(truth ** 2), 1e-12))
 
 
 class ContentFit(NamedTuple):
@@ -214,8 +219,7 @@ def in_sample_error(pads: np.ndarray, layers: np.ndarray, scales: np.ndarray, we
     """Mean relative squared error (as :func:`leave_one_emotion_out`) of a kernel fit on
     the rows it was fitted to: how far a preset's layer is from its actors'."""
     guess = kernel(pads, pads, gamma) @ weights
-    return float(np.mean([np.sum(((guess[i] - layers[i]) / scales) ** 2)
-                          / max(np.sum((layers[i] / scales) ** 2), 1e-12) for i in held]))
+    return float(np.mean([relative_error(guess[i], layers[i], scales) for i in held]))
 
 
 def fit_content(pads: np.ndarray, layers: np.ndarray, neutral_speed: float,
@@ -267,9 +271,8 @@ def fit_content(pads: np.ndarray, layers: np.ndarray, neutral_speed: float,
         scores[name] = leave_one_emotion_out(
             pads, layers, scales, lambda p, l, x, tg=tg, ta=ta: fit(p, l, tg, ta).predict(x), held)
         model = fit(pads, layers, tg, ta)
-        in_sample[name] = float(np.mean([
-            np.sum(((model.predict(pads[i]) - layers[i]) / scales) ** 2)
-            / max(np.sum((layers[i] / scales) ** 2), 1e-12) for i in held]))
+        in_sample[name] = float(np.mean([relative_error(model.predict(pads[i]), layers[i], scales)
+                                         for i in held]))
     chosen = min((k for k in trends if in_sample[k] <= config.max_in_sample_error),
                  key=scores.get)
     model = ContentModel.fit(pads, layers, gamma, alpha, lower, upper, neutral_speed, names,
