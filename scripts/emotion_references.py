@@ -11,8 +11,9 @@ synthesizer at intensity 1 and written as a looping DeepMimic motion,
 training-arguments file ``walk_<emotion>.json`` beside the walk's: the walk's settings, the
 same spacetime bounds (``data/bounds/default.txt``) and allowed contacts (the feet,
 ``data/contacts/humanoid3d_walk.txt``), and the new reference (``env_args.motion``).
-``OUT/manifest.json`` records the command, the classifier's reading of each reference and
-its tempo and stride.  An emotion policy is then trained warm from the shipped walk::
+``OUT/manifest.json`` records, per reference, the command and style model that made it, the
+classifier's reading and its tempo and stride; emotions not asked for keep their rows and
+files (a shipped policy was trained on them).  An emotion policy is then trained warm from the shipped walk::
 
     python scripts/train.py data/train_args/walk_sad.json --id walk_sad --init models/policies/walk
 
@@ -97,8 +98,14 @@ def _write_references(args, command: str) -> int:
     source = motion_file_for(walk_arguments.get("env_args", {}).get("task", "walk"))
     baseline = load_motion(source)
     regressor = load_pad_regressor()
-    rows = {}
+    manifest_path = args.out / "manifest.json"
+    try:   # the emotions not asked for keep their rows (a shipped policy was trained on them)
+        rows = json.loads(manifest_path.read_text())["references"]
+    except (OSError, ValueError, KeyError):
+        rows = {}
     with Synthesizer() as synthesizer:
+        style_created = (synthesizer.style_model.manifest.get("created_utc")
+                         if args.method == "style" else None)
         for emotion in names:
             result = synthesizer.synthesize(baseline, emotions.PRESETS[emotion], args.method, 1.0)
             path = args.out / reference_name(emotion)
@@ -116,15 +123,18 @@ def _write_references(args, command: str) -> int:
                 "tempo": round(float(result.pace.tempo), 4),
                 "stride_scale": round(float(result.pace.stride), 4),
                 "cycle_seconds": round(float(result.motion.duration), 4),
+                "command": command, "method": args.method,
+                "style_model_created_utc": style_created,
             }
             print(f"{emotion:9s} tempo {result.pace.tempo:.2f} stride {result.pace.stride:.2f} "
                   f"cycle {result.motion.duration:.2f} s, read as {reading.emotion} -> {path}")
-    manifest = {"command": command, "source": source.name, "method": args.method,
+    manifest = {"command": "python scripts/emotion_references.py (each reference's own "
+                           "command is in its row)", "source": source.name, "method": args.method,
                 "intensity": 1.0, "classifier": str(regressor.manifest.get("kind", "")),
                 "bounds": walk_arguments["env_args"].get("bound"),
                 "contacts": walk_arguments["env_args"].get("contact"),
                 "licence": "CC BY-NC 4.0 (ATTRIBUTION.md)", "references": rows}
-    with atomic_write(args.out / "manifest.json") as handle:
+    with atomic_write(manifest_path) as handle:
         json.dump(manifest, handle, indent=2)
         handle.write("\n")
     with atomic_write(args.out / "ATTRIBUTION.md") as handle:

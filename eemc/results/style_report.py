@@ -24,7 +24,7 @@ import numpy as np
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
 from eemc.loading import load_any_motion
 from eemc.reports import write_report
-from eemc.results.synthesis_report import DEFAULT_BASELINES, edit_row, fmt_route
+from eemc.results.synthesis_report import DEFAULT_BASELINES, edit_row, fmt_body, fmt_route
 from eemc.synthesis.style import as_style_model
 from eemc.synthesis.synthesizer import Synthesizer
 
@@ -99,8 +99,9 @@ def _pad(values) -> str:
 
 def _table(rows: Sequence[dict]) -> list[str]:
     lines = ["| baseline | method | emotion | classifier on edit | PAD error | nearest | "
-             "tempo / stride | route (root path) | contacts | planted slide | new penetration |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "tempo / stride | route (root path) | contacts | planted slide | new penetration | "
+             "limbs into the body |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(
             f"| {r['clip']} | {r['method']} | {r['emotion']} | {_pad(r['predicted_pad'])} | "
@@ -108,7 +109,7 @@ def _table(rows: Sequence[dict]) -> list[str]:
             f"{r['tempo']:.2f} / {r['stride']:.2f} | {fmt_route(r)} | "
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
             f"{1000 * r['feet']['planted_slide']:.1f} mm | "
-            f"{1000 * r['feet']['new_penetration']:.1f} mm |")
+            f"{1000 * r['feet']['new_penetration']:.1f} mm | {fmt_body(r)} |")
     return lines
 
 

@@ -122,6 +122,14 @@ def fmt_route(row: dict) -> str:
     return f"{100 * row['route_error']:.1f} cm ({100 * row['root_path_error']:.1f})"
 
 
+def fmt_body(row: dict) -> str:
+    """A report row's deepest new limb-into-body penetration and its two links."""
+    depth = row.get("body_penetration", 0.0)
+    if not depth:
+        return "none"
+    return f"{100 * depth:.1f} cm ({row['body_penetration_pair']})"
+
+
 def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
              contact_height: float) -> dict:
     """One edit's figures (:func:`evaluate_edit` against its target emotion) as a report row;
@@ -138,6 +146,8 @@ def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
         "feet": report.feet.__dict__, "synthesis_seconds": result.synthesis_seconds,
         "tempo": report.tempo, "stride": report.stride,
         "contact_order_kept": report.contact_order_kept,
+        "body_penetration": report.body_penetration,
+        "body_penetration_pair": report.body_penetration_pair,
         "duration_seconds": result.motion.duration, "baseline_duration_seconds": motion.duration,
     }
 
@@ -344,8 +354,11 @@ def _intro_lines(record: dict) -> list[str]:
              f"{_bounds(record, 'style', 'stride_bounds')}). The style method has "
              "no generated target, so no speed asked. *Route*: the largest lateral "
              "distance of the edited root from the baseline's root path; *contacts*: the feet "
-             "land in the same order. Every edited frame is compared with the baseline at the "
-             "same phase (`eemc/synthesis/evaluation.py`).", ""]
+             "land in the same order; *limbs into the body*: the deepest that a limb goes into "
+             "the body, or one leg into the other, beyond the baseline, from the character's "
+             "collision shapes (`eemc/body_contact.py`), and the two links. Every edited frame "
+             "is compared with the baseline at the same phase (`eemc/synthesis/evaluation.py`).",
+             ""]
     if record.get("classifier_gain_shares"):
         lines += ["*The classifier's largest features* (share of each regressor's total split gain; for the emotion softmax, of the expected PAD's sensitivity at the training mean): " +
                   "; ".join(f"{name}: " + ", ".join(f"{feature} {share:.0%}" for feature, share in ranked)
@@ -389,10 +402,10 @@ def _clip_lines(clip: str, method: str, group: list[dict]) -> list[str]:
              f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
              "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
              "tempo / stride | duration | mean joint displacement | route (root path) | contacts | "
-             "lowest sole (baseline's) | new penetration | planted slide | "
+             "lowest sole (baseline's) | new penetration | limbs into the body | planted slide | "
              "speed asked / reached | edit time |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
-             "--- | --- |"]
+             "--- | --- | --- |"]
     for r in group:
         feet = r["feet"]
         mark = "**hit**" if r["hit"] else "miss"
@@ -405,7 +418,8 @@ def _clip_lines(clip: str, method: str, group: list[dict]) -> list[str]:
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
             f"{100 * feet['min_sole_height']:.1f} cm "
             f"({100 * feet['baseline_min_sole_height']:.1f} cm) | "
-            f"{1000 * feet['new_penetration']:.2f} mm | {1000 * feet['planted_slide']:.2f} mm | "
+            f"{1000 * feet['new_penetration']:.2f} mm | {fmt_body(r)} | "
+            f"{1000 * feet['planted_slide']:.2f} mm | "
             f"{_fmt_ratio(r['speed_ratio_asked'])} / {r['speed_ratio_edited']:.2f} | "
             f"{1000 * r['synthesis_seconds']:.0f} ms |")
     if method == "style":
@@ -431,8 +445,8 @@ def _other_lines(record: dict, others: list[dict]) -> list[str]:
              "that emotion to the target.", "",
              "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
              "PAD error (baseline's) | nearest | tempo / stride | route (root path) | contacts | "
-             "planted slide | new penetration |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "planted slide | new penetration | limbs into the body |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in others:
         mark = "**hit**" if r["hit"] else "miss"
         lines.append(
@@ -443,7 +457,7 @@ def _other_lines(record: dict, others: list[dict]) -> list[str]:
             f"{fmt_route(r)} | "
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
             f"{1000 * r['feet']['planted_slide']:.2f} mm | "
-            f"{1000 * r['feet']['new_penetration']:.2f} mm |")
+            f"{1000 * r['feet']['new_penetration']:.2f} mm | {fmt_body(r)} |")
     for method in dict.fromkeys(r["method"] for r in others):
         group = [r for r in others if r["method"] == method]
         lines += ["", f"`{method}`: {sum(r['hit'] for r in group)} of {len(group)} hits, mean "

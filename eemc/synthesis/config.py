@@ -47,6 +47,9 @@ class StyleConfig:
     """Metres a foot may move sideways from the baseline's footprint (the giant walk's
     legs ask for up to 18 cm, which the humanoid's legs cannot reach without the feet
     slipping); g5's largest is 0.1."""
+    arm_ease_seconds: float = 0.1
+    """A limb that gives way to keep out of the body (:mod:`~eemc.synthesis.limb_clearance`)
+    starts and ends doing so over this many seconds on either side of the contact."""
 
     def __post_init__(self) -> None:
         for name in ("tempo_bounds", "stride_bounds"):
@@ -54,8 +57,9 @@ class StyleConfig:
             if not (0.0 < low <= 1.0 <= high and math.isfinite(high)):
                 raise ValueError(f"StyleConfig.{name} must satisfy 0 < low <= 1 <= high")
             object.__setattr__(self, name, (low, high))
-        if not (math.isfinite(self.max_foot_offset) and self.max_foot_offset >= 0):
-            raise ValueError("StyleConfig.max_foot_offset must be a finite number >= 0")
+        for name in ("max_foot_offset", "arm_ease_seconds"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"StyleConfig.{name} must be a finite number >= 0")
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from eemc import body_contact
 from eemc.motion import Motion
 from eemc.pad_regressor import PadModel
 from eemc.synthesis.feet import STILL_SPEED, foot_frames, still_feet
@@ -195,6 +196,8 @@ class EditReport:
     route_error: float = 0.0
     tempo: float = 1.0
     stride: float = 1.0
+    body_penetration: float = 0.0
+    body_penetration_pair: str | None = None
 
     def hit(self, emotion: str) -> bool:
         return self.nearest == emotion
@@ -216,7 +219,8 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor: PadMo
         nearest = final.emotion
     tempo = tempo_of(baseline, edited)
     distance = ground_distance(baseline)
-    aligned = aligned_baseline(baseline, edited)      # once, for both per-frame comparisons
+    aligned = aligned_baseline(baseline, edited)      # once, for the per-frame comparisons
+    body, pair = body_contact.new_penetration(aligned, edited)
     return EditReport(
         target_pad=tuple(float(v) for v in target_pad), predicted_pad=predicted, pad_error=error,
         nearest=nearest, mean_joint_displacement=mean_joint_displacement(aligned, edited),
@@ -226,4 +230,5 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor: PadMo
         feet=foot_report(aligned, edited, contact_height, tempo=tempo),
         contact_order_kept=landing_order(edited, contact_height) == landing_order(baseline,
                                                                                 contact_height),
-        tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0)
+        tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0,
+        body_penetration=body, body_penetration_pair=pair)

@@ -20,6 +20,7 @@ from eemc.lma import (LMAConfig, NUM_FEATURES, check_long_enough, extract_lma_fe
                       validate_pad)
 from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
+from eemc.synthesis import limb_clearance
 from eemc.synthesis import lma_target
 from eemc.synthesis import style as style_layers
 from eemc.synthesis.baseline import (Baseline, analyse_baseline, cycle_seconds, finish_feet,
@@ -146,6 +147,11 @@ class FrameSynthesizer(SolverOwner):
         self._fade_start = 0.0
         self._target: tuple[tuple[float, float, float], str] | None = None
         self._cycle_seconds = cycle_seconds(analysed)
+        # what each pair of the collision shapes may overlap in an edited frame: as much as
+        # anywhere in the recorded baseline, plus the tolerance (computed once; a batch edit
+        # compares frame by frame)
+        self._allowance = limb_clearance.allowance(PoseArrays.of(baseline)).max(axis=0,
+                                                                                keepdims=True)
         self.reset()
 
     # ---------------------------------------------------------- lifecycle
@@ -157,6 +163,7 @@ class FrameSynthesizer(SolverOwner):
         self._ik_start: tuple[Motion, Motion] | None = None   # last (pose, IK solution)
         self._planted: np.ndarray | None = None
         self._pelvis_mean: float | None = None      # metres, the root's running mean height
+        self._easing = limb_clearance.StreamEasing(self.config.style.arm_ease_seconds)
         self._phase = (style_layers.PhaseTracker(self._cycle_seconds)
                        if self._cycle_seconds is not None else None)
 
@@ -299,7 +306,8 @@ class FrameSynthesizer(SolverOwner):
                 solved = apply_offsets(base, *scale_offsets(*offsets, intensity))
         if layer is not None:
             solved = style_pose(solved, layer.scaled(intensity),
-                                None if phase is None else np.array([phase]))
+                                None if phase is None else np.array([phase]),
+                                self._eased(dt), allowed=self._allowance)
         baseline = Baseline(motion=pose, lma_config=LMAConfig(), features=np.empty((0, NUM_FEATURES)),
                             headings=heading[None],
                             pose=local, planted=planted[None], foot_positions=foot_positions,
@@ -309,6 +317,11 @@ class FrameSynthesizer(SolverOwner):
                             pelvis_rise=None if rise is None else np.array([rise]))
         bounce = self.rules.bounce_scale(coefficients, config.rules, intensity)
         return finish_feet(baseline, solved, feet[None], config, bounce=bounce).to_motion(pose)
+
+    def _eased(self, dt: float) -> limb_clearance.StreamEasing:
+        """The stream's easing of the limbs' give-way, advanced by this frame's ``dt``."""
+        self._easing.advance(dt)
+        return self._easing
 
     def _pelvis_rise(self, height: float, dt: float) -> float | None:
         """Metres the root is above its running mean height (an exponential mean with a time

@@ -65,8 +65,10 @@ class CalibrationConfig:
     enabled: bool = True
     clips_per_dataset: int = 3
     """Neutral clips per dataset and content edited for the cost (evenly spread by id)."""
-    gain_bounds: tuple[float, float] = (0.5, 3.0)
-    """Smallest and largest gain (1: the actors' own layer)."""
+    gain_bounds: tuple[float, float] = (0.5, 2.0)
+    """Smallest and largest gain (1: the actors' own layer).  At most twice what the actors
+    did: with 3, the angry walk's calibrated swing moved the fists about twice as fast as in
+    the actor's own clip."""
     penalty: float = 0.05
     """Weight of the squared log gains in the cost."""
     margin: float = 0.05

@@ -11,6 +11,7 @@ import numpy as np
 from eemc import rotations as rot
 from eemc.motion import Motion
 from eemc.synthesis import feet as feet_ik
+from eemc.synthesis import limb_clearance
 from eemc.synthesis import pace as pace_rules
 from eemc.synthesis import style as style_layers
 from eemc.synthesis.baseline import Baseline, finish_feet
@@ -39,31 +40,53 @@ def style_pace_note(baseline: Baseline, config: SynthesisConfig) -> str | None:
 
 
 def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
-               phase: np.ndarray | None) -> PoseArrays:
+               phase: np.ndarray | None, ease=None, clear: bool = True,
+               allowed: np.ndarray | None = None) -> PoseArrays:
     """``pose`` (F frames) with a style layer's offsets at each frame's gait ``phase`` (F,)
     (None: the phase-independent part): the root's tilt, the joints and the hinges rotated,
-    the root raised by the layer's height."""
+    the root raised by the layer's height; the hinges kept in their range and, with
+    ``clear``, the limbs out of the body (:mod:`~eemc.synthesis.limb_clearance`: the legs'
+    offsets scaled back, the arms turned out or scaled back).  ``ease`` eases each give-way
+    in time (a :class:`~eemc.synthesis.limb_clearance.ClipEasing` or ``StreamEasing``);
+    without it they are used as found.  ``allowed``: what each pair of the collision
+    shapes may overlap, (F, P) or (1, P) (default: as much as in ``pose``, plus 5 mm)."""
     rotations, hinges = layer.offsets(phase, pose.root_positions.shape[0])
-    # The root's tilt offset is right-multiplied onto the tilt (the root rotation without
-    # its heading H): H (H^-1 R) E = R E, so it is right-multiplied onto the root rotation,
-    # in one product with the joints'.
     current = np.concatenate([pose.root_rotations[:, None], pose.joint_quaternions], axis=1)
-    turned = rot.normalize(multiply(current, rot.from_exp_map(rotations)))
     roots = np.array(pose.root_positions)
     roots[:, 1] += layer.height
-    return PoseArrays(roots, turned[:, 0], turned[:, 1:], pose.hinge_angles + hinges)
+
+    def compose(rotations: np.ndarray, hinges: np.ndarray, frames=None) -> PoseArrays:
+        # The root's tilt offset is right-multiplied onto the tilt (the root rotation without
+        # its heading H): H (H^-1 R) E = R E, so it is right-multiplied onto the root
+        # rotation, in one product with the joints'.
+        take = slice(None) if frames is None else frames
+        turned = rot.normalize(multiply(current[take], rot.from_exp_map(rotations)))
+        return PoseArrays(roots[take], turned[:, 0], turned[:, 1:],
+                          limb_clearance.bounded_hinges(pose.hinge_angles[take], hinges))
+
+    if not clear:
+        return compose(rotations, hinges)
+    return limb_clearance.clear_limbs(pose, rotations, hinges, compose, ease, allowed)
 
 
 def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: PaceFactors,
                 config: SynthesisConfig) -> Motion:
     """The baseline with a style layer (already scaled by intensity) added at each frame's
     gait phase (:func:`style_pose`); then the stride (the feet put back on the baseline's
-    footprints, stretched along the route) and the tempo (:func:`pace.retime`)."""
+    footprints, stretched along the route), the tempo (:func:`pace.retime`) and, on the
+    frames that come out, the arms once more out of the body (the feet moved the thighs,
+    the resampling moved between frames; :func:`limb_clearance.clear_arms`)."""
     motion = baseline.motion
-    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase)
+    frames = int(round(config.style.arm_ease_seconds / float(np.median(motion.frame_durations))))
+    ease = limb_clearance.ClipEasing(frames, motion.loop)
+    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease)
     finished = finish_feet(baseline, styled, style_foot_offsets(baseline, styled, config),
                            config, pace.stride)
-    return pace_rules.retime(finished.to_motion(motion), pace.tempo)
+    edited = pace_rules.retime(finished.to_motion(motion), pace.tempo)
+    reference = pace_rules.retime(motion, pace.tempo)       # the baseline at the same phases
+    pose = PoseArrays.of(edited)
+    cleared = limb_clearance.clear_arms(PoseArrays.of(reference), pose, ease=ease)
+    return edited if cleared is pose else cleared.to_motion(edited)
 
 
 def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: SynthesisConfig
