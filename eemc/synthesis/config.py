@@ -47,6 +47,10 @@ class StyleConfig:
     """Metres a foot may move sideways from the baseline's footprint (the giant walk's
     legs ask for up to 18 cm, which the humanoid's legs cannot reach without the feet
     slipping); g5's largest is 0.1."""
+    keep_limbs_clear: bool = True
+    """Keep the limbs out of the body and the hinges in range
+    (:mod:`~eemc.synthesis.limb_clearance`); False: the layer's offsets as they are
+    (``scripts/limb_contacts.py`` compares the two)."""
     arm_ease_seconds: float = 0.1
     """A limb that gives way to keep out of the body (:mod:`~eemc.synthesis.limb_clearance`)
     starts and ends doing so over this many seconds on either side of the contact."""

@@ -307,7 +307,8 @@ class FrameSynthesizer(SolverOwner):
         if layer is not None:
             solved = style_pose(solved, layer.scaled(intensity),
                                 None if phase is None else np.array([phase]),
-                                self._eased(dt), allowed=self._allowance)
+                                self._eased(dt), config.style.keep_limbs_clear,
+                                self._allowance)
         baseline = Baseline(motion=pose, lma_config=LMAConfig(), features=np.empty((0, NUM_FEATURES)),
                             headings=heading[None],
                             pose=local, planted=planted[None], foot_positions=foot_positions,

@@ -61,8 +61,9 @@ def style_pose(pose: PoseArrays, layer: "style_layers.StyleLayer",
         # rotation, in one product with the joints'.
         take = slice(None) if frames is None else frames
         turned = rot.normalize(multiply(current[take], rot.from_exp_map(rotations)))
-        return PoseArrays(roots[take], turned[:, 0], turned[:, 1:],
-                          limb_clearance.bounded_hinges(pose.hinge_angles[take], hinges))
+        angles = (limb_clearance.bounded_hinges(pose.hinge_angles[take], hinges) if clear
+                  else pose.hinge_angles[take] + hinges)
+        return PoseArrays(roots[take], turned[:, 0], turned[:, 1:], angles)
 
     if not clear:
         return compose(rotations, hinges)
@@ -79,10 +80,13 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     motion = baseline.motion
     frames = int(round(config.style.arm_ease_seconds / float(np.median(motion.frame_durations))))
     ease = limb_clearance.ClipEasing(frames, motion.loop)
-    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease)
+    clear = config.style.keep_limbs_clear
+    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease, clear)
     finished = finish_feet(baseline, styled, style_foot_offsets(baseline, styled, config),
                            config, pace.stride)
     edited = pace_rules.retime(finished.to_motion(motion), pace.tempo)
+    if not clear:
+        return edited
     reference = pace_rules.retime(motion, pace.tempo)       # the baseline at the same phases
     pose = PoseArrays.of(edited)
     cleared = limb_clearance.clear_arms(PoseArrays.of(reference), pose, ease=ease)

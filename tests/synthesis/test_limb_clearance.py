@@ -59,7 +59,9 @@ def test_an_arm_swung_into_the_body_gives_way(deepmimic_walk):
     # the left arm, which was clear, is the baseline's; the right is turned out of the chest
     # and keeps its bend
     np.testing.assert_allclose(kept.joint_quaternions[:, 7], deepmimic_walk.joint_quaternions[:, 7])
-    kept_bend = np.isclose(kept.hinge_angles[:, 1], through.hinge_angles[:, 1])
+    bent = lc.bounded_hinges(deepmimic_walk.hinge_angles, np.broadcast_to(layer.hinges[0],
+                                                                          (kept.num_frames, 4)))
+    kept_bend = np.isclose(kept.hinge_angles[:, 1], bent[:, 1])
     assert kept_bend.mean() > 0.5
     assert not np.allclose(kept.joint_quaternions[:, 4], through.joint_quaternions[:, 4])
 

@@ -1,0 +1,72 @@
+"""How far the style method's edits put a limb into the body, with and without the limb guard.
+
+    python scripts/limb_contacts.py [--emotions Sad Angry ...] [--motions FILE ...]
+
+For each baseline (by default the neutral Bandai walk and run and the DeepMimic walk) and each
+emotion of the thesis's user test, the style edit at intensity 1 is made twice: as shipped
+(``StyleConfig.keep_limbs_clear``) and with the layer's offsets as they are.  Printed per edit:
+the deepest new overlap of the character's collision shapes against the baseline at the same
+phase (:func:`eemc.body_contact.new_penetration`), its two links, the elbows' range, and the
+classifier's reading of both edits.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from eemc import emotions
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--emotions", nargs="+", default=list(emotions.USER_TEST_EMOTIONS))
+    parser.add_argument("--motions", nargs="+", type=Path, default=None,
+                        help="baselines (default: the Bandai walk and run, the DeepMimic walk)")
+    args = parser.parse_args(argv)
+
+
+    from eemc import body_contact, humanoid as hum
+    from eemc.classifier import classify_motion, load_pad_regressor
+    from eemc.motion import load_motion
+    from eemc.synthesis.config import SynthesisConfig
+    from eemc.synthesis.evaluation import aligned_baseline
+    from eemc.synthesis.synthesizer import Synthesizer
+    from spacetime.env import motion_file_for
+
+    motions = args.motions or [REPO / "data/motions/bandai_walk_neutral.json",
+                               REPO / "data/motions/bandai_run_neutral.json",
+                               motion_file_for("walk")]
+    names = [emotions.preset_emotion(e)[0] for e in args.emotions]
+    regressor = load_pad_regressor()
+    shipped = SynthesisConfig()
+    free = dataclasses.replace(shipped, style=dataclasses.replace(shipped.style,
+                                                                  keep_limbs_clear=False))
+    elbows = [hum.HINGE_INDEX["right_elbow"], hum.HINGE_INDEX["left_elbow"]]
+    print("baseline | emotion | guard | deepest new overlap | elbows (rad) | read as")
+    worst = {True: 0.0, False: 0.0}
+    with Synthesizer(shipped) as guarded, Synthesizer(free) as unguarded:
+        for path in motions:
+            baseline = load_motion(path)
+            for emotion in names:
+                for guard, synthesizer in ((True, guarded), (False, unguarded)):
+                    edited = synthesizer.synthesize(baseline, emotions.PRESETS[emotion],
+                                                    "style", 1.0).motion
+                    depth, pair = body_contact.new_penetration(
+                        aligned_baseline(baseline, edited), edited)
+                    worst[guard] = max(worst[guard], depth)
+                    reading = classify_motion(regressor, edited).final.emotion
+                    bend = edited.hinge_angles[:, elbows]
+                    print(f"{path.name} | {emotion} | {'on' if guard else 'off'} | "
+                          f"{100 * depth:.1f} cm {pair or ''} | "
+                          f"{bend.min():.2f} to {bend.max():.2f} | {reading}")
+    print(f"deepest over all: guard on {100 * worst[True]:.1f} cm, off {100 * worst[False]:.1f} cm")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
