@@ -30,8 +30,15 @@ def test_a_tired_reference_trains_like_the_walk(tmp_path):
     assert script.main(["--emotions", "tired", "--out", str(out), "--train-args", str(tmp_path)]) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     row = manifest["references"]["Tired"]
-    assert manifest["command"].startswith("python scripts/emotion_references.py --emotions tired")
+    assert row["command"].startswith("python scripts/emotion_references.py --emotions tired")
+    assert row["method"] == "style" and row["style_model_created_utc"]
     assert "CC BY-NC 4.0" in (out / "ATTRIBUTION.md").read_text()
+    # another emotion later keeps this one's row and file (a policy may have been trained on it)
+    tired_text = (out / row["file"]).read_text()
+    assert script.main(["--emotions", "sad", "--out", str(out), "--train-args", str(tmp_path)]) == 0
+    again = json.loads((out / "manifest.json").read_text())["references"]
+    assert again["Tired"] == row and "Sad" in again
+    assert (out / row["file"]).read_text() == tired_text
 
     walk = load_motion(motion_file_for("walk"))
     tired = load_motion(out / row["file"])
