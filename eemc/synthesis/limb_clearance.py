@@ -1,27 +1,33 @@
 """Keeping an edit's limbs out of the body, and its hinges inside their range.
 
-A style layer is the mean change of a few actors; added to another character's
-arms, or at a calibrated gain, it can put a fist through the head or an elbow into
-the pelvis (:mod:`eemc.body_contact` measures it; the learned layers did so by up to
-12 cm before this module), and it can bend an elbow past straight or past 150°.
-Two guards, applied wherever a layer's offsets are added to a pose
+A style layer is the mean change of a few actors; added to another character's arms, or
+at a calibrated gain, it can put a fist through the head or an elbow into the pelvis
+(:mod:`eemc.body_contact` measures it; ``scripts/limb_contacts.py`` compares edits with
+and without this module), and it can bend an elbow past straight or past 150°.  The
+guards, applied wherever a layer's offsets are added to a pose
 (:func:`eemc.synthesis.style_edit.style_pose`, batch and per-frame):
 
 - **hinge range**: an offset that would take a knee or elbow towards the end of its
   range (:data:`HINGE_RANGE`) is compressed smoothly, ``room * (1 - exp(-d / room))``
   for an offset ``d`` towards a limit ``room`` radians away: a small offset is kept as
   it is, a large one comes ever closer to the limit without passing it.
-- **limb clearance**: per frame and limb (each arm, and the two legs together), the
-  largest fraction ``s`` in [0, 1] of that limb's offsets (an arm's shoulder and elbow;
-  the legs' hips, knees and ankles) at which none of its pairs of
-  :data:`eemc.body_contact.PAIRS` is more than :data:`TOLERANCE` deeper than in the pose
-  before the layer (found by bisection, all limbs together); then, over a clip, the
-  fractions are spread in time (:func:`spread`) so the limb eases out of the way before
-  the contact and back after it instead of stopping dead.  The trunk keeps its offsets:
-  the limb gives way, as a person's does.  A limb already inside the body before the
-  edit is not asked to leave it.  The legs' fraction applies before the feet are put on
-  their footprints (the leg IK then moves the legs again), so it narrows, not removes,
-  a crossing of the shins.
+- **allowance**: a pair of :data:`eemc.body_contact.PAIRS` may overlap as much as in the
+  pose before the layer, plus :data:`TOLERANCE` (:func:`allowance`); a limb already
+  inside the body before the edit is not asked to leave it.
+- **the arms** (:func:`clear_arms`): an arm deeper than that turns at the shoulder, about
+  the world axis that moves its deepest contact straight out of the other shape, by the
+  smallest angle up to :data:`MAX_TURN` that clears it (bisection): it keeps its bend and
+  swing, held a little away from the body.  Where that is not enough, the arm's change
+  (shoulder and elbow) is scaled back: the largest fraction in [0, 1] that clears it
+  (:func:`limb_fractions`, bisection).
+- **the legs** (:func:`clear_limbs`): their offsets (hips, knees, ankles) are scaled
+  back together where one leg would be in the other.  This acts before the feet are put
+  on their footprints (the leg IK then moves the legs again), so it narrows, not
+  removes, a crossing of the shins.
+- **easing**: each give-way (turn angle, scale-back) is eased in time so a limb moves out
+  of the way before the contact and back after it instead of stopping dead
+  (:class:`ClipEasing` for a clip, :class:`StreamEasing` for a stream of frames).  The
+  trunk keeps its offsets: the limb gives way, as a person's does.
 
 Glossary: F frames, P pairs.
 """
