@@ -116,12 +116,6 @@ def closest_points(p1, q1, p2, q2) -> tuple[np.ndarray, np.ndarray]:
     return p1 + s[..., None] * d1, p2 + t[..., None] * d2
 
 
-def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
-    """Distances (...,) between the segments p1-q1 and p2-q2 (..., 3) (:func:`closest_points`)."""
-    first, second = closest_points(p1, q1, p2, q2)
-    return np.linalg.norm(first - second, axis=-1)
-
-
 @functools.cache
 def _shape_table() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(links (S,), segment ends in their link frames (S, 2, 3), radii (S,), and for
@@ -166,7 +160,9 @@ def penetration_depths(positions: np.ndarray, orientations: np.ndarray) -> np.nd
 
 
 def motion_depths(motion) -> np.ndarray:
-    """(F, P) :func:`penetration_depths` of every frame of ``motion`` (a :class:`~eemc.motion.Motion`)."""
+    """(F, P) :func:`penetration_depths` of every frame of ``motion`` (a
+    :class:`~eemc.motion.Motion`, or anything with its root positions and rotations, joint
+    quaternions and hinge angles)."""
     positions, orientations = hum.forward_kinematics(
         motion.root_positions, motion.root_rotations, motion.joint_quaternions, motion.hinge_angles)
     return penetration_depths(positions, orientations)

@@ -30,11 +30,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
 
-    from eemc import body_contact, humanoid as hum
-    from eemc.classifier import classify_motion, load_pad_regressor
+    from eemc import humanoid as hum
+    from eemc.classifier import load_pad_regressor
     from eemc.motion import load_motion
     from eemc.synthesis.config import SynthesisConfig
-    from eemc.synthesis.evaluation import aligned_baseline
+    from eemc.synthesis.evaluation import evaluate_edit
     from eemc.synthesis.synthesizer import Synthesizer
     from spacetime.env import motion_file_for
 
@@ -54,16 +54,15 @@ def main(argv: list[str] | None = None) -> int:
             baseline = load_motion(path)
             for emotion in names:
                 for guard, synthesizer in ((True, guarded), (False, unguarded)):
-                    edited = synthesizer.synthesize(baseline, emotions.PRESETS[emotion],
-                                                    "style", 1.0).motion
-                    depth, pair = body_contact.new_penetration(
-                        aligned_baseline(baseline, edited), edited)
-                    worst[guard] = max(worst[guard], depth)
-                    reading = classify_motion(regressor, edited).final.emotion
+                    target = emotions.PRESETS[emotion]
+                    edited = synthesizer.synthesize(baseline, target, "style", 1.0).motion
+                    report = evaluate_edit(baseline, edited, target, regressor)
+                    worst[guard] = max(worst[guard], report.body_penetration)
                     bend = edited.hinge_angles[:, elbows]
                     print(f"{path.name} | {emotion} | {'on' if guard else 'off'} | "
-                          f"{100 * depth:.1f} cm {pair or ''} | "
-                          f"{bend.min():.2f} to {bend.max():.2f} | {reading}")
+                          f"{100 * report.body_penetration:.1f} cm "
+                          f"{report.body_penetration_pair or ''} | "
+                          f"{bend.min():.2f} to {bend.max():.2f} | {report.nearest}")
     print(f"deepest over all: guard on {100 * worst[True]:.1f} cm, off {100 * worst[False]:.1f} cm")
     return 0
 

@@ -8,8 +8,13 @@ from eemc import body_contact as bc
 from eemc import humanoid as hum
 
 
+def _segment_distances(p1, q1, p2, q2) -> np.ndarray:
+    first, second = bc.closest_points(p1, q1, p2, q2)
+    return np.linalg.norm(first - second, axis=-1)
+
+
 def _distance(p1, q1, p2, q2) -> float:
-    return float(bc._segment_distances(*(np.asarray(v, dtype=float) for v in (p1, q1, p2, q2))))
+    return float(_segment_distances(*(np.asarray(v, dtype=float) for v in (p1, q1, p2, q2))))
 
 
 def test_segment_distances_known_by_hand():
@@ -29,7 +34,7 @@ def test_segment_distances_match_a_dense_search():
     rng = np.random.default_rng(0)
     points = rng.normal(size=(300, 4, 3))
     points[::3, 3] = points[::3, 2]                          # some second segments are points
-    ours = bc._segment_distances(*(points[:, i] for i in range(4)))
+    ours = _segment_distances(*(points[:, i] for i in range(4)))
     s = np.linspace(0.0, 1.0, 401)
     for k in range(0, 300, 7):
         p1, q1, p2, q2 = points[k]

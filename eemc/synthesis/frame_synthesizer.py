@@ -147,11 +147,7 @@ class FrameSynthesizer(SolverOwner):
         self._fade_start = 0.0
         self._target: tuple[tuple[float, float, float], str] | None = None
         self._cycle_seconds = cycle_seconds(analysed)
-        # what each pair of the collision shapes may overlap in an edited frame: as much as
-        # anywhere in the recorded baseline, plus the tolerance (computed once; a batch edit
-        # compares frame by frame)
-        self._allowance = limb_clearance.allowance(PoseArrays.of(baseline)).max(axis=0,
-                                                                                keepdims=True)
+        self._allowance: np.ndarray | None = None   # see _limb_allowance
         self.reset()
 
     # ---------------------------------------------------------- lifecycle
@@ -308,7 +304,7 @@ class FrameSynthesizer(SolverOwner):
             solved = style_pose(solved, layer.scaled(intensity),
                                 None if phase is None else np.array([phase]),
                                 self._eased(dt), config.style.keep_limbs_clear,
-                                self._allowance)
+                                self._limb_allowance())
         baseline = Baseline(motion=pose, lma_config=LMAConfig(), features=np.empty((0, NUM_FEATURES)),
                             headings=heading[None],
                             pose=local, planted=planted[None], foot_positions=foot_positions,
@@ -318,6 +314,15 @@ class FrameSynthesizer(SolverOwner):
                             pelvis_rise=None if rise is None else np.array([rise]))
         bounce = self.rules.bounce_scale(coefficients, config.rules, intensity)
         return finish_feet(baseline, solved, feet[None], config, bounce=bounce).to_motion(pose)
+
+    def _limb_allowance(self) -> np.ndarray:
+        """(1, P) what each pair of the collision shapes may overlap in an edited frame: as
+        much as anywhere in the recorded baseline, plus the tolerance (a batch edit compares
+        frame by frame).  Computed on the first style edit, once."""
+        if self._allowance is None:
+            self._allowance = limb_clearance.allowance(PoseArrays.of(self._recorded)).max(
+                axis=0, keepdims=True)
+        return self._allowance
 
     def _eased(self, dt: float) -> limb_clearance.StreamEasing:
         """The stream's easing of the limbs' give-way, advanced by this frame's ``dt``."""

@@ -88,7 +88,7 @@ def bounded_hinges(base: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 def allowance(pose) -> np.ndarray:
     """(F, P) metres each pair may overlap in an edit of ``pose``
     (a :class:`~eemc.synthesis.pose_offsets.PoseArrays`): its own overlap plus :data:`TOLERANCE`."""
-    return _depths(pose) + TOLERANCE
+    return body_contact.motion_depths(pose) + TOLERANCE
 
 
 def limb_fractions(rotations: np.ndarray, hinges: np.ndarray, compose, allowed: np.ndarray,
@@ -147,10 +147,6 @@ def _look(pose) -> _Look:
     positions, orientations = hum.forward_kinematics(
         pose.root_positions, pose.root_rotations, pose.joint_quaternions, pose.hinge_angles)
     return _Look(positions, orientations, body_contact.contacts(positions, orientations))
-
-
-def _depths(pose) -> np.ndarray:
-    return np.maximum(_look(pose).found.depths, 0.0)
 
 
 def _limb_violations(depths: np.ndarray, allowed: np.ndarray) -> np.ndarray:
@@ -336,7 +332,8 @@ def clear_arms(before, after, allowed: np.ndarray | None = None, ease=None,
     ``after`` itself when nothing gives way."""
     allowed = allowance(before) if allowed is None else allowed
     look = _look(after) if look is None else look
-    if _limb_violations(look.found.depths, allowed)[:, :2].any():
+    arms_in = _limb_violations(look.found.depths, allowed)[:, :2]
+    if arms_in.any():
         axes, inside = _turn_directions(look, allowed)
     else:                                         # the common case: both arms clear
         count = look.positions.shape[0]
@@ -360,7 +357,7 @@ def clear_arms(before, after, allowed: np.ndarray | None = None, ease=None,
         turned = _turned(after, chest, axes, angles)
         remaining = _violations(turned, allowed)[:, :2]
     else:
-        turned, remaining = after, _limb_violations(look.found.depths, allowed)[:, :2]
+        turned, remaining = after, arms_in
     return _scaled_back(before, turned, allowed, ease, remaining)
 
 
@@ -371,9 +368,8 @@ def _scaled_back(before, after, allowed: np.ndarray, ease, inside: np.ndarray):
     give = np.zeros((count, 2))
     if not inside.any() and ease is None:
         return after
-    arms = [channel for limb in _LIMB_ROTATIONS[:2] for channel in limb]
-    joints = [channel - 1 for channel in arms]
-    elbows = [joint for limb in _LIMB_HINGES[:2] for joint in limb]
+    joints, elbows = list(_SHOULDER_JOINTS), [joint for limb in _LIMB_HINGES[:2] for joint in limb]
+    arms = [_CHANNEL[hum.SPHERICAL_JOINTS[joint]] for joint in joints]
 
     def offsets():
         rotations = np.zeros((count, len(_CHANNEL) + 1, 3))
@@ -413,12 +409,10 @@ def _scaled_back(before, after, allowed: np.ndarray, ease, inside: np.ndarray):
         return eased
     # The change scaled here includes the turn of the step before: easing a neighbour's
     # scale-back into a frame that a turn had cleared can undo that turn.  Such frames keep
-    # the fraction found for them (clear by construction).
-    fractions[:, :2] = 1.0 - found
-    exact = compose(*scaled_limbs(rotations, hinges, fractions))
-    undone = _violations(eased, allowed)[:, :2] & ~_violations(exact, allowed)[:, :2]
+    # the fraction found for them (clear by construction; where even none of the change
+    # clears a frame, its eased give-way is already the whole of it).
+    undone = _violations(eased, allowed)[:, :2]
     if not undone.any():
         return eased
-    fractions[:, :2] = np.where(undone, found, give)
-    fractions[:, :2] = 1.0 - fractions[:, :2]
+    fractions[:, :2] = 1.0 - np.where(undone, found, give)
     return compose(*scaled_limbs(rotations, hinges, fractions))
