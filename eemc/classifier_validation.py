@@ -55,7 +55,12 @@ def _clip_infos(dataset: LmaDataset) -> dict[str, Clip]:
 def take_out_folds(dataset: LmaDataset, seed: int = 0, num_folds: int = TAKE_OUT_FOLDS
                    ) -> dict[str, int]:
     """Clip id -> fold: dataset-1 by content, dataset-2 spread per (content, style)."""
-    infos = _clip_infos(dataset)
+    return take_out_folds_of(_clip_infos(dataset), seed, num_folds)
+
+
+def take_out_folds_of(infos: Mapping[str, Clip], seed: int = 0, num_folds: int = TAKE_OUT_FOLDS
+                      ) -> dict[str, int]:
+    """:func:`take_out_folds` of clips given as clip id -> :class:`~eemc.dataset.Clip`."""
     contents = sorted({info.content for info in infos.values() if info.dataset == 1})
     rng = np.random.default_rng(seed)
     folds: dict[str, int] = {}

@@ -131,10 +131,13 @@ def fit_softmax(features: np.ndarray, emotion_names: Sequence[str], weights: np.
 
 
 def save_softmax(model: SoftmaxPadModel, folder: str | os.PathLike, *, config: Mapping,
-                 metrics: Mapping, data: Mapping | None = None, extra: Mapping | None = None) -> dict:
+                 metrics: Mapping, data: Mapping | None = None, extra: Mapping | None = None,
+                 kind: str = MODEL_KIND, input_note: str | None = None) -> dict:
     """Write ``model`` as a model folder (weights and scaler JSON, manifest); returns the manifest.
 
-    ``extra["lma_config"]`` should say how the training features were extracted."""
+    ``extra["lma_config"]`` should say how the training features were extracted.  ``kind``
+    and ``input_note`` let a model on other features (:mod:`eemc.pose_reader`) use the same
+    files under its own kind."""
     with artifacts.ArtifactWriter(folder) as writer:
         writer.save_json(WEIGHTS_FILE, {"emotions": list(model.emotions),
                                         "emotion_pads": model.emotion_pads.tolist(),
@@ -147,22 +150,23 @@ def save_softmax(model: SoftmaxPadModel, folder: str | os.PathLike, *, config: M
             "meaning": "expected PAD of the emotion probabilities (softmax over the labelled emotions)",
             "range": [-1.0, 1.0],
             "emotions": list(model.emotions),
-            "input": "raw LMA feature sets in feature_names order; standardised with scaler.json",
+            "input": input_note or ("raw LMA feature sets in feature_names order; "
+                                    "standardised with scaler.json"),
         }
         return writer.write_manifest(
-            kind=MODEL_KIND, feature_names=model.feature_names, labels=labels, config=config,
+            kind=kind, feature_names=model.feature_names, labels=labels, config=config,
             data=data if data is not None else artifacts.BANDAI_NAMCO_DATA_SOURCE,
             metrics=metrics, extra=extra)
 
 
-def load_softmax(folder: str | os.PathLike, *, feature_names: Sequence[str] | None = None
-                 ) -> SoftmaxPadModel:
-    """Load and verify a folder written by :func:`save_softmax`.
+def load_softmax(folder: str | os.PathLike, *, feature_names: Sequence[str] | None = None,
+                 kind: str = MODEL_KIND) -> SoftmaxPadModel:
+    """Load and verify a folder written by :func:`save_softmax` (with the same ``kind``).
 
     Raises:
         InputError: missing, mismatching or corrupted model files.
     """
-    artifact = artifacts.load_artifact(folder, kind=MODEL_KIND, feature_names=feature_names)
+    artifact = artifacts.load_artifact(folder, kind=kind, feature_names=feature_names)
     payload = artifact.load_json(WEIGHTS_FILE)
     scaler = Standardizer.from_json(artifact.load_json(SCALER_FILE), artifact.path(SCALER_FILE))
     try:

@@ -15,14 +15,15 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-HELP = ("Train a model: `train classifier`, `train softmax-classifier`, `train generators` "
-        "or `train style`.")
+HELP = ("Train a model: `train classifier`, `train softmax-classifier`, `train generators`, "
+        "`train style` or `train reader`.")
 
 TARGETS: dict[str, str] = {
     "classifier": "eemc.commands.train_classifier",
     "generators": "eemc.commands.train_generators",
     "style": "eemc.commands.train_style",
     "softmax-classifier": "eemc.commands.train_softmax",
+    "reader": "eemc.commands.train_reader",
 }
 """Target name -> module implementing it."""
 

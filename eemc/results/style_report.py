@@ -24,7 +24,8 @@ import numpy as np
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS
 from eemc.loading import load_any_motion
 from eemc.reports import write_report
-from eemc.results.synthesis_report import DEFAULT_BASELINES, edit_row, fmt_body, fmt_route
+from eemc.results.synthesis_report import (DEFAULT_BASELINES, edit_row, fmt_body, fmt_reader,
+                                           fmt_route, reader_record)
 from eemc.synthesis.style import as_style_model
 from eemc.synthesis.synthesizer import Synthesizer
 
@@ -39,8 +40,10 @@ def deepmimic_baselines() -> dict[str, Path]:
 
 
 def style_report(docs: str | Path, regressor, style_model=None, render: bool = True,
-                 command: str | None = None, log: Callable[[str], None] = print) -> dict:
-    """Run both tests and write ``docs/style_results.md`` and ``.json``; returns the record."""
+                 command: str | None = None, log: Callable[[str], None] = print,
+                 reader=None) -> dict:
+    """Run both tests and write ``docs/style_results.md`` and ``.json``; returns the record.
+    ``reader``: the independent reader (:mod:`eemc.pose_reader`) whose reading each row adds."""
     from eemc.classifier import classify_motion
     from eemc.render import RenderConfig, render_motion
 
@@ -56,7 +59,7 @@ def style_report(docs: str | Path, regressor, style_model=None, render: bool = T
                                     solver=synthesizer.solver)
                 result = blind.synthesize(motion, PRESETS[emotion], "style")
                 held_out.append(edit_row(clip, "style without it", emotion, motion, result, regressor,
-                                     contact))
+                                         contact, reader))
                 log(f"{clip:5s} without {emotion:9s} -> {held_out[-1]['nearest']} "
                     f"(PAD error {held_out[-1]['pad_error']:.2f})")
         foreign, baselines = [], {}
@@ -69,7 +72,8 @@ def style_report(docs: str | Path, regressor, style_model=None, render: bool = T
             for method in ("style", "ae"):
                 for emotion in USER_TEST_EMOTIONS:
                     result = synthesizer.synthesize(motion, PRESETS[emotion], method)
-                    foreign.append(edit_row(clip, method, emotion, motion, result, regressor, contact))
+                    foreign.append(edit_row(clip, method, emotion, motion, result, regressor, contact,
+                                            reader))
                     log(f"{clip:14s} {method:5s} {emotion:9s} -> {foreign[-1]['nearest']} "
                         f"(PAD error {foreign[-1]['pad_error']:.2f})")
         renders = []
@@ -86,6 +90,7 @@ def style_report(docs: str | Path, regressor, style_model=None, render: bool = T
               "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
               "classifier": regressor.manifest.get("created_utc"),
               "classifier_kind": regressor.manifest.get("kind"),
+              "reader": reader_record(reader),
               "style_model": model.manifest.get("created_utc"),
               "held_out_rows": held_out, "deepmimic_baselines": baselines,
               "deepmimic_rows": foreign, "renders": renders}
@@ -99,14 +104,14 @@ def _pad(values) -> str:
 
 def _table(rows: Sequence[dict]) -> list[str]:
     lines = ["| baseline | method | emotion | classifier on edit | PAD error | nearest | "
-             "tempo / stride | route (root path) | contacts | planted slide | new penetration | "
-             "limbs into the body |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "independent reader | tempo / stride | route (root path) | contacts | planted slide | "
+             "new penetration | limbs into the body |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(
             f"| {r['clip']} | {r['method']} | {r['emotion']} | {_pad(r['predicted_pad'])} | "
             f"{r['pad_error']:.2f} | {r['nearest']} ({'**hit**' if r['hit'] else 'miss'}) | "
-            f"{r['tempo']:.2f} / {r['stride']:.2f} | {fmt_route(r)} | "
+            f"{fmt_reader(r)} | {r['tempo']:.2f} / {r['stride']:.2f} | {fmt_route(r)} | "
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
             f"{1000 * r['feet']['planted_slide']:.1f} mm | "
             f"{1000 * r['feet']['new_penetration']:.1f} mm | {fmt_body(r)} |")
@@ -117,8 +122,11 @@ def _summary(rows: Sequence[dict], key: str) -> list[str]:
     lines = []
     for value in dict.fromkeys(r[key] for r in rows):
         group = [r for r in rows if r[key] == value]
+        read = [r for r in group if "reader_hit" in r]
         lines.append(f"- {value}: {sum(r['hit'] for r in group)} of {len(group)} hits, mean PAD "
-                     f"error {np.mean([r['pad_error'] for r in group]):.2f}")
+                     f"error {np.mean([r['pad_error'] for r in group]):.2f}"
+                     + (f"; the independent reader names {sum(r['reader_hit'] for r in read)} of "
+                        f"{len(read)}" if read else ""))
     return lines
 
 
@@ -129,7 +137,10 @@ def style_markdown(record: dict) -> str:
              f"Made {record['created']} with the classifier of kind `{record.get('classifier_kind')}`, the style "
              "layers in `models/style` and the generators in `models/generators_gait` (for the "
              "rules' rows), default `SynthesisConfig`, intensity 1. How each number is measured: "
-             "`eemc/synthesis/evaluation.py`; the method: `docs/style.md`.", "",
+             "`eemc/synthesis/evaluation.py`; the method: `docs/style.md`."
+             + (" The independent reader (`eemc/pose_reader.py`, `models/reader`: posture, swing, "
+                "speed and cadence, no LMA feature; nothing in the synthesis reads it) gives a "
+                "second opinion on every edit." if record.get("reader") else ""), "",
              "## Generalisation in PAD: each emotion left out", "",
              "For each emotion the layer model is refitted without that emotion's clips and "
              "asked for its PAD: the layer comes from the labelled emotions around it (Tired "
@@ -153,16 +164,18 @@ def style_markdown(record: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from eemc.classifier import load_pad_regressor
-    from eemc.results.synthesis_report import report_main, report_parser
+    from eemc.results.synthesis_report import load_models, report_main, report_parser
 
     parser = report_parser(__doc__.split("\n\n")[0])
     parser.add_argument("--style-model", type=Path, default=None)
 
     def load(args):
-        return load_pad_regressor(args.classifier), as_style_model(args.style_model)
+        regressor, reader = load_models(args)
+        return regressor, as_style_model(args.style_model), reader
 
     def report(args, loaded, command: str) -> None:
-        style_report(args.docs, *loaded, render=not args.no_render, command=command)
+        regressor, model, reader = loaded
+        style_report(args.docs, regressor, model, render=not args.no_render, command=command,
+                     reader=reader)
 
     return report_main("style_report.py", parser, argv, load, report)

@@ -131,12 +131,13 @@ def fmt_body(row: dict) -> str:
 
 
 def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
-             contact_height: float) -> dict:
+             contact_height: float, reader=None) -> dict:
     """One edit's figures (:func:`evaluate_edit` against its target emotion) as a report row;
-    each report adds what only it shows."""
+    each report adds what only it shows.  ``reader``: the independent reader
+    (:class:`eemc.pose_reader.PoseReader`), whose reading of the edit is added, or None."""
     target = PRESETS[emotion]
     report = evaluate_edit(motion, result.motion, target, regressor, contact_height)
-    return {
+    return reader_columns(reader, result.motion, emotion) | {
         "clip": clip, "method": method, "emotion": emotion, "target_pad": list(target),
         "predicted_pad": list(report.predicted_pad), "pad_error": report.pad_error,
         "nearest": report.nearest, "hit": report.nearest == emotion,
@@ -150,6 +151,33 @@ def edit_row(clip: str, method: str, emotion: str, motion, result, regressor,
         "body_penetration_pair": report.body_penetration_pair,
         "duration_seconds": result.motion.duration, "baseline_duration_seconds": motion.duration,
     }
+
+
+def reader_columns(reader, motion, emotion: str) -> dict:
+    """The independent reader's reading of ``motion`` as report columns (none without a reader)."""
+    if reader is None:
+        return {}
+    reading = reader.read(motion)
+    return {"reader_pad": [float(v) for v in reading.pad], "reader_nearest": reading.emotion,
+            "reader_hit": reading.emotion == emotion}
+
+
+def fmt_reader(row: dict) -> str:
+    """A row's independent reading: the nearest preset, marked hit or miss; — without one."""
+    if "reader_nearest" not in row:
+        return "—"
+    return f"{row['reader_nearest']} ({'**hit**' if row['reader_hit'] else 'miss'})"
+
+
+def reader_record(reader) -> dict | None:
+    """What a report records of the reader it used: when it was made, its take-out score."""
+    if reader is None:
+        return None
+    manifest = reader.model.manifest
+    chosen = manifest.get("metrics", {}).get("chosen")
+    take_out = manifest.get("metrics", {}).get("take_out", {}).get(chosen, {})
+    return {"created_utc": manifest.get("created_utc"), "chosen": chosen,
+            "take_out_named_right": take_out.get("named_right"), "take_out_clips": take_out.get("clips")}
 
 
 def gain_shares(regressor, top: int = 4) -> dict[str, list[tuple[str, float]]]:
@@ -202,10 +230,11 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                      generator: Callable | None = None, render: bool = True,
                      command: str | None = None, log: Callable[[str], None] = print,
                      generators: str | os.PathLike | None = None,
-                     style_model=None) -> dict:
+                     style_model=None, reader=None) -> dict:
     """Run the edits, write the report files into ``docs``; returns the JSON record.
     ``style_model``: the style method's model (a loaded one or its folder; None: the
-    shipped ``models/style``)."""
+    shipped ``models/style``); ``reader``: the independent reader whose reading each row
+    adds (:mod:`eemc.pose_reader`), or None."""
     from eemc.classifier import classify_motion
     from eemc.render import RenderConfig, render_motion
     from eemc.sim.camera import CameraConfig
@@ -224,7 +253,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
                     target = PRESETS[emotion]
                     result = synthesizer.synthesize(motion, target, method, 1.0)
                     row = edit_row(clip, method, emotion, motion, result, regressor,
-                                   synthesis_config.ik.foot_contact_height)
+                                   synthesis_config.ik.foot_contact_height, reader)
                     speeds = speed_ratios(result)
                     row.update(fit=fit_description(synthesis_config),
                                baseline_pad=list(base_final.pad),
@@ -244,13 +273,14 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
             rows_of_clip = [r for r in rows if r["clip"] == clip]
             rows_of_clip[0]["baseline_nearest"] = base_final.emotion
         others = (_other_rows(synthesizer, regressor, config.methods,
-                              synthesis_config.ik.foot_contact_height, log)
+                              synthesis_config.ik.foot_contact_height, log, reader)
                   if config.other_baselines else [])
     record = {
         "command": command,
         "created": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "classifier": regressor.manifest.get("created_utc"),
         "classifier_kind": regressor.manifest.get("kind"),
+        "reader": reader_record(reader),
         "generators": str(generators) if generators is not None else "models/generators_gait",
         "style_model": (synthesizer.style_model.manifest.get("created_utc")
                         if "style" in config.methods else None),
@@ -271,7 +301,7 @@ def synthesis_report(docs: str | os.PathLike, regressor, baselines: dict[str, Pa
 
 
 def _other_rows(synthesizer: Synthesizer, regressor, methods, contact_height: float,
-                log: Callable[[str], None]) -> list[dict]:
+                log: Callable[[str], None], reader=None) -> list[dict]:
     """Rows of the :data:`OTHER_BASELINES` edits, each clip to the emotions it does not show."""
     from eemc.classifier import classify_motion
 
@@ -284,7 +314,8 @@ def _other_rows(synthesizer: Synthesizer, regressor, methods, contact_height: fl
                 target = PRESETS[emotion]
                 result = synthesizer.synthesize(motion, target, method, 1.0,
                                                 baseline_pad=PRESETS[other.shows])
-                row = edit_row(clip, method, emotion, motion, result, regressor, contact_height)
+                row = edit_row(clip, method, emotion, motion, result, regressor, contact_height,
+                               reader)
                 row.update(shows=other.shows, baseline_pad=list(base_final.pad),
                            baseline_nearest=base_final.emotion,
                            baseline_pad_error=float(math.dist(base_final.pad, target)))
@@ -359,6 +390,16 @@ def _intro_lines(record: dict) -> list[str]:
              "collision shapes (`eemc/body_contact.py`), and the two links. Every edited frame "
              "is compared with the baseline at the same phase (`eemc/synthesis/evaluation.py`).",
              ""]
+    reader = record.get("reader")
+    if reader:
+        lines += ["*Independent reader*: a second model that reads the edit another way "
+                  "(`eemc/pose_reader.py`, `models/reader`, made "
+                  f"{reader['created_utc']}): posture, swing, speed and cadence over 2.5 s "
+                  "stretches, no LMA feature; it names "
+                  f"{reader['take_out_named_right']} of {reader['take_out_clips']} Bandai walks "
+                  "and runs right with whole takes held out. Nothing in the synthesis reads it, "
+                  "so where it agrees the edit is not a caricature that only the classifier "
+                  "likes.", ""]
     if record.get("classifier_gain_shares"):
         lines += ["*The classifier's largest features* (share of each regressor's total split gain; for the emotion softmax, of the expected PAD's sensitivity at the training mean): " +
                   "; ".join(f"{name}: " + ", ".join(f"{feature} {share:.0%}" for feature, share in ranked)
@@ -370,8 +411,9 @@ def _summary_lines(rows: list[dict], others: list[dict]) -> list[str]:
     """The summary table: hits and mean PAD error per method."""
     lines = ["## Summary", "",
              "| method | neutral walk and run: hits | mean PAD error | readings toward the target | "
-             "baselines not neutral: hits | mean PAD error |",
-             "| --- | --- | --- | --- | --- | --- |"]
+             "baselines not neutral: hits | mean PAD error | independent reader: hits, neutral / "
+             "not neutral |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for method in dict.fromkeys(r["method"] for r in rows):
         group = [r for r in rows if r["method"] == method]
         other = [r for r in others if r["method"] == method]
@@ -380,9 +422,16 @@ def _summary_lines(rows: list[dict], others: list[dict]) -> list[str]:
         lines.append(f"| `{method}` | {sum(r['hit'] for r in group)} of {len(group)} | "
                      f"{np.mean([r['pad_error'] for r in group]):.2f} | {closer} of {3 * len(group)} | "
                      + (f"{sum(r['hit'] for r in other)} of {len(other)} | "
-                        f"{np.mean([r['pad_error'] for r in other]):.2f} |" if other else "— | — |"))
+                        f"{np.mean([r['pad_error'] for r in other]):.2f} |" if other else "— | — |")
+                     + f" {_reader_hits(group)} / {_reader_hits(other)} |")
     lines.append("")
     return lines
+
+
+def _reader_hits(rows: list[dict]) -> str:
+    """"H of N" of the independent reader's hits among ``rows``; — where none has a reading."""
+    read = [r for r in rows if "reader_hit" in r]
+    return f"{sum(r['reader_hit'] for r in read)} of {len(read)}" if read else "—"
 
 
 def _clip_lines(clip: str, method: str, group: list[dict]) -> list[str]:
@@ -399,19 +448,21 @@ def _clip_lines(clip: str, method: str, group: list[dict]) -> list[str]:
              f"**{mean_error:.2f}** after the edit against {mean_base:.2f} for the "
              "unedited baseline (the distance the edit had to cover); the edit moved "
              f"the classifier's reading closer to the target on **{closer} of "
-             f"{3 * len(group)}** coordinates (P, A, D of each emotion).", "",
+             f"{3 * len(group)}** coordinates (P, A, D of each emotion). The independent "
+             f"reader names {_reader_hits(group)}.", "",
              "| emotion | target PAD | classifier on edit | PAD error (baseline's) | nearest | "
-             "tempo / stride | duration | mean joint displacement | route (root path) | contacts | "
+             "independent reader | tempo / stride | duration | mean joint displacement | route (root path) | contacts | "
              "lowest sole (baseline's) | new penetration | limbs into the body | planted slide | "
              "speed asked / reached | edit time |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
-             "--- | --- | --- |"]
+             "--- | --- | --- | --- |"]
     for r in group:
         feet = r["feet"]
         mark = "**hit**" if r["hit"] else "miss"
         lines.append(
             f"| {r['emotion']} | {_fmt_pad(r['target_pad'])} | {_fmt_pad(r['predicted_pad'])} | "
             f"{r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | {r['nearest']} ({mark}) | "
+            f"{fmt_reader(r)} | "
             f"{r['tempo']:.2f} / {r['stride']:.2f} | {r['baseline_duration_seconds']:.2f} → "
             f"{r['duration_seconds']:.2f} s | "
             f"{100 * r['mean_joint_displacement']:.1f} cm | {fmt_route(r)} | "
@@ -444,16 +495,16 @@ def _other_lines(record: dict, others: list[dict]) -> list[str]:
              "first); the rules aim at the clip's own features plus the generator's change from "
              "that emotion to the target.", "",
              "| baseline (shows) | method | target | classifier on baseline | classifier on edit | "
-             "PAD error (baseline's) | nearest | tempo / stride | route (root path) | contacts | "
-             "planted slide | new penetration | limbs into the body |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "PAD error (baseline's) | nearest | independent reader | tempo / stride | "
+             "route (root path) | contacts | planted slide | new penetration | limbs into the body |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in others:
         mark = "**hit**" if r["hit"] else "miss"
         lines.append(
             f"| {r['clip']} ({r['shows']}) | {r['method']} | {r['emotion']} | "
             f"{_fmt_pad(r['baseline_pad'])} {r['baseline_nearest']} | "
             f"{_fmt_pad(r['predicted_pad'])} | {r['pad_error']:.2f} ({r['baseline_pad_error']:.2f}) | "
-            f"{r['nearest']} ({mark}) | {r['tempo']:.2f} / {r['stride']:.2f} | "
+            f"{r['nearest']} ({mark}) | {fmt_reader(r)} | {r['tempo']:.2f} / {r['stride']:.2f} | "
             f"{fmt_route(r)} | "
             f"{'kept' if r['contact_order_kept'] else '**changed**'} | "
             f"{1000 * r['feet']['planted_slide']:.2f} mm | "
@@ -472,12 +523,26 @@ def report_parser(description: str):
     import argparse
 
     from eemc.classifier import DEFAULT_MODEL_DIR
+    from eemc.pose_reader import DEFAULT_READER_DIR
 
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--docs", type=Path, default=REPO / "docs")
     parser.add_argument("--classifier", type=Path, default=DEFAULT_MODEL_DIR)
     parser.add_argument("--no-render", action="store_true", help="skip the pictures")
+    parser.add_argument("--reader", default=str(DEFAULT_READER_DIR),
+                        help="the independent reader's folder (default models/reader); 'none' "
+                             "to leave its column out")
     return parser
+
+
+def load_models(args):
+    """The report's classifier and independent reader (None with ``--reader none``);
+    :class:`~eemc.errors.InputError` for a missing or broken folder."""
+    from eemc.classifier import load_pad_regressor
+    from eemc.pose_reader import load_reader
+
+    reader = None if str(args.reader).lower() == "none" else load_reader(args.reader)
+    return load_pad_regressor(args.classifier), reader
 
 
 def report_main(script: str, parser, argv: Sequence[str] | None, load: Callable,
@@ -500,8 +565,6 @@ def report_main(script: str, parser, argv: Sequence[str] | None, load: Callable,
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``scripts/synthesis_report.py``: argument parsing around :func:`synthesis_report`."""
-    from eemc.classifier import load_pad_regressor
-
     parser = report_parser(__doc__.split("\n\n")[0])
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=["style", "ae", "direct"],
                         help="methods to compare (default all; the first one is rendered)")
@@ -510,11 +573,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--style-model", type=Path, default=None,
                         help="the style method's model folder (default models/style)")
 
-    def report(args, regressor, command: str) -> None:
+    def report(args, models, command: str) -> None:
+        regressor, reader = models
         synthesis_report(args.docs, regressor, config=ReportConfig(methods=tuple(args.methods)),
                          generator=ModelGenerator(args.generators) if args.generators else None,
                          render=not args.no_render, command=command, generators=args.generators,
-                         style_model=args.style_model)
+                         style_model=args.style_model, reader=reader)
 
-    return report_main("synthesis_report.py", parser, argv,
-                       lambda args: load_pad_regressor(args.classifier), report)
+    return report_main("synthesis_report.py", parser, argv, load_models, report)

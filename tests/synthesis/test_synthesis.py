@@ -505,6 +505,7 @@ def test_cli_motion_too_short_is_exit_2(cli_env, capsys, walk):
 def test_report_writes_tables_for_each_emotion(walk, tiny_classifier, tmp_path):
     from eemc.classifier import load_pad_regressor
     from eemc.motion import save_motion
+    from eemc.pose_reader import load_reader
     from eemc.results.synthesis_report import ReportConfig, synthesis_report
 
     save_motion(walk, tmp_path / "walk.json")
@@ -512,10 +513,15 @@ def test_report_writes_tables_for_each_emotion(walk, tiny_classifier, tmp_path):
                               baselines={"walk": tmp_path / "walk.json"},
                               config=ReportConfig(emotions=("Sad", "Happy")),
                               generator=mixed_generator(walk), render=False, command="test",
-                              log=lambda line: None)
+                              log=lambda line: None, reader=load_reader())
     assert [row["emotion"] for row in record["rows"]] == ["Sad", "Happy"]
     text = (tmp_path / "docs" / "synthesis_results.md").read_text()
     assert "| Sad |" in text and "Nearest-emotion hits" in text
+    # the independent reader's column: its reading of each edit, and its record
+    for row in record["rows"]:
+        assert row["reader_hit"] == (row["reader_nearest"] == row["emotion"])
+        assert f"| {row['reader_nearest']} ({'**hit**' if row['reader_hit'] else 'miss'}) |" in text
+    assert record["reader"]["take_out_clips"] > 0 and "*Independent reader*" in text
     assert "The classifier's largest features" in text
     for ranked in record["classifier_gain_shares"].values():
         shares = [share for _, share in ranked]
