@@ -13,7 +13,8 @@ rewound) on danger (:mod:`eemc.sim.policy_emotion`).  The table gives the
 intensity finally used, the attempts that failed (intensity, fall or low root,
 when), the survived seconds, whether the final episode fell, and the shipped
 classifier's whole-motion PAD (Algorithm 4.2) for the recorded 30 Hz motion
-with its nearest preset emotion.
+with its nearest preset emotion, and the independent reader's nearest preset
+(``docs/reader.md``; ``--reader none`` leaves it out).
 It is a report, not a test.
 """
 from __future__ import annotations
@@ -30,14 +31,17 @@ sys.path.insert(0, str(ROOT))
 from eemc.classifier import load_pad_regressor  # noqa: E402
 from eemc.emotions import PRESETS, USER_TEST_EMOTIONS  # noqa: E402
 from eemc.files import atomic_write  # noqa: E402
+from eemc.pose_reader import DEFAULT_READER_DIR, load_reader  # noqa: E402
 from eemc.sim import policy_emotion as pe  # noqa: E402
 from eemc.sim import policy_run  # noqa: E402
 
 DEFAULT_RUN = ROOT / "data" / "policies" / "deepmimic_walk.json"
 
 
-def _row(name: str, target, summary, prediction, *, intensity=None, failed=(), wall: float) -> dict:
+def _row(name: str, target, summary, prediction, *, intensity=None, failed=(), wall: float,
+         reading=None) -> dict:
     return {
+        "reader_emotion": None if reading is None else reading.emotion,
         "emotion": name, "target_pad": None if target is None else list(target),
         "intensity": intensity, "failed_attempts": [attempt.to_dict() for attempt in failed],
         "survived_seconds": summary.survived_seconds, "fell": summary.fell,
@@ -50,14 +54,18 @@ def _row(name: str, target, summary, prediction, *, intensity=None, failed=(), w
 
 
 def measure(run_file: Path, seconds: float, seed: int, method: str,
-            keep_clock: bool = False) -> list[dict]:
+            keep_clock: bool = False, reader=None) -> list[dict]:
     regressor = load_pad_regressor()
+
+    def read(motion):
+        return None if reader is None else reader.read(motion)
+
     config = pe.EmotionPlayConfig(follow_tempo=not keep_clock)
     started = time.perf_counter()
     result = policy_run.play_policy(run_file, gui=False, seconds=seconds, seed=seed)
     rows = [_row("(unedited)", None, result.summary,
                  pe.classify_recording(result.motion, regressor),
-                 wall=time.perf_counter() - started)]
+                 wall=time.perf_counter() - started, reading=read(result.motion))]
     print(_format(rows[-1]), file=sys.stderr, flush=True)
     for name in USER_TEST_EMOTIONS:
         started = time.perf_counter()
@@ -68,7 +76,7 @@ def measure(run_file: Path, seconds: float, seed: int, method: str,
                          pe.classify_recording(episode.result.motion, regressor),
                          intensity=episode.intensity,
                          failed=[a for a in episode.attempts if a.failed],
-                         wall=time.perf_counter() - started))
+                         wall=time.perf_counter() - started, reading=read(episode.result.motion)))
         print(_format(rows[-1]), file=sys.stderr, flush=True)
     return rows
 
@@ -85,12 +93,13 @@ def _format(row: dict) -> str:
                else f"{row['predicted_emotion']} ({row['predicted_sse']:.3f})")
     return (f"| {row['emotion']} | {_pad(row['target_pad'])} | {intensity} | {failed} | "
             f"{row['survived_seconds']:.2f} | {'yes' if row['fell'] else 'no'} | "
-            f"{row['mean_joint_error_rad']:.3f} | {_pad(row['predicted_pad'])} | {nearest} |")
+            f"{row['mean_joint_error_rad']:.3f} | {_pad(row['predicted_pad'])} | {nearest} | "
+            f"{row['reader_emotion'] or '–'} |")
 
 
 HEADER = ("| emotion | target PAD | final intensity | failed attempts | survived (s) | fell "
-          "| joint error (rad) | classifier PAD | nearest (SSE) |\n"
-          "|---|---|---|---|---|---|---|---|---|")
+          "| joint error (rad) | classifier PAD | nearest (SSE) | independent reader |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,8 +111,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep-clock", action="store_true",
                         help="keep the policy's own reference clock (default: it follows the tempo)")
     parser.add_argument("--json", type=Path, metavar="OUT.json", help="also write the rows here")
+    parser.add_argument("--reader", default=str(DEFAULT_READER_DIR),
+                        help="the independent reader's folder (default models/reader); 'none' to skip")
     args = parser.parse_args(argv)
-    rows = measure(args.run_file, args.seconds, args.seed, args.method, args.keep_clock)
+    reader = None if args.reader.lower() == "none" else load_reader(args.reader)
+    rows = measure(args.run_file, args.seconds, args.seed, args.method, args.keep_clock, reader)
     clock = "the policy's own clock" if args.keep_clock else "clock following the tempo"
     print(f"{args.run_file}, {args.seconds:g} s, seed {args.seed}, method {args.method}, {clock}")
     print(HEADER)

@@ -116,3 +116,19 @@ def test_a_folder_that_is_not_a_reader_is_refused(tmp_path):
         pr.load_reader(tmp_path / "missing")
     with pytest.raises(InputError):
         pr.load_reader(REPO / "models" / "classifier_softmax")
+
+
+def test_the_read_script_prints_a_line_per_file_and_exits_2_on_a_missing_one(tmp_path, capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("read_independently",
+                                                  REPO / "scripts" / "read_independently.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    sad = REPO / "data" / "motions" / "bandai_walk_sad.json"
+    assert script.main([str(sad)]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith(f"{sad}: Sad (")
+    assert script.main([str(tmp_path / "missing.json")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and "missing.json" in error
