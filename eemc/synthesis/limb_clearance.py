@@ -22,8 +22,9 @@ guards, applied wherever a layer's offsets are added to a pose
   (:func:`limb_fractions`, bisection).
 - **the legs** (:func:`clear_limbs`): their offsets (hips, knees, ankles) are scaled
   back together where one leg would be in the other.  This acts before the feet are put
-  on their footprints (the leg IK then moves the legs again), so it narrows, not
-  removes, a crossing of the shins.
+  on their footprints; the leg IK then moves the legs again, and where a narrower stance
+  brings one shin into the other, the feet's sideways offsets are scaled back over the
+  whole clip (:func:`feet_fraction`, :func:`eemc.synthesis.style_edit.keep_legs_apart`).
 - **easing**: each give-way (turn angle, scale-back) is eased in time so a limb moves out
   of the way before the contact and back after it instead of stopping dead
   (:class:`ClipEasing` for a clip, :class:`StreamEasing` for a stream of frames).  The
@@ -244,6 +245,26 @@ def clear_limbs(before, rotations: np.ndarray, hinges: np.ndarray, compose, ease
     fractions = np.ones((inside.shape[0], len(LIMBS)))
     fractions[:, 2:] = 1.0 - give
     return clear_arms(before, compose(*scaled_limbs(rotations, hinges, fractions)), allowed, ease)
+
+
+def leg_excess(pose, allowed: np.ndarray) -> np.ndarray:
+    """(F,) metres by which one leg of ``pose`` (a :class:`~eemc.synthesis.pose_offsets.PoseArrays`)
+    is deeper in the other than ``allowed`` (F, P) or (1, P) lets it be; negative where it is
+    clear by that much."""
+    margin = body_contact.motion_depths(pose) - allowed
+    return np.where(_LIMB_PAIRS[2][None], margin, -np.inf).max(axis=1)
+
+
+def feet_fraction(excess: np.ndarray, narrowing: np.ndarray) -> float:
+    """The largest fraction in [0, 1] of the feet's sideways offsets that takes the legs
+    out of each other where they are ``excess`` (F,) metres too deep, if the feet narrowed
+    the stance by ``narrowing`` (F,) metres there (the first-order estimate: a leg comes out
+    by as much as its foot moves back out); 1 where no frame is too deep or where the feet
+    narrowed none of them (moving a foot that went outwards back in would not help)."""
+    deep = (excess > 0.0) & (narrowing > 0.0)
+    if not deep.any():
+        return 1.0
+    return float(np.clip((1.0 - excess[deep] / narrowing[deep]).min(), 0.0, 1.0))
 
 
 # ----------------------------------------------------------- arms: turned out, then scaled

@@ -82,8 +82,10 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     ease = limb_clearance.ClipEasing(frames, motion.loop)
     clear = config.style.keep_limbs_clear
     styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease, clear)
-    finished = finish_feet(baseline, styled, style_foot_offsets(baseline, styled, config),
-                           config, pace.stride)
+    offsets = style_foot_offsets(baseline, styled, config)
+    finished = finish_feet(baseline, styled, offsets, config, pace.stride)
+    if clear:
+        finished = keep_legs_apart(baseline, styled, offsets, finished, config, pace.stride)
     edited = pace_rules.retime(finished.to_motion(motion), pace.tempo)
     if not clear:
         return edited
@@ -91,6 +93,35 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     pose = PoseArrays.of(edited)
     cleared = limb_clearance.clear_arms(PoseArrays.of(reference), pose, ease=ease)
     return edited if cleared is pose else cleared.to_motion(edited)
+
+
+def keep_legs_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray,
+                    finished: PoseArrays, config: SynthesisConfig, stride: float) -> PoseArrays:
+    """``finished`` (the styled pose with its feet put on their footprints moved by
+    ``offsets`` (F, 2, 3), :func:`finish_feet`), or, where that puts one leg into the other
+    beyond the baseline's own overlap (:func:`limb_clearance.leg_excess`), the feet put back
+    with their sideways offsets scaled by one fraction for the whole clip
+    (:func:`limb_clearance.feet_fraction`, from how much the offsets narrowed the stance at
+    those frames; kept only if the legs then go less deep).  One fraction keeps every
+    planted foot planted (the offsets are held per stance, and scaling them all alike holds
+    them still); the lift of a swinging foot is kept."""
+    motion = baseline.motion
+    allowed = limb_clearance.allowance(PoseArrays.of(motion))
+    excess = limb_clearance.leg_excess(finished, allowed)
+    if not (excess > 0.0).any():
+        return finished
+    right = rot.rotate(rot.from_axis_angle(rot.UP, baseline.headings),
+                       np.broadcast_to(np.array([0.0, 0.0, 1.0]), (motion.num_frames, 3)))
+    left_foot, right_foot = (list(feet_ik.SIDES).index(side) for side in ("left", "right"))
+    narrowing = -((offsets[:, right_foot] - offsets[:, left_foot]) * right).sum(axis=-1)
+    fraction = limb_clearance.feet_fraction(excess, narrowing)
+    if fraction >= 1.0:
+        return finished
+    scaled = np.array(offsets)
+    scaled[..., [0, 2]] *= fraction
+    apart = finish_feet(baseline, styled, scaled, config, stride)
+    again = limb_clearance.leg_excess(apart, allowed)
+    return apart if again.max() < excess.max() else finished
 
 
 def style_foot_offsets(baseline: Baseline, styled: PoseArrays, config: SynthesisConfig

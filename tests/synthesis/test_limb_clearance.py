@@ -113,3 +113,38 @@ def test_a_clip_turns_the_frames_around_a_contact_about_its_axis():
     np.testing.assert_array_equal(eased[:, 0], [[0, 0, 1], [0, 0, 1], [0, 0, 1], [1, 0, 0],
                                                 [1, 0, 0]])
     np.testing.assert_array_equal(eased[:, 1], 0.0)
+
+
+def test_feet_fraction_by_hand():
+    excess = np.array([0.01, -0.02, 0.02, 0.03])
+    narrowing = np.array([0.04, 0.05, 0.03, -0.01])
+    # frame 0: 1 - 0.01 / 0.04; frame 2: 1 - 0.02 / 0.03; frame 3 widened, so it does not count
+    assert lc.feet_fraction(excess, narrowing) == pytest.approx(1.0 - 0.02 / 0.03)
+    assert lc.feet_fraction(np.array([-0.01, 0.0]), np.array([0.05, 0.05])) == 1.0
+    assert lc.feet_fraction(np.array([0.02]), np.array([-0.03])) == 1.0
+    assert lc.feet_fraction(np.array([0.05]), np.array([0.02])) == 0.0
+
+
+def test_a_narrower_stance_does_not_put_one_shin_into_the_other(monkeypatch):
+    """The shipped angry run layer narrows the run's stance until one shin passes through
+    the other (4.7 cm); the feet's sideways offsets are scaled back, and the planted feet
+    stay planted."""
+    from pathlib import Path
+
+    from eemc.emotions import PRESETS
+    from eemc.motion import load_motion
+    from eemc.synthesis import style_edit
+    from eemc.synthesis.evaluation import evaluate_edit
+    from eemc.synthesis.synthesizer import Synthesizer
+
+    run = load_motion(Path(__file__).resolve().parents[2] / "data" / "motions" / "bandai_run_neutral.json")
+    with Synthesizer() as synthesizer:
+        kept = synthesizer.synthesize(run, PRESETS["Angry"], "style").motion
+        with monkeypatch.context() as patch:
+            patch.setattr(style_edit, "keep_legs_apart", lambda baseline, styled, offsets, finished,
+                          config, stride: finished)
+            through = synthesizer.synthesize(run, PRESETS["Angry"], "style").motion
+    crossed, apart = evaluate_edit(run, through, PRESETS["Angry"]), evaluate_edit(run, kept, PRESETS["Angry"])
+    assert crossed.body_penetration > 0.04 and crossed.body_penetration_pair == "right_knee/left_knee"
+    assert apart.body_penetration < 0.02
+    assert apart.feet.planted_slide < 0.005 and apart.contact_order_kept
