@@ -24,7 +24,9 @@ guards, applied wherever a layer's offsets are added to a pose
   back together where one leg would be in the other.  This acts before the feet are put
   on their footprints; the leg IK then moves the legs again, and where a narrower stance
   brings one shin into the other, the feet's sideways offsets are scaled back over the
-  whole clip (:func:`feet_fraction`, :func:`eemc.synthesis.style_edit.keep_legs_apart`).
+  whole clip (:func:`feet_fraction`, :func:`eemc.synthesis.style_edit.keep_legs_apart`),
+  then a knee still in the other leg turns out about its hip-ankle axis, the foot kept
+  (:func:`swivel_knees`; batch edits).
 - **easing**: each give-way (turn angle, scale-back) is eased in time so a limb moves out
   of the way before the contact and back after it instead of stopping dead
   (:class:`ClipEasing` for a clip, :class:`StreamEasing` for a stream of frames).  The
@@ -265,6 +267,71 @@ def feet_fraction(excess: np.ndarray, narrowing: np.ndarray) -> float:
     if not deep.any():
         return 1.0
     return float(np.clip((1.0 - excess[deep] / narrowing[deep]).min(), 0.0, 1.0))
+
+
+MAX_SWIVEL = 0.5
+"""Radians a leg may be turned about its hip-ankle axis to take its knee out of the other."""
+_LEG_SIDES = (("left", -1.0), ("right", 1.0))
+"""Each leg and the sign of the character's right (z') that is outward for it."""
+
+
+def _swivelled(pose, look: _Look, headings: np.ndarray, angles: np.ndarray, frames=None):
+    """``pose`` with each leg turned by ``angles`` (F,) radians about the axis from its hip
+    joint to its ankle, the knee outwards (away from the other leg), at ``frames`` (an index
+    array, None for all; ``look`` and ``headings`` (F,) radians are of all frames).  The
+    ankle stays where it is, and the foot keeps its world orientation: the hip's local
+    rotation q becomes O^-1 R O q for the root's world rotation O, the ankle's K^-1 R^-1 K q
+    for the knee link's world rotation K."""
+    take = slice(None) if frames is None else frames
+    positions, orientations = look.positions[take], look.orientations[take]
+    joints = np.array(pose.joint_quaternions[take])
+    right = rot.rotate(rot.from_axis_angle(rot.UP, np.asarray(headings)[take]),
+                       np.broadcast_to(np.array([0.0, 0.0, 1.0]), positions.shape[:1] + (3,)))
+    root = orientations[:, 0]
+    for side, outward in _LEG_SIDES:
+        hip, knee, ankle = (hum.LINK_INDEX[f"{side}_{part}"] for part in ("hip", "knee", "ankle"))
+        axis = positions[:, ankle] - positions[:, hip]
+        axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-9)
+        # which way about the axis moves the knee outwards
+        sweep = rot.cross(axis, positions[:, knee] - positions[:, hip])
+        sign = np.where((sweep * right).sum(axis=-1) * outward >= 0.0, 1.0, -1.0)
+        turn = rot.from_exp_map(axis * (sign * angles)[:, None])
+        thigh = hum.SPHERICAL_INDEX[f"{side}_hip"]
+        foot = hum.SPHERICAL_INDEX[f"{side}_ankle"]
+        joints[:, thigh] = rot.multiply(rot.multiply(rot.conjugate(root), turn),
+                                        rot.multiply(root, joints[:, thigh]))
+        shin = orientations[:, knee]
+        joints[:, foot] = rot.multiply(rot.multiply(rot.conjugate(shin), rot.conjugate(turn)),
+                                       rot.multiply(shin, joints[:, foot]))
+    return type(pose)(pose.root_positions[take], pose.root_rotations[take], rot.normalize(joints),
+                      pose.hinge_angles[take])
+
+
+def swivel_knees(pose, allowed: np.ndarray, headings: np.ndarray, ease=None):
+    """``pose`` (a :class:`~eemc.synthesis.pose_offsets.PoseArrays` whose feet are placed)
+    with both legs turned about their hip-ankle axes, knees outwards, by the smallest angle up
+    to :data:`MAX_SWIVEL` (bisection) that takes one leg out of the other where it is deeper
+    than ``allowed`` (F, P) or (1, P); ``headings`` (F,) radians say which way is outward.  The
+    feet stay where they are, with their orientation.  ``ease`` (a :class:`ClipEasing` or
+    :class:`StreamEasing`) eases the angle in time (kind "swivel"); ``pose`` itself where no
+    leg is too deep."""
+    look = _look(pose)
+    deep = _limb_violations(look.found.depths, allowed)[:, 2]
+    if not deep.any():
+        return pose
+    frames = np.flatnonzero(deep)
+    limit = allowed[frames] if allowed.shape[0] > 1 else allowed
+    low, high = np.zeros(frames.size), np.full(frames.size, MAX_SWIVEL)
+    for _ in range(BISECTION_STEPS):
+        middle = 0.5 * (low + high)
+        bad = _limb_violations(_look(_swivelled(pose, look, headings, middle, frames)).found.depths,
+                               limit)[:, 2]
+        low, high = np.where(bad, middle, low), np.where(bad, high, middle)
+    angles = np.zeros(deep.shape[0])
+    angles[frames] = high
+    if ease is not None:
+        angles = MAX_SWIVEL * ease.give(angles[:, None] / MAX_SWIVEL, "swivel")[:, 0]
+    return _swivelled(pose, look, headings, angles)
 
 
 # ----------------------------------------------------------- arms: turned out, then scaled

@@ -85,7 +85,7 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     offsets = style_foot_offsets(baseline, styled, config)
     finished = finish_feet(baseline, styled, offsets, config, pace.stride)
     if clear:
-        finished = keep_legs_apart(baseline, styled, offsets, finished, config, pace.stride)
+        finished = keep_legs_apart(baseline, styled, offsets, finished, config, pace.stride, ease)
     edited = pace_rules.retime(finished.to_motion(motion), pace.tempo)
     if not clear:
         return edited
@@ -96,7 +96,8 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
 
 
 def keep_legs_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray,
-                    finished: PoseArrays, config: SynthesisConfig, stride: float) -> PoseArrays:
+                    finished: PoseArrays, config: SynthesisConfig, stride: float,
+                    ease=None) -> PoseArrays:
     """``finished`` (the styled pose with its feet put on their footprints moved by
     ``offsets`` (F, 2, 3), :func:`finish_feet`), or, where that puts one leg into the other
     beyond the baseline's own overlap (:func:`limb_clearance.leg_excess`), the feet put back
@@ -104,12 +105,24 @@ def keep_legs_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray,
     (:func:`limb_clearance.feet_fraction`, from how much the offsets narrowed the stance at
     those frames; kept only if the legs then go less deep).  One fraction keeps every
     planted foot planted (the offsets are held per stance, and scaling them all alike holds
-    them still); the lift of a swinging foot is kept."""
+    them still); the lift of a swinging foot is kept.  Then a knee still in the other leg
+    turns out about the hip-ankle axis, the foot kept (:func:`limb_clearance.swivel_knees`,
+    eased by ``ease``)."""
     motion = baseline.motion
     allowed = limb_clearance.allowance(PoseArrays.of(motion))
     excess = limb_clearance.leg_excess(finished, allowed)
     if not (excess > 0.0).any():
         return finished
+    return limb_clearance.swivel_knees(_feet_apart(baseline, styled, offsets, finished, config,
+                                                   stride, allowed, excess),
+                                       allowed, baseline.headings, ease)
+
+
+def _feet_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray, finished: PoseArrays,
+                config: SynthesisConfig, stride: float, allowed: np.ndarray,
+                excess: np.ndarray) -> PoseArrays:
+    """:func:`keep_legs_apart`'s first step: the feet's sideways offsets scaled back."""
+    motion = baseline.motion
     right = rot.rotate(rot.from_axis_angle(rot.UP, baseline.headings),
                        np.broadcast_to(np.array([0.0, 0.0, 1.0]), (motion.num_frames, 3)))
     left_foot, right_foot = (list(feet_ik.SIDES).index(side) for side in ("left", "right"))

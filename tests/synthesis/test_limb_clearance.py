@@ -127,8 +127,8 @@ def test_feet_fraction_by_hand():
 
 def test_a_narrower_stance_does_not_put_one_shin_into_the_other(monkeypatch):
     """The shipped angry run layer narrows the run's stance until one shin passes through
-    the other (4.7 cm); the feet's sideways offsets are scaled back, and the planted feet
-    stay planted."""
+    the other (4.7 cm); the feet's sideways offsets are scaled back and the knees turned
+    out, and the planted feet stay planted."""
     from pathlib import Path
 
     from eemc.emotions import PRESETS
@@ -142,9 +142,39 @@ def test_a_narrower_stance_does_not_put_one_shin_into_the_other(monkeypatch):
         kept = synthesizer.synthesize(run, PRESETS["Angry"], "style").motion
         with monkeypatch.context() as patch:
             patch.setattr(style_edit, "keep_legs_apart", lambda baseline, styled, offsets, finished,
-                          config, stride: finished)
+                          config, stride, ease: finished)
             through = synthesizer.synthesize(run, PRESETS["Angry"], "style").motion
     crossed, apart = evaluate_edit(run, through, PRESETS["Angry"]), evaluate_edit(run, kept, PRESETS["Angry"])
     assert crossed.body_penetration > 0.04 and crossed.body_penetration_pair == "right_knee/left_knee"
-    assert apart.body_penetration < 0.02
+    assert apart.body_penetration < 0.01
     assert apart.feet.planted_slide < 0.005 and apart.contact_order_kept
+
+
+def test_a_swivel_turns_the_knees_out_and_keeps_the_feet(deepmimic_walk):
+    from eemc import humanoid as hum
+    from eemc import rotations as rot
+
+    pose = PoseArrays.of(deepmimic_walk)
+    look = lc._look(pose)
+    headings = rot.heading_angle(deepmimic_walk.root_rotations)
+    turned = lc._swivelled(pose, look, headings, np.full(deepmimic_walk.num_frames, 0.3))
+    positions, orientations = hum.forward_kinematics(turned.root_positions, turned.root_rotations,
+                                                     turned.joint_quaternions, turned.hinge_angles)
+    for side in ("left", "right"):
+        ankle = hum.LINK_INDEX[f"{side}_ankle"]
+        np.testing.assert_allclose(positions[:, ankle], look.positions[:, ankle], atol=1e-9)
+        assert rot.angle_between(orientations[:, ankle], look.orientations[:, ankle]).max() < 1e-6
+    np.testing.assert_array_equal(turned.hinge_angles, pose.hinge_angles)
+
+    def knee_gap(points):
+        local = rot.to_heading_frame(points, deepmimic_walk.root_positions, headings)
+        return local[:, hum.LINK_INDEX["right_knee"], 2] - local[:, hum.LINK_INDEX["left_knee"], 2]
+
+    # each knee moved out on its own side: the gap between them (right minus left) widens
+    assert np.all(knee_gap(positions) > knee_gap(look.positions) + 0.01)
+
+
+def test_swivel_knees_leaves_clear_legs_alone(deepmimic_walk):
+    pose = PoseArrays.of(deepmimic_walk)
+    headings = np.zeros(deepmimic_walk.num_frames)
+    assert lc.swivel_knees(pose, lc.allowance(pose), headings) is pose
