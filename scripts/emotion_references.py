@@ -1,12 +1,13 @@
 """Emotion references for the physics characters: the walk's gait cycle edited to each emotion.
 
     python scripts/emotion_references.py [--method style] [--emotions Sad Tired ...]
-                                         [--out data/motions/emotions]
+                                         [--intensity 1] [--out data/motions/emotions]
                                          [--train-args data/train_args]
 
 For each of the six emotions of the thesis's user test, the spacetime walk's reference
 (``humanoid3d_walk.txt``, the cycle ``data/train_args/walk.json`` imitates) is edited by the
-synthesizer at intensity 1 and written as a looping DeepMimic motion,
+synthesizer at ``--intensity`` (default 1; each row of the manifest says which) and written
+as a looping DeepMimic motion,
 ``OUT/humanoid3d_walk_<emotion>.txt``, on its own clock (the edit's tempo and stride), with a
 training-arguments file ``walk_<emotion>.json`` beside the walk's: the walk's settings, the
 same spacetime bounds (``data/bounds/default.txt``) and allowed contacts (the feet,
@@ -70,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="synthesis method (default style: its edits read as the emotion)")
     parser.add_argument("--emotions", nargs="+", default=list(emotions.USER_TEST_EMOTIONS),
                         help="emotion names (default the six of the user test)")
+    parser.add_argument("--intensity", type=float, default=1.0,
+                        help="intensity of the edit, in [0, 1] (default 1): a lower one for an "
+                             "emotion whose full edit moves faster than PD tracking follows")
     parser.add_argument("--out", type=Path, default=REPO / "data" / "motions" / "emotions")
     parser.add_argument("--train-args", type=Path, default=REPO / "data" / "train_args",
                         help="folder of the training-arguments files (the walk's is read there)")
@@ -89,7 +93,10 @@ def _write_references(args, command: str) -> int:
     from eemc.synthesis.synthesizer import Synthesizer
     from spacetime.env import motion_file_for
 
+    from eemc.synthesis.config import check_intensity
+
     names = [emotions.preset_emotion(e)[0] for e in args.emotions]
+    check_intensity(args.intensity)
     walk_args_path = args.train_args / "walk.json"
     try:
         walk_arguments = json.loads(walk_args_path.read_text())
@@ -103,11 +110,14 @@ def _write_references(args, command: str) -> int:
         rows = json.loads(manifest_path.read_text())["references"]
     except (OSError, ValueError, KeyError):
         rows = {}
+    for row in rows.values():      # rows written before the option were made at intensity 1
+        row.setdefault("intensity", 1.0)
     with Synthesizer() as synthesizer:
         style_created = (synthesizer.style_model.manifest.get("created_utc")
                          if args.method == "style" else None)
         for emotion in names:
-            result = synthesizer.synthesize(baseline, emotions.PRESETS[emotion], args.method, 1.0)
+            result = synthesizer.synthesize(baseline, emotions.PRESETS[emotion], args.method,
+                                            args.intensity)
             path = args.out / reference_name(emotion)
             save_motion(result.motion, path)
             reading = classify_motion(regressor, result.motion).final
@@ -123,14 +133,14 @@ def _write_references(args, command: str) -> int:
                 "tempo": round(float(result.pace.tempo), 4),
                 "stride_scale": round(float(result.pace.stride), 4),
                 "cycle_seconds": round(float(result.motion.duration), 4),
-                "command": command, "method": args.method,
+                "command": command, "method": args.method, "intensity": args.intensity,
                 "style_model_created_utc": style_created,
             }
             print(f"{emotion:9s} tempo {result.pace.tempo:.2f} stride {result.pace.stride:.2f} "
                   f"cycle {result.motion.duration:.2f} s, read as {reading.emotion} -> {path}")
     manifest = {"command": "python scripts/emotion_references.py (each reference's own "
                            "command is in its row)", "source": source.name, "method": args.method,
-                "intensity": 1.0, "classifier": str(regressor.manifest.get("kind", "")),
+                "classifier": str(regressor.manifest.get("kind", "")),
                 "bounds": walk_arguments["env_args"].get("bound"),
                 "contacts": walk_arguments["env_args"].get("contact"),
                 "licence": "CC BY-NC 4.0 (ATTRIBUTION.md)", "references": rows}
