@@ -224,11 +224,15 @@ def _play_trained(args, emotion: str, run, gui: bool, seed: int):
     from eemc.sim import policy_emotion as pe
     from eemc.sim.policy_run import play_policy
 
+    from eemc.sim.policy_run import reference_intensity
+
     name, pad = preset_emotion(emotion)
     result = play_policy(run.path, gui=gui, seconds=getattr(args, "seconds", None), seed=seed)
+    # the policy performs its reference as it is: the intensity that reference was edited at
+    intensity = reference_intensity(run.motion_path)
     extra = {
         "emotion": name, "target_pad": list(pad), "method": "emotion policy",
-        "emotion_policy": str(run.path), "requested_intensity": 1.0, "intensity": 1.0,
+        "emotion_policy": str(run.path), "requested_intensity": 1.0, "intensity": intensity,
         "intensity_reduced": False, "attempts": [], "follow_tempo": None,
         "baseline": f"the policy trained on the {name.lower()} walk ({run.path.name})",
         **_reading(pe.classify_recording(result.motion)),
@@ -282,6 +286,9 @@ def _emotion_lines(extra: dict) -> list[str]:
                            for a in extra["attempts"] if a["fell"] or a["danger"])
         lines.append(f"intensity reduced from {extra['requested_intensity']:.2f} to "
                      f"{extra['intensity']:.2f} to avoid a fall; tried {failed}")
+    elif extra["method"] == "emotion policy" and extra["intensity"] < 1.0:
+        lines.append(f"intensity {extra['intensity']:.2f}: the policy's reference is the edit at "
+                     "that intensity")
     else:
         lines.append(f"intensity {extra['intensity']:.2f} (as requested)")
     if extra["predicted_pad"] is None:

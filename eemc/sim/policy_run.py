@@ -96,6 +96,25 @@ class RunFile:
         return dict(self.emotion_policies).get(emotion)
 
 
+def reference_intensity(motion_path: Path) -> float:
+    """The intensity of the edit an emotion reference was made at: its row in the
+    ``manifest.json`` beside it (``scripts/emotion_references.py``); 1 for a reference
+    without one (every motion that is not such an edit)."""
+    import json
+
+    try:
+        rows = json.loads((Path(motion_path).parent / "manifest.json").read_text())["references"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return 1.0
+    for row in rows.values() if isinstance(rows, dict) else ():
+        if isinstance(row, dict) and row.get("file") == Path(motion_path).name:
+            try:
+                return float(row.get("intensity", 1.0))
+            except (TypeError, ValueError):
+                return 1.0
+    return 1.0
+
+
 @dataclass(frozen=True)
 class PolicyFormat:
     """How the policies of one ``policy_format`` are found, loaded and played."""

@@ -196,3 +196,17 @@ def test_play_picks_the_policy_trained_on_the_emotion(tiny_run, tmp_path):
             cwd=REPO, capture_output=True, text=True, timeout=600)
         assert completed.returncode == 2 and message in completed.stderr
         assert completed.stderr.count("\n") == 1 and str(bad) in completed.stderr
+
+
+def test_an_emotion_reference_says_the_intensity_it_was_edited_at(tmp_path):
+    from eemc.sim.policy_run import reference_intensity
+
+    emotions_dir = REPO / "data" / "motions" / "emotions"
+    rows = json.loads((emotions_dir / "manifest.json").read_text())["references"]
+    for row in rows.values():
+        assert reference_intensity(emotions_dir / row["file"]) == row["intensity"]
+    (tmp_path / "manifest.json").write_text(json.dumps(
+        {"references": {"Sad": {"file": "walk_sad.txt", "intensity": 0.5}}}))
+    assert reference_intensity(tmp_path / "walk_sad.txt") == 0.5
+    assert reference_intensity(tmp_path / "other.txt") == 1.0          # not listed
+    assert reference_intensity(REPO / "data" / "motions" / "bandai_walk_neutral.json") == 1.0
