@@ -130,13 +130,13 @@ def _write_references(args, command: str) -> int:
                 "target_pad": list(emotions.PRESETS[emotion]),
                 "classifier_pad": [round(float(v), 4) for v in reading.pad],
                 "classifier_emotion": reading.emotion,
-                "tempo": round(float(result.pace.tempo), 4),
-                "stride_scale": round(float(result.pace.stride), 4),
+                "tempo": round(float(result.applied_pace.tempo), 4),
+                "stride_scale": round(float(result.applied_pace.stride), 4),
                 "cycle_seconds": round(float(result.motion.duration), 4),
                 "command": command, "method": args.method, "intensity": args.intensity,
                 "style_model_created_utc": style_created,
             }
-            print(f"{emotion:9s} tempo {result.pace.tempo:.2f} stride {result.pace.stride:.2f} "
+            print(f"{emotion:9s} tempo {result.applied_pace.tempo:.2f} stride {result.applied_pace.stride:.2f} "
                   f"cycle {result.motion.duration:.2f} s, read as {reading.emotion} -> {path}")
     manifest = {"command": "python scripts/emotion_references.py (each reference's own "
                            "command is in its row)", "source": source.name, "method": args.method,
