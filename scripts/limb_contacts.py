@@ -6,8 +6,9 @@ For each baseline (by default the neutral Bandai walk and run and the DeepMimic 
 emotion of the thesis's user test, the style edit at intensity 1 is made twice: as shipped
 (``StyleConfig.keep_limbs_clear``) and with the layer's offsets as they are.  Printed per edit:
 the deepest new overlap of the character's collision shapes against the baseline at the same
-phase (:func:`eemc.body_contact.new_penetration`), its two links, the elbows' range, and the
-classifier's reading of both edits.
+phase (:func:`eemc.body_contact.new_penetration`), its two links, the elbows' range, the
+fastest a hand moves relative to the pelvis (m/s, at 30 frames a second: a limb that jumps out
+of the body's way in one frame shows here), and the classifier's reading of both edits.
 """
 from __future__ import annotations
 
@@ -16,8 +17,24 @@ import dataclasses
 import sys
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+
+
+def peak_hand_speed(motion) -> float:
+    """m/s: the fastest either wrist moves relative to the root, ``motion`` resampled at 30 fps
+    (a looping clip wraps once)."""
+    from eemc import humanoid as hum
+
+    times = np.arange(0.0, motion.duration + (1.0 / 30.0 if motion.loop else 1e-9), 1.0 / 30.0)
+    sampled = motion.sample(times)
+    positions, _ = hum.forward_kinematics(sampled.root_positions, sampled.root_rotations,
+                                          sampled.joint_quaternions, sampled.hinge_angles)
+    hands = positions[:, [hum.LINK_INDEX["right_wrist"], hum.LINK_INDEX["left_wrist"]]]
+    relative = hands - positions[:, :1]
+    return float(np.linalg.norm(np.diff(relative, axis=0), axis=-1).max() * 30.0)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     free = dataclasses.replace(shipped, style=dataclasses.replace(shipped.style,
                                                                   keep_limbs_clear=False))
     elbows = [hum.HINGE_INDEX["right_elbow"], hum.HINGE_INDEX["left_elbow"]]
-    print("baseline | emotion | guard | deepest new overlap | elbows (rad) | read as")
+    print("baseline | emotion | guard | deepest new overlap | elbows (rad) | peak hand speed | read as")
     worst = {True: 0.0, False: 0.0}
     with Synthesizer(shipped) as guarded, Synthesizer(free) as unguarded:
         for path in motions:
@@ -62,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{path.name} | {emotion} | {'on' if guard else 'off'} | "
                           f"{100 * report.body_penetration:.1f} cm "
                           f"{report.body_penetration_pair or ''} | "
-                          f"{bend.min():.2f} to {bend.max():.2f} | {report.nearest}")
+                          f"{bend.min():.2f} to {bend.max():.2f} | "
+                          f"{peak_hand_speed(edited):.1f} m/s | {report.nearest}")
     print(f"deepest over all: guard on {100 * worst[True]:.1f} cm, off {100 * worst[False]:.1f} cm")
     return 0
 

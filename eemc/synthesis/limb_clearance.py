@@ -190,7 +190,7 @@ class ClipEasing:
         return spread(give, self.frames, self.loop)
 
     def axes(self, axes: np.ndarray, inside: np.ndarray) -> np.ndarray:
-        return _nearest_axes(axes, inside)
+        return _nearest_axes(axes, inside, self.loop)
 
 
 class StreamEasing:
@@ -368,22 +368,38 @@ def _turn_directions(look: _Look, allowed: np.ndarray) -> tuple[np.ndarray, np.n
     return axes, inside
 
 
-def _nearest_axes(axes: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """(F, 2, 3) ``axes`` with each frame where an arm is not in the body given the axis of
-    the nearest frame where it is: easing spreads a turn to the frames around a contact,
-    and there it must be the contact's turn."""
+def _nearest_axes(axes: np.ndarray, inside: np.ndarray, loop: bool = False) -> np.ndarray:
+    """(F, 2, 3) ``axes`` with each frame where an arm is not in the body given an axis from
+    the frames where it is: easing spreads a turn to the frames around a contact, and there
+    it must be the contact's turn.  Between two contacts the axis goes from the earlier's to
+    the later's in proportion to the frames between (normalised), so a turn that spans both
+    does not jump from one axis to the other; before the first contact and after the last
+    it is theirs.  ``loop``: the clip wraps, so the last frames lie between its last contact
+    and its first (as :func:`spread` sees it)."""
     axes = np.array(axes)
-    frames = np.arange(axes.shape[0])
+    count = axes.shape[0]
+    frames = np.arange(count)
     for arm in range(2):
         hits = np.flatnonzero(inside[:, arm])
-        if not hits.size:
+        free = ~inside[:, arm]
+        if not hits.size or not free.any():
             continue
         place = np.searchsorted(hits, frames)
-        earlier = hits[np.clip(place - 1, 0, hits.size - 1)]
-        later = hits[np.clip(place, 0, hits.size - 1)]
-        nearest = np.where(np.abs(frames - earlier) <= np.abs(later - frames), earlier, later)
-        free = ~inside[:, arm]
-        axes[free, arm] = axes[nearest[free], arm]
+        if loop:
+            before, after = hits[(place - 1) % hits.size], hits[place % hits.size]
+            span = (after - before) % count
+            span = np.where(span == 0, count, span)
+            weight = ((frames - before) % count) / span
+        else:
+            before = hits[np.clip(place - 1, 0, hits.size - 1)]
+            after = hits[np.clip(place, 0, hits.size - 1)]
+            span = np.maximum(after - before, 1)
+            weight = np.clip((frames - before) / span, 0.0, 1.0)
+        mixed = (1.0 - weight)[:, None] * axes[before, arm] + weight[:, None] * axes[after, arm]
+        length = np.linalg.norm(mixed, axis=-1, keepdims=True)
+        nearest = np.where((weight <= 0.5)[:, None], axes[before, arm], axes[after, arm])
+        blended = np.where(length > 1e-6, mixed / np.maximum(length, 1e-12), nearest)
+        axes[free, arm] = blended[free]
     return axes
 
 
@@ -496,11 +512,29 @@ def _scaled_back(before, after, allowed: np.ndarray, ease, inside: np.ndarray):
     if ease is None or not found.any():
         return eased
     # The change scaled here includes the turn of the step before: easing a neighbour's
-    # scale-back into a frame that a turn had cleared can undo that turn.  Such frames keep
-    # the fraction found for them (clear by construction; where even none of the change
-    # clears a frame, its eased give-way is already the whole of it).
+    # scale-back into a frame that a turn had cleared can undo that turn (part of the way
+    # back, the arm passes through the body).  Such a frame gives way further, towards the
+    # pose before the edit, by the least that clears it (bisection between its eased
+    # give-way and all of it), so it stays near its neighbours; the fraction found for it
+    # (clear by construction) is the fallback where even all of it does not clear.
     undone = _violations(eased, allowed)[:, :2]
     if not undone.any():
         return eased
-    fractions[:, :2] = 1.0 - np.where(undone, found, give)
+    give = np.array(give)
+    rows = np.flatnonzero(undone.any(axis=1))
+    need, limit = undone[rows], allowed[rows] if allowed.shape[0] > 1 else allowed
+    low, high = give[rows], np.where(need, 1.0, give[rows])
+
+    def bad_at(trial: np.ndarray) -> np.ndarray:
+        part = np.ones((rows.size, len(LIMBS)))
+        part[:, :2] = 1.0 - trial
+        return _violations(compose(*scaled_limbs(rotations[rows], hinges[rows], part), rows),
+                           limit)[:, :2]
+
+    for _ in range(BISECTION_STEPS):
+        middle = np.where(need, 0.5 * (low + high), give[rows])
+        bad = bad_at(middle)
+        low, high = np.where(need & bad, middle, low), np.where(need & ~bad, middle, high)
+    give[rows] = np.where(need & bad_at(high), found[rows], high)
+    fractions[:, :2] = 1.0 - give
     return compose(*scaled_limbs(rotations, hinges, fractions))

@@ -110,9 +110,17 @@ def test_a_clip_turns_the_frames_around_a_contact_about_its_axis():
     inside = np.zeros((5, 2), dtype=bool)
     inside[[1, 4], 0] = True
     eased = lc.ClipEasing(1, loop=False).axes(axes, inside)
-    np.testing.assert_array_equal(eased[:, 0], [[0, 0, 1], [0, 0, 1], [0, 0, 1], [1, 0, 0],
-                                                [1, 0, 0]])
+    # before the first contact its axis; between the two, a third and two thirds of the way
+    # from the first's axis to the second's (normalised)
+    third = np.array([1.0, 0.0, 2.0]) / np.sqrt(5.0)
+    two_thirds = np.array([2.0, 0.0, 1.0]) / np.sqrt(5.0)
+    np.testing.assert_allclose(eased[:, 0], [[0, 0, 1], [0, 0, 1], third, two_thirds, [1, 0, 0]])
     np.testing.assert_array_equal(eased[:, 1], 0.0)
+    # a loop: frame 0 lies between the contact at frame 4 (one frame before it, across the
+    # wrap) and the one at frame 1 (one after), half way
+    looped = lc.ClipEasing(1, loop=True).axes(axes, inside)
+    np.testing.assert_allclose(looped[0, 0], np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0))
+    np.testing.assert_allclose(looped[2:4, 0], [third, two_thirds])
 
 
 def test_feet_fraction_by_hand():
@@ -178,3 +186,25 @@ def test_swivel_knees_leaves_clear_legs_alone(deepmimic_walk):
     pose = PoseArrays.of(deepmimic_walk)
     headings = np.zeros(deepmimic_walk.num_frames)
     assert lc.swivel_knees(pose, lc.allowance(pose), headings) is pose
+
+
+def test_an_arm_that_gives_way_does_not_jump_between_frames(deepmimic_walk):
+    """The shipped afraid layer on the DeepMimic walk raises the arms into the chest: the
+    guard turns them out and scales them back.  A frame where easing a neighbour's
+    scale-back would put the arm back in the body gives way further (not back to its own,
+    much smaller, give-way), and the turn axes between contacts blend, so no hand jumps:
+    the fastest hand stays under 7 m/s (13 m/s before; the actors' fastest fists are about
+    6 m/s)."""
+    import importlib.util
+    from pathlib import Path
+
+    from eemc.emotions import PRESETS
+    from eemc.synthesis.synthesizer import Synthesizer
+
+    repo = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("limb_contacts", repo / "scripts" / "limb_contacts.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    with Synthesizer() as synthesizer:
+        edited = synthesizer.synthesize(deepmimic_walk, PRESETS["Afraid"], "style").motion
+    assert script.peak_hand_speed(edited) < 7.0
