@@ -152,6 +152,12 @@ def _look(pose) -> _Look:
     return _Look(positions, orientations, body_contact.contacts(positions, orientations))
 
 
+def look(pose) -> _Look:
+    """``pose``'s link frames and contacts, to pass to the checks that would compute them
+    again (:func:`leg_excess`, :func:`swivel_knees`)."""
+    return _look(pose)
+
+
 def _limb_violations(depths: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     """(F, 3) whether each limb has a pair of ``depths`` (F, P) deeper than ``allowed``."""
     return np.any((depths > allowed)[:, None, :] & _LIMB_PAIRS[None], axis=2)
@@ -249,11 +255,12 @@ def clear_limbs(before, rotations: np.ndarray, hinges: np.ndarray, compose, ease
     return clear_arms(before, compose(*scaled_limbs(rotations, hinges, fractions)), allowed, ease)
 
 
-def leg_excess(pose, allowed: np.ndarray) -> np.ndarray:
+def leg_excess(pose, allowed: np.ndarray, look: _Look | None = None) -> np.ndarray:
     """(F,) metres by which one leg of ``pose`` (a :class:`~eemc.synthesis.pose_offsets.PoseArrays`)
     is deeper in the other than ``allowed`` (F, P) or (1, P) lets it be; negative where it is
-    clear by that much."""
-    margin = body_contact.motion_depths(pose) - allowed
+    clear by that much.  ``look``: ``pose``'s frames and contacts, if already computed."""
+    look = _look(pose) if look is None else look
+    margin = look.found.depths - allowed
     return np.where(_LIMB_PAIRS[2][None], margin, -np.inf).max(axis=1)
 
 
@@ -307,15 +314,16 @@ def _swivelled(pose, look: _Look, headings: np.ndarray, angles: np.ndarray, fram
                       pose.hinge_angles[take])
 
 
-def swivel_knees(pose, allowed: np.ndarray, headings: np.ndarray, ease=None):
+def swivel_knees(pose, allowed: np.ndarray, headings: np.ndarray, ease=None,
+                 look: _Look | None = None):
     """``pose`` (a :class:`~eemc.synthesis.pose_offsets.PoseArrays` whose feet are placed)
     with both legs turned about their hip-ankle axes, knees outwards, by the smallest angle up
     to :data:`MAX_SWIVEL` (bisection) that takes one leg out of the other where it is deeper
     than ``allowed`` (F, P) or (1, P); ``headings`` (F,) radians say which way is outward.  The
     feet stay where they are, with their orientation.  ``ease`` (a :class:`ClipEasing` or
     :class:`StreamEasing`) eases the angle in time (kind "swivel"); ``pose`` itself where no
-    leg is too deep."""
-    look = _look(pose)
+    leg is too deep.  ``look``: ``pose``'s frames and contacts (:func:`_look`), if known."""
+    look = _look(pose) if look is None else look
     deep = _limb_violations(look.found.depths, allowed)[:, 2]
     if not deep.any():
         return pose

@@ -81,11 +81,13 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     frames = int(round(config.style.arm_ease_seconds / float(np.median(motion.frame_durations))))
     ease = limb_clearance.ClipEasing(frames, motion.loop)
     clear = config.style.keep_limbs_clear
-    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease, clear)
+    allowed = limb_clearance.allowance(PoseArrays.of(motion)) if clear else None
+    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease, clear, allowed)
     offsets = style_foot_offsets(baseline, styled, config)
     finished = finish_feet(baseline, styled, offsets, config, pace.stride)
     if clear:
-        finished = keep_legs_apart(baseline, styled, offsets, finished, config, pace.stride, ease)
+        finished = keep_legs_apart(baseline, styled, offsets, finished, config, pace.stride, ease,
+                                   allowed)
     edited = pace_rules.retime(finished.to_motion(motion), pace.tempo)
     if not clear:
         return edited
@@ -97,7 +99,7 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
 
 def keep_legs_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray,
                     finished: PoseArrays, config: SynthesisConfig, stride: float,
-                    ease=None) -> PoseArrays:
+                    ease=None, allowed: np.ndarray | None = None) -> PoseArrays:
     """``finished`` (the styled pose with its feet put on their footprints moved by
     ``offsets`` (F, 2, 3), :func:`finish_feet`), or, where that puts one leg into the other
     beyond the baseline's own overlap (:func:`limb_clearance.leg_excess`), the feet put back
@@ -107,15 +109,17 @@ def keep_legs_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray,
     planted foot planted (the offsets are held per stance, and scaling them all alike holds
     them still); the lift of a swinging foot is kept.  Then a knee still in the other leg
     turns out about the hip-ankle axis, the foot kept (:func:`limb_clearance.swivel_knees`,
-    eased by ``ease``)."""
-    motion = baseline.motion
-    allowed = limb_clearance.allowance(PoseArrays.of(motion))
-    excess = limb_clearance.leg_excess(finished, allowed)
+    eased by ``ease``).  ``allowed``: the baseline's :func:`limb_clearance.allowance`, if
+    already computed."""
+    if allowed is None:
+        allowed = limb_clearance.allowance(PoseArrays.of(baseline.motion))
+    look = limb_clearance.look(finished)
+    excess = limb_clearance.leg_excess(finished, allowed, look)
     if not (excess > 0.0).any():
         return finished
-    return limb_clearance.swivel_knees(_feet_apart(baseline, styled, offsets, finished, config,
-                                                   stride, allowed, excess),
-                                       allowed, baseline.headings, ease)
+    apart = _feet_apart(baseline, styled, offsets, finished, config, stride, allowed, excess)
+    return limb_clearance.swivel_knees(apart, allowed, baseline.headings, ease,
+                                       look if apart is finished else None)
 
 
 def _feet_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray, finished: PoseArrays,

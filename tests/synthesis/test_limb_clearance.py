@@ -149,8 +149,8 @@ def test_a_narrower_stance_does_not_put_one_shin_into_the_other(monkeypatch):
     with Synthesizer() as synthesizer:
         kept = synthesizer.synthesize(run, PRESETS["Angry"], "style").motion
         with monkeypatch.context() as patch:
-            patch.setattr(style_edit, "keep_legs_apart", lambda baseline, styled, offsets, finished,
-                          config, stride, ease: finished)
+            patch.setattr(style_edit, "keep_legs_apart",
+                          lambda baseline, styled, offsets, finished, *rest: finished)
             through = synthesizer.synthesize(run, PRESETS["Angry"], "style").motion
     crossed, apart = evaluate_edit(run, through, PRESETS["Angry"]), evaluate_edit(run, kept, PRESETS["Angry"])
     assert crossed.body_penetration > 0.04 and crossed.body_penetration_pair == "right_knee/left_knee"
