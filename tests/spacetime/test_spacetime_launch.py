@@ -176,7 +176,13 @@ def test_play_picks_the_policy_trained_on_the_emotion(tiny_run, tmp_path):
     summary = json.loads(completed.stdout)
     assert summary["method"] == "emotion policy" and summary["emotion"] == "Sad"
     assert summary["emotion_policy"] == str((tmp_path / "walk_sad.json").resolve())
-    assert summary["reference"] == sad_reference and summary["intensity"] == 1.0
+    # the intensity the reference was edited at (the shipped Sad reference's row says 0.5)
+    from eemc.sim.policy_run import reference_intensity
+
+    assert summary["reference"] == sad_reference
+    assert summary["intensity"] == reference_intensity(Path(sad_reference)) == json.loads(
+        (REPO / "data" / "motions" / "emotions" / "manifest.json").read_text()
+    )["references"]["Sad"]["intensity"]
     assert 0 < summary["survived_seconds"] <= 1.0
 
     from eemc.commands.play import _trained_policy

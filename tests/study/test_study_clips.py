@@ -52,17 +52,18 @@ def test_make_writes_real_videos_key_and_templates(tmp_path, stub_generator):
     key = load_key(result.key_path)
     assert key.emotions == ("Sad", "Angry", "Happy")
     types = [(info.clip_type, info.emotion) for info in key.clips.values()]
-    # Reference for Sad and Angry (no Happy fixture); 5 generated clips per emotion; no
-    # emotion policy of these three in walk.json (it lists Tired's).
+    # Reference for Sad and Angry (no Happy fixture); 5 generated clips per emotion; an
+    # emotion policy of Sad and of Angry in walk.json, none of Happy.
     assert sorted(t for t, e in types if t == "reference") == ["reference"] * 2
     for clip_type in ("kinematic_direct", "kinematic_ae", "kinematic_style", "physics_direct",
                       "physics_ae"):
         assert sorted(e for t, e in types if t == clip_type) == ["Angry", "Happy", "Sad"]
-    assert len(key.clips) == 17
+    assert sorted(e for t, e in types if t == "emotion_policy") == ["Angry", "Sad"]
+    assert len(key.clips) == 19
     assert any("no reference mocap of Happy" in note for note in key.notes)
-    assert any(note.startswith("no emotion policy of Sad in") for note in key.notes)
-    # Neutral names: numbered 01..17, nothing about the clip in them, and shuffled.
-    assert sorted(key.clips) == [f"clip_{i:02d}" for i in range(1, 18)]
+    assert any(note.startswith("no emotion policy of Happy in") for note in key.notes)
+    # Neutral names: numbered 01..19, nothing about the clip in them, and shuffled.
+    assert sorted(key.clips) == [f"clip_{i:02d}" for i in range(1, 20)]
     order = [key.clips[name].clip_type for name in sorted(key.clips)]
     assert order != sorted(order, key=list(CLIP_TYPES).index)
     import imageio.v3 as iio
@@ -79,7 +80,7 @@ def test_make_writes_real_videos_key_and_templates(tmp_path, stub_generator):
         assert [r["clip"] for r in rows] == [key.clips[n].file for n in sorted(key.clips)]
     text = result.templates[0].read_text().replace(",identification,,", ",identification,sad,")
     (tmp_path / "filled.csv").write_text(text.replace("\n,", "\nP1,"))
-    assert len(load_answers(tmp_path / "filled.csv", key).answers) == 17
+    assert len(load_answers(tmp_path / "filled.csv", key).answers) == 19
     recorded = json.loads((tmp_path / "study" / "study_config.json").read_text())
     assert recorded["seed"] == 0 and recorded["emotions"] == ["Sad", "Angry", "Happy"]
     with pytest.raises(InputError, match="already holds a study"):
