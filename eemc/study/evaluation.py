@@ -35,6 +35,9 @@ THESIS_CLASSIFIER = {
     "clip_split": {"mae": (0.02, 0.07, 0.05), "mse": (0.01, 0.025, 0.02)},
 }
 THESIS_GENERATOR_ROUND_TRIP = {"direct": (0.20, 0.30, 0.18), "ae": (0.19, 0.24, 0.14)}
+SYNTHESIS_METHODS = ("style", "direct", "ae")
+"""The synthesis methods measured: the learned style layers (the default) and the thesis's rules
+driven by each generator."""
 """Thesis §5.4: round-trip MAE P / A / D of the generated features, read back by its classifier."""
 APP_FIGURES = REPOSITORY / "docs" / "app_frame_times.json"
 """Written by ``python benchmarks/app_frame_times.py --headless --json docs/app_frame_times.json``."""
@@ -196,7 +199,7 @@ def _synthesis_measurements(regressor, emotions) -> dict:
         for baseline_name in ("walk", "run"):
             baseline = load_motion(REPOSITORY / "data" / "motions" / f"bandai_{baseline_name}_neutral.json")
             synthesizer.warm_up("ae")
-            for method in ("direct", "ae"):
+            for method in SYNTHESIS_METHODS:
                 for emotion in emotions:
                     result = synthesizer.synthesize(baseline, pad_of(emotion), method)
                     report = evaluate_edit(baseline, result.motion, pad_of(emotion), regressor)
@@ -217,7 +220,7 @@ def synthesis_section(fig_dir: Path, regressor, emotions) -> tuple[Section, dict
                       " | latency (s, median) | planted-foot slide (m, max) |",
                       "|---|---|" + "---|" * len(emotions) + "---|---|"]
     for baseline_name in ("walk", "run"):
-        for method in ("direct", "ae"):
+        for method in SYNTHESIS_METHODS:
             cells = [results[(baseline_name, method, e)] for e in emotions]
             errors = " | ".join(f"{r.pad_error:.2f} ({r.nearest})" for r, _ in cells)
             latency = float(np.median([t for _, t in cells]))
@@ -232,6 +235,19 @@ def synthesis_section(fig_dir: Path, regressor, emotions) -> tuple[Section, dict
 
 
 # ------------------------------------------------------------- policies
+def _emotion_run_files(run_file: str) -> list[str]:
+    """The run files of the emotion policies ``run_file`` lists (repository-relative)."""
+    from eemc.errors import InputError
+    from eemc.sim.policy_run import load_run_file
+
+    try:
+        run = load_run_file(REPOSITORY / run_file)
+    except InputError:
+        return []
+    return [str(path.relative_to(REPOSITORY)) if path.is_relative_to(REPOSITORY) else str(path)
+            for _, path in run.emotion_policies]
+
+
 def policy_section(fig_dir: Path, seconds: float = 10.0, seeds=(0, 1, 2)) -> Section:
     from eemc.errors import InputError
     from eemc.sim.policy_run import play_policy
@@ -241,7 +257,8 @@ def policy_section(fig_dir: Path, seconds: float = 10.0, seeds=(0, 1, 2)) -> Sec
                       "(`eemc.sim.policy_run.play_policy`, as `python -m eemc play RUN --headless`).", "",
                       "| run file | survived (s) | fell | mean joint error (rad) | speed (m/s) vs reference |",
                       "|---|---|---|---|---|"]
-    for run_file in ("data/policies/deepmimic_walk.json", "data/policies/walk.json"):
+    for run_file in ("data/policies/deepmimic_walk.json", "data/policies/walk.json",
+                     *_emotion_run_files("data/policies/walk.json")):
         try:
             summaries = [play_policy(REPOSITORY / run_file, gui=False, seconds=seconds, seed=s).summary
                          for s in seeds]
@@ -367,7 +384,8 @@ def identification_section(fig_dir: Path, regressor, emotions, data_dir: Path | 
                       "| reference mocap | " + " | ".join(
                           f"{counts[e]}" for e in emotions) + " |"]
     if synthesis is not None:
-        for method, label in (("direct", "edited, Direct"), ("ae", "edited, AutoEncoder")):
+        for method, label in (("style", "edited, style layers"), ("direct", "edited, Direct"),
+                              ("ae", "edited, AutoEncoder")):
             rates[label] = {}
             row = []
             for emotion in emotions:

@@ -63,3 +63,15 @@ def test_identification_standin_physics_row(tmp_path):
     table = "\n".join(section.lines)
     assert "| edited, physics (AutoEncoder) | 1/1 (1) | 0/1 (0.5) |" in table
     assert "PD targets edited" in table
+
+
+def test_the_policy_section_covers_the_shipped_emotion_policies():
+    import json
+
+    from eemc.study import evaluation
+
+    listed = json.loads((evaluation.REPOSITORY / "data" / "policies" / "walk.json").read_text())
+    expected = sorted(f"data/policies/{name}" for name in listed["emotion_policies"].values())
+    assert sorted(evaluation._emotion_run_files("data/policies/walk.json")) == expected
+    assert evaluation._emotion_run_files("data/policies/deepmimic_walk.json") == []
+    assert evaluation.SYNTHESIS_METHODS[0] == "style"
