@@ -17,7 +17,7 @@ a second, unrelated model agrees:
   (:class:`eemc.softmax_classifier.SoftmaxPadModel`, fitted with mirrored stretches so that
   left and right mean the same), its C chosen by the take-out cross-validation of
   :mod:`eemc.classifier_validation` (whole takes held out);
-- **the reading** (:func:`read_motion`): the stretches' emotion probabilities averaged, the
+- **the reading** (:meth:`PoseReader.read`): the stretches' emotion probabilities averaged, the
   expected PAD of that mean, and the preset nearest to it (the reports' "nearest").
 
 Conventions: heading frame and body units as in :mod:`eemc.gait_features` (x' forward, y
@@ -106,7 +106,8 @@ class ReaderConfig:
     """Seconds between the starts of a long clip's stretches."""
     fps: float = 30.0
     heading_seconds: float = 1.0
-    """Time the heading is averaged over (about one gait cycle of a walk)."""
+    """Time the heading is averaged over (about one gait cycle of a walk,
+    :func:`eemc.rotations.smoothed_headings`), so the sway of a step does not turn it."""
     regularisations: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0, 100.0)
     """The C values the take-out cross-validation chooses from."""
     seed: int = 0
@@ -123,29 +124,13 @@ class ReaderConfig:
 
 
 # ------------------------------------------------------------------ features
-def smoothed_headings(motion: Motion, seconds: float) -> np.ndarray:
-    """(F,) radians: the root's heading averaged (as a direction) over ``seconds`` around
-    each frame, so the sway of a gait cycle does not turn the frame."""
-    angle = rot.heading_angle(motion.root_rotations)
-    frames = int(round(seconds * motion.fps)) if motion.num_frames > 1 else 0
-    if frames < 2:
-        return angle
-    directions = np.stack([np.cos(angle), np.sin(angle)], axis=1)
-    half = frames // 2
-    padded = np.concatenate([np.repeat(directions[:1], half, 0), directions,
-                             np.repeat(directions[-1:], half, 0)])
-    sums = np.cumsum(np.concatenate([np.zeros((1, 2)), padded]), axis=0)
-    mean = sums[2 * half + 1:] - sums[:-(2 * half + 1)]
-    return np.arctan2(mean[:, 1], mean[:, 0])
-
-
 def frame_points(motion: Motion, heading_seconds: float = 1.0) -> np.ndarray:
     """(F, 15, 3) every link frame in the heading frame of the root, in leg lengths: forward
     and right relative to the root, up above the ground; z' made the character's right."""
     positions, _ = hum.forward_kinematics(motion.root_positions, motion.root_rotations,
                                           motion.joint_quaternions, motion.hinge_angles)
-    local = rot.to_heading_frame(positions, motion.root_positions,
-                                 smoothed_headings(motion, heading_seconds))
+    headings = rot.smoothed_headings(motion.root_rotations, motion.frame_times, heading_seconds)
+    local = rot.to_heading_frame(positions, motion.root_positions, headings)
     return local / LEG_LENGTH
 
 
@@ -238,11 +223,6 @@ def read_features(model: SoftmaxPadModel, features: np.ndarray) -> Reading:
     pad = mean @ model.emotion_pads
     return Reading(pad, emotions.closest_emotion(pad).name,
                    {name: float(p) for name, p in zip(model.emotions, mean)})
-
-
-def read_motion(reader: PoseReader, motion: Motion) -> Reading:
-    """``reader.read(motion)``."""
-    return reader.read(motion)
 
 
 def load_reader(folder: str | os.PathLike = DEFAULT_READER_DIR) -> PoseReader:

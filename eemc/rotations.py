@@ -18,6 +18,8 @@ All functions broadcast over leading dimensions and never modify inputs.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 UP = np.array([0.0, 1.0, 0.0])
@@ -242,3 +244,53 @@ def from_heading_frame(local: np.ndarray, origin: np.ndarray, heading: np.ndarra
     world = world + np.asarray(origin, dtype=float)[..., None, :]
     world[..., 1] = np.asarray(local, dtype=float)[..., 1]
     return world
+
+
+def windowed_mean(values: np.ndarray, times: np.ndarray, window: float, loop: bool,
+                  shift: np.ndarray | None = None) -> np.ndarray:
+    """(F, ...) centred moving mean of ``values`` (F, ...) over ``window`` seconds.
+
+    A looping clip continues periodically (its last frame is the next cycle's first),
+    each cycle moved by ``shift`` (..., the loop's displacement for positions; None for
+    periodic quantities); other clips average the frames they have.
+    """
+    values = np.asarray(values, dtype=float)
+    times = np.asarray(times, dtype=float)
+    flat = values.reshape(values.shape[0], -1)
+    half = 0.5 * window
+    if loop and values.shape[0] > 2:
+        period = times[-1] - times[0]
+        base, base_times = flat[:-1], times[:-1]
+        copies = int(math.ceil(half / max(period, 1e-9))) + 1
+        cycles = np.arange(-copies, copies + 1)
+        step = np.zeros(flat.shape[1]) if shift is None else np.broadcast_to(
+            shift, values.shape[1:]).reshape(-1)
+        all_values = np.concatenate([base + n * step for n in cycles])
+        all_times = np.concatenate([base_times + n * period for n in cycles])
+    else:
+        all_values, all_times = flat, times
+    cumulative = np.concatenate([np.zeros((1, flat.shape[1])), np.cumsum(all_values, axis=0)])
+    lo = np.searchsorted(all_times, times - half, side="left")
+    hi = np.searchsorted(all_times, times + half, side="right")
+    mean = (cumulative[hi] - cumulative[lo]) / np.maximum(hi - lo, 1)[:, None]
+    return mean.reshape(values.shape)
+
+
+def smoothed_headings(root_rotations: np.ndarray, frame_times: np.ndarray, window_seconds: float,
+                      loop: bool = False) -> np.ndarray:
+    """Heading angles (F,), radians, averaged over ``window_seconds`` centred on each frame.
+
+    The root's heading (:func:`heading_angle`) wobbles by up to
+    ten degrees each way within a stride; the mean of its unit direction over
+    about one gait cycle is the direction the character travels towards.  A
+    looping motion wraps around its ends; others use the frames they have
+    (:func:`windowed_mean`).
+    """
+    headings = heading_angle(root_rotations)
+    if window_seconds <= 0 or headings.shape[0] < 2:
+        return headings
+    directions = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+    mean = windowed_mean(directions, frame_times, window_seconds, loop)
+    degenerate = np.linalg.norm(mean, axis=-1) < 1e-9
+    mean = np.where(degenerate[:, None], directions, mean)
+    return np.arctan2(mean[:, 1], mean[:, 0])

@@ -146,16 +146,12 @@ class _Look(NamedTuple):
     found: body_contact.Contacts
 
 
-def _look(pose) -> _Look:
+def look_at(pose) -> _Look:
+    """``pose``'s link frames and contacts, computed once for the checks that read them."""
     positions, orientations = hum.forward_kinematics(
         pose.root_positions, pose.root_rotations, pose.joint_quaternions, pose.hinge_angles)
     return _Look(positions, orientations, body_contact.contacts(positions, orientations))
 
-
-def look(pose) -> _Look:
-    """``pose``'s link frames and contacts, to pass to the checks that would compute them
-    again (:func:`leg_excess`, :func:`swivel_knees`)."""
-    return _look(pose)
 
 
 def _limb_violations(depths: np.ndarray, allowed: np.ndarray) -> np.ndarray:
@@ -165,7 +161,7 @@ def _limb_violations(depths: np.ndarray, allowed: np.ndarray) -> np.ndarray:
 
 def _violations(pose, allowed: np.ndarray) -> np.ndarray:
     """(F, 3) whether each limb of ``pose`` has a pair deeper than ``allowed`` (F, P)."""
-    return _limb_violations(_look(pose).found.depths, allowed)
+    return _limb_violations(look_at(pose).found.depths, allowed)
 
 
 def spread(give: np.ndarray, frames: int, loop: bool) -> np.ndarray:
@@ -240,7 +236,7 @@ def clear_limbs(before, rotations: np.ndarray, hinges: np.ndarray, compose, ease
     pair may overlap (default :func:`allowance` of ``before``)."""
     allowed = allowance(before) if allowed is None else allowed
     full = compose(rotations, hinges)
-    look = _look(full)
+    look = look_at(full)
     inside = _limb_violations(look.found.depths, allowed)
     give = np.zeros((inside.shape[0], 1))
     if inside[:, 2].any():
@@ -259,7 +255,7 @@ def leg_excess(pose, allowed: np.ndarray, look: _Look | None = None) -> np.ndarr
     """(F,) metres by which one leg of ``pose`` (a :class:`~eemc.synthesis.pose_offsets.PoseArrays`)
     is deeper in the other than ``allowed`` (F, P) or (1, P) lets it be; negative where it is
     clear by that much.  ``look``: ``pose``'s frames and contacts, if already computed."""
-    look = _look(pose) if look is None else look
+    look = look_at(pose) if look is None else look
     margin = look.found.depths - allowed
     return np.where(_LIMB_PAIRS[2][None], margin, -np.inf).max(axis=1)
 
@@ -282,6 +278,14 @@ _LEG_SIDES = (("left", -1.0), ("right", 1.0))
 """Each leg and the sign of the character's right (z') that is outward for it."""
 
 
+def heading_right(headings: np.ndarray) -> np.ndarray:
+    """(F, 3) the world direction of the character's right (the heading frame's z') for
+    heading angles (F,) radians."""
+    headings = np.asarray(headings, dtype=float)
+    return rot.rotate(rot.from_axis_angle(rot.UP, headings),
+                      np.broadcast_to(np.array([0.0, 0.0, 1.0]), headings.shape + (3,)))
+
+
 def _swivelled(pose, look: _Look, headings: np.ndarray, angles: np.ndarray, frames=None):
     """``pose`` with each leg turned by ``angles`` (F,) radians about the axis from its hip
     joint to its ankle, the knee outwards (away from the other leg), at ``frames`` (an index
@@ -292,8 +296,7 @@ def _swivelled(pose, look: _Look, headings: np.ndarray, angles: np.ndarray, fram
     take = slice(None) if frames is None else frames
     positions, orientations = look.positions[take], look.orientations[take]
     joints = np.array(pose.joint_quaternions[take])
-    right = rot.rotate(rot.from_axis_angle(rot.UP, np.asarray(headings)[take]),
-                       np.broadcast_to(np.array([0.0, 0.0, 1.0]), positions.shape[:1] + (3,)))
+    right = heading_right(np.asarray(headings)[take])
     root = orientations[:, 0]
     for side, outward in _LEG_SIDES:
         hip, knee, ankle = (hum.LINK_INDEX[f"{side}_{part}"] for part in ("hip", "knee", "ankle"))
@@ -322,8 +325,8 @@ def swivel_knees(pose, allowed: np.ndarray, headings: np.ndarray, ease=None,
     than ``allowed`` (F, P) or (1, P); ``headings`` (F,) radians say which way is outward.  The
     feet stay where they are, with their orientation.  ``ease`` (a :class:`ClipEasing` or
     :class:`StreamEasing`) eases the angle in time (kind "swivel"); ``pose`` itself where no
-    leg is too deep.  ``look``: ``pose``'s frames and contacts (:func:`_look`), if known."""
-    look = _look(pose) if look is None else look
+    leg is too deep.  ``look``: ``pose``'s frames and contacts (:func:`look_at`), if known."""
+    look = look_at(pose) if look is None else look
     deep = _limb_violations(look.found.depths, allowed)[:, 2]
     if not deep.any():
         return pose
@@ -332,7 +335,7 @@ def swivel_knees(pose, allowed: np.ndarray, headings: np.ndarray, ease=None,
     low, high = np.zeros(frames.size), np.full(frames.size, MAX_SWIVEL)
     for _ in range(BISECTION_STEPS):
         middle = 0.5 * (low + high)
-        bad = _limb_violations(_look(_swivelled(pose, look, headings, middle, frames)).found.depths,
+        bad = _limb_violations(look_at(_swivelled(pose, look, headings, middle, frames)).found.depths,
                                limit)[:, 2]
         low, high = np.where(bad, middle, low), np.where(bad, high, middle)
     angles = np.zeros(deep.shape[0])
@@ -443,7 +446,7 @@ def clear_arms(before, after, allowed: np.ndarray | None = None, ease=None,
     the frames that turn without a contact of their own an axis (``ease.axes``).  Returns
     ``after`` itself when nothing gives way."""
     allowed = allowance(before) if allowed is None else allowed
-    look = _look(after) if look is None else look
+    look = look_at(after) if look is None else look
     arms_in = _limb_violations(look.found.depths, allowed)[:, :2]
     if arms_in.any():
         axes, inside = _turn_directions(look, allowed)

@@ -113,7 +113,7 @@ def keep_legs_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray,
     already computed."""
     if allowed is None:
         allowed = limb_clearance.allowance(PoseArrays.of(baseline.motion))
-    look = limb_clearance.look(finished)
+    look = limb_clearance.look_at(finished)
     excess = limb_clearance.leg_excess(finished, allowed, look)
     if not (excess > 0.0).any():
         return finished
@@ -126,9 +126,7 @@ def _feet_apart(baseline: Baseline, styled: PoseArrays, offsets: np.ndarray, fin
                 config: SynthesisConfig, stride: float, allowed: np.ndarray,
                 excess: np.ndarray) -> PoseArrays:
     """:func:`keep_legs_apart`'s first step: the feet's sideways offsets scaled back."""
-    motion = baseline.motion
-    right = rot.rotate(rot.from_axis_angle(rot.UP, baseline.headings),
-                       np.broadcast_to(np.array([0.0, 0.0, 1.0]), (motion.num_frames, 3)))
+    right = limb_clearance.heading_right(baseline.headings)
     left_foot, right_foot = (list(feet_ik.SIDES).index(side) for side in ("left", "right"))
     narrowing = -((offsets[:, right_foot] - offsets[:, left_foot]) * right).sum(axis=-1)
     fraction = limb_clearance.feet_fraction(excess, narrowing)

@@ -163,7 +163,7 @@ def test_a_swivel_turns_the_knees_out_and_keeps_the_feet(deepmimic_walk):
     from eemc import rotations as rot
 
     pose = PoseArrays.of(deepmimic_walk)
-    look = lc._look(pose)
+    look = lc.look_at(pose)
     headings = rot.heading_angle(deepmimic_walk.root_rotations)
     turned = lc._swivelled(pose, look, headings, np.full(deepmimic_walk.num_frames, 0.3))
     positions, orientations = hum.forward_kinematics(turned.root_positions, turned.root_rotations,
