@@ -15,7 +15,8 @@ for 10 s at 30 fps: 301 frames, 61 keyframes at the default step of 5.
   remembered per process by the clip's content) included.  Start-up (PyBullet, model
   loading) is excluded, as the thesis's timings exclude it.
 - **Per-frame mode**: milliseconds per frame of
-  :meth:`FrameSynthesizer.edit` over the 301 frames (rules, one IK solve,
+  :meth:`FrameSynthesizer.edit` over the 301 frames, ``--frame-passes`` times in one
+  stream (each pass's median printed beside the overall one; rules, one IK solve,
   neck tilt, intensity blend, foot lock), then again with every IK solve
   starting from the pose itself instead of the last frame's solution (the
   warm start's gain, measured in the same run).
@@ -116,20 +117,28 @@ def time_method(clip: Motion, generator, generator_name: str, pad, method: str, 
     print("  stages (warm, median ms): " + ", ".join(
         f"{name} {1000 * median(s[name] for s in stages):.1f}" for name in names))
 
+    poses = [clip.slice(frame, frame + 1) for frame in range(clip.num_frames)]
+    period = clip.duration + float(clip.frame_durations[0])
     for label, solver in (("", None), (", IK from each pose itself (no warm start)", ColdIKSolver())):
         with FrameSynthesizer(clip, generator=generator, solver=solver) as frames:
             frames.set_target(pad, method, now=-10.0)   # fade finished before frame 0
-            wall_ms, cpu_ms = [], []
-            for frame, now in enumerate(clip.frame_times):
-                pose = clip.slice(frame, frame + 1)
-                _, wall, cpu = timed(lambda: frames.edit(pose, float(now)))
-                wall_ms.append(1000 * wall)
-                cpu_ms.append(1000 * cpu)
+            passes = []                                 # (wall ms, cpu ms) per frame, per pass
+            for number in range(args.frame_passes):     # the stream goes on, pass after pass
+                wall_ms, cpu_ms = [], []
+                for pose, now in zip(poses, clip.frame_times + number * period):
+                    _, wall, cpu = timed(lambda: frames.edit(pose, float(now)))
+                    wall_ms.append(1000 * wall)
+                    cpu_ms.append(1000 * cpu)
+                passes.append((wall_ms, cpu_ms))
         if solver is not None:
             solver.close()
-        print(f"per-frame mode{label}, {clip.num_frames} frames: median {median(wall_ms):.2f} ms "
-              f"wall ({median(cpu_ms):.2f} ms CPU), 95th percentile "
-              f"{np.percentile(wall_ms, 95):.2f} ms wall")
+        walls = [median(wall) for wall, _ in passes]
+        wall_ms = [ms for wall, _ in passes for ms in wall]
+        cpu_ms = [ms for _, cpu in passes for ms in cpu]
+        print(f"per-frame mode{label}, {args.frame_passes} x {clip.num_frames} frames: median "
+              f"{median(wall_ms):.2f} ms wall ({median(cpu_ms):.2f} ms CPU), 95th percentile "
+              f"{np.percentile(wall_ms, 95):.2f} ms wall; medians of the passes "
+              + ", ".join(f"{ms:.2f}" for ms in walls) + " ms")
 
 
 def main() -> int:
@@ -139,6 +148,10 @@ def main() -> int:
     parser.add_argument("--method", nargs="+", default=list(METHODS), choices=METHODS,
                         help="methods to time, one after the other (default: every method)")
     parser.add_argument("--repeats", type=int, default=9)
+    parser.add_argument("--frame-passes", type=int, default=3,
+                        help="passes of per-frame mode over the clip, one stream (default 3): "
+                             "each pass's median is printed, as this shared machine's speed "
+                             "changes from one to the next")
     parser.add_argument("--stub-generator", action="store_true")
     parser.add_argument("--generators", type=Path, default=None,
                         help="folder with the generators' ae/ and direct/ (default models/generators_gait)")

@@ -1,12 +1,17 @@
 """Emotion references for the physics characters: the walk's gait cycle edited to each emotion.
 
     python scripts/emotion_references.py [--method style] [--emotions Sad Tired ...]
-                                         [--intensity 1] [--out data/motions/emotions]
+                                         [--intensity 1] [--min-tempo K] [--min-stride S]
+                                         [--out data/motions/emotions]
                                          [--train-args data/train_args]
 
 For each of the six emotions of the thesis's user test, the spacetime walk's reference
 (``humanoid3d_walk.txt``, the cycle ``data/train_args/walk.json`` imitates) is edited by the
-synthesizer at ``--intensity`` (default 1; each row of the manifest says which) and written
+synthesizer at ``--intensity`` (default 1; each row of the manifest says which), its
+tempo and stride no lower than ``--min-tempo`` and ``--min-stride`` where they are given
+(the style method's pace bounds raised: the posture keeps its full intensity while the
+walk keeps more of its speed, which PD tracking of a policy warm-started on the walk
+follows), and written
 as a looping DeepMimic motion,
 ``OUT/humanoid3d_walk_<emotion>.txt``, on its own clock (the edit's tempo and stride), with a
 training-arguments file ``walk_<emotion>.json`` beside the walk's: the walk's settings, the
@@ -65,6 +70,27 @@ def train_arguments(walk_arguments: dict, motion: Path) -> dict:
     return arguments
 
 
+def reference_config(min_tempo: float | None, min_stride: float | None):
+    """The default :class:`SynthesisConfig` with the style method's lowest tempo and stride
+    raised to ``min_tempo`` and ``min_stride`` where given; InputError for a value outside
+    the default bounds (the highest stays the default's)."""
+    from dataclasses import replace
+
+    from eemc.synthesis.config import SynthesisConfig
+
+    config = SynthesisConfig()
+    style = config.style
+    bounds = {}
+    for name, value, (low, high) in (("tempo", min_tempo, style.tempo_bounds),
+                                     ("stride", min_stride, style.stride_bounds)):
+        if value is None:
+            continue
+        if not low <= value <= 1.0:
+            raise InputError(f"--min-{name} must be in [{low:g}, 1], not {value:g}")
+        bounds[f"{name}_bounds"] = (float(value), high)
+    return replace(config, style=replace(style, **bounds)) if bounds else config
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", default="style", choices=("style", "ae", "direct"),
@@ -74,6 +100,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--intensity", type=float, default=1.0,
                         help="intensity of the edit, in [0, 1] (default 1): a lower one for an "
                              "emotion whose full edit moves faster than PD tracking follows")
+    parser.add_argument("--min-tempo", type=float, default=None,
+                        help="lowest tempo the edit may take (style method; default its own "
+                             "bound): a slow emotion's posture at full intensity, at more pace")
+    parser.add_argument("--min-stride", type=float, default=None,
+                        help="lowest stride scale the edit may take (style method; default its "
+                             "own bound)")
     parser.add_argument("--out", type=Path, default=REPO / "data" / "motions" / "emotions")
     parser.add_argument("--train-args", type=Path, default=REPO / "data" / "train_args",
                         help="folder of the training-arguments files (the walk's is read there)")
@@ -97,6 +129,7 @@ def _write_references(args, command: str) -> int:
 
     names = [emotions.preset_emotion(e)[0] for e in args.emotions]
     check_intensity(args.intensity)
+    config = reference_config(args.min_tempo, args.min_stride)
     walk_args_path = args.train_args / "walk.json"
     try:
         walk_arguments = json.loads(walk_args_path.read_text())
@@ -112,7 +145,7 @@ def _write_references(args, command: str) -> int:
         rows = {}
     for row in rows.values():      # rows written before the option were made at intensity 1
         row.setdefault("intensity", 1.0)
-    with Synthesizer() as synthesizer:
+    with Synthesizer(config=config) as synthesizer:
         style_created = (synthesizer.style_model.manifest.get("created_utc")
                          if args.method == "style" else None)
         for emotion in names:
@@ -134,6 +167,8 @@ def _write_references(args, command: str) -> int:
                 "stride_scale": round(float(result.applied_pace.stride), 4),
                 "cycle_seconds": round(float(result.motion.duration), 4),
                 "command": command, "method": args.method, "intensity": args.intensity,
+                "tempo_bounds": list(config.style.tempo_bounds),
+                "stride_bounds": list(config.style.stride_bounds),
                 "style_model_created_utc": style_created,
             }
             print(f"{emotion:9s} tempo {result.applied_pace.tempo:.2f} stride {result.applied_pace.stride:.2f} "

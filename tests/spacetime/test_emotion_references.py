@@ -68,3 +68,31 @@ def test_bad_emotion_is_one_line_and_writes_nothing(tmp_path, capsys):
     error = capsys.readouterr().err
     assert error.startswith("error: unknown emotion 'bogus'") and error.count("\n") == 1
     assert not (tmp_path / "e").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["walk.json"]
+
+
+def test_pace_floors_keep_the_posture_and_more_of_the_pace(tmp_path):
+    """--min-tempo / --min-stride raise the style method's lowest tempo and stride (the
+    Afraid reference's full posture at more of the walk's speed) and are recorded."""
+    script = _script()
+    shutil.copy(REPO / "data" / "train_args" / "walk.json", tmp_path / "walk.json")
+    out = tmp_path / "emotions"
+    common = ["--emotions", "afraid", "--out", str(out), "--train-args", str(tmp_path)]
+    assert script.main(common) == 0
+    free = json.loads((out / "manifest.json").read_text())["references"]["Afraid"]
+    assert script.main(common + ["--min-tempo", "0.9", "--min-stride", "0.8"]) == 0
+    floored = json.loads((out / "manifest.json").read_text())["references"]["Afraid"]
+    # the free edit goes below both floors (Afraid's short, slow steps), the floored one not
+    assert free["tempo"] < 0.9 and free["stride_scale"] < 0.8
+    assert floored["tempo"] >= 0.9 - 1e-3 and floored["stride_scale"] >= 0.8 - 1e-3
+    assert floored["tempo_bounds"][0] == 0.9 and floored["stride_bounds"][0] == 0.8
+    assert floored["intensity"] == 1.0 and "--min-stride 0.8" in floored["command"]
+
+
+def test_a_pace_floor_out_of_range_is_one_line(tmp_path, capsys):
+    script = _script()
+    shutil.copy(REPO / "data" / "train_args" / "walk.json", tmp_path / "walk.json")
+    assert script.main(["--emotions", "afraid", "--min-stride", "1.2", "--out",
+                        str(tmp_path / "e"), "--train-args", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("error: --min-stride must be in [0.45, 1]") and error.count("\n") == 1
+    assert not (tmp_path / "e").exists()
