@@ -69,8 +69,8 @@ def run_episode(snapshot: PolicySnapshot, env_args: dict, with_ffc: bool, *, sec
                 seed: int, gui: bool = False):
     """One test-mode episode of at most ``seconds``; returns (EpisodeSummary, simulated Motion at 30 Hz)."""
     from eemc.sim.camera import FollowCamera
-    from eemc.sim.policy_character import (EpisodeSummary, joint_errors, sample_times,
-                                           start_time_for_seed)
+    from eemc.sim.policy_character import (EpisodeSummary, joint_errors, root_tilt_degrees,
+                                           sample_times, start_time_for_seed)
     from spacetime.env import CONTROL_HZ, SpacetimeEnv
     from eemc.blas import single_threaded_blas
 
@@ -113,7 +113,8 @@ def run_episode(snapshot: PolicySnapshot, env_args: dict, with_ffc: bool, *, sec
     simulated = _stack(frames, 1.0 / CONTROL_HZ)
     survived = steps / CONTROL_HZ
     times = start_time + np.arange(len(frames)) / CONTROL_HZ
-    errors = joint_errors(simulated, sample_times(env.clip.motion, times))
+    reference = sample_times(env.clip.motion, times)
+    errors = joint_errors(simulated, reference)
     distance = float(np.linalg.norm((simulated.root_positions[-1] - simulated.root_positions[0])[[0, 2]]))
     shift = env.clip.cycle_shift
     summary = EpisodeSummary(
@@ -121,7 +122,8 @@ def run_episode(snapshot: PolicySnapshot, env_args: dict, with_ffc: bool, *, sec
         seconds=float(seconds), survived_seconds=float(survived), fell=fell,
         distance_m=distance, root_speed_mps=distance / survived if survived > 0 else 0.0,
         reference_speed_mps=float(np.linalg.norm(shift[[0, 2]]) / duration),
-        mean_joint_error_rad=float(errors.mean()), control_steps=steps, wall_seconds=wall,
+        mean_joint_error_rad=float(errors.mean()), root_tilt_deg=root_tilt_degrees(simulated),
+        reference_root_tilt_deg=root_tilt_degrees(reference), control_steps=steps, wall_seconds=wall,
         real_time_factor=survived / wall if wall > 0 else 0.0)
     return summary, simulated
 

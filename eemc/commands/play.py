@@ -188,7 +188,8 @@ def play_run_file(args) -> int:
         print(f"played {args.input} (seed {seed}, start {summary.start_time:.3f} s, "
               f"{summary.mode}): {state}, {summary.distance_m:.2f} m at "
               f"{summary.root_speed_mps:.2f} m/s, joint error {summary.mean_joint_error_rad:.3f} "
-              f"rad, {summary.real_time_factor:.1f}x real time")
+              f"rad, root tilt {summary.root_tilt_deg:.1f} deg (reference "
+              f"{summary.reference_root_tilt_deg:.1f}), {summary.real_time_factor:.1f}x real time")
         if extra:
             for line in _emotion_lines(extra):
                 print(line)

@@ -146,6 +146,11 @@ class EpisodeSummary:
     mean_joint_error_rad: float
     """Mean rotation angle between the simulated and the reference joints at the same
     reference time, over the 12 moving joints and the 30 Hz frames."""
+    root_tilt_deg: float
+    """Median angle, degrees, between the simulated root's up axis and the vertical: how far
+    the pelvis leans or rolls (a policy that balances by swaying rolls it at every step)."""
+    reference_root_tilt_deg: float
+    """The same of the reference at the same reference times."""
     control_steps: int
     wall_seconds: float
     """Wall-clock time of the simulation loop (loading excluded)."""
@@ -181,6 +186,12 @@ def joint_errors(simulated: Motion, reference: Motion) -> np.ndarray:
             errors[:, column] = rot.angle_between(simulated.joint_quaternions[:, i],
                                                   reference.joint_quaternions[:, i])
     return errors
+
+
+def root_tilt_degrees(motion: Motion) -> float:
+    """Median angle, degrees, between the root's up axis and the world's (Y up) over the frames."""
+    up = rot.rotate(motion.root_rotations, rot.UP)
+    return float(np.degrees(np.median(np.arccos(np.clip(up[:, 1], -1.0, 1.0)))))
 
 
 def sample_times(motion: Motion, times: np.ndarray) -> Motion:
@@ -251,7 +262,8 @@ def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: b
     simulated = stack_pose_states(frames)
     survived = character.elapsed
     distance = float(np.linalg.norm((simulated.root_positions[-1] - simulated.root_positions[0])[[0, 2]]))
-    errors = joint_errors(simulated, sample_times(character.reference, times))
+    reference = sample_times(character.reference, times)
+    errors = joint_errors(simulated, reference)
     summary = EpisodeSummary(
         mode="gui" if gui else "headless",
         seed=int(seed),
@@ -263,6 +275,8 @@ def run_episode(character: PolicyCharacter, *, seconds: float, seed: int, gui: b
         root_speed_mps=distance / survived if survived > 0 else 0.0,
         reference_speed_mps=_cycle_speed(character.reference),
         mean_joint_error_rad=float(errors.mean()),
+        root_tilt_deg=root_tilt_degrees(simulated),
+        reference_root_tilt_deg=root_tilt_degrees(reference),
         control_steps=len(frames) - 1,
         wall_seconds=wall,
         real_time_factor=survived / wall if wall > 0 else 0.0,

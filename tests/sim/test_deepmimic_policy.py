@@ -288,9 +288,12 @@ def test_play_records_a_loadable_30_hz_motion(tmp_path, capsys, walk_actor_dir):
                      "--record", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     for key in ("survived_seconds", "fell", "mean_joint_error_rad", "root_speed_mps",
-                "real_time_factor"):
+                "real_time_factor", "root_tilt_deg", "reference_root_tilt_deg"):
         assert key in summary
     assert summary["survived_seconds"] == pytest.approx(2.0) and summary["fell"] is False
+    # DeepMimic's walk policy carries its pelvis about as upright as its reference does
+    assert 0.0 < summary["reference_root_tilt_deg"] < 15.0
+    assert abs(summary["root_tilt_deg"] - summary["reference_root_tilt_deg"]) < 5.0
     recorded = load_motion(out)
     assert recorded.num_frames == 61 and recorded.fps == pytest.approx(30.0)
     assert not recorded.loop
@@ -312,3 +315,17 @@ def test_checkpoint_cache_is_reused_without_tensorflow(tmp_path, walk_actor_dir,
     second = dmp.load_checkpoint_cached(walk_checkpoint(), cache)
     state = np.zeros(dmp.STATE_SIZE)
     np.testing.assert_array_equal(first.act(state), second.act(state))
+
+
+def test_root_tilt_is_the_median_angle_of_the_root_from_upright():
+    from eemc.motion import Motion
+    from eemc.sim.policy_character import root_tilt_degrees
+
+    angles = np.radians([0.0, 10.0, 30.0, 30.0, 50.0])       # median 30 degrees
+    about_x = rot.from_axis_angle(np.array([1.0, 0.0, 0.0]), angles)
+    about_y = rot.from_axis_angle(rot.UP, np.full(5, 1.2))   # a turn of the heading tilts nothing
+    frames = len(angles)
+    motion = Motion(np.full(frames, 1 / 30), np.zeros((frames, 3)), rot.multiply(about_y, about_x),
+                    np.tile(rot.IDENTITY_Q, (frames, hum.NUM_SPHERICAL, 1)),
+                    np.zeros((frames, hum.NUM_HINGE)))
+    assert root_tilt_degrees(motion) == pytest.approx(30.0)
