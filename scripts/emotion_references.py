@@ -70,15 +70,18 @@ def train_arguments(walk_arguments: dict, motion: Path) -> dict:
     return arguments
 
 
-def reference_config(min_tempo: float | None, min_stride: float | None):
+def reference_config(min_tempo: float | None, min_stride: float | None, method: str = "style"):
     """The default :class:`SynthesisConfig` with the style method's lowest tempo and stride
     raised to ``min_tempo`` and ``min_stride`` where given; InputError for a value outside
-    the default bounds (the highest stays the default's)."""
+    the default bounds (the highest stays the default's), or for a floor with another
+    ``method`` (the rules fit their own pace)."""
     from dataclasses import replace
 
-    from eemc.synthesis.config import SynthesisConfig
+    from eemc.synthesis.config import STYLE_METHOD, SynthesisConfig
 
     config = SynthesisConfig()
+    if method != STYLE_METHOD and (min_tempo is not None or min_stride is not None):
+        raise InputError(f"--min-tempo and --min-stride apply to the style method, not {method}")
     style = config.style
     bounds = {}
     for name, value, (low, high) in (("tempo", min_tempo, style.tempo_bounds),
@@ -129,7 +132,7 @@ def _write_references(args, command: str) -> int:
 
     names = [emotions.preset_emotion(e)[0] for e in args.emotions]
     check_intensity(args.intensity)
-    config = reference_config(args.min_tempo, args.min_stride)
+    config = reference_config(args.min_tempo, args.min_stride, args.method)
     walk_args_path = args.train_args / "walk.json"
     try:
         walk_arguments = json.loads(walk_args_path.read_text())

@@ -95,4 +95,8 @@ def test_a_pace_floor_out_of_range_is_one_line(tmp_path, capsys):
                         str(tmp_path / "e"), "--train-args", str(tmp_path)]) == 2
     error = capsys.readouterr().err
     assert error.startswith("error: --min-stride must be in [0.45, 1]") and error.count("\n") == 1
+    assert script.main(["--emotions", "afraid", "--method", "direct", "--min-tempo", "0.9",
+                        "--out", str(tmp_path / "e"), "--train-args", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert "apply to the style method, not direct" in error and error.count("\n") == 1
     assert not (tmp_path / "e").exists()
