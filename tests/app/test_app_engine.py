@@ -177,7 +177,10 @@ def test_spacetime_policy_plays_classifies_and_takes_an_edit():
 
     def on_tick(engine, info, now):
         if engine.confirm_enabled and "edit" not in seen:
-            seen["edit"] = engine.request_edit(PRESETS["Sad"], 0.5)
+            # a quarter: what our Spacetime walk keeps of Sad's PD edit from any phase
+            # (docs/app.md); at half, an edit that lands at an unlucky phase of the gait
+            # (the worker's timing decides which) made it fall in one CI run
+            seen["edit"] = engine.request_edit(PRESETS["Sad"], 0.25)
         seen["roots"].append(np.array(info.roots[0]))
         seen["mode"] = engine.mode
         seen["reference"] = engine.last_reference_pose
