@@ -35,10 +35,10 @@ THESIS_CLASSIFIER = {
     "clip_split": {"mae": (0.02, 0.07, 0.05), "mse": (0.01, 0.025, 0.02)},
 }
 THESIS_GENERATOR_ROUND_TRIP = {"direct": (0.20, 0.30, 0.18), "ae": (0.19, 0.24, 0.14)}
+"""Thesis §5.4: round-trip MAE P / A / D of the generated features, read back by its classifier."""
 SYNTHESIS_METHODS = ("style", "direct", "ae")
 """The synthesis methods measured: the learned style layers (the default) and the thesis's rules
 driven by each generator."""
-"""Thesis §5.4: round-trip MAE P / A / D of the generated features, read back by its classifier."""
 APP_FIGURES = REPOSITORY / "docs" / "app_frame_times.json"
 """Written by ``python benchmarks/app_frame_times.py --headless --json docs/app_frame_times.json``."""
 APP_SOAK = REPOSITORY / "docs" / "app_soak.json"

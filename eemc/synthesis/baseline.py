@@ -23,7 +23,7 @@ from eemc.synthesis.ik import lowest_sole_heights
 from eemc.synthesis.pose_offsets import PoseArrays
 from eemc.synthesis.response import Response
 from eemc.synthesis.rule_pose import (BodyStats, RulePose, body_stats, multiply, rotate,
-                                      rule_pose, smoothed_headings)
+                                      rule_pose)
 from eemc.synthesis.rules import leg_length, max_pelvis_raise
 
 
@@ -38,7 +38,7 @@ class Baseline:
     features: np.ndarray
     """(N, 25) recorded LMA feature sets."""
     headings: np.ndarray
-    """(F,) smoothed heading angles, radians (:func:`rule_pose.smoothed_headings`)."""
+    """(F,) smoothed heading angles, radians (:func:`eemc.rotations.smoothed_headings`)."""
     pose: RulePose
     """What the rules read of every frame, in its heading frame."""
     planted: np.ndarray
@@ -95,8 +95,8 @@ def analyse_baseline(motion: Motion, config: SynthesisConfig = SynthesisConfig()
     if features is None:
         features = extract_lma_features(motion, lma_config)
     positions, orientations = motion.link_frames
-    headings = smoothed_headings(motion.root_rotations, motion.frame_times,
-                                 config.heading_window_seconds, motion.loop)
+    headings = rot.smoothed_headings(motion.root_rotations, motion.frame_times,
+                                     config.heading_window_seconds, motion.loop)
     pose = rule_pose(positions, orientations, motion.hinge_angles, motion.root_positions, headings)
     foot_positions, foot_orientations = feet_ik.foot_frames(motion)
     soles = lowest_sole_heights(foot_positions, foot_orientations)

@@ -51,7 +51,7 @@ from eemc.pad_regressor import PadModel
 from eemc.synthesis.feet import STILL_SPEED, foot_frames, still_feet
 from eemc.synthesis.ik import lowest_sole_heights
 from eemc.synthesis.pace import PaceConfig, tempo_of
-from eemc.synthesis.rule_pose import windowed_mean
+from eemc.rotations import windowed_mean
 
 
 ROUTE_WINDOW = PaceConfig.route_window_seconds

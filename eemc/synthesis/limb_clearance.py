@@ -153,7 +153,6 @@ def look_at(pose) -> _Look:
     return _Look(positions, orientations, body_contact.contacts(positions, orientations))
 
 
-
 def _limb_violations(depths: np.ndarray, allowed: np.ndarray) -> np.ndarray:
     """(F, 3) whether each limb has a pair of ``depths`` (F, P) deeper than ``allowed``."""
     return np.any((depths > allowed)[:, None, :] & _LIMB_PAIRS[None], axis=2)

@@ -48,7 +48,7 @@ import numpy as np
 from eemc.errors import InputError
 from eemc.lma import FEATURE_INDEX, LMAConfig, extract_lma_features
 from eemc.motion import Motion
-from eemc.synthesis.rule_pose import windowed_mean
+from eemc.rotations import windowed_mean
 
 PACE_FEATURES: tuple[str, ...] = (
     "max_stride_length",

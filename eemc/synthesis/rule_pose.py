@@ -8,7 +8,7 @@ Glossary
   character's forward direction on the ground, +y up (y is the height above
   the floor), +z the character's right side.  All rules work in it, never on
   world axes, so a walk facing another way is edited the same way.  The
-  heading used is smoothed over about a gait cycle (:func:`smoothed_headings`)
+  heading used is smoothed over about a gait cycle (:func:`eemc.rotations.smoothed_headings`)
   so that the pelvis's yaw wobble during a stride does not swing the frame.
 - K poses (keyframes) as a :class:`RulePose`: the :data:`RULE_POINTS` (K, P, 3)
   metres in their heading frames, with the elbows' hinge axes and angles
@@ -55,8 +55,6 @@ def rule_points(link_positions: np.ndarray, link_orientations: np.ndarray) -> np
 # ------------------------------------------------------------------ helpers
 cross = rot.cross
 rotate = rot.rotate
-windowed_mean = rot.windowed_mean
-smoothed_headings = rot.smoothed_headings
 multiply = rot.multiply
 to_heading_frame = rot.to_heading_frame
 from_heading_frame = rot.from_heading_frame

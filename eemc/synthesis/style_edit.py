@@ -81,8 +81,9 @@ def apply_style(baseline: Baseline, layer: "style_layers.StyleLayer", pace: Pace
     frames = int(round(config.style.arm_ease_seconds / float(np.median(motion.frame_durations))))
     ease = limb_clearance.ClipEasing(frames, motion.loop)
     clear = config.style.keep_limbs_clear
-    allowed = limb_clearance.allowance(PoseArrays.of(motion)) if clear else None
-    styled = style_pose(PoseArrays.of(motion), layer, baseline.phase, ease, clear, allowed)
+    recorded = PoseArrays.of(motion)
+    allowed = limb_clearance.allowance(recorded) if clear else None
+    styled = style_pose(recorded, layer, baseline.phase, ease, clear, allowed)
     offsets = style_foot_offsets(baseline, styled, config)
     finished = finish_feet(baseline, styled, offsets, config, pace.stride)
     if clear:

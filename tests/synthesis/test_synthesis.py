@@ -283,12 +283,12 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
 
 def test_smoothed_heading_removes_the_stride_wobble(walk):
     raw = rot.heading_angle(walk.root_rotations)
-    smooth = rule_pose.smoothed_headings(walk.root_rotations, walk.frame_times, 1.0)
+    smooth = rot.smoothed_headings(walk.root_rotations, walk.frame_times, 1.0)
     wobble = lambda a: np.ptp(np.unwrap(a))
     assert wobble(smooth) < 0.5 * wobble(raw)
     turned = rot.multiply(rot.from_axis_angle(rot.UP, np.array(1.0)), walk.root_rotations)
     np.testing.assert_allclose(
-        np.unwrap(rule_pose.smoothed_headings(turned, walk.frame_times, 1.0) - smooth), 1.0, atol=1e-9)
+        np.unwrap(rot.smoothed_headings(turned, walk.frame_times, 1.0) - smooth), 1.0, atol=1e-9)
 
 
 # ------------------------------------------------------------------ synthesizer
