@@ -2,7 +2,7 @@
 
     python scripts/emotion_references.py [--method style] [--emotions Sad Tired ...]
                                          [--intensity 1] [--min-tempo K] [--min-stride S]
-                                         [--out data/motions/emotions]
+                                         [--baseline CLIP] [--out data/motions/emotions]
                                          [--train-args data/train_args]
 
 For each of the six emotions of the thesis's user test, the spacetime walk's reference
@@ -17,7 +17,11 @@ as a looping DeepMimic motion,
 training-arguments file ``walk_<emotion>.json`` beside the walk's: the walk's settings, the
 same spacetime bounds (``data/bounds/default.txt``) and allowed contacts (the feet,
 ``data/contacts/humanoid3d_walk.txt``), and the new reference (``env_args.motion``).
-``OUT/manifest.json`` records, per reference, the command and style model that made it, the
+``--baseline CLIP`` edits another looping walk instead (e.g. a converted Bandai walk, where
+the DeepMimic walk's edit does not read as the emotion); its edit is turned to travel along
++X from the origin with its lowest sole on the floor (``spacetime.references``), as the
+walk's reference does, since the warm-started policy observes the root's world orientation.
+``OUT/manifest.json`` records, per reference, the command, baseline and style model that made it, the
 classifier's reading and its tempo and stride; emotions not asked for keep their rows and
 files (a shipped policy was trained on them).  An emotion policy is then trained warm from the shipped walk::
 
@@ -43,9 +47,10 @@ from eemc.files import atomic_write  # noqa: E402
 
 ATTRIBUTION = """# Emotion references: attribution and licence
 
-Every `humanoid3d_walk_<emotion>.txt` here is DeepMimic's `humanoid3d_walk.txt` (shipped with
-pybullet) edited by EEMC's synthesizer (`scripts/emotion_references.py`, `manifest.json`
-names the command).  The style layers that make the edit are learned from the
+Every `humanoid3d_walk_<emotion>.txt` here is a walk edited by EEMC's synthesizer
+(`scripts/emotion_references.py`; `manifest.json` names the command and the baseline of
+each): DeepMimic's `humanoid3d_walk.txt` (shipped with pybullet), or where the row's
+`baseline` says so, a Bandai walk converted by EEMC.  The style layers that make the edit are learned from the
 **Bandai-Namco-Research-Motiondataset** by Bandai Namco Research Inc.
 (github.com/BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset), licensed
 **CC BY-NC 4.0** (https://creativecommons.org/licenses/by-nc/4.0/): non-commercial use, with
@@ -61,13 +66,17 @@ def reference_name(emotion: str) -> str:
 def train_arguments(walk_arguments: dict, motion: Path) -> dict:
     """The walk's training arguments with ``motion`` as the reference (repository-relative
     where it is inside the repository)."""
-    try:
-        shown = motion.resolve().relative_to(REPO)
-    except ValueError:
-        shown = motion.resolve()
     arguments = json.loads(json.dumps(walk_arguments))
-    arguments["env_args"]["motion"] = str(shown)
+    arguments["env_args"]["motion"] = _shown(motion)
     return arguments
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the repository where it is inside it, else absolute."""
+    try:
+        return str(path.resolve().relative_to(REPO))
+    except ValueError:
+        return str(path.resolve())
 
 
 def reference_config(min_tempo: float | None, min_stride: float | None, method: str = "style"):
@@ -109,6 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--min-stride", type=float, default=None,
                         help="lowest stride scale the edit may take (style method; default its "
                              "own bound)")
+    parser.add_argument("--baseline", type=Path, default=None,
+                        help="a looping walk to edit instead of the walk's reference (its edit "
+                             "is turned along +X from the origin, soles on the floor)")
     parser.add_argument("--out", type=Path, default=REPO / "data" / "motions" / "emotions")
     parser.add_argument("--train-args", type=Path, default=REPO / "data" / "train_args",
                         help="folder of the training-arguments files (the walk's is read there)")
@@ -127,6 +139,7 @@ def _write_references(args, command: str) -> int:
     from eemc.motion import load_motion, save_motion
     from eemc.synthesis.synthesizer import Synthesizer
     from spacetime.env import motion_file_for
+    from spacetime.references import placed_reference
 
     from eemc.synthesis.config import check_intensity
 
@@ -138,16 +151,22 @@ def _write_references(args, command: str) -> int:
         walk_arguments = json.loads(walk_args_path.read_text())
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot read the walk's training arguments ({exc})", walk_args_path) from None
-    source = motion_file_for(walk_arguments.get("env_args", {}).get("task", "walk"))
+    source = (args.baseline if args.baseline is not None
+              else motion_file_for(walk_arguments.get("env_args", {}).get("task", "walk")))
     baseline = load_motion(source)
+    if not baseline.loop:
+        raise InputError("a reference baseline must be a looping clip (\"Loop\": \"wrap\")", source)
+    baseline_name = (_shown(args.baseline) if args.baseline is not None
+                     else f"pybullet_data/data/motions/{source.name}")
     regressor = load_pad_regressor()
     manifest_path = args.out / "manifest.json"
     try:   # the emotions not asked for keep their rows (a shipped policy was trained on them)
         rows = json.loads(manifest_path.read_text())["references"]
     except (OSError, ValueError, KeyError):
         rows = {}
-    for row in rows.values():      # rows written before the option were made at intensity 1
+    for row in rows.values():      # rows written before the options: intensity 1, the walk
         row.setdefault("intensity", 1.0)
+        row.setdefault("baseline", "pybullet_data/data/motions/humanoid3d_walk.txt")
     with Synthesizer(config=config) as synthesizer:
         style_created = (synthesizer.style_model.manifest.get("created_utc")
                          if args.method == "style" else None)
@@ -155,8 +174,9 @@ def _write_references(args, command: str) -> int:
             result = synthesizer.synthesize(baseline, emotions.PRESETS[emotion], args.method,
                                             args.intensity)
             path = args.out / reference_name(emotion)
-            save_motion(result.motion, path)
-            reading = classify_motion(regressor, result.motion).final
+            edited = result.motion if args.baseline is None else placed_reference(result.motion)
+            save_motion(edited, path)
+            reading = classify_motion(regressor, edited).final
             arguments_path = args.train_args / f"walk_{emotion.lower()}.json"
             with atomic_write(arguments_path) as handle:
                 json.dump(train_arguments(walk_arguments, path), handle, indent=2)
@@ -168,7 +188,8 @@ def _write_references(args, command: str) -> int:
                 "classifier_emotion": reading.emotion,
                 "tempo": round(float(result.applied_pace.tempo), 4),
                 "stride_scale": round(float(result.applied_pace.stride), 4),
-                "cycle_seconds": round(float(result.motion.duration), 4),
+                "cycle_seconds": round(float(edited.duration), 4),
+                "baseline": baseline_name,
                 "command": command, "method": args.method, "intensity": args.intensity,
                 "tempo_bounds": list(config.style.tempo_bounds),
                 "stride_bounds": list(config.style.stride_bounds),
@@ -177,7 +198,7 @@ def _write_references(args, command: str) -> int:
             print(f"{emotion:9s} tempo {result.applied_pace.tempo:.2f} stride {result.applied_pace.stride:.2f} "
                   f"cycle {result.motion.duration:.2f} s, read as {reading.emotion} -> {path}")
     manifest = {"command": "python scripts/emotion_references.py (each reference's own "
-                           "command is in its row)", "source": source.name, "method": args.method,
+                           "command and baseline are in its row)", "method": args.method,
                 "classifier": str(regressor.manifest.get("kind", "")),
                 "bounds": walk_arguments["env_args"].get("bound"),
                 "contacts": walk_arguments["env_args"].get("contact"),

@@ -40,7 +40,10 @@ there (thesis §4.3.2; :mod:`eemc.sim.policy_emotion`).
 
 Reward, termination, modes
 --------------------------
-Binary survival reward: 1 per control step, 0 on the step that fails.
+Binary survival reward: 1 per control step, 0 on the step that fails.  With
+``tracking`` (a mapping: weight, scale, links) a surviving step earns
+``(1 - w) + w · exp(-k · mean θ²)`` instead, θ the tracked links' tilt from the
+reference's (:mod:`spacetime.tracking`).
 ``mode="train"``: the episode terminates when the state leaves the spacetime
 bounds (:mod:`spacetime.bounds`; without ``use_spacetime_bounds``, when a
 link not in the contact file touches the ground, DeepMimic's early
@@ -72,6 +75,7 @@ from eemc.motion import Motion, load_motion
 from eemc.sim import physics_character as pc
 from eemc.sim import scene
 from spacetime import bounds as stb
+from spacetime import tracking as stt
 
 CONTROL_HZ = 30
 DEFAULT_SIM_HZ = 240
@@ -217,6 +221,7 @@ class ReferenceClip:
         self._hinge_angles = dense.hinge_angles
         self._coms = stb.centre_of_mass(coms)
         self._end_effectors = positions[:, stb.END_EFFECTOR_LINKS]
+        self._link_up_axes = stt.up_axes(orientations)
         shift = motion.root_positions[-1] - motion.root_positions[0]
         shift[1] = 0.0
         self.cycle_shift = shift
@@ -248,12 +253,20 @@ class ReferenceClip:
         """The one-frame reference pose at ``time`` (root displaced by completed cycles)."""
         return self.motion.sample(np.array([time]))
 
+    def _table_position(self, time: float) -> tuple[int, float]:
+        position = self.local_time(time) / self.duration * (len(self._table_times) - 1)
+        index = min(int(position), len(self._table_times) - 2)
+        return index, position - index
+
+    def link_up_axes(self, time: float) -> np.ndarray:
+        """(15, 3) unit up axes (+Y) of the reference's links at ``time`` (world frame)."""
+        index, frac = self._table_position(time)
+        axes = (1.0 - frac) * self._link_up_axes[index] + frac * self._link_up_axes[index + 1]
+        return axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+
     def bounded_pose(self, time: float) -> stb.BoundedPose:
         """The reference's bounded quantities at ``time`` (world frame, cycles included)."""
-        local = self.local_time(time)
-        position = local / self.duration * (len(self._table_times) - 1)
-        index = min(int(position), len(self._table_times) - 2)
-        frac = position - index
+        index, frac = self._table_position(time)
         lerp = lambda table: (1.0 - frac) * table[index] + frac * table[index + 1]  # noqa: E731
         shift = self.cycles(time) * self.cycle_shift
         root_rotation = lerp(self._root_rotations)
@@ -307,7 +320,8 @@ class SpacetimeEnv(gymnasium.Env):
 
     The keyword arguments are Spacetime Bounds' ``env_args`` (thesis Table 5.5,
     Listing 5.3) plus ``with_ffc`` (``model_args``), ``motion`` (a motion file
-    overriding ``task``'s), ``sim_hz``, ``max_episode_seconds`` and ``mode``.
+    overriding ``task``'s), ``sim_hz``, ``max_episode_seconds``, ``mode`` and
+    ``tracking`` (:mod:`spacetime.tracking`; None: survival reward alone).
     """
 
     metadata = {"render_modes": [], "render_fps": CONTROL_HZ}
@@ -321,7 +335,8 @@ class SpacetimeEnv(gymnasium.Env):
                  rel_endeffector: bool = True, with_ffc: bool = True,
                  motion: str | os.PathLike | Motion | None = None,
                  sim_hz: int = DEFAULT_SIM_HZ, max_episode_seconds: float = MAX_EPISODE_SECONDS,
-                 mode: str = "train", record_contacts: bool | None = None):
+                 mode: str = "train", record_contacts: bool | None = None,
+                 tracking: dict | None = None):
         super().__init__()
         if model != "humanoid3d":
             raise InputError(f"model {model!r} is not supported; only humanoid3d is")
@@ -342,6 +357,7 @@ class SpacetimeEnv(gymnasium.Env):
             self.motion_source = str(path)
             reference = load_motion(path)
         self.clip = ReferenceClip(reference)
+        self.tracking = stt.TrackingConfig.from_arguments(tracking)
         self.bounds = stb.load_bounds(resolve_data_path(bound))
         self.allowed_contacts = stb.load_contacts(contact_file_for(contact, model))
         self.use_spacetime_bounds = bool(use_spacetime_bounds)
@@ -482,7 +498,12 @@ class SpacetimeEnv(gymnasium.Env):
         self._draw()
         if not np.all(np.isfinite(obs)):
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-        return obs, 0.0 if terminated else 1.0, bool(terminated), bool(truncated), info
+        reward = 0.0 if terminated else 1.0
+        if self.tracking is not None and not terminated:
+            indices = self.tracking.link_indices
+            reward = stt.tracking_reward(self.tracking, stt.up_axes(links.com_rotations[indices]),
+                                         self.clip.link_up_axes(time)[indices])
+        return obs, reward, bool(terminated), bool(truncated), info
 
     def place(self, state: pc.PoseState) -> np.ndarray:
         """Put the simulated character in ``state`` (pose and velocities, world frame) at

@@ -100,3 +100,33 @@ def test_a_pace_floor_out_of_range_is_one_line(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "apply to the style method, not direct" in error and error.count("\n") == 1
     assert not (tmp_path / "e").exists()
+
+
+def test_another_baseline_is_edited_and_placed_like_the_walk(tmp_path, capsys):
+    """--baseline edits another looping walk (a converted Bandai walk travelling along +Z,
+    its soles under the floor) and writes it travelling along +X, soles on the floor."""
+    from eemc.conversion_quality import lowest_sole_point
+    from eemc.motion import load_motion
+    from spacetime.references import travel_heading
+
+    script = _script()
+    shutil.copy(REPO / "data" / "train_args" / "walk.json", tmp_path / "walk.json")
+    out = tmp_path / "emotions"
+    baseline = REPO / "data" / "motions" / "bandai_walk_neutral.json"
+    assert abs(travel_heading(load_motion(baseline))) > 1.0        # it does not travel along +X
+    assert script.main(["--emotions", "happy", "--baseline", str(baseline), "--out", str(out),
+                        "--train-args", str(tmp_path)]) == 0
+    row = json.loads((out / "manifest.json").read_text())["references"]["Happy"]
+    assert row["baseline"] == "data/motions/bandai_walk_neutral.json"
+    happy = load_motion(out / row["file"])
+    assert happy.loop and abs(travel_heading(happy)) < 1e-6
+    assert abs(lowest_sole_point(happy)) < 1e-6
+    np.testing.assert_allclose(happy.duration, load_motion(baseline).duration / row["tempo"], rtol=0.02)
+    # a clip that does not loop is refused, in one line, and nothing is added
+    clip = tmp_path / "once.json"
+    clip.write_text(baseline.read_text().replace('"wrap"', '"none"'))
+    assert script.main(["--emotions", "sad", "--baseline", str(clip), "--out", str(out),
+                        "--train-args", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert "must be a looping clip" in error and error.count("\n") == 1
+    assert "Sad" not in json.loads((out / "manifest.json").read_text())["references"]
