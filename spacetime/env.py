@@ -42,8 +42,8 @@ Reward, termination, modes
 --------------------------
 Binary survival reward: 1 per control step, 0 on the step that fails.  With
 ``tracking`` (a mapping: weight, scale, links) a surviving step earns
-``(1 - w) + w · exp(-k · mean θ²)`` instead, θ the tracked links' tilt from the
-reference's (:mod:`spacetime.tracking`).
+``(1 - w) + w · exp(-k · mean θ² - k_h · Δh²)`` instead, θ the tracked links' tilt
+from the reference's and Δh the root's height above its (:mod:`spacetime.tracking`).
 ``mode="train"``: the episode terminates when the state leaves the spacetime
 bounds (:mod:`spacetime.bounds`; without ``use_spacetime_bounds``, when a
 link not in the contact file touches the ground, DeepMimic's early
@@ -501,8 +501,11 @@ class SpacetimeEnv(gymnasium.Env):
         reward = 0.0 if terminated else 1.0
         if self.tracking is not None and not terminated:
             indices = self.tracking.link_indices
+            height = 0.0
+            if self.tracking.height_scale:
+                height = float(links.base_position[1] - self.clip.bounded_pose(time).root_position[1])
             reward = stt.tracking_reward(self.tracking, stt.up_axes(links.com_rotations[indices]),
-                                         self.clip.link_up_axes(time)[indices])
+                                         self.clip.link_up_axes(time)[indices], height)
         return obs, reward, bool(terminated), bool(truncated), info
 
     def place(self, state: pc.PoseState) -> np.ndarray:

@@ -8,11 +8,13 @@ read from (the classifier's ``trunk_sway``, the independent reader's posture).
 The paper's stylistic exploration adds a style reward to the survival reward;
 this is one, aimed at tracking instead of exploring:
 
-    r = (1 - w) + w · exp(-k · mean_l θ_l²)
+    r = (1 - w) + w · exp(-k · mean_l θ_l² - k_h · Δh²)
 
 per control step that does not fail (0 on the step that fails, as before),
 where θ_l is the angle, radians, between link l's up axis (its +Y) in the
-simulation and in the reference at the same time, over the links named.  The
+simulation and in the reference at the same time, over the links named, and
+Δh the root's height above the reference's, metres (k_h = 0 by default: off;
+it pays for the reference's bounce, the pelvis's rise and fall over a step).  The
 up axis ignores the turn about the vertical (heading drift is the bounds'
 business) and the twist about the bone, so for the root and the chest it is
 their tilt and for a limb its direction.  With w = 0 (no ``tracking`` in the
@@ -45,11 +47,13 @@ class TrackingConfig:
         weight: w in (0, 1], the share of each step's reward that tracking decides.
         scale: k > 0, 1/rad²: at k = 20 a mean tilt error of 10° keeps exp(-0.61) = 0.54.
         links: the tracked links, names from ``humanoid.LINK_NAMES``.
+        height_scale: k_h >= 0, 1/m²: at 400 a root 5 cm off its reference's height keeps exp(-1).
     """
 
     weight: float = 0.5
     scale: float = 20.0
     links: tuple[str, ...] = DEFAULT_LINKS
+    height_scale: float = 0.0
 
     @classmethod
     def from_arguments(cls, value) -> "TrackingConfig | None":
@@ -61,18 +65,22 @@ class TrackingConfig:
         if value is None:
             return None
         if not isinstance(value, dict):
-            raise InputError(f"tracking must be a mapping of weight, scale, links; got {value!r}")
-        unknown = sorted(set(value) - {"weight", "scale", "links"})
+            raise InputError("tracking must be a mapping of weight, scale, links, height_scale; "
+                             f"got {value!r}")
+        unknown = sorted(set(value) - {"weight", "scale", "links", "height_scale"})
         if unknown:
             raise InputError(f"tracking has unknown keys {', '.join(unknown)} "
-                             "(weight, scale, links)")
+                             "(weight, scale, links, height_scale)")
         config = cls(weight=float(value.get("weight", cls.weight)),
                      scale=float(value.get("scale", cls.scale)),
-                     links=tuple(value.get("links", DEFAULT_LINKS)))
+                     links=tuple(value.get("links", DEFAULT_LINKS)),
+                     height_scale=float(value.get("height_scale", cls.height_scale)))
         if not 0.0 < config.weight <= 1.0 or not math.isfinite(config.weight):
             raise InputError(f"tracking weight must be in (0, 1], got {config.weight}")
         if not config.scale > 0.0 or not math.isfinite(config.scale):
             raise InputError(f"tracking scale must be positive, got {config.scale}")
+        if not config.height_scale >= 0.0 or not math.isfinite(config.height_scale):
+            raise InputError(f"tracking height_scale must be >= 0, got {config.height_scale}")
         bad = [name for name in config.links if name not in hum.LINK_INDEX]
         if bad or not config.links:
             raise InputError(f"tracking links must be names from {', '.join(hum.LINK_NAMES)}; "
@@ -85,7 +93,8 @@ class TrackingConfig:
         return np.array([hum.LINK_INDEX[name] for name in self.links])
 
     def as_arguments(self) -> dict:
-        return {"weight": self.weight, "scale": self.scale, "links": list(self.links)}
+        return {"weight": self.weight, "scale": self.scale, "links": list(self.links),
+                "height_scale": self.height_scale}
 
 
 def up_axes(rotations: np.ndarray) -> np.ndarray:
@@ -101,8 +110,9 @@ def tilt_errors(simulated_up: np.ndarray, reference_up: np.ndarray) -> np.ndarra
 
 
 def tracking_reward(config: TrackingConfig, simulated_up: np.ndarray,
-                    reference_up: np.ndarray) -> float:
-    """One surviving step's reward, in [1 - w, 1], from the tracked links' up axes (L, 3)."""
+                    reference_up: np.ndarray, height_error: float = 0.0) -> float:
+    """One surviving step's reward, in [1 - w, 1], from the tracked links' up axes (L, 3)
+    and the root's height above the reference's, metres."""
     errors = tilt_errors(simulated_up, reference_up)
     return float((1.0 - config.weight) + config.weight * math.exp(
-        -config.scale * float(np.mean(errors ** 2))))
+        -config.scale * float(np.mean(errors ** 2)) - config.height_scale * height_error ** 2))

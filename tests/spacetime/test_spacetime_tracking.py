@@ -25,6 +25,15 @@ def test_reward_of_known_tilts():
         0.5 + 0.5 * math.exp(-20.0 * (math.pi / 2) ** 2), abs=1e-9)
 
 
+def test_height_term():
+    config = stt.TrackingConfig(weight=0.5, scale=20.0, links=("root",), height_scale=400.0)
+    upright = np.array([[0.0, 1.0, 0.0]])
+    assert stt.tracking_reward(config, upright, upright, 0.05) == pytest.approx(
+        0.5 + 0.5 * math.exp(-1.0))
+    off = stt.TrackingConfig(weight=0.5, scale=20.0, links=("root",))
+    assert stt.tracking_reward(off, upright, upright, 0.05) == pytest.approx(1.0)
+
+
 def test_up_axes_of_a_rotation_about_x():
     q = rot.from_axis_angle(np.array([1.0, 0.0, 0.0]), math.radians(30.0))
     np.testing.assert_allclose(stt.up_axes(q), [0.0, math.cos(math.radians(30.0)),
@@ -33,7 +42,7 @@ def test_up_axes_of_a_rotation_about_x():
 
 @pytest.mark.parametrize("value, message", [
     ({"weight": 0.0}, "weight"), ({"weight": 1.5}, "weight"), ({"scale": -1}, "scale"),
-    ({"links": ["tail"]}, "links"), ({"links": []}, "links"), ({"gain": 1}, "unknown keys"),
+    ({"links": ["tail"]}, "links"), ({"height_scale": -1}, "height_scale"), ({"links": []}, "links"), ({"gain": 1}, "unknown keys"),
     ([0.5], "mapping")])
 def test_bad_arguments_are_one_line_errors(value, message):
     with pytest.raises(InputError, match=message):
@@ -41,7 +50,8 @@ def test_bad_arguments_are_one_line_errors(value, message):
 
 
 def test_environment_reward_with_and_without_tracking():
-    tracked = SpacetimeEnv(tracking={"weight": 0.5, "links": ["root", "chest", "neck"]})
+    tracked = SpacetimeEnv(tracking={"weight": 0.5, "links": ["root", "chest", "neck"],
+                                     "height_scale": 400.0})
     plain = SpacetimeEnv()
     try:
         for env in (tracked, plain):
