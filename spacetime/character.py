@@ -138,7 +138,8 @@ class SpacetimeCharacter:
             env.close()
             raise
         old = _PolicyFade(self.policy, self.env.clip, self.env.time, self.elapsed,
-                          max(float(fade_seconds), 0.0), self.env.use_global_root_ori)
+                          max(float(fade_seconds), 0.0), self.env.use_global_root_ori,
+                          self.env.condition)
         self.env.close()
         self.env, self.policy, self.reference = env, policy, env.clip.motion
         self._observation = observation
@@ -223,12 +224,15 @@ class _PolicyFade:
     """The character's elapsed seconds at the switch."""
     seconds: float
     global_root: bool
+    condition: np.ndarray | None = None
+    """Its PAD, for a conditioned policy (appended to its observation)."""
 
     def blend(self, links, weight: float, edit_targets=None):
         """An ``edit_targets`` for :meth:`SpacetimeEnv.step`: the old policy's PD targets for
         the character's ``links`` now, slerped towards the new policy's by ``weight``, then
         ``edit_targets`` (the caller's own edit) if given."""
-        observation = build_observation(self.clip.phase(self.time), links, self.global_root)
+        observation = build_observation(self.clip.phase(self.time), links, self.global_root,
+                                        self.condition)
         action = np.clip(self.policy.snapshot.act(observation)[0].astype(np.float64),
                          -ACTION_LIMIT, ACTION_LIMIT)
         old_quaternions, old_hinges = action_to_targets(

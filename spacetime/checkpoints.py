@@ -168,18 +168,27 @@ def _normalizer_from(arrays: dict[str, np.ndarray]) -> RunningNormalizer:
         {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)})
 
 
-def load_weights(path: str | Path, learner, config) -> tuple[artifacts.Artifact, dict]:
+def load_weights(path: str | Path, learner, config, *,
+                 grow_inputs: bool = False) -> tuple[artifacts.Artifact, dict]:
     """Give ``learner`` a checkpoint's networks, observation normaliser and action noise;
     return the opened checkpoint and its arrays (the optimiser and counters untouched).
+
+    ``grow_inputs``: a checkpoint whose observations are ``conditioning.CONDITION_SIZE``
+    numbers shorter than the learner's (an unconditioned policy warm-starting a
+    PAD-conditioned run) is grown to fit, acting as before (:func:`conditioning.grown_inputs`).
 
     Raises:
         InputError: a missing or corrupted checkpoint, or one whose networks do not fit ``learner``.
     """
+    from spacetime import conditioning
+
     folder = resolve(path)
     checkpoint = open_checkpoint(folder)
     manifest = checkpoint.manifest
     spaces = manifest["spaces"]
-    if (spaces["obs_dim"], spaces["act_dim"]) != (learner.obs_dim, learner.act_dim):
+    extra = learner.obs_dim - spaces["obs_dim"]
+    grow = grow_inputs and extra == conditioning.CONDITION_SIZE and spaces["act_dim"] == learner.act_dim
+    if not grow and (spaces["obs_dim"], spaces["act_dim"]) != (learner.obs_dim, learner.act_dim):
         raise InputError(f"checkpoint is for observations of {spaces['obs_dim']} and actions of "
                          f"{spaces['act_dim']} numbers, this run has {learner.obs_dim} and "
                          f"{learner.act_dim}", folder)
@@ -189,8 +198,15 @@ def load_weights(path: str | Path, learner, config) -> tuple[artifacts.Artifact,
                          f"{tuple(config.hidden_sizes)}", folder)
     arrays = checkpoint.load_npz("state.npz")
     for network, name in ((learner.actor, "actor.keras"), (learner.critic, "critic.keras")):
-        network.set_weights(checkpoint.load_keras(name).get_weights())
-    learner.normalizer = _normalizer_from(arrays)
+        weights = checkpoint.load_keras(name).get_weights()
+        network.set_weights(conditioning.grown_inputs(weights, extra) if grow else weights)
+    if grow:
+        prefix = "normalizer_"
+        state = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
+        learner.normalizer = RunningNormalizer.from_state_dict(
+            conditioning.grown_normalizer_state(state, extra))
+    else:
+        learner.normalizer = _normalizer_from(arrays)
     learner.log_std.assign(arrays["log_std"].astype(np.float32))
     learner.refresh_inference_weights()
     return checkpoint, arrays

@@ -75,6 +75,7 @@ from eemc.motion import Motion, load_motion
 from eemc.sim import physics_character as pc
 from eemc.sim import scene
 from spacetime import bounds as stb
+from spacetime import conditioning as stc
 from spacetime import tracking as stt
 
 CONTROL_HZ = 30
@@ -164,8 +165,10 @@ def yaw_inverse_matrix(heading: float) -> np.ndarray:
     return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
 
 
-def build_observation(phase: float, links: pc.LinkStates, global_root: bool) -> np.ndarray:
-    """The 197-number state (layout in the module docstring) from PyBullet link states."""
+def build_observation(phase: float, links: pc.LinkStates, global_root: bool,
+                      condition: np.ndarray | None = None) -> np.ndarray:
+    """The 197-number state (layout in the module docstring) from PyBullet link states,
+    followed by ``condition`` (a conditioned policy's PAD, 3 numbers) where given."""
     heading = stb.heading_of(links.base_rotation)
     to_heading_t = yaw_inverse_matrix(heading).T
     positions = (links.com_positions - links.base_position) @ to_heading_t
@@ -180,6 +183,7 @@ def build_observation(phase: float, links: pc.LinkStates, global_root: bool) -> 
         [phase, links.base_position[1]],
         np.concatenate([positions, rotations], axis=1).ravel(),
         np.concatenate([linear, angular], axis=1).ravel(),
+        () if condition is None else condition,
     ]).astype(np.float32)
 
 
@@ -321,7 +325,10 @@ class SpacetimeEnv(gymnasium.Env):
     The keyword arguments are Spacetime Bounds' ``env_args`` (thesis Table 5.5,
     Listing 5.3) plus ``with_ffc`` (``model_args``), ``motion`` (a motion file
     overriding ``task``'s), ``sim_hz``, ``max_episode_seconds``, ``mode`` and
-    ``tracking`` (:mod:`spacetime.tracking`; None: survival reward alone).
+    ``tracking`` (:mod:`spacetime.tracking`; None: survival reward alone), ``pad`` (a PAD
+    appended to the observation: a conditioned policy played on one reference) and
+    ``references`` (a list of {"motion", "pad"}: conditioned training, one drawn per
+    episode; :mod:`spacetime.conditioning`).
     """
 
     metadata = {"render_modes": [], "render_fps": CONTROL_HZ}
@@ -336,7 +343,7 @@ class SpacetimeEnv(gymnasium.Env):
                  motion: str | os.PathLike | Motion | None = None,
                  sim_hz: int = DEFAULT_SIM_HZ, max_episode_seconds: float = MAX_EPISODE_SECONDS,
                  mode: str = "train", record_contacts: bool | None = None,
-                 tracking: dict | None = None):
+                 tracking: dict | None = None, pad=None, references=None):
         super().__init__()
         if model != "humanoid3d":
             raise InputError(f"model {model!r} is not supported; only humanoid3d is")
@@ -349,14 +356,27 @@ class SpacetimeEnv(gymnasium.Env):
             raise InputError(f"sim_hz must be a multiple of {CONTROL_HZ} in [240, 600], got {sim_hz}")
         if mode not in MODES:
             raise InputError(f"mode must be one of {MODES}, got {mode!r}")
-        if isinstance(motion, Motion):
-            self.motion_source = "(in memory)"
-            reference = motion
-        else:
-            path = reference_motion_path(task, model, motion)
-            self.motion_source = str(path)
-            reference = load_motion(path)
-        self.clip = ReferenceClip(reference)
+        if references is not None and (motion is not None or pad is not None):
+            raise InputError("references replace motion and pad: give one or the other")
+        entries = stc.reference_entries(references) if references is not None else [(motion, pad)]
+        self.clips: list[ReferenceClip] = []
+        self.motion_sources: list[str] = []
+        for entry_motion, _ in entries:
+            if isinstance(entry_motion, Motion):
+                self.motion_sources.append("(in memory)")
+                reference = entry_motion
+            else:
+                path = reference_motion_path(task, model, entry_motion)
+                self.motion_sources.append(str(path))
+                reference = load_motion(path)
+            self.clips.append(ReferenceClip(reference))
+        self.conditions = [None if entry_pad is None else stc.checked_pad(entry_pad)
+                           for _, entry_pad in entries]
+        self.clip = self.clips[0]
+        self.motion_source = self.motion_sources[0]
+        self.condition = self.conditions[0]
+        """The PAD (3,) appended to every observation (a conditioned policy's), or None."""
+        self.reference_index = 0
         self.tracking = stt.TrackingConfig.from_arguments(tracking)
         self.bounds = stb.load_bounds(resolve_data_path(bound))
         self.allowed_contacts = stb.load_contacts(contact_file_for(contact, model))
@@ -374,7 +394,8 @@ class SpacetimeEnv(gymnasium.Env):
         self.control_dt = 1.0 / CONTROL_HZ
         self.max_episode_seconds = float(max_episode_seconds)
 
-        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+        obs_size = OBS_SIZE + (0 if self.condition is None else stc.CONDITION_SIZE)
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (obs_size,), np.float32)
         self.action_space = gymnasium.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, (ACTION_SIZE,),
                                                  np.float32)
 
@@ -426,6 +447,14 @@ class SpacetimeEnv(gymnasium.Env):
         options = options or {}
         if "mode" in options:
             self.set_mode(options["mode"])
+        if len(self.clips) > 1:          # conditioned training: one reference per episode
+            index = options.get("reference")
+            index = int(self.np_random.integers(len(self.clips))) if index is None else int(index)
+            if not 0 <= index < len(self.clips):
+                raise ValueError(f"reference {index} is not one of the {len(self.clips)}")
+            self.reference_index = index
+            self.clip, self.condition = self.clips[index], self.conditions[index]
+            self.motion_source = self.motion_sources[index]
         phase = options.get("phase")
         phase = self._sample_start_phase() if phase is None else float(phase) % 1.0
         self.start_time = phase * self.clip.duration
@@ -443,8 +472,8 @@ class SpacetimeEnv(gymnasium.Env):
         self._feed_forward = self.clip.feed_forward(self.time)
         self._draw()
         links = self.character.link_states()
-        return build_observation(self.clip.phase(self.time), links, self.use_global_root_ori), {
-            "start_phase": phase, "mode": self.mode}
+        return self._observe(self.time, links), {
+            "start_phase": phase, "mode": self.mode, "reference": self.reference_index}
 
     def step(self, action, edit_targets=None):
         """One control step with ``action`` (28,); the gymnasium 5-tuple.
@@ -475,7 +504,7 @@ class SpacetimeEnv(gymnasium.Env):
         time = self.time
         self._feed_forward = self.clip.feed_forward(time)
         links = self.character.link_states()
-        obs = build_observation(self.clip.phase(time), links, self.use_global_root_ori)
+        obs = self._observe(time, links)
         info: dict = {"phase": self.clip.phase(time), "time": time, "fell": fell}
         terminated = fell or not np.all(np.isfinite(obs))
         if self.mode == "train" and self.use_spacetime_bounds and not terminated:
@@ -516,8 +545,11 @@ class SpacetimeEnv(gymnasium.Env):
         self.character.reset(state)
         self._feed_forward = self.clip.feed_forward(self.time)
         self._draw()
-        return build_observation(self.clip.phase(self.time), self.character.link_states(),
-                                 self.use_global_root_ori)
+        return self._observe(self.time, self.character.link_states())
+
+    def _observe(self, time: float, links: pc.LinkStates) -> np.ndarray:
+        return build_observation(self.clip.phase(time), links, self.use_global_root_ori,
+                                 self.condition)
 
     # ------------------------------------------------------------ queries
     def simulated_pose(self) -> pc.PoseState:

@@ -118,7 +118,7 @@ def restore(config: PPOConfig, vec_env, rng: np.random.Generator,
         if trainer_state.rng_state is not None:
             rng.bit_generator.state = trainer_state.rng_state
     elif init_from is not None:
-        checkpoints.load_weights(init_from, learner, config)
+        checkpoints.load_weights(init_from, learner, config, grow_inputs=True)
     return Restored(learner, trainer_state)
 
 

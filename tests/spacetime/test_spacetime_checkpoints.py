@@ -112,3 +112,27 @@ def test_missing_and_mismatched_checkpoints(run_dir, tmp_path):
     learner = PPOLearner(other, 3, 1, np.array([-2.0]), np.array([2.0]))
     with pytest.raises(InputError, match="hidden layers"):
         checkpoints.load_into(run_dir, learner, other)
+
+
+def test_a_warm_start_grows_the_inputs_for_a_pad(run_dir):
+    """An unconditioned checkpoint warm-starts a PAD-conditioned learner (3 more inputs):
+    whatever the PAD, the grown policy and critic act as the checkpoint's did."""
+    original = _fresh_learner()
+    checkpoints.load_weights(run_dir, original, CONFIG)
+    grown = PPOLearner(CONFIG, 6, 1, np.array([-2.0]), np.array([2.0]))
+    checkpoints.load_weights(run_dir, grown, CONFIG, grow_inputs=True)
+    obs = np.random.default_rng(0).normal(size=(5, 3)).astype(np.float32)
+    for pad in ([0.0, 0.0, 0.0], [-0.6, -0.4, -0.3], [0.8, 0.5, 0.15]):
+        conditioned = np.concatenate([obs, np.tile(np.float32(pad), (5, 1))], axis=1)
+        np.testing.assert_allclose(grown.action_means(conditioned), original.action_means(obs),
+                                   atol=1e-6)
+        np.testing.assert_allclose(grown.values(conditioned), original.values(obs), atol=1e-5)
+    np.testing.assert_array_equal(grown.normalizer.mean[3:], 0.0)
+    np.testing.assert_array_equal(grown.normalizer.var[3:], 1.0)
+    # an exact resume never grows, nor a warm start by another difference than 3 inputs
+    with pytest.raises(InputError, match="observations of 3"):
+        checkpoints.load_into(run_dir, PPOLearner(CONFIG, 6, 1, np.array([-2.0]), np.array([2.0])),
+                              CONFIG)
+    with pytest.raises(InputError, match="observations of 3"):
+        checkpoints.load_weights(run_dir, PPOLearner(CONFIG, 5, 1, np.array([-2.0]), np.array([2.0])),
+                                 CONFIG, grow_inputs=True)

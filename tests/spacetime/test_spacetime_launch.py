@@ -216,3 +216,35 @@ def test_an_emotion_reference_says_the_intensity_it_was_edited_at(tmp_path):
     assert reference_intensity(tmp_path / "walk_sad.txt") == 0.5
     assert reference_intensity(tmp_path / "other.txt") == 1.0          # not listed
     assert reference_intensity(REPO / "data" / "motions" / "bandai_walk_neutral.json") == 1.0
+
+
+def test_a_pad_conditioned_run_warm_starts_and_plays_each_reference(tiny_run, tmp_path):
+    """env_args.references: a conditioned run grows the walk's networks by the PAD's three
+    inputs (--init), trains on both references, and a run file naming one reference and its
+    PAD plays it; without the PAD it is refused in one line."""
+    from eemc.sim.policy_run import play_policy
+    from spacetime import checkpoints
+
+    run_dir, _ = tiny_run
+    emotions = REPO / "data" / "motions" / "emotions"
+    references = [{"motion": str(emotions / "humanoid3d_walk_tired.txt"), "emotion": "Tired"},
+                  {"motion": str(emotions / "humanoid3d_walk_sad.txt"), "emotion": "Sad"}]
+    conditioned = {**TINY, "env_args": {**TINY["env_args"], "references": references}}
+    result = launch.run_training(_write(tmp_path, conditioned), run_id="pad", workers=0,
+                                 out=tmp_path, init=str(run_dir), progress=False)
+    assert result["iteration"] == 1
+    checkpoint = checkpoints.resolve(tmp_path / "pad")
+    assert json.loads((checkpoint / "manifest.json").read_text())["spaces"]["obs_dim"] == 200
+    run_file = _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
+                                 "env_args": {"task": "walk", "motion_file": references[1]["motion"],
+                                              "pad": [-0.6, -0.4, -0.3]},
+                                 "ckpt": str(checkpoint)}, "pad_sad.json")
+    played = play_policy(run_file, gui=False, seconds=0.5, seed=0)
+    assert 0 < played.summary.survived_seconds <= 0.5
+    no_pad = _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
+                               "env_args": {"task": "walk"}, "ckpt": str(checkpoint)}, "no_pad.json")
+    completed = subprocess.run(
+        [sys.executable, "-m", "eemc", "play", str(no_pad), "--headless", "--seconds", "1"],
+        cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert completed.returncode == 2 and "plays one reference at a time" in completed.stderr
+    assert completed.stderr.count("\n") == 1
