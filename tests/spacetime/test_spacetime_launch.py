@@ -235,12 +235,32 @@ def test_a_pad_conditioned_run_warm_starts_and_plays_each_reference(tiny_run, tm
     assert result["iteration"] == 1
     checkpoint = checkpoints.resolve(tmp_path / "pad")
     assert json.loads((checkpoint / "manifest.json").read_text())["spaces"]["obs_dim"] == 200
-    run_file = _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
-                                 "env_args": {"task": "walk", "motion_file": references[1]["motion"],
-                                              "pad": [-0.6, -0.4, -0.3]},
-                                 "ckpt": str(checkpoint)}, "pad_sad.json")
-    played = play_policy(run_file, gui=False, seconds=0.5, seed=0)
+    # scripts/conditioned_run_files.py: a run file per reference, and a list of them
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("conditioned_run_files",
+                                                  REPO / "scripts" / "conditioned_run_files.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    base = _write(tmp_path, {"env_name": "spacetime", "env_args": {"task": "walk"},
+                             "policy_format": "spacetime_ppo",
+                             "ckpt": str(run_dir / "checkpoints" / "best")}, "walk.json")
+    out = tmp_path / "policies"
+    assert script.main([str(tmp_path / "pad"), "--out", str(out), "--base", str(base)]) == 0
+    sad = json.loads((out / "walk_pad_sad.json").read_text())
+    assert sad["env_args"]["pad"] == [-0.6, -0.4, -0.3] and sad["ckpt"] == str(checkpoint)
+    assert sad["env_args"]["motion_file"] == "data/motions/emotions/humanoid3d_walk_sad.txt"
+    listed = json.loads((out / "walk_pad.json").read_text())
+    assert listed["emotion_policies"] == {"Tired": "walk_pad_tired.json", "Sad": "walk_pad_sad.json"}
+    played = play_policy(out / "walk_pad_sad.json", gui=False, seconds=0.5, seed=0)
     assert 0 < played.summary.survived_seconds <= 0.5
+    completed = subprocess.run(
+        [sys.executable, "-m", "eemc", "play", str(out / "walk_pad.json"), "--headless", "--seconds",
+         "0.5", "--emotion", "tired", "--json"], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert completed.returncode == 0, completed.stderr
+    summary = json.loads(completed.stdout)
+    assert summary["method"] == "emotion policy" and summary["emotion"] == "Tired"
+    assert script.main([str(run_dir), "--out", str(out), "--base", str(base)]) == 2   # not conditioned
     no_pad = _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
                                "env_args": {"task": "walk"}, "ckpt": str(checkpoint)}, "no_pad.json")
     completed = subprocess.run(
