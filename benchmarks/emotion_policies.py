@@ -9,9 +9,10 @@ For each emotion policy that ``RUN.json`` lists (``emotion_policies``; default
 checkpoint's run file), one headless episode per seed of ``--seconds`` is played unedited,
 as ``python -m eemc play RUN.json --emotion NAME --headless --seed S`` plays it.  Each
 recording is read by the project's classifier (Algorithm 4.2 over the whole motion) and by
-the independent reader (``docs/reader.md``); its reference, looped for as long, is read by
-both too.  The table gives, per emotion and seed, the seconds survived, the pelvis's median
-tilt beside the reference's (``root_tilt_deg``), the joint error and both readings; the last
+the independent reader (``docs/reader.md``: the preset nearest its expected PAD, and the
+probability of its likeliest label); its reference, looped for as long, is read by both
+too.  The table gives, per emotion and seed, the seconds survived, the pelvis's median tilt
+beside the reference's (``root_tilt_deg``), the joint error and both readings; the last
 lines count the emotions each judge names from every seed.  ``--record DIR`` keeps each
 recording as ``DIR/<emotion>_seed<S>.json`` (DeepMimic motion).  It is a report, not a test.
 """
@@ -106,7 +107,8 @@ def _format(row: dict) -> str:
 
 
 HEADER = ("| emotion | seed | survived (s) | pelvis tilt / reference's | joint error (rad) | "
-          "classifier | independent reader (probability) |\n|---|---|---|---|---|---|---|")
+          "classifier | independent reader (its likeliest label's probability) |\n"
+          "|---|---|---|---|---|---|---|")
 
 
 def summary_lines(rows: list[dict], seconds: float) -> list[str]:

@@ -7,7 +7,8 @@
 For each seed the run's own policy walks from the seed's start for 1.5 s, then until its
 reference reaches ``--phase``; the character switches to the emotion policy listed in the
 run file's ``emotion_policies`` (carrying its simulated state over,
-:meth:`spacetime.character.SpacetimeCharacter.switch_policy`) and walks ``--seconds``; then,
+:meth:`spacetime.character.SpacetimeCharacter.switch_policy`, or where that run file says
+``"takes_over_state": false``, starting from its reference state there) and walks ``--seconds``; then,
 at the same phase, back to the run's own policy, which starts from its reference state moved
 to where the character stands (or, with ``--back-carries-state``, takes over the simulated
 state too, fading as the first switch) and walks ``--seconds`` more.  Printed: the seconds survived after each switch
@@ -74,9 +75,12 @@ def main() -> int:
         print(f"{args.run}: lists no emotion policy for {emotion}", file=sys.stderr)
         return 2
     own, _ = policy_run.load_policy(run)
-    other, _ = policy_run.load_policy(policy_run.load_run_file(path))
-    print(f"{args.run.name} -> {emotion} ({path.name}) and back at phase {args.phase}, "
-          f"fade {args.fade} s, {args.seconds} s after each switch")
+    other_run = policy_run.load_run_file(path)
+    other, _ = policy_run.load_policy(other_run)
+    carry = other_run.takes_over_state      # as the application switches
+    print(f"{args.run.name} -> {emotion} ({path.name}, "
+          f"{'carrying the state' if carry else 'from its reference state'}) and back at phase "
+          f"{args.phase}, fade {args.fade} s, {args.seconds} s after each switch")
     to, back, jumps = [], [], []
     for seed in range(args.seeds):
         character = own.character()
@@ -85,7 +89,7 @@ def main() -> int:
             if not (survive(character, 1.5) == 1.5 and walk_to_phase(character, args.phase)):
                 print(f"seed {seed}: the run's own policy fell before the switch")
                 continue
-            character.switch_policy(other, args.fade)
+            character.switch_policy(other, args.fade if carry else 0.0, carry_state=carry)
             to.append(survive(character, args.seconds))
             line = f"seed {seed}: {emotion} policy {to[-1]:.2f} s"
             if to[-1] == args.seconds and walk_to_phase(character, args.phase):

@@ -261,6 +261,7 @@ class PolicyCharacter:
         once the first cycle has been recorded."""
         self._run, self._base_policy = source.run, source.policy
         self._emotion_policies: dict[str, object] = {}   # emotion -> loaded policy
+        self._start_fresh: set[str] = set()   # emotions whose policy cannot take over a state
         self.emotion_policy: str | None = None
         """The preset whose emotion policy (the run file's ``emotion_policies``) drives the
         character now; None: the run's own policy."""
@@ -365,6 +366,8 @@ class PolicyCharacter:
             if run.policy_format != self._run.policy_format:
                 return None
             self._emotion_policies[emotion] = policy_run.load_policy(run)[0]
+            if not run.takes_over_state:
+                self._start_fresh.add(emotion)
         return emotion, self._emotion_policies[emotion]
 
     def _drive(self, emotion: str | None, policy) -> None:
@@ -384,10 +387,11 @@ class PolicyCharacter:
             return
         emotion, policy = self._pending
         self._pending = None
-        # To an emotion policy the character carries its state over; back to the run's own
-        # it starts from that policy's reference state (docs/app.md: the walk policy falls
+        # To an emotion policy the character carries its state over, unless its run file says
+        # it cannot (trained on another gait: "takes_over_state": false); back to the run's
+        # own it starts from that policy's reference state (docs/app.md: the walk policy falls
         # when it takes over the tired walk's state, and not from its own).
-        carry = emotion is not None
+        carry = emotion is not None and emotion not in self._start_fresh
         self.character.switch_policy(policy, SWITCH_FADE_SECONDS if carry else 0.0,
                                      carry_state=carry)
         self.emotion_policy = emotion

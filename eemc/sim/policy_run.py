@@ -34,6 +34,11 @@ Fields
                        emotion (on an emotion reference, ``scripts/emotion_references.py``),
                        which ``play RUN.json --emotion NAME`` plays instead of editing this
                        policy's PD targets.
+    ``takes_over_state``
+                       optional, default true: whether this (emotion) policy, switched to
+                       mid-walk in the application, takes over the character's simulated
+                       state; false for one trained on another gait, which then starts from
+                       its own reference state where the character stands.
 
 Relative paths are looked up, in order, beside the run file, in the
 repository, and in ``pybullet_data`` (where pybullet's own policies and
@@ -90,6 +95,10 @@ class RunFile:
     fall_contact_links: frozenset[int]
     emotion_policies: tuple[tuple[str, Path], ...] = ()
     """(preset emotion name, run file) of the policies trained on that emotion's walk."""
+    takes_over_state: bool = True
+    """Whether this policy, switched to mid-walk, can take over the character's simulated
+    state (``"takes_over_state"``; false for one trained on another gait than the walk it
+    is switched from: it then starts from its own reference state where the character is)."""
 
     def emotion_policy(self, emotion: str) -> Path | None:
         """The run file of the policy trained to walk in ``emotion`` (a preset name), or None."""
@@ -246,6 +255,10 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
                              f"0..{hum.NUM_LINKS - 1}", path)
         fall_contact_links = frozenset(fall_links)
 
+    takes_over_state = data.get("takes_over_state", True)
+    if not isinstance(takes_over_state, bool):
+        raise InputError('"takes_over_state" must be true or false', path)
+
     run_dir = path.resolve().parent
     policy_candidates = _candidates(run_dir, ckpt)
     policy_path = next((p for p in policy_candidates if stored.exists(p)), None)
@@ -266,7 +279,8 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
                    motion_path=motion_path.resolve(), self_collision=self_collision,
                    fall_contact_links=fall_contact_links,
                    emotion_policies=_emotion_policies(data.get("emotion_policies", {}), run_dir,
-                                                      path))
+                                                      path),
+                   takes_over_state=takes_over_state)
 
 
 def _emotion_policies(entries, run_dir: Path, path: Path) -> tuple[tuple[str, Path], ...]:

@@ -239,3 +239,41 @@ def test_a_preset_with_an_emotion_policy_switches_the_physics_character_to_it():
     assert seen["pace"][0] < 1.0            # the tired reference's cycle is slower
     assert "returned" in seen and seen["drivers"][-1] is None
     assert seen["returned"] - seen["back_time"] <= 1.5     # a tired cycle at most
+
+
+def test_an_emotion_policy_that_cannot_take_over_a_state_starts_from_its_reference(tmp_path,
+                                                                                 monkeypatch):
+    """An emotion policy's run file saying "takes_over_state": false (trained on another gait)
+    is switched to from its own reference state where the character is, not by carrying the
+    simulated state over."""
+    import json
+
+    from spacetime.character import SpacetimeCharacter
+
+    tired = json.loads((REPO / "data" / "policies" / "walk_tired.json").read_text())
+    (tmp_path / "walk_tired.json").write_text(json.dumps({**tired, "takes_over_state": False}))
+    walk = json.loads((REPO / "data" / "policies" / "walk.json").read_text())
+    walk["emotion_policies"] = {"Tired": "walk_tired.json"}
+    (tmp_path / "walk.json").write_text(json.dumps(walk))
+    switches = []
+    original = SpacetimeCharacter.switch_policy
+
+    def recorded(self, policy, fade_seconds=0.5, carry_state=True):
+        switches.append((fade_seconds, carry_state))
+        return original(self, policy, fade_seconds, carry_state)
+
+    monkeypatch.setattr(SpacetimeCharacter, "switch_policy", recorded)
+    source = load_source(tmp_path / "walk.json")
+    stub = StubGenerator(source.reference)
+    seen = {}
+
+    def on_tick(engine, info, now):
+        if engine.confirm_enabled and "edit" not in seen:
+            seen["edit"] = engine.request_edit(PRESETS["Tired"])
+        if engine.character.emotion_policy == "Tired":
+            seen["switched"] = True
+        seen["falls"] = engine.num_falls + int(engine.fallen)
+
+    run_headless(source, LiveConfig(), seconds=6.0, on_tick=on_tick, generator_factory=lambda: stub)
+    assert seen.get("switched") and seen["falls"] == 0
+    assert switches[0] == (0.0, False)

@@ -70,3 +70,17 @@ def test_a_registered_format_loads_makes_characters_and_plays(tmp_path, monkeypa
     (policy_dir / "toy.bin").unlink()
     with pytest.raises(InputError, match="the toy policy folder \"ckpt\""):
         policy_run.load_run_file(run_file)
+
+
+def test_takes_over_state_is_read_and_checked(tmp_path):
+    load_run_file = policy_run.load_run_file
+    walk = json.loads((REPO / "data" / "policies" / "walk_tired.json").read_text())
+    assert load_run_file(REPO / "data" / "policies" / "walk_tired.json").takes_over_state
+    for value, ok in ((False, True), ("no", False)):
+        path = tmp_path / "run.json"
+        path.write_text(json.dumps({**walk, "takes_over_state": value}))
+        if ok:
+            assert load_run_file(path).takes_over_state is False
+        else:
+            with pytest.raises(InputError, match="takes_over_state"):
+                load_run_file(path)
