@@ -94,11 +94,20 @@ def test_the_style_model_loads():
     assert set(model.contents) and model.manifest["kind"]
 
 
-@pytest.mark.parametrize("name", ["best", "iter_000450"])
+def _played_checkpoints() -> list[str]:
+    """The checkpoints the shipped spacetime run files play (repository-relative)."""
+    import json
+
+    folder = Path(__file__).resolve().parents[1] / "data" / "policies"
+    runs = [json.loads(path.read_text()) for path in sorted(folder.glob("*.json"))]
+    return sorted({run["ckpt"] for run in runs if run.get("policy_format") == "spacetime_ppo"})
+
+
+@pytest.mark.parametrize("name", _played_checkpoints())
 def test_the_ppo_checkpoints_load_for_acting(name):
     from spacetime import checkpoints
 
-    folder = PPO_RUN / "checkpoints" / name
+    folder = Path(__file__).resolve().parents[1] / name
     checkpoint = checkpoints.open_checkpoint(folder)
     assert set(checkpoint.files) == set(checkpoints.PAYLOADS)
     snapshot = checkpoints.load_policy(folder)
@@ -107,10 +116,12 @@ def test_the_ppo_checkpoints_load_for_acting(name):
     assert actions.shape == (2, spaces["act_dim"]) and np.all(np.isfinite(actions))
 
 
-def test_a_run_folder_resolves_to_its_latest_checkpoint():
+def test_a_shipped_run_folder_resolves_to_its_best_checkpoint():
+    """Only the played checkpoint is shipped (no latest.json): --ckpt RUN resumes from best."""
     from spacetime import checkpoints
 
-    assert checkpoints.resolve(PPO_RUN) == PPO_RUN / "checkpoints" / "iter_000450"
+    assert not (PPO_RUN / "checkpoints" / "latest.json").exists()
+    assert checkpoints.resolve(PPO_RUN) == PPO_RUN / "checkpoints" / "best"
 
 
 def test_a_checkpoint_without_policy_npz_acts_from_actor_keras(tmp_path):

@@ -19,6 +19,7 @@ from eemc.study.clips import StudyConfig, find_reference_clips, make_study
 from eemc.study.sheets import CLIP_TYPES, load_answers, load_key
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "bandai"
+REPO = Path(__file__).resolve().parents[2]
 TINY = dict(seconds=1.0, width=48, height=32, fps=5)
 
 
@@ -47,13 +48,19 @@ def test_reference_clips_found_by_emotion():
 
 
 def test_make_writes_real_videos_key_and_templates(tmp_path, stub_generator):
-    config = StudyConfig(emotions=("sad", "Angry", "Happy"), **TINY)
+    # the shipped walk's run file listing its Sad and Angry policies only (it lists all six)
+    walk = json.loads((REPO / "data" / "policies" / "walk.json").read_text())
+    walk["emotion_policies"] = {k: str(REPO / "data" / "policies" / v)
+                                for k, v in walk["emotion_policies"].items() if k in ("Sad", "Angry")}
+    (tmp_path / "walk.json").write_text(json.dumps(walk))
+    config = StudyConfig(emotions=("sad", "Angry", "Happy"), emotion_policies=str(tmp_path / "walk.json"),
+                         **TINY)
     result = make_study(tmp_path / "study", config, data_dir=FIXTURES, generator=stub_generator)
     key = load_key(result.key_path)
     assert key.emotions == ("Sad", "Angry", "Happy")
     types = [(info.clip_type, info.emotion) for info in key.clips.values()]
     # Reference for Sad and Angry (no Happy fixture); 5 generated clips per emotion; an
-    # emotion policy of Sad and of Angry in walk.json, none of Happy.
+    # emotion policy of Sad and of Angry in that run file, none of Happy.
     assert sorted(t for t, e in types if t == "reference") == ["reference"] * 2
     for clip_type in ("kinematic_direct", "kinematic_ae", "kinematic_style", "physics_direct",
                       "physics_ae"):
