@@ -10,7 +10,8 @@ references, each a motion and its PAD::
 
 (``emotion`` names a preset of Table 5.1, whose PAD is used; ``pad`` gives one).  Every
 episode draws one reference uniformly (``reset(options={"reference": i})`` picks one), and
-the policy sees which by its PAD.  Playing, a run file gives one reference and its PAD
+the policy sees which by its PAD; the importance sampler's start-phase weights are shared
+by the references (phases, not seconds: each reference's cycle has its own length).  Playing, a run file gives one reference and its PAD
 (``env_args``: ``motion_file`` and ``pad``), so the same checkpoint plays each emotion.
 
 A conditioned run warm-starts from an unconditioned checkpoint (``--init``) by growing the

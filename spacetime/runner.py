@@ -53,10 +53,11 @@ def environment_arguments(snapshot: PolicySnapshot, overrides: dict) -> tuple[di
 
     metadata = snapshot.manifest.get("metadata", {})
     env_args = dict(metadata.get("env_args", {}))
-    if "references" in env_args and ("motion" in overrides or "pad" in overrides):
+    conditioned = "references" in env_args
+    if conditioned and ("motion" in overrides or "pad" in overrides):
         env_args.pop("references")   # a conditioned policy played on one of its references
     env_args.update(overrides)
-    if "references" in env_args:
+    if "references" in env_args or (conditioned and "pad" not in env_args):
         raise InputError("a PAD-conditioned policy plays one reference at a time: give its run "
                          "file env_args motion_file and pad (spacetime/conditioning.py)",
                          snapshot.folder)

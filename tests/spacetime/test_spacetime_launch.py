@@ -261,10 +261,11 @@ def test_a_pad_conditioned_run_warm_starts_and_plays_each_reference(tiny_run, tm
     summary = json.loads(completed.stdout)
     assert summary["method"] == "emotion policy" and summary["emotion"] == "Tired"
     assert script.main([str(run_dir), "--out", str(out), "--base", str(base)]) == 2   # not conditioned
-    no_pad = _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
-                               "env_args": {"task": "walk"}, "ckpt": str(checkpoint)}, "no_pad.json")
-    completed = subprocess.run(
-        [sys.executable, "-m", "eemc", "play", str(no_pad), "--headless", "--seconds", "1"],
-        cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert completed.returncode == 2 and "plays one reference at a time" in completed.stderr
-    assert completed.stderr.count("\n") == 1
+    for env_args in ({"task": "walk"}, {"task": "walk", "motion_file": references[0]["motion"]}):
+        no_pad = _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
+                                   "env_args": env_args, "ckpt": str(checkpoint)}, "no_pad.json")
+        completed = subprocess.run(
+            [sys.executable, "-m", "eemc", "play", str(no_pad), "--headless", "--seconds", "1"],
+            cwd=REPO, capture_output=True, text=True, timeout=600)
+        assert completed.returncode == 2 and "plays one reference at a time" in completed.stderr
+        assert completed.stderr.count("\n") == 1
