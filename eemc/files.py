@@ -129,3 +129,10 @@ def read_text_file(path: str | os.PathLike) -> str:
     except OSError as exc:
         raise InputError(f"cannot read the file ({exc.strerror or exc.__class__.__name__})",
                          path) from None
+
+
+def shown_path(path: str | os.PathLike, root: str | os.PathLike) -> str:
+    """``path`` resolved, relative to ``root`` where it is inside it (as files written for
+    the repository name their inputs), else absolute."""
+    resolved, root = Path(path).resolve(), Path(root).resolve()
+    return str(resolved.relative_to(root)) if resolved.is_relative_to(root) else str(resolved)

@@ -27,14 +27,7 @@ sys.path.insert(0, str(REPO))
 
 from eemc.emotions import closest_emotion  # noqa: E402
 from eemc.errors import InputError  # noqa: E402
-from eemc.files import atomic_write  # noqa: E402
-
-
-def _shown(path: Path) -> str:
-    try:
-        return str(path.resolve().relative_to(REPO))
-    except ValueError:
-        return str(path.resolve())
+from eemc.files import atomic_write, shown_path  # noqa: E402
 
 
 def run_files(checkpoint: Path, name: str, base: Path) -> dict[str, dict]:
@@ -58,9 +51,9 @@ def run_files(checkpoint: Path, name: str, base: Path) -> dict[str, dict]:
             "env_name": "spacetime",
             "env_args": {"task": env_args.get("task", "walk"),
                          "self_collision": bool(env_args.get("self_collision", True)),
-                         "motion_file": _shown(resolve_data_path(motion)),
+                         "motion_file": shown_path(resolve_data_path(motion), REPO),
                          "pad": [float(v) for v in pad]},
-            "policy_format": "spacetime_ppo", "ckpt": _shown(folder)}
+            "policy_format": "spacetime_ppo", "ckpt": shown_path(folder, REPO)}
         emotions[emotion] = file_name
     listed["emotion_policies"] = emotions
     files[f"{name}.json"] = listed

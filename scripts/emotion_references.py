@@ -43,7 +43,7 @@ sys.path.insert(0, str(REPO))
 
 from eemc import emotions  # noqa: E402
 from eemc.errors import InputError  # noqa: E402
-from eemc.files import atomic_write  # noqa: E402
+from eemc.files import atomic_write, shown_path  # noqa: E402
 
 ATTRIBUTION = """# Emotion references: attribution and licence
 
@@ -67,16 +67,8 @@ def train_arguments(walk_arguments: dict, motion: Path) -> dict:
     """The walk's training arguments with ``motion`` as the reference (repository-relative
     where it is inside the repository)."""
     arguments = json.loads(json.dumps(walk_arguments))
-    arguments["env_args"]["motion"] = _shown(motion)
+    arguments["env_args"]["motion"] = shown_path(motion, REPO)
     return arguments
-
-
-def _shown(path: Path) -> str:
-    """``path`` relative to the repository where it is inside it, else absolute."""
-    try:
-        return str(path.resolve().relative_to(REPO))
-    except ValueError:
-        return str(path.resolve())
 
 
 def reference_config(min_tempo: float | None, min_stride: float | None, method: str = "style"):
@@ -156,7 +148,7 @@ def _write_references(args, command: str) -> int:
     baseline = load_motion(source)
     if not baseline.loop:
         raise InputError("a reference baseline must be a looping clip (\"Loop\": \"wrap\")", source)
-    baseline_name = (_shown(args.baseline) if args.baseline is not None
+    baseline_name = (shown_path(args.baseline, REPO) if args.baseline is not None
                      else f"pybullet_data/data/motions/{source.name}")
     regressor = load_pad_regressor()
     manifest_path = args.out / "manifest.json"

@@ -162,10 +162,13 @@ def open_checkpoint(folder: Path) -> artifacts.Artifact:
     return artifacts.open_folder(folder, MANIFEST_LAYOUT)
 
 
-def _normalizer_from(arrays: dict[str, np.ndarray]) -> RunningNormalizer:
+def _normalizer_state(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     prefix = "normalizer_"
-    return RunningNormalizer.from_state_dict(
-        {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)})
+    return {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
+
+
+def _normalizer_from(arrays: dict[str, np.ndarray]) -> RunningNormalizer:
+    return RunningNormalizer.from_state_dict(_normalizer_state(arrays))
 
 
 def load_weights(path: str | Path, learner, config, *,
@@ -200,13 +203,9 @@ def load_weights(path: str | Path, learner, config, *,
     for network, name in ((learner.actor, "actor.keras"), (learner.critic, "critic.keras")):
         weights = checkpoint.load_keras(name).get_weights()
         network.set_weights(conditioning.grown_inputs(weights, extra) if grow else weights)
-    if grow:
-        prefix = "normalizer_"
-        state = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
-        learner.normalizer = RunningNormalizer.from_state_dict(
-            conditioning.grown_normalizer_state(state, extra))
-    else:
-        learner.normalizer = _normalizer_from(arrays)
+    state = _normalizer_state(arrays)
+    learner.normalizer = RunningNormalizer.from_state_dict(
+        conditioning.grown_normalizer_state(state, extra) if grow else state)
     learner.log_std.assign(arrays["log_std"].astype(np.float32))
     learner.refresh_inference_weights()
     return checkpoint, arrays

@@ -268,6 +268,12 @@ class ReferenceClip:
         axes = (1.0 - frac) * self._link_up_axes[index] + frac * self._link_up_axes[index + 1]
         return axes / np.linalg.norm(axes, axis=-1, keepdims=True)
 
+    def root_height(self, time: float) -> float:
+        """Metres, the reference root's height at ``time``."""
+        index, frac = self._table_position(time)
+        return float((1.0 - frac) * self._root_positions[index, 1]
+                     + frac * self._root_positions[index + 1, 1])
+
     def bounded_pose(self, time: float) -> stb.BoundedPose:
         """The reference's bounded quantities at ``time`` (world frame, cycles included)."""
         index, frac = self._table_position(time)
@@ -532,7 +538,7 @@ class SpacetimeEnv(gymnasium.Env):
             indices = self.tracking.link_indices
             height = 0.0
             if self.tracking.height_scale:
-                height = float(links.base_position[1] - self.clip.bounded_pose(time).root_position[1])
+                height = float(links.base_position[1]) - self.clip.root_height(time)
             reward = stt.tracking_reward(self.tracking, stt.up_axes(links.com_rotations[indices]),
                                          self.clip.link_up_axes(time)[indices], height)
         return obs, reward, bool(terminated), bool(truncated), info

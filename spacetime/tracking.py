@@ -27,6 +27,7 @@ tracking shows in ``eval/return`` (at most the length).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -87,14 +88,10 @@ class TrackingConfig:
                              f"got {list(config.links)}")
         return config
 
-    @property
+    @functools.cached_property
     def link_indices(self) -> np.ndarray:
-        """(L,) indices into ``humanoid.LINK_NAMES``."""
+        """(L,) indices into ``humanoid.LINK_NAMES`` (computed once: read every control step)."""
         return np.array([hum.LINK_INDEX[name] for name in self.links])
-
-    def as_arguments(self) -> dict:
-        return {"weight": self.weight, "scale": self.scale, "links": list(self.links),
-                "height_scale": self.height_scale}
 
 
 def up_axes(rotations: np.ndarray) -> np.ndarray:

@@ -119,12 +119,9 @@ def test_a_folder_that_is_not_a_reader_is_refused(tmp_path):
 
 
 def test_the_read_script_prints_a_line_per_file_and_exits_2_on_a_missing_one(tmp_path, capsys):
-    import importlib.util
+    from repo_scripts import load_script
 
-    spec = importlib.util.spec_from_file_location("read_independently",
-                                                  REPO / "scripts" / "read_independently.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    script = load_script("scripts/read_independently.py")
     sad = REPO / "data" / "motions" / "bandai_walk_sad.json"
     assert script.main([str(sad)]) == 0
     out = capsys.readouterr().out.strip().splitlines()

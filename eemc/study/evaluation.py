@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from eemc.files import atomic_path, atomic_write
+from eemc.files import atomic_path, atomic_write, shown_path
 from eemc.study.sheets import STUDY_EMOTIONS
 
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -244,8 +244,7 @@ def _emotion_run_files(run_file: str) -> list[str]:
         run = load_run_file(REPOSITORY / run_file)
     except InputError:
         return []
-    return [str(path.relative_to(REPOSITORY)) if path.is_relative_to(REPOSITORY) else str(path)
-            for _, path in run.emotion_policies]
+    return [shown_path(path, REPOSITORY) for _, path in run.emotion_policies]
 
 
 def policy_section(fig_dir: Path, seconds: float = 10.0, seeds=(0, 1, 2)) -> Section:

@@ -1,20 +1,17 @@
 """benchmarks/emotion_policies.py: the emotion policies read by both judges."""
-import importlib.util
 from pathlib import Path
 
 import pytest
 
 from eemc.errors import InputError
 
+from repo_scripts import load_script
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def _report():
-    spec = importlib.util.spec_from_file_location("emotion_policies",
-                                                  REPO / "benchmarks" / "emotion_policies.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/emotion_policies.py")
 
 
 def _row(emotion, seed, classifier, reader, survived=20.0):

@@ -1,6 +1,5 @@
 """scripts/emotion_references.py: the walk's cycle edited to an emotion, as a reference a
 spacetime run trains on."""
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -9,15 +8,13 @@ import numpy as np
 
 from spacetime import launch
 
+from repo_scripts import load_script
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("emotion_references",
-                                                  REPO / "scripts" / "emotion_references.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("scripts/emotion_references.py")
 
 
 def test_a_tired_reference_trains_like_the_walk(tmp_path):

@@ -1,7 +1,6 @@
 """The ray backend (spacetime.ray_workers, a local two-worker Ray): the same episodes and the
 same training as the local subprocess workers, and scripts/train_many.py."""
 import functools
-import importlib.util
 import json
 from pathlib import Path
 
@@ -13,6 +12,8 @@ ray = pytest.importorskip("ray")
 
 from spacetime import launch  # noqa: E402
 from spacetime.backends import make_vector_env  # noqa: E402
+
+from repo_scripts import load_script  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -78,9 +79,7 @@ def test_training_on_ray_is_training_locally(tmp_path):
 
 
 def test_train_many_runs_each_file_and_resumes(tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("train_many", REPO / "scripts" / "train_many.py")
-    train_many = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(train_many)
+    train_many = load_script("scripts/train_many.py")
     files = []
     for name in ("pendulum_a", "pendulum_b"):
         path = tmp_path / f"{name}.json"

@@ -236,12 +236,9 @@ def test_a_pad_conditioned_run_warm_starts_and_plays_each_reference(tiny_run, tm
     checkpoint = checkpoints.resolve(tmp_path / "pad")
     assert json.loads((checkpoint / "manifest.json").read_text())["spaces"]["obs_dim"] == 200
     # scripts/conditioned_run_files.py: a run file per reference, and a list of them
-    import importlib.util
+    from repo_scripts import load_script
 
-    spec = importlib.util.spec_from_file_location("conditioned_run_files",
-                                                  REPO / "scripts" / "conditioned_run_files.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    script = load_script("scripts/conditioned_run_files.py")
     base = _write(tmp_path, {"env_name": "spacetime", "env_args": {"task": "walk"},
                              "policy_format": "spacetime_ppo",
                              "ckpt": str(run_dir / "checkpoints" / "best")}, "walk.json")

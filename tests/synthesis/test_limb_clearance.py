@@ -195,16 +195,12 @@ def test_an_arm_that_gives_way_does_not_jump_between_frames(deepmimic_walk):
     much smaller, give-way), and the turn axes between contacts blend, so no hand jumps:
     the fastest hand stays under 7 m/s (13 m/s before; the actors' fastest fists are about
     6 m/s)."""
-    import importlib.util
-    from pathlib import Path
-
     from eemc.emotions import PRESETS
     from eemc.synthesis.synthesizer import Synthesizer
 
-    repo = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location("limb_contacts", repo / "scripts" / "limb_contacts.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    from repo_scripts import load_script
+
+    script = load_script("scripts/limb_contacts.py")
     with Synthesizer() as synthesizer:
         edited = synthesizer.synthesize(deepmimic_walk, PRESETS["Afraid"], "style").motion
     assert script.peak_hand_speed(edited) < 7.0
