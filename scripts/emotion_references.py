@@ -3,7 +3,7 @@
     python scripts/emotion_references.py [--method style] [--emotions Sad Tired ...]
                                          [--intensity 1] [--min-tempo K] [--min-stride S]
                                          [--baseline CLIP] [--out data/motions/emotions]
-                                         [--train-args data/train_args]
+                                         [--train-args data/train_args] [--args-out DIR]
 
 For each of the six emotions of the thesis's user test, the spacetime walk's reference
 (``humanoid3d_walk.txt``, the cycle ``data/train_args/walk.json`` imitates) is edited by the
@@ -44,6 +44,9 @@ sys.path.insert(0, str(REPO))
 from eemc import emotions  # noqa: E402
 from eemc.errors import InputError  # noqa: E402
 from eemc.files import atomic_write, shown_path  # noqa: E402
+
+DEFAULT_OUT = REPO / "data" / "motions" / "emotions"
+"""Where the shipped references live (their policies' training arguments in data/train_args)."""
 
 ATTRIBUTION = """# Emotion references: attribution and licence
 
@@ -113,10 +116,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", type=Path, default=None,
                         help="a looping walk to edit instead of the walk's reference (its edit "
                              "is turned along +X from the origin, soles on the floor)")
-    parser.add_argument("--out", type=Path, default=REPO / "data" / "motions" / "emotions")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--train-args", type=Path, default=REPO / "data" / "train_args",
                         help="folder of the training-arguments files (the walk's is read there)")
+    parser.add_argument("--args-out", type=Path, default=None,
+                        help="where the references' training-arguments files are written "
+                             "(default: --train-args when --out is data/motions/emotions, "
+                             "else --out)")
     args = parser.parse_args(argv)
+    if args.args_out is None:
+        args.args_out = (args.train_args if args.out.resolve() == DEFAULT_OUT.resolve()
+                         else args.out)
     command = ("python scripts/emotion_references.py "
                + shlex.join(argv if argv is not None else sys.argv[1:])).strip()
     try:
@@ -169,7 +179,7 @@ def _write_references(args, command: str) -> int:
             edited = result.motion if args.baseline is None else placed_reference(result.motion)
             save_motion(edited, path)
             reading = classify_motion(regressor, edited).final
-            arguments_path = args.train_args / f"walk_{emotion.lower()}.json"
+            arguments_path = args.args_out / f"walk_{emotion.lower()}.json"
             with atomic_write(arguments_path) as handle:
                 json.dump(train_arguments(walk_arguments, path), handle, indent=2)
                 handle.write("\n")

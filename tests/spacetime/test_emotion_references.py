@@ -44,7 +44,9 @@ def test_a_tired_reference_trains_like_the_walk(tmp_path):
     np.testing.assert_allclose(tired.duration, walk.duration / row["tempo"], rtol=0.02)
     assert row["tempo"] != 1.0 and row["classifier_emotion"]
 
-    arguments = launch.read_arguments(tmp_path / row["train_args"])
+    # tried outside the shipped references' folder: the training arguments lie beside them
+    assert not (tmp_path / row["train_args"]).exists()
+    arguments = launch.read_arguments(out / row["train_args"])
     walk_arguments = launch.read_arguments(tmp_path / "walk.json")
     assert arguments.train_args == walk_arguments.train_args
     assert {k: v for k, v in arguments.env_args.items() if k != "motion"} == walk_arguments.env_args
@@ -55,6 +57,21 @@ def test_a_tired_reference_trains_like_the_walk(tmp_path):
         assert env.motion_source == str(out / row["file"])
     finally:
         env.close()
+
+
+def test_references_made_elsewhere_leave_the_shipped_training_arguments(tmp_path):
+    """With --out elsewhere and the default --train-args, the walk's arguments are read from
+    data/train_args but the reference's are written beside it, not over the shipped ones."""
+    script = _script()
+    shipped = {path.name: path.read_bytes() for path in (REPO / "data" / "train_args").iterdir()}
+    out = tmp_path / "tried"
+    assert script.main(["--emotions", "tired", "--out", str(out)]) == 0
+    assert {path.name: path.read_bytes() for path in (REPO / "data" / "train_args").iterdir()} == shipped
+    arguments = launch.read_arguments(out / "walk_tired.json")
+    assert Path(arguments.env_args["motion"]) == out / "humanoid3d_walk_tired.txt"
+    # --args-out names the folder outright
+    assert script.main(["--emotions", "tired", "--out", str(out), "--args-out", str(tmp_path)]) == 0
+    assert (tmp_path / "walk_tired.json").exists()
 
 
 def test_bad_emotion_is_one_line_and_writes_nothing(tmp_path, capsys):
