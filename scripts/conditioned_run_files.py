@@ -13,6 +13,9 @@ its ``emotion_policies``, so that::
     python benchmarks/emotion_policies.py data/policies/walk_pad.json
 
 play and read the conditioned policy as the separate emotion policies are played and read.
+Where the base run file lists a separate policy for an emotion, on the same reference, that
+says ``"takes_over_state": false`` (a reference of another gait, e.g. Happy's Bandai walk: the
+character starts from the reference's state when switched to), the conditioned one says so too.
 Paths are written relative to the repository where they are inside it.
 """
 from __future__ import annotations
@@ -28,6 +31,22 @@ sys.path.insert(0, str(REPO))
 from eemc.emotions import closest_emotion  # noqa: E402
 from eemc.errors import InputError  # noqa: E402
 from eemc.files import atomic_write, shown_path  # noqa: E402
+
+
+def _keeps_own_state(base: Path, listed: dict, emotion: str, motion: Path) -> bool:
+    """True where ``listed`` (the base run file) names a separate policy for ``emotion``, on the
+    reference ``motion``, whose run file says ``"takes_over_state": false``."""
+    from spacetime.env import resolve_data_path
+
+    name = listed.get("emotion_policies", {}).get(emotion)
+    if name is None:
+        return False
+    try:
+        separate = json.loads((base.parent / name).read_text())
+        same = resolve_data_path(separate["env_args"]["motion_file"]) == motion
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+    return same and separate.get("takes_over_state") is False
 
 
 def run_files(checkpoint: Path, name: str, base: Path) -> dict[str, dict]:
@@ -54,6 +73,8 @@ def run_files(checkpoint: Path, name: str, base: Path) -> dict[str, dict]:
                          "motion_file": shown_path(resolve_data_path(motion), REPO),
                          "pad": [float(v) for v in pad]},
             "policy_format": "spacetime_ppo", "ckpt": shown_path(folder, REPO)}
+        if _keeps_own_state(base, listed, emotion, resolve_data_path(motion)):
+            files[file_name]["takes_over_state"] = False
         emotions[emotion] = file_name
     listed["emotion_policies"] = emotions
     files[f"{name}.json"] = listed

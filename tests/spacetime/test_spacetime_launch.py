@@ -239,14 +239,22 @@ def test_a_pad_conditioned_run_warm_starts_and_plays_each_reference(tiny_run, tm
     from repo_scripts import load_script
 
     script = load_script("scripts/conditioned_run_files.py")
+    # the base lists a separate Sad policy on the same reference that starts from its own state
+    _write(tmp_path, {"env_name": "spacetime", "policy_format": "spacetime_ppo",
+                      "env_args": {"task": "walk", "motion_file": references[1]["motion"]},
+                      "ckpt": str(run_dir / "checkpoints" / "best"), "takes_over_state": False},
+           "walk_sad_separate.json")
     base = _write(tmp_path, {"env_name": "spacetime", "env_args": {"task": "walk"},
                              "policy_format": "spacetime_ppo",
-                             "ckpt": str(run_dir / "checkpoints" / "best")}, "walk.json")
+                             "ckpt": str(run_dir / "checkpoints" / "best"),
+                             "emotion_policies": {"Sad": "walk_sad_separate.json"}}, "walk.json")
     out = tmp_path / "policies"
     assert script.main([str(tmp_path / "pad"), "--out", str(out), "--base", str(base)]) == 0
     sad = json.loads((out / "walk_pad_sad.json").read_text())
     assert sad["env_args"]["pad"] == [-0.6, -0.4, -0.3] and sad["ckpt"] == str(checkpoint)
     assert sad["env_args"]["motion_file"] == "data/motions/emotions/humanoid3d_walk_sad.txt"
+    assert sad["takes_over_state"] is False
+    assert "takes_over_state" not in json.loads((out / "walk_pad_tired.json").read_text())
     listed = json.loads((out / "walk_pad.json").read_text())
     assert listed["emotion_policies"] == {"Tired": "walk_pad_tired.json", "Sad": "walk_pad_sad.json"}
     played = play_policy(out / "walk_pad_sad.json", gui=False, seconds=0.5, seed=0)
