@@ -1,7 +1,7 @@
 """What the PyBullet GUI window costs by itself: CPU of its threads and the time of the
 display's per-frame commands.
 
-    python benchmarks/gui_cost.py [--seconds 5] [--frames 300] [--options "--width=640 ..."]
+    python benchmarks/gui_cost.py [--seconds 5] [--frames 300] [--options=--minGraphicsUpdateTimeMs=33000]
 
 Runs in a private Xvfb (as ``benchmarks/app_frame_times.py`` does) unless ``--display`` says to
 use the current one.  Two humanoids and the ground, as the application shows them:
@@ -9,12 +9,14 @@ use the current one.  Two humanoids and the ground, as the application shows the
 - **idle**: the window open, nothing sent, for ``--seconds``; the CPU (cores) of each thread
   PyBullet started, from ``/proc/self/task`` (Linux only), grouped by thread name;
 - **frames**: ``--frames`` display frames at 30 Hz, each the six commands the application's
-  frame sends (per character a base pose and a joint pose, then reading and setting the
-  camera: ``eemc.sim.scene.set_pose``, ``gui.viewer.Viewer.follow``); printed: median, 90th and
-  99th percentile and worst of a frame's commands, and of the first command of a frame.
+  frame sends, through the same code (per character a base pose and a joint pose,
+  ``eemc.sim.scene.set_pose``, then reading and setting the camera, ``gui.viewer.Viewer.follow``);
+  printed: median, 90th and 99th percentile and worst of a frame's commands, and of the first
+  command of a frame.
 
-``--options`` is passed to PyBullet's connect (e.g. ``--minGraphicsUpdateTimeMs=33000``, the
-microseconds its window waits between renders, default 4000).  Figures depend on the machine:
+The window is the application's (``gui.viewer.Viewer``, 640 x 480); ``--options`` adds to its
+connect options (e.g. ``--minGraphicsUpdateTimeMs=33000``, the microseconds PyBullet's window
+waits between renders, default 4000).  Figures depend on the machine:
 on a machine without a GPU the window renders in software (Mesa's llvmpipe) on the CPU cores the
 application also needs.
 """
@@ -33,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from eemc.motion import load_motion  # noqa: E402
 from eemc.sim import scene  # noqa: E402
 from gui.unattended import start_xvfb, stop_xvfb  # noqa: E402
+from gui.viewer import Viewer  # noqa: E402
 
 FRAME_SECONDS = 1.0 / 30.0
 
@@ -65,20 +68,18 @@ def idle_cpu(seconds: float, ours: set[str]) -> dict[str, float]:
     return dict(cores)
 
 
-def frame_commands(client: int, bodies: list[int], motion, frames: int) -> tuple[list, list]:
+def frame_commands(viewer, bodies: list[int], motion, frames: int) -> tuple[list, list]:
     """(ms of each frame's six commands, ms of each frame's first command) at 30 Hz."""
-    pb = scene.import_pybullet()
     whole, first = [], []
     for number in range(frames):
         frame = number % motion.num_frames
         start = time.perf_counter()
         for index, body in enumerate(bodies):
-            scene.set_pose(client, body, motion, frame, offset=[0.0, 0.0, 0.8 * index])
+            scene.set_pose(viewer.client, body, motion, frame, offset=[0.0, 0.0, 0.8 * index])
             if index == 0:
                 first.append((time.perf_counter() - start) * 1000.0)
-        camera = pb.getDebugVisualizerCamera(physicsClientId=client)
-        pb.resetDebugVisualizerCamera(camera[10], camera[8], camera[9],
-                                      motion.root_positions[frame].tolist(), physicsClientId=client)
+        viewer.follow(motion.root_positions[frame][None], motion.root_rotations[frame],
+                      number * FRAME_SECONDS)
         spent = time.perf_counter() - start
         whole.append(spent * 1000.0)
         time.sleep(max(0.0, FRAME_SECONDS - spent))
@@ -99,8 +100,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--frames", type=int, default=300)
-    parser.add_argument("--options", default="--width=640 --height=480",
-                        help="PyBullet connect options")
+    parser.add_argument("--options", default="",
+                        help="more PyBullet connect options for the window")
     parser.add_argument("--display", action="store_true", help="use $DISPLAY, no private Xvfb")
     args = parser.parse_args(argv)
     if not Path("/proc/self/task").is_dir():
@@ -115,21 +116,19 @@ def main(argv=None) -> int:
 
         motion = load_motion(Path(pybullet_data.getDataPath()) / "data/motions/humanoid3d_walk.txt")
         ours = set(thread_ticks())
-        with scene.native_stdout_silenced():
-            client = scene.connect(gui=True, options=args.options)
-        pb = scene.import_pybullet()
-        pb.configureDebugVisualizer(pb.COV_ENABLE_SHADOWS, 0, physicsClientId=client)
-        scene.load_ground(client)
-        bodies = [scene.load_character(client), scene.load_character(client, color=scene.ORANGE)]
+        viewer = Viewer(options=args.options)
+        scene.load_ground(viewer.client)
+        bodies = [scene.load_character(viewer.client),
+                  scene.load_character(viewer.client, color=scene.ORANGE)]
         time.sleep(1.0)                                   # the window settles
         cores = idle_cpu(args.seconds, ours)
-        whole, first = frame_commands(client, bodies, motion, args.frames)
-        with scene.native_stdout_silenced():
-            pb.disconnect(client)
+        whole, first = frame_commands(viewer, bodies, motion, args.frames)
+        viewer.close()
     finally:
         if server is not None:
             stop_xvfb(server)
-    print(f"PyBullet GUI ({args.options}), {os.cpu_count()} CPUs, load average "
+    print(f"PyBullet GUI (640 x 480{', ' + args.options if args.options else ''}), "
+          f"{os.cpu_count()} CPUs, load average "
           + ", ".join(f"{v:.1f}" for v in os.getloadavg()))
     print(f"  idle {args.seconds:g} s, cores used by the threads PyBullet started: "
           f"{sum(cores.values()):.2f} ("

@@ -453,18 +453,24 @@ def at_classifier_rate(motion):
     return motion
 
 
-def classify_motion(regressor: PadModel, motion, batch_size: int = DEFAULT_BATCH_SIZE,
-                    lma_config=None) -> Classification:
-    """Extract a motion's LMA feature sets (with the training data's LMA config, the motion
-    resampled to :data:`CLASSIFIER_FRAME_SECONDS` where its frames are another step) and
-    classify them."""
+def motion_feature_sets(regressor: PadModel, motion, lma_config=None) -> np.ndarray:
+    """(N, F) a motion's LMA feature sets as the regressor reads them: extracted with its
+    training data's LMA config (or ``lma_config``), the motion resampled to
+    :data:`CLASSIFIER_FRAME_SECONDS` where its frames are another step."""
     from eemc.lma import extract_lma_features
 
     config = lma_config if lma_config is not None else lma_config_of(regressor)
     features = np.asarray(extract_lma_features(at_classifier_rate(motion), config), dtype=float)
     if features.ndim != 2 or features.shape[0] == 0:
         raise InputError("the motion is too short for one LMA feature set")
-    return classify_feature_sets(regressor, features, batch_size=batch_size)
+    return features
+
+
+def classify_motion(regressor: PadModel, motion, batch_size: int = DEFAULT_BATCH_SIZE,
+                    lma_config=None) -> Classification:
+    """Classify a motion's LMA feature sets (:func:`motion_feature_sets`)."""
+    return classify_feature_sets(regressor, motion_feature_sets(regressor, motion, lma_config),
+                                 batch_size=batch_size)
 
 
 # ---------------------------------------------------------------------------

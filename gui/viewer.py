@@ -19,12 +19,14 @@ WINDOW_TITLE = "Bullet Physics"
 
 
 class Viewer:
-    """A PyBullet GUI window of ``width`` x ``height`` pixels, Y up."""
+    """A PyBullet GUI window of ``width`` x ``height`` pixels, Y up; ``options`` are more of
+    PyBullet's connect options (``benchmarks/gui_cost.py --options``)."""
 
-    def __init__(self, width: int = 640, height: int = 480):
+    def __init__(self, width: int = 640, height: int = 480, options: str = ""):
         self.pb = scene.import_pybullet()
         with scene.native_stdout_silenced():
-            self.client = scene.connect(gui=True, options=f"--width={width} --height={height}")
+            self.client = scene.connect(gui=True,
+                                        options=f"--width={width} --height={height} {options}".strip())
         # No shadow pass: under a software OpenGL (Xvfb, remote desktops) it costs the CPU
         # time the display loop needs, and the characters read well without it.
         self.pb.configureDebugVisualizer(self.pb.COV_ENABLE_SHADOWS, 0, physicsClientId=self.client)

@@ -33,24 +33,21 @@ from eemc.errors import InputError  # noqa: E402
 from eemc.files import atomic_write, shown_path  # noqa: E402
 
 
-def _keeps_own_state(base: Path, listed: dict, emotion: str, motion: Path) -> bool:
-    """True where ``listed`` (the base run file) names a separate policy for ``emotion``, on the
-    reference ``motion``, whose run file says ``"takes_over_state": false``."""
-    from spacetime.env import resolve_data_path
+def _keeps_own_state(base_run, emotion: str, motion: Path) -> bool:
+    """True where the base run file (an :class:`eemc.sim.policy_run.RunFile`) names a separate
+    policy for ``emotion``, on the reference ``motion``, that does not take over the state."""
+    from eemc.sim.policy_run import load_run_file
 
-    name = listed.get("emotion_policies", {}).get(emotion)
-    if name is None:
+    separate = base_run.emotion_policy(emotion)
+    if separate is None:
         return False
-    try:
-        separate = json.loads((base.parent / name).read_text())
-        same = resolve_data_path(separate["env_args"]["motion_file"]) == motion
-    except (OSError, ValueError, KeyError, TypeError):
-        return False
-    return same and separate.get("takes_over_state") is False
+    separate = load_run_file(separate)
+    return separate.motion_path == motion.resolve() and not separate.takes_over_state
 
 
 def run_files(checkpoint: Path, name: str, base: Path) -> dict[str, dict]:
     """{file name: run file contents} for ``checkpoint``'s references and the list."""
+    from eemc.sim.policy_run import load_run_file
     from spacetime import checkpoints, conditioning
     from spacetime.env import resolve_data_path
 
@@ -62,18 +59,20 @@ def run_files(checkpoint: Path, name: str, base: Path) -> dict[str, dict]:
         listed = json.loads(base.read_text())
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot read the base run file ({exc})", base) from None
+    base_run = load_run_file(base)
     files, emotions = {}, {}
     for motion, pad in conditioning.reference_entries(env_args["references"]):
+        motion = resolve_data_path(motion)
         emotion = closest_emotion(pad).name
         file_name = f"{name}_{emotion.lower()}.json"
         files[file_name] = {
             "env_name": "spacetime",
             "env_args": {"task": env_args.get("task", "walk"),
                          "self_collision": bool(env_args.get("self_collision", True)),
-                         "motion_file": shown_path(resolve_data_path(motion), REPO),
+                         "motion_file": shown_path(motion, REPO),
                          "pad": [float(v) for v in pad]},
             "policy_format": "spacetime_ppo", "ckpt": shown_path(folder, REPO)}
-        if _keeps_own_state(base, listed, emotion, resolve_data_path(motion)):
+        if _keeps_own_state(base_run, emotion, motion):
             files[file_name]["takes_over_state"] = False
         emotions[emotion] = file_name
     listed["emotion_policies"] = emotions

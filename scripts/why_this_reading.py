@@ -33,16 +33,16 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def feature_sets(model, path: Path) -> np.ndarray:
-    """(N, F) raw feature sets of one motion file, extracted as the classifier's training data."""
-    from eemc.classifier import at_classifier_rate, lma_config_of
-    from eemc.lma import extract_lma_features
+    """(N, F) raw feature sets of one motion file, as the classifier reads them."""
+    from eemc.classifier import motion_feature_sets
     from eemc.motion import load_motion
 
-    features = np.asarray(extract_lma_features(at_classifier_rate(load_motion(path)),
-                                               lma_config_of(model)), dtype=float)
-    if features.ndim != 2 or features.shape[0] == 0:
-        raise InputError("the motion is too short for one LMA feature set", path)
-    return features
+    try:
+        return motion_feature_sets(model, load_motion(path))
+    except InputError as exc:
+        if exc.path is not None:
+            raise
+        raise InputError(str(exc), path) from None
 
 
 def pushes(model, scores: np.ndarray, toward: str, against: str) -> tuple[np.ndarray, float]:
