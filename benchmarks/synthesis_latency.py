@@ -84,8 +84,8 @@ class ColdIKSolver(IKSolver):
     """The IK solver without the per-frame warm start: every solve starts from the pose
     itself, for up to ``max_iterations`` steps (what per-frame mode did before)."""
 
-    def solve(self, pose, targets, start=None):
-        return super().solve(pose, targets)
+    def solve(self, pose, targets, start=None, place_feet=True):
+        return super().solve(pose, targets, place_feet=place_feet)
 
 
 def time_method(clip: Motion, generator, generator_name: str, pad, method: str, args) -> None:

@@ -44,12 +44,6 @@ rejected as bad input.
 """
 
 
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array = np.array(array, dtype=float)
-    array.setflags(write=False)
-    return array
-
-
 @dataclass(frozen=True, eq=False)
 class Motion:
     """A humanoid3d motion; see the module docstring for fields, shapes and units."""
@@ -62,35 +56,47 @@ class Motion:
     loop: bool = False
 
     def __post_init__(self) -> None:
-        durations = np.asarray(self.frame_durations, dtype=float)
+        # Written for few numpy calls: per-frame synthesis makes several one-frame motions a
+        # frame, where numpy's cost is per call.  The arrays are copied once, then read-only.
+        durations = np.array(self.frame_durations, dtype=float)
         if durations.ndim != 1 or durations.shape[0] < 1:
             raise ValueError("a motion needs at least one frame (frame_durations of shape (F,))")
         num_frames = durations.shape[0]
-        values = {}
-        for name, shape in (("frame_durations", (num_frames,)), ("root_positions", (num_frames, 3)),
+        values = {"frame_durations": durations}
+        for name, shape in (("root_positions", (num_frames, 3)),
                             ("root_rotations", (num_frames, 4)),
                             ("joint_quaternions", (num_frames, hum.NUM_SPHERICAL, 4)),
                             ("hinge_angles", (num_frames, hum.NUM_HINGE))):
-            value = np.asarray(getattr(self, name), dtype=float)
+            value = np.array(getattr(self, name), dtype=float)
             if value.shape != shape:
                 raise ValueError(f"{name} has shape {value.shape}, expected {shape}")
             values[name] = value
-        for name, value in values.items():
-            # one test for the common case, the frame found only for the message
-            if not np.isfinite(value).all():
-                frame = int(np.argwhere(~np.isfinite(value.reshape(num_frames, -1)))[0, 0])
-                raise ValueError(f"{name} has a NaN or infinite value at frame {frame}")
+        flat = np.concatenate([value.reshape(num_frames, -1) for value in values.values()], axis=1)
+        if not np.isfinite(flat).all():
+            for name, value in values.items():   # the field and frame, for the message
+                bad = ~np.isfinite(value.reshape(num_frames, -1))
+                if bad.any():
+                    frame = int(np.argwhere(bad)[0, 0])
+                    raise ValueError(f"{name} has a NaN or infinite value at frame {frame}")
         if (durations < 0).any() or (num_frames > 1 and (durations[:-1] <= 0).any()):
             raise ValueError("frame durations must be positive (the last may be 0)")
-        for name in ("root_rotations", "joint_quaternions"):
-            value = values[name]
-            norm_error = np.abs(np.sqrt((value * value).sum(axis=-1)) - 1.0)
-            if (norm_error > QUATERNION_TOLERANCE).any():
-                frame = int(np.argwhere(norm_error.reshape(num_frames, -1) > QUATERNION_TOLERANCE)[0, 0])
-                raise ValueError(f"{name} has a non-unit quaternion at frame {frame}")
-            values[name] = rot.normalize(value)
+        # both fields' quaternions, columns 4 to 40 of ``flat`` (after the duration and the
+        # root position), as one (F, 9, 4) array: one norm test, one normalisation
+        quaternions = flat[:, 4:8 + 4 * hum.NUM_SPHERICAL].reshape(num_frames, -1, 4)
+        norm_error = np.abs(np.sqrt((quaternions * quaternions).sum(axis=-1)) - 1.0)
+        if (norm_error > QUATERNION_TOLERANCE).any():
+            for name, columns in (("root_rotations", slice(0, 1)),
+                                  ("joint_quaternions", slice(1, None))):
+                bad = norm_error[:, columns] > QUATERNION_TOLERANCE
+                if bad.any():
+                    frame = int(np.argwhere(bad)[0, 0])
+                    raise ValueError(f"{name} has a non-unit quaternion at frame {frame}")
+        quaternions = rot.normalize(quaternions)
+        values["root_rotations"] = np.ascontiguousarray(quaternions[:, 0])
+        values["joint_quaternions"] = np.ascontiguousarray(quaternions[:, 1:])
         for name, value in values.items():
-            object.__setattr__(self, name, _readonly(value))
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
         object.__setattr__(self, "loop", bool(self.loop))
 
     @classmethod

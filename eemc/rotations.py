@@ -131,6 +131,29 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + q[..., 3:4] * t + cross(u, t)
 
 
+_PLANES = ((1, 2), (2, 0), (0, 1))
+"""The coordinates a turn about the x, y or z axis moves, in the order it turns them."""
+
+
+def rotate_about_axis(v: np.ndarray, axis: int, angle) -> np.ndarray:
+    """Vectors v (..., 3) turned by ``angle`` (...) radians (right-handed) about the
+    coordinate axis ``axis`` (0: x, 1: y, 2: z); v and angle broadcast.
+
+    :func:`rotate` by ``from_axis_angle(e_axis, angle)``, written out: a handful of numpy
+    calls on any size (per-frame synthesis turns about the heading's up axis and the
+    body's forward and sideways axes every frame)."""
+    first, second = _PLANES[axis]
+    v = np.asarray(v, dtype=float)
+    a, b = v[..., first], v[..., second]
+    cos, sin = np.cos(angle), np.sin(angle)
+    new_first = cos * a - sin * b
+    turned = np.empty(new_first.shape + (3,))
+    turned[..., first] = new_first
+    turned[..., second] = sin * a + cos * b
+    turned[..., axis] = v[..., axis]
+    return turned
+
+
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
     q = np.asarray(q, dtype=float)
@@ -227,10 +250,10 @@ def to_heading_frame(points: np.ndarray, origin: np.ndarray, heading: np.ndarray
     ``origin`` (..., 3) is the frame origin in world metres (its height is kept, so
     y stays the height above the ground), ``heading`` (...) the heading angle in radians.
     """
-    offset = np.asarray(points, dtype=float) - np.asarray(origin, dtype=float)[..., None, :]
-    offset[..., 1] = np.asarray(points, dtype=float)[..., 1]
-    inv = from_axis_angle(UP, -np.asarray(heading, dtype=float))
-    return rotate(inv[..., None, :], offset)
+    points = np.asarray(points, dtype=float)
+    offset = points - np.asarray(origin, dtype=float)[..., None, :]
+    offset[..., 1] = points[..., 1]
+    return rotate_about_axis(offset, 1, -np.asarray(heading, dtype=float)[..., None])
 
 
 def from_heading_frame(local: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -239,10 +262,10 @@ def from_heading_frame(local: np.ndarray, origin: np.ndarray, heading: np.ndarra
     ``origin`` (..., 3) and ``heading`` (...) radians as there; y is the height above
     the ground in both frames.
     """
-    world = rotate(from_axis_angle(UP, np.asarray(heading, dtype=float))[..., None, :],
-                   np.asarray(local, dtype=float))
-    world = world + np.asarray(origin, dtype=float)[..., None, :]
-    world[..., 1] = np.asarray(local, dtype=float)[..., 1]
+    local = np.asarray(local, dtype=float)
+    world = rotate_about_axis(local, 1, np.asarray(heading, dtype=float)[..., None])
+    world += np.asarray(origin, dtype=float)[..., None, :]
+    world[..., 1] = local[..., 1]
     return world
 
 

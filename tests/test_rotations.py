@@ -59,3 +59,20 @@ def test_small_and_large_array_paths_of_the_kernels_agree(monkeypatch):
         results.append((rot.multiply(a, b), rot.to_matrix(a), rot.rotate(a, v), rot.rotate(a[0, 0], v)))
     for large, small in zip(*results):
         assert large.shape == small.shape and np.allclose(large, small, atol=1e-12)
+
+
+def test_turns_about_a_coordinate_axis_are_the_quaternion_turns():
+    # Known answers: a quarter turn about +z takes +x to +y, about +x takes +y to +z,
+    # about +y takes +z to +x (right-handed).
+    assert np.allclose(rot.rotate_about_axis([1.0, 0.0, 0.0], 2, np.pi / 2), [0.0, 1.0, 0.0])
+    assert np.allclose(rot.rotate_about_axis([0.0, 1.0, 0.0], 0, np.pi / 2), [0.0, 0.0, 1.0])
+    assert np.allclose(rot.rotate_about_axis([0.0, 0.0, 1.0], 1, np.pi / 2), [1.0, 0.0, 0.0])
+    vectors = RNG.normal(size=(7, 2, 3))
+    angles = RNG.normal(size=(7, 2))
+    for axis in range(3):
+        unit = np.eye(3)[axis]
+        expected = rot.rotate(rot.from_axis_angle(np.broadcast_to(unit, (7, 2, 3)), angles), vectors)
+        assert np.allclose(rot.rotate_about_axis(vectors, axis, angles), expected)
+        # one angle for many vectors, many angles for one vector: they broadcast
+        assert rot.rotate_about_axis(vectors, axis, 0.3).shape == (7, 2, 3)
+        assert rot.rotate_about_axis(unit, axis, angles).shape == (7, 2, 3)

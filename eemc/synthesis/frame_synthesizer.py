@@ -27,14 +27,14 @@ from eemc.synthesis.baseline import (Baseline, analyse_baseline, cycle_seconds, 
                                      keyframe_indices, with_pace_sensitivities)
 from eemc.synthesis.config import (GENERATOR_METHODS, STYLE_METHOD, Generator, SynthesisConfig,
                                    check_intensity, check_method)
-from eemc.synthesis.ik import IKSolver, SolverOwner, lowest_sole_heights
+from eemc.synthesis.ik import FEET, IKSolver, SolverOwner, lowest_sole_heights
 from eemc.synthesis.batch_edit import with_response
 from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_units,
                                        generator_lma_config, target_features)
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
                                          offsets_between, scale_offsets)
-from eemc.synthesis.rule_pose import RulePose, forward_kinematics, rotate, rule_pose
+from eemc.synthesis.rule_pose import RulePose, rule_pose
 from eemc.synthesis.rules import RuleCoefficients
 from eemc.synthesis.style_edit import style_pace, style_pose
 
@@ -271,8 +271,8 @@ class FrameSynthesizer(SolverOwner):
         coefficients, calibration, intensity, _, layer = self.state(now)
         heading = self._smoothed_heading(pose, dt)
 
-        positions, orientations = forward_kinematics(pose.root_positions, pose.root_rotations,
-                                                     pose.joint_quaternions, pose.hinge_angles)
+        positions, orientations = pose.link_frames      # cached: the IK's foot placement reads it
+        orientations = rot.normalize(orientations)      # canonical, as rule_pose.forward_kinematics
         foot_positions = positions[:, feet_ik.ANKLE_LINKS]
         foot_orientations = orientations[:, feet_ik.ANKLE_LINKS]
         planted = (lowest_sole_heights(foot_positions, foot_orientations)
@@ -292,8 +292,10 @@ class FrameSynthesizer(SolverOwner):
             targets = self.rules.apply(local, coefficients, planted[None], self.stats,
                                        config.rules, calibration)
             ik_targets = targets.ik_targets(pose.root_positions, heading[None])
-            solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()},
-                                        start=self._ik_start)
+            # the legs are finish_feet's (it locks them on their targets below): not the IK's
+            solved = self._solver.solve(pose, {name: value[0] for name, value in ik_targets.items()
+                                               if name not in FEET},
+                                        start=self._ik_start, place_feet=False)
             self._ik_start = (pose, solved)         # the next frame starts from this solution
             solved = self.rules.after_ik(PoseArrays.of(solved), heading[None], coefficients,
                                          config.rules)
@@ -345,7 +347,8 @@ class FrameSynthesizer(SolverOwner):
 
     def _smoothed_heading(self, pose: Motion, dt: float) -> np.ndarray:
         """Exponentially smoothed heading angle (scalar array), time constant half the window."""
-        angle = float(rot.heading_angle(pose.root_rotations[0]))
+        x, y, z, w = pose.root_rotations[0].tolist()     # rot.heading_angle, in floats
+        angle = math.atan2(-2.0 * (x * z - w * y), 1.0 - 2.0 * (y * y + z * z))
         direction = np.array([math.cos(angle), math.sin(angle)])
         tau = 0.5 * self.config.heading_window_seconds
         if self._heading is None or tau <= 0:
@@ -360,7 +363,7 @@ class FrameSynthesizer(SolverOwner):
     def _follow_feet(self, coefficients, intensity, heading, planted, dt) -> np.ndarray:
         """(2, 3) world sideways offsets of the feet, planted feet held (see :func:`hold_planted`)."""
         local = self.rules.foot_offsets(coefficients, self.stats, self.config.rules) * intensity
-        wanted = rotate(rot.from_axis_angle(rot.UP, heading)[None], local)
+        wanted = rot.rotate_about_axis(local, 1, heading)
         if self._feet is None:
             self._feet = wanted
         else:

@@ -90,6 +90,9 @@ _TARGET_IK_LINKS = {name: CENTRE_LINKS.get(name, effector.link)
 
 FEET: dict[str, str] = {"left_foot": "left_ankle", "right_foot": "right_ankle"}
 
+_ONE_FRAME = np.array([0])
+"""The frames of a one-frame solve (:meth:`IKSolver.solve`)."""
+
 
 def target_points(motion: Motion) -> np.ndarray:
     """(F, len(TARGET_NAMES), 3) world positions, metres, of the IK target points of a motion."""
@@ -250,6 +253,7 @@ class IKSolver:
         self._target_links = {name: link_index[link] for name, link in _TARGET_IK_LINKS.items()}
         self._target_slots: dict[int, list[list[float]]] = {}
         self._link_lists: dict[tuple[str, ...], list[int]] = {}
+        self._target_sets: dict[tuple[str, ...], tuple] = {}     # :meth:`_target_set`'s, cached
         # The last one-frame solve: (pose, its solution, their joint angles (num_dofs,) each),
         # so the next frame's warm start from it needs no conversion (solve).
         self._last_solve: tuple[Motion, Motion, np.ndarray, np.ndarray] | None = None
@@ -273,7 +277,7 @@ class IKSolver:
 
     # ----------------------------------------------------------- public API
     def solve(self, pose: Motion, targets: Mapping[str, np.ndarray],
-              start: tuple[Motion, Motion] | None = None) -> Motion:
+              start: tuple[Motion, Motion] | None = None, place_feet: bool = True) -> Motion:
         """The one-frame pose ``pose`` with body points moved to ``targets``.
 
         Args:
@@ -284,6 +288,10 @@ class IKSolver:
                 changed as that solution changed its pose (the joint angles' difference),
                 for at most ``config.warm_iterations`` steps; None: from ``pose`` itself, for
                 at most ``config.max_iterations``.
+            place_feet: False for a caller that locks the legs itself afterwards (per-frame
+                synthesis: :func:`eemc.synthesis.baseline.finish_feet`): no foot targets
+                (they are refused), no bound on the root from the planted feet, the legs'
+                joints as in ``pose``.
         Returns:
             A one-frame motion: the new pose.
         Raises:
@@ -293,7 +301,10 @@ class IKSolver:
         if pose.num_frames != 1:
             raise ValueError(f"solve takes a one-frame pose, got {pose.num_frames} frames; "
                              "use solve_motion")
-        per_frame = {name: np.asarray(value, dtype=float)[None] for name, value in targets.items()}
+        per_frame = _canonical_targets(
+            {name: np.asarray(value, dtype=float)[None] for name, value in targets.items()}, 1)
+        if not place_feet and any(foot in per_frame for foot in FEET):
+            raise ValueError("foot targets need place_feet=True")
         guess = None
         if start is not None:
             before, after = start
@@ -303,13 +314,12 @@ class IKSolver:
             else:
                 guess = (self._pose_to_q(after.joint_quaternions, after.hinge_angles)
                          - self._pose_to_q(before.joint_quaternions, before.hinge_angles))
-        solved = self.solve_motion(pose, per_frame, [0], _guess=guess)
+        solved = self._solve_frames(pose, per_frame, _ONE_FRAME, guess, place_feet)
         self._last_solve = (pose, solved) + self._last_angles       # (1, num_dofs) each
         return solved
 
     def solve_motion(self, motion: Motion, targets: Mapping[str, np.ndarray],
-                     frames: Sequence[int] | np.ndarray | None = None, *,
-                     _guess: np.ndarray | None = None) -> Motion:
+                     frames: Sequence[int] | np.ndarray | None = None) -> Motion:
         """``motion`` with the poses of some frames (keyframes) solved for targets.
 
         Args:
@@ -329,23 +339,28 @@ class IKSolver:
                              f"[0, {motion.num_frames})")
         if np.unique(frames).shape[0] != frames.shape[0]:
             raise ValueError("frames must not repeat")
-        targets = _canonical_targets(targets, frames.shape[0])
+        return self._solve_frames(motion, _canonical_targets(targets, frames.shape[0]), frames)
+
+    def _solve_frames(self, motion: Motion, targets: dict[str, np.ndarray], frames: np.ndarray,
+                      guess: np.ndarray | None = None, place_feet: bool = True) -> Motion:
+        """:meth:`solve_motion` on checked arguments (canonical targets, valid frames);
+        ``guess`` (K, num_dofs) as in :meth:`_solve_joints`, ``place_feet`` as in :meth:`solve`."""
         if self._client is None:
             raise RuntimeError("the IK solver is closed")
-
         root_positions = motion.root_positions[frames]
         root_rotations = motion.root_rotations[frames]
         q0 = self._pose_to_q(motion.joint_quaternions[frames], motion.hinge_angles[frames])
         effector_targets = {name: value for name, value in targets.items() if name != "pelvis"}
-        feet = [foot for foot in FEET if foot in effector_targets or "pelvis" in targets]
+        feet = [foot for foot in FEET
+                if place_feet and (foot in effector_targets or "pelvis" in targets)]
         new_roots = targets.get("pelvis", root_positions)
         foot_orientations = None
         if feet:
             new_roots, foot_orientations = self._place_feet(
-                effector_targets, feet, root_positions, root_rotations, q0, new_roots)
+                effector_targets, feet, motion, frames, root_positions, new_roots)
         solved = self._solve_joints(motion.joint_quaternions[frames], motion.hinge_angles[frames],
                                     q0, new_roots, root_rotations, effector_targets,
-                                    feet, foot_orientations, _guess)
+                                    feet, foot_orientations, guess)
 
         all_roots = np.array(motion.root_positions)
         all_quats = np.array(motion.joint_quaternions)
@@ -400,35 +415,36 @@ class IKSolver:
             orientations[k] = [state[5] for state in states]
         return positions, orientations
 
-    def _place_feet(self, effector_targets, feet, root_positions, root_rotations, q0, new_roots):
+    def _place_feet(self, effector_targets, feet, motion, frames, root_positions, new_roots):
         """Fill in and bound the feet targets (edits ``effector_targets``).
 
         Per keyframe the root moves by a fraction of its requested displacement:
         the largest, up to all of it, at which every planted foot's hip stays
         within ``max_leg_extension`` leg lengths of the foot's target.
         Returns the (K, 3) root positions and the (K, len(feet), 4) baseline
-        world orientations of the feet.
+        world orientations of the feet.  The baseline's ankles and hips are the motion's
+        own FK (:attr:`Motion.link_frames`, which the IK body reproduces: ``link_frames``).
         """
         config = self.config
-        ankles = [FEET[foot] for foot in feet]
-        hips = [ankle.replace("ankle", "hip") for ankle in ankles]
-        positions, orientations = self._link_frames(root_positions, root_rotations, q0, ankles + hips)
-        displacement = new_roots - root_positions
-        fraction = np.ones(root_positions.shape[0])
-        lowest_soles = lowest_sole_heights(positions[:, :len(feet)], orientations[:, :len(feet)])
+        ankles = [hum.LINK_INDEX[FEET[foot]] for foot in feet]
+        hips = [hum.LINK_INDEX[FEET[foot].replace("ankle", "hip")] for foot in feet]
+        all_positions, all_orientations = motion.link_frames
+        positions = all_positions[frames][:, ankles]                   # (K, len(feet), 3)
+        orientations = all_orientations[frames][:, ankles]
+        lowest = lowest_sole_heights(positions, orientations)          # (K, len(feet))
+        planted = lowest <= config.foot_contact_height
+        targets = np.stack([np.asarray(effector_targets.get(foot, positions[:, i]), dtype=float)
+                            for i, foot in enumerate(feet)], axis=1)
+        # A planted sole stays at least as high as it was; a lifted one stays above the floor.
+        targets[..., 1] = np.maximum(targets[..., 1], np.where(planted, positions[..., 1],
+                                                               positions[..., 1] - lowest))
         for i, foot in enumerate(feet):
-            baseline = positions[:, i]
-            target = np.array(effector_targets.get(foot, baseline), dtype=float)
-            lowest = lowest_soles[:, i]
-            planted = lowest <= config.foot_contact_height
-            # A planted sole stays at least as high as it was; a lifted one stays above the floor.
-            target[:, 1] = np.maximum(target[:, 1],
-                                      np.where(planted, baseline[:, 1], baseline[:, 1] - lowest))
-            effector_targets[foot] = target
-            reach = _reachable_fraction(positions[:, len(feet) + i] - target, displacement,
-                                        config.max_leg_extension * self._leg_length)
-            fraction = np.where(planted, np.minimum(fraction, reach), fraction)
-        return root_positions + fraction[:, None] * displacement, orientations[:, :len(feet)]
+            effector_targets[foot] = targets[:, i]
+        displacement = new_roots - root_positions
+        reach = _reachable_fraction(all_positions[frames][:, hips] - targets,
+                                    displacement[:, None], config.max_leg_extension * self._leg_length)
+        fraction = np.where(planted, reach, 1.0).min(axis=1)
+        return root_positions + fraction[:, None] * displacement, orientations
 
     def _solve_joints(self, joint_quaternions, hinge_angles, q0, roots, root_rotations,
                       effector_targets, feet, foot_orientations, guess=None):
@@ -439,12 +455,10 @@ class IKSolver:
         self._last_angles = (q0, q0)
         if not effector_targets:
             return quats, hinges
-        moved_joints = sorted({joint for name in effector_targets
-                               for joint in EFFECTORS[name].chain})
-        active = np.zeros(self.num_dofs, dtype=bool)
-        for joint in moved_joints:
-            active[self._joint_dofs[joint]] = True
         names = tuple(effector_targets)
+        if names not in self._target_sets:
+            self._target_sets[names] = self._target_set(names)
+        active, spherical, hinge = self._target_sets[names]
         # The same list objects every call: see the note on the target lists below.
         links = self._link_lists.setdefault(names, [self._target_links[name] for name in names])
         points = np.stack(list(effector_targets.values()), axis=1)  # (K, E, 3)
@@ -465,14 +479,24 @@ class IKSolver:
         # The moved joints' angles before their quaternions (the next one-frame solve's warm
         # start reads them: solve); the others are q0's.
         self._last_angles = (q0, q)
-        spherical = [hum.SPHERICAL_INDEX[j] for j in moved_joints if j in hum.SPHERICAL_INDEX]
-        hinge = [hum.HINGE_INDEX[j] for j in moved_joints if j in hum.HINGE_INDEX]
         quats[:, spherical] = euler_zyx_to_quaternion(q[:, self._spherical_dofs[spherical]])
         hinges[:, hinge] = q[:, self._hinge_dofs[hinge]]
         if feet:
             self._keep_foot_orientations(feet, root_rotations, quats, hinges, foot_orientations,
                                          lower, upper)
         return quats, hinges
+
+    def _target_set(self, names: tuple[str, ...]) -> tuple[np.ndarray, list[int], list[int]]:
+        """What a set of effectors moves: the (num_dofs,) mask of the IK angles on their
+        chains, and the indices of those chains' spherical and hinge joints."""
+        moved_joints = sorted({joint for name in names for joint in EFFECTORS[name].chain})
+        active = np.zeros(self.num_dofs, dtype=bool)
+        for joint in moved_joints:
+            active[self._joint_dofs[joint]] = True
+        spherical = [hum.SPHERICAL_INDEX[j] for j in moved_joints if j in hum.SPHERICAL_INDEX]
+        hinge = [hum.HINGE_INDEX[j] for j in moved_joints if j in hum.HINGE_INDEX]
+        active.setflags(write=False)
+        return active, spherical, hinge
 
     def _solve_keyframe(self, root, root_rotation, q0, lower, upper, active, links, points,
                         start=None):
@@ -536,9 +560,9 @@ class IKSolver:
 
 
 def _reachable_fraction(offset: np.ndarray, displacement: np.ndarray, reach: float) -> np.ndarray:
-    """Largest a (K,) in [0, 1] with |offset + a * displacement| <= max(reach, |offset|).
+    """Largest a (...) in [0, 1] with |offset + a * displacement| <= max(reach, |offset|).
 
-    ``offset`` (K, 3) is hip minus foot target, metres; ``displacement`` (K, 3)
+    ``offset`` (..., 3) is hip minus foot target, metres; ``displacement`` (..., 3)
     the root's requested move.  A leg already longer than ``reach`` may not get longer.
     """
     reach = np.maximum(reach, np.linalg.norm(offset, axis=-1))

@@ -46,20 +46,20 @@ def quaternion_to_euler_zyx(q: np.ndarray) -> np.ndarray:
     ``q = qz(z) * qy(y) * qx(x)`` with y in [-pi/2, pi/2] and z, x in (-pi, pi]:
     the joint angles of the Z, Y, X revolute chain that reproduces ``q``.
     """
-    x, y, z, w = np.moveaxis(rot.normalize(q), -1, 0)
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r10 = 2.0 * (x * y + z * w)
-    r20 = 2.0 * (x * z - y * w)
-    r21 = 2.0 * (y * z + x * w)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    r01 = 2.0 * (x * y - z * w)
-    r11 = 1.0 - 2.0 * (x * x + z * z)
-    pitch = np.arcsin(np.clip(-r20, -1.0, 1.0))
-    cos_pitch = np.sqrt(r00 * r00 + r10 * r10)
-    gimbal = cos_pitch < _GIMBAL_COS
-    yaw = np.where(gimbal, np.arctan2(-r01, r11), np.arctan2(r10, r00))
-    roll = np.where(gimbal, 0.0, np.arctan2(r21, r22))
-    return np.stack([yaw, pitch, roll], axis=-1)
+    q = np.asarray(q, dtype=float)
+    # Few numpy calls (per-frame synthesis converts one pose at a time).  Matrix entries
+    # r10, r21, r00, r22, r20, r01, r11 (row-major indices 3, 7, 0, 8, 6, 1, 4); yaw and
+    # roll are one arctan2 of (r10, r21) over (r00, r22); at the gimbal the yaw comes from
+    # (-r01, r11) and the roll is 0.
+    m = rot.to_matrix(rot.normalize(q)).reshape(-1, 9)[:, [3, 7, 0, 8, 6, 1, 4]]
+    angles = np.empty((m.shape[0], 3))
+    angles[:, ::2] = np.arctan2(m[:, :2], m[:, 2:4])
+    angles[:, 1] = np.arcsin(np.clip(-m[:, 4], -1.0, 1.0))
+    gimbal = np.hypot(m[:, 2], m[:, 0]) < _GIMBAL_COS
+    if gimbal.any():
+        angles[gimbal, 0] = np.arctan2(-m[gimbal, 5], m[gimbal, 6])
+        angles[gimbal, 2] = 0.0
+    return angles.reshape(q.shape[:-1] + (3,))
 
 
 def euler_zyx_to_quaternion(angles: np.ndarray) -> np.ndarray:

@@ -90,6 +90,23 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return rot.normalize(q)
 
 
+def partial_rotation_between(a: np.ndarray, b: np.ndarray, fraction: float) -> np.ndarray:
+    """Quaternions (..., 4) turning the directions of a (..., 3) ``fraction`` (in [0, 1]) of
+    the shortest arc towards those of b: ``slerp(identity, rotation_between(a, b), fraction)``
+    in a third of the numpy calls (the axis a x b, the angle from its sine and cosine)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    axis = cross(a, b)
+    sine = np.linalg.norm(axis, axis=-1, keepdims=True)
+    if (sine < 1e-9).any():          # (anti)parallel somewhere: no axis of its own
+        identity = np.broadcast_to(rot.IDENTITY_Q, a.shape[:-1] + (4,))
+        return rot.slerp(identity, rotation_between(a, b), np.full(a.shape[:-1], fraction))
+    half = (0.5 * fraction) * np.arctan2(sine, np.sum(a * b, axis=-1, keepdims=True))
+    return np.concatenate([axis * (np.sin(half) / sine), np.cos(half)], axis=-1)
+
+
 def rotate_about(quaternion: np.ndarray, pivot: np.ndarray, points: np.ndarray) -> np.ndarray:
     """points (K, N, 3) turned by quaternions (K, 4) about pivots (K, 3)."""
     return pivot[:, None] + rotate(quaternion[:, None], points - pivot[:, None])
@@ -100,6 +117,13 @@ def turn_about(points: np.ndarray, pivot: np.ndarray, axis: np.ndarray,
     """points (..., 3) turned by ``angle`` (...) radians about unit ``axis`` (..., 3) through
     ``pivot``."""
     return pivot + rotate(rot.from_axis_angle(axis, angle), points - pivot)
+
+
+def turn_about_axis(points: np.ndarray, pivot, axis: int, angle) -> np.ndarray:
+    """points (..., 3) turned by ``angle`` (...) radians about the coordinate axis ``axis``
+    (0: x, 1: y, 2: z) through ``pivot`` (..., 3): :func:`turn_about` for an axis of the
+    frame, in a few numpy calls (:func:`eemc.rotations.rotate_about_axis`)."""
+    return rot.rotate_about_axis(np.asarray(points, dtype=float) - pivot, axis, angle) + pivot
 
 
 def swing_angles(hands: np.ndarray, shoulders: np.ndarray) -> np.ndarray:
@@ -126,7 +150,12 @@ class RulePose(NamedTuple):
 
     def pair(self, name: str) -> np.ndarray:
         """(K, 2, 3) the left and right ``name`` ("hand" for the hands, ...)."""
-        return np.stack([self.point(f"left_{name}"), self.point(f"right_{name}")], axis=1)
+        return self.points[:, _PAIRS[name]]
+
+
+_PAIRS = {name[len("left_"):]: [POINT[name], POINT["right_" + name[len("left_"):]]]
+          for name in RULE_POINTS if name.startswith("left_")}
+"""{"hand": [left hand's, right hand's index in RULE_POINTS], ...} (:meth:`RulePose.pair`)."""
 
 
 class BodyStats(NamedTuple):
@@ -148,7 +177,7 @@ def rule_pose(link_positions: np.ndarray, link_orientations: np.ndarray,
     heading-frame origins (F, 3) (the root positions) and heading angles (F,)."""
     points = to_heading_frame(rule_points(link_positions, link_orientations), origins, headings)
     axes = rotate(link_orientations[:, _ELBOW_LINKS], hum.HINGE_AXIS)
-    axes = rotate(rot.from_axis_angle(rot.UP, -np.asarray(headings))[:, None], axes)
+    axes = rot.rotate_about_axis(axes, 1, -np.asarray(headings, dtype=float)[:, None])
     return RulePose(points, axes, np.asarray(hinge_angles)[:, _ELBOW_HINGES])
 
 

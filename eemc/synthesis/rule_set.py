@@ -315,7 +315,7 @@ class RuleSet:
         config = self.Config() if config is None else config
         if calibration is None:
             calibration = self.calibrate(pose, coefficients, stats)
-        targets = {group: np.stack([pose.points[:, POINT[name]] for name in names], axis=1)
+        targets = {group: pose.points[:, [POINT[name] for name in names]]
                    for group, names in self.target_groups.items()}
         for rule in reversed(self.rules):
             if rule.move is None:

@@ -31,8 +31,8 @@ from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.synthesis.ik import EFFECTORS
 from eemc.synthesis.pose_offsets import PoseArrays
-from eemc.synthesis.rule_pose import (BodyStats, RulePose, rotate, rotate_about, rotation_between,
-                                      swing_angles, turn_about)
+from eemc.synthesis.rule_pose import (BodyStats, RulePose, partial_rotation_between, rotate_about,
+                                      rotation_between, swing_angles, turn_about, turn_about_axis)
 from eemc.synthesis.rule_set import Coefficient, Gain, Rule, RuleSet, RuleStep
 
 
@@ -63,10 +63,8 @@ def g2_chest_rotation(chest: np.ndarray, chest_joint: np.ndarray, pelvis: np.nda
         shift = (1.0 - c2) * config.chest_slump_gain
         wanted = chest_axis + np.array([shift, -shift, 0.0])
         return rotation_between(chest_axis, wanted)
-    straight = rotation_between(chest_axis, chest_joint - pelvis)
     fraction = min((c2 - 1.0) * config.chest_straighten_gain, 1.0)
-    identity = np.broadcast_to(rot.IDENTITY_Q, straight.shape)
-    return rot.slerp(identity, straight, np.full(straight.shape[:-1], fraction))
+    return partial_rotation_between(chest_axis, chest_joint - pelvis, fraction)
 
 
 def g3_swing(swing: np.ndarray, swing_centres: np.ndarray, c3_1: float) -> np.ndarray:
@@ -120,11 +118,10 @@ def _flexed_hands(hands, elbows, axes, angles, flexion):
 
 
 def _abducted(points, shoulders, abduction):
-    """points (..., K, 2, 3) of each arm turned ``abduction`` (...) radians outwards."""
+    """points (..., K, 2, 3) of each arm turned ``abduction`` (...) radians outwards (about
+    the forward axis through its shoulder)."""
     angle = np.asarray(abduction, dtype=float)[..., None, None] * _OUTWARD
-    shape = np.broadcast_shapes(points.shape[:-1], shoulders.shape[:-1], angle.shape)
-    forward = np.broadcast_to([1.0, 0.0, 0.0], shape + (3,))
-    return turn_about(points, shoulders, forward, np.broadcast_to(angle, shape))
+    return turn_about_axis(points, shoulders, 0, angle)
 
 
 def calibrate_arms(pose: RulePose, coefficients: RuleCoefficients,
@@ -166,14 +163,12 @@ def calibrate_arms(pose: RulePose, coefficients: RuleCoefficients,
 
 def _arms_after_turns(shoulders, elbows, hands, axes, stats, c3_1, abduction):
     """Elbows, hands and elbow axes (K, 2, 3) after g4's abduction and g3's swing."""
-    elbows, hands = (_abducted(x, shoulders, abduction) for x in (elbows, hands))
-    forward = np.broadcast_to([1.0, 0.0, 0.0], shoulders.shape)
-    axes = rotate(rot.from_axis_angle(forward, np.broadcast_to(abduction * _OUTWARD,
-                                                               shoulders.shape[:-1])), axes)
-    swing = g3_swing(swing_angles(hands, shoulders), stats.swing_centres, c3_1)
-    sideways = np.broadcast_to([0.0, 0.0, 1.0], shoulders.shape)
-    elbows, hands = (turn_about(x, shoulders, sideways, swing) for x in (elbows, hands))
-    return elbows, hands, rotate(rot.from_axis_angle(sideways, swing), axes)
+    # elbows and hands as one (K, 2, 2, 3) array (elbows, hands; left, right): one call a turn
+    joints = _abducted(np.stack([elbows, hands], axis=-3), shoulders[..., None, :, :], abduction)
+    axes = rot.rotate_about_axis(axes, 0, abduction * _OUTWARD)
+    swing = g3_swing(swing_angles(joints[..., 1, :, :], shoulders), stats.swing_centres, c3_1)
+    joints = turn_about_axis(joints, shoulders[..., None, :, :], 2, swing[..., None, :])
+    return joints[..., 0, :, :], joints[..., 1, :, :], rot.rotate_about_axis(axes, 2, swing)
 
 
 
@@ -246,7 +241,7 @@ def edit_neck(pose: PoseArrays, headings: np.ndarray, neck: NeckEdit) -> PoseArr
     quats = np.array(pose.joint_quaternions)
     if neck.tilt != 0.0:
         chest = hum.SPHERICAL_INDEX["chest"]
-        sideways = rotate(rot.from_axis_angle(rot.UP, headings), np.array([0.0, 0.0, 1.0]))
+        sideways = rot.rotate_about_axis(np.array([0.0, 0.0, 1.0]), 1, headings)
         tilt = rot.from_axis_angle(sideways, np.full(headings.shape, neck.tilt))
         chest_world = rot.multiply(pose.root_rotations, quats[:, chest])
         # neck' = chest^-1 * tilt * chest * neck: the tilt applied in the world.
@@ -297,7 +292,8 @@ def _raise_pelvis(step: RuleStep) -> dict[str, np.ndarray]:
     limit = np.where(step.planted, limit, np.inf).min(axis=1)
     rise = np.minimum(rise, limit)
     new_pelvis[:, 1] = pelvis[:, 1] + rise
-    lift = np.stack([np.zeros_like(rise), rise, np.zeros_like(rise)], axis=-1)[:, None]
+    lift = np.zeros((rise.shape[0], 1, 3))
+    lift[:, 0, 1] = rise
     moved = {group: step.targets[group] + lift for group in _upper_body(step)}
     moved["pelvis"] = new_pelvis[:, None]
     return moved
@@ -309,8 +305,11 @@ def _turn_chest(step: RuleStep) -> dict[str, np.ndarray]:
     chest_joint = pose.point("chest_joint")
     turn = g2_chest_rotation(pose.point("chest"), chest_joint, pose.point("pelvis"),
                              step.coefficients.c2, step.config)
-    return {group: rotate_about(turn, chest_joint, step.targets[group])
-            for group in _upper_body(step)}
+    groups = _upper_body(step)
+    # every group's points in one (K, N, 3) array: one turn
+    turned = rotate_about(turn, chest_joint, np.concatenate([step.targets[g] for g in groups], 1))
+    ends = np.cumsum([step.targets[g].shape[1] for g in groups])
+    return dict(zip(groups, np.split(turned, ends[:-1], axis=1)))
 
 
 def _move_arms(step: RuleStep) -> dict[str, np.ndarray]:

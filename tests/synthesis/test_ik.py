@@ -232,6 +232,25 @@ def test_raised_pelvis_stops_where_planted_feet_can_still_reach_the_ground(solve
         assert drift.max() < 0.01
 
 
+def test_a_solve_without_the_feet_leaves_the_legs_and_the_raised_root_to_the_caller(
+        solver, deepmimic_walk):
+    pose = deepmimic_walk.slice(5, 6)
+    raised = pose.root_positions[0] + [0.0, 0.2, 0.0]
+    hand = _point(pose, "right_hand") + [0.03, 0.2, 0.0]      # carried up with the root
+    result = solver.solve(pose, {"pelvis": raised, "right_wrist": hand}, place_feet=False)
+    # the root goes all the way (no planted foot bounds it) and the legs keep their angles
+    assert np.allclose(result.root_positions[0], raised)
+    legs = [hum.SPHERICAL_INDEX[j] for j in ("left_hip", "right_hip", "left_ankle", "right_ankle")]
+    assert np.allclose(result.joint_quaternions[0, legs], pose.joint_quaternions[0, legs])
+    knees = [hum.HINGE_INDEX["left_knee"], hum.HINGE_INDEX["right_knee"]]
+    assert np.allclose(result.hinge_angles[0, knees], pose.hinge_angles[0, knees])
+    assert np.linalg.norm(_point(result, "right_hand") - hand) < 0.01
+    with_feet = solver.solve(pose, {"pelvis": raised})
+    assert with_feet.root_positions[0, 1] < raised[1]          # the default bounds it
+    with pytest.raises(ValueError, match="place_feet"):
+        solver.solve(pose, {"left_foot": _point(pose, "left_foot")}, place_feet=False)
+
+
 def test_joint_limits_are_respected(solver, deepmimic_walk):
     points = ik.target_points(deepmimic_walk)
     knee_clamped = False

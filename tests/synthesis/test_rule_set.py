@@ -18,7 +18,9 @@ from eemc.synthesis.baseline import analyse_baseline
 from eemc.synthesis.config import SynthesisConfig
 from eemc.synthesis.ik import IKSolver
 from eemc.synthesis.pace import PaceConfig
-from eemc.synthesis.rule_pose import POINT, RulePose, rule_points, to_heading_frame
+from eemc import rotations as rot
+from eemc.synthesis.rule_pose import (POINT, RulePose, partial_rotation_between,
+                                      rotation_between, rule_points, to_heading_frame)
 from eemc.synthesis.rule_set import Coefficient, Gain, Rule, RuleSet, RuleStep
 from eemc.synthesis.rules import RULES, RuleCoefficients, RuleConfig
 from eemc.synthesis.response import ResponseConfig
@@ -162,3 +164,16 @@ def test_the_synthesizer_runs_a_table_it_is_given(walk):
 
     # 0.3 * 0.1 m further forward at the keyframes, most of it in between.
     assert 0.02 < hands_forward(reach.motion) - hands_forward(shipped.motion) < 0.04
+
+
+def test_a_part_of_the_shortest_arc_is_the_slerp_from_no_turn():
+    # Known answer: a third of the quarter turn from +x to +y is 30 degrees about +z.
+    turn = partial_rotation_between(np.array([[2.0, 0.0, 0.0]]), np.array([[0.0, 3.0, 0.0]]), 1 / 3)
+    assert np.allclose(turn, [[0.0, 0.0, np.sin(np.pi / 12), np.cos(np.pi / 12)]])
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
+    b[0] = a[0]                                  # parallel: no turn (the slerp's own path)
+    expected = rot.slerp(np.broadcast_to(rot.IDENTITY_Q, (20, 4)), rotation_between(a, b),
+                         np.full(20, 0.4))
+    assert np.allclose(partial_rotation_between(a, b, 0.4), expected)
+    assert np.allclose(partial_rotation_between(a, b, 1.0)[1:], rotation_between(a, b)[1:])
