@@ -28,7 +28,9 @@ def main(argv: list[str] | None = None) -> int:
                         "networks and normaliser: a warm start, e.g. --init models/policies/walk)")
     parser.add_argument("--iters", type=int, default=None,
                         help="stop at this many iterations in total (default: train_args.iter_num)")
-    parser.add_argument("--out", default="models/policies", help="parent folder of runs")
+    parser.add_argument("--out", default=None,
+                        help="parent folder of runs (default models/policies; resuming with "
+                             "--ckpt and no --id: the run's own folder)")
     parser.add_argument("--seed", type=int, default=None, help="overrides train_args.seed")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--backend", choices=("local", "ray"), default="local",

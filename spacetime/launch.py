@@ -143,14 +143,17 @@ def check_environment(args: TrainingArguments) -> None:
 def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None,
                  workers: int | None = None, ckpt: str | None = None,
                  init: str | None = None, iterations: int | None = None,
-                 out: str | os.PathLike = DEFAULT_OUT, seed: int | None = None,
+                 out: str | os.PathLike | None = None, seed: int | None = None,
                  progress: bool = True, backend: str = "local",
                  address: str | None = None) -> dict:
     """Train (or resume) the run an arguments file describes; returns the final metrics.
 
     Args:
         arguments_file: JSON as in the module docstring.
-        run_id: run name, the output folder ``out/run_id`` (default: the task or env name).
+        run_id: run name, the output folder ``out/run_id`` (default: resuming, the run the
+            checkpoint belongs to, where it is: ``RUN/checkpoints/...``, or under ``out`` when
+            ``out`` is given; else the task or env name).
+        out: parent folder of runs (default :data:`DEFAULT_OUT`).
         workers: rollout subprocesses (default: all CPU cores).
         ckpt: checkpoint or run folder to resume from (exactly: weights, optimiser, normaliser, RNG).
         init: checkpoint or run folder a new run starts from (its networks, normaliser and
@@ -174,7 +177,15 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
                          "policy), not both", arguments_file)
     config = ppo_config(args, seed)
     name = run_id or str(args.env_args.get("task", args.env_name))
-    run_dir = Path(out) / name
+    run_dir = Path(DEFAULT_OUT if out is None else out) / name
+    if ckpt is not None and run_id is None:
+        # A resumed run goes on where it is, not in the task's default run (which may be a
+        # shipped one: resuming models/policies/walk_sad must not write into .../walk).
+        folder = checkpoints.resolve(ckpt)
+        if folder.parent.name == "checkpoints":
+            own = folder.parent.parent
+            run_dir = own if out is None else Path(out) / own.name
+            name = run_dir.name
     if ckpt is None and (run_dir / "checkpoints" / "latest.json").exists():
         raise InputError(f"already has checkpoints; resume with --ckpt {run_dir} or choose "
                          "another --id", run_dir)

@@ -100,6 +100,28 @@ def test_training_a_spacetime_run(tiny_run):
                             out=run_dir.parent, progress=False)
 
 
+def test_a_run_resumed_without_an_id_goes_on_in_its_own_folder(tiny_run, tmp_path, monkeypatch):
+    """--ckpt RUN without --id resumes RUN itself, not the task's default run (``walk``, a
+    shipped policy's folder): a copy of the tiny run, resumed by its folder alone, gets its
+    second iteration there and nothing is written to the default output."""
+    import shutil
+
+    run_dir, _ = tiny_run
+    copy = tmp_path / "elsewhere" / "tiny_copy"
+    shutil.copytree(run_dir, copy)
+    default = tmp_path / "default_out"
+    monkeypatch.setattr(launch, "DEFAULT_OUT", default)
+    args_file = _write(tmp_path, {**TINY, "train_args": {**TINY["train_args"], "iter_num": 2}})
+    result = launch.run_training(args_file, workers=0, ckpt=str(copy), progress=False)
+    assert result["iteration"] == 2
+    assert (copy / "checkpoints" / "iter_000002" / "manifest.json").is_file()
+    assert not default.exists()
+    # with another parent folder given, the run keeps its name under it
+    moved = launch.run_training(args_file, workers=0, ckpt=str(copy), out=tmp_path / "other",
+                                iterations=3, progress=False)
+    assert moved["iteration"] == 3 and (tmp_path / "other" / "tiny_copy" / "checkpoints").is_dir()
+
+
 def test_a_warm_started_run_begins_with_the_other_runs_policy(tiny_run, tmp_path):
     """--init: the new run's first learner has the other run's weights and normaliser, and
     its own counters and optimiser start at zero."""
