@@ -25,7 +25,6 @@ distance from the segment, in PAD units.  A report, not a test.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import tempfile
@@ -61,12 +60,12 @@ def conditioned_checkpoint(run_path: Path) -> Path:
     """The checkpoint that the run file's emotion policies play (one conditioned network)."""
     from eemc.sim import policy_run
 
-    files = [file for _, file in policy_run.load_run_file(run_path).emotion_policies]
-    if not files:
+    listed = [json.loads(Path(file).read_text())
+              for _, file in policy_run.load_run_file(run_path).emotion_policies]
+    if not listed:
         raise InputError("the run file lists no emotion policies", run_path)
-    checkpoints = {json.loads(Path(file).read_text()).get("ckpt") for file in files}
-    pads = [json.loads(Path(file).read_text()).get("env_args", {}).get("pad") for file in files]
-    if len(checkpoints) != 1 or any(pad is None for pad in pads):
+    checkpoints = {run.get("ckpt") for run in listed}
+    if len(checkpoints) != 1 or any(run.get("env_args", {}).get("pad") is None for run in listed):
         raise InputError("the run file's emotion policies are not one PAD-conditioned checkpoint "
                          "(scripts/conditioned_run_files.py writes such a list)", run_path)
     return ROOT / checkpoints.pop()
@@ -75,19 +74,11 @@ def conditioned_checkpoint(run_path: Path) -> Path:
 def midpoint_references(pairs, out: Path, min_tempo: float, min_stride: float):
     """{label: (reference path, PAD (3,))}: the walk's cycle edited to each pair's midpoint."""
     from eemc.motion import load_motion, save_motion
-    from eemc.synthesis.config import SynthesisConfig
     from eemc.synthesis.synthesizer import Synthesizer
     from spacetime.env import motion_file_for
+    from spacetime.references import reference_config
 
-    config = SynthesisConfig()
-    style = config.style
-    for name, value, (low, _) in (("--min-tempo", min_tempo, style.tempo_bounds),
-                                  ("--min-stride", min_stride, style.stride_bounds)):
-        if not low <= value <= 1.0:
-            raise InputError(f"{name} must be in [{low:g}, 1], not {value:g}")
-    config = dataclasses.replace(config, style=dataclasses.replace(
-        style, tempo_bounds=(min_tempo, style.tempo_bounds[1]),
-        stride_bounds=(min_stride, style.stride_bounds[1])))
+    config = reference_config(min_tempo, min_stride)
     walk = load_motion(motion_file_for("walk"))
     references = {}
     with Synthesizer(config=config) as synthesizer:

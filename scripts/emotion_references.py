@@ -74,30 +74,6 @@ def train_arguments(walk_arguments: dict, motion: Path) -> dict:
     return arguments
 
 
-def reference_config(min_tempo: float | None, min_stride: float | None, method: str = "style"):
-    """The default :class:`SynthesisConfig` with the style method's lowest tempo and stride
-    raised to ``min_tempo`` and ``min_stride`` where given; InputError for a value outside
-    the default bounds (the highest stays the default's), or for a floor with another
-    ``method`` (the rules fit their own pace)."""
-    from dataclasses import replace
-
-    from eemc.synthesis.config import STYLE_METHOD, SynthesisConfig
-
-    config = SynthesisConfig()
-    if method != STYLE_METHOD and (min_tempo is not None or min_stride is not None):
-        raise InputError(f"--min-tempo and --min-stride apply to the style method, not {method}")
-    style = config.style
-    bounds = {}
-    for name, value, (low, high) in (("tempo", min_tempo, style.tempo_bounds),
-                                     ("stride", min_stride, style.stride_bounds)):
-        if value is None:
-            continue
-        if not low <= value <= 1.0:
-            raise InputError(f"--min-{name} must be in [{low:g}, 1], not {value:g}")
-        bounds[f"{name}_bounds"] = (float(value), high)
-    return replace(config, style=replace(style, **bounds)) if bounds else config
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", default="style", choices=("style", "ae", "direct"),
@@ -141,7 +117,7 @@ def _write_references(args, command: str) -> int:
     from eemc.motion import load_motion, save_motion
     from eemc.synthesis.synthesizer import Synthesizer
     from spacetime.env import motion_file_for
-    from spacetime.references import placed_reference
+    from spacetime.references import placed_reference, reference_config
 
     from eemc.synthesis.config import check_intensity
 

@@ -178,14 +178,13 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
     config = ppo_config(args, seed)
     name = run_id or str(args.env_args.get("task", args.env_name))
     run_dir = Path(DEFAULT_OUT if out is None else out) / name
-    if ckpt is not None and run_id is None:
+    resumed = None if ckpt is None else checkpoints.resolve(ckpt)
+    if resumed is not None and run_id is None and resumed.parent.name == "checkpoints":
         # A resumed run goes on where it is, not in the task's default run (which may be a
         # shipped one: resuming models/policies/walk_sad must not write into .../walk).
-        folder = checkpoints.resolve(ckpt)
-        if folder.parent.name == "checkpoints":
-            own = folder.parent.parent
-            run_dir = own if out is None else Path(out) / own.name
-            name = run_dir.name
+        own = resumed.parent.parent
+        run_dir = own if out is None else Path(out) / own.name
+        name = run_dir.name
     if ckpt is None and (run_dir / "checkpoints" / "latest.json").exists():
         raise InputError(f"already has checkpoints; resume with --ckpt {run_dir} or choose "
                          "another --id", run_dir)
@@ -201,8 +200,8 @@ def run_training(arguments_file: str | os.PathLike, *, run_id: str | None = None
                 "backend": backend}
     if init is not None:         # where a warm-started run came from, in every checkpoint
         metadata["init"] = str(checkpoints.resolve(init))
-    elif ckpt is not None:       # the manifest only: the trainer verifies and loads it
-        manifest = checkpoints.resolve(ckpt) / artifacts.MANIFEST_NAME
+    elif resumed is not None:    # the manifest only: the trainer verifies and loads it
+        manifest = resumed / artifacts.MANIFEST_NAME
         saved = json.loads(manifest.read_text()).get("metadata", {})
         if "init" in saved:
             metadata["init"] = saved["init"]

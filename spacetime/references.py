@@ -48,3 +48,31 @@ def placed_reference(motion: Motion) -> Motion:
                             root_rotations=rot.normalize(rot.multiply(turn, motion.root_rotations)))
     lift = -lowest_sole_point(turned)
     return turned.replace(root_positions=positions + np.array([0.0, lift, 0.0]))
+
+
+def reference_config(min_tempo: float | None = None, min_stride: float | None = None,
+                     method: str = "style"):
+    """The synthesizer settings an emotion reference is made with (``scripts/emotion_references.py``,
+    ``benchmarks/conditioned_between.py``): the default :class:`SynthesisConfig` with the style
+    method's lowest tempo and stride raised to ``min_tempo`` and ``min_stride`` where given (a
+    slow emotion's posture at full intensity, at more pace: what PD tracking of a policy
+    warm-started on the walk follows).  InputError, naming the ``--min-tempo`` / ``--min-stride``
+    options, for a value outside [the default lowest, 1] (the highest stays the default's), or
+    for a floor with another ``method`` (the rules fit their own pace)."""
+    from dataclasses import replace
+
+    from eemc.synthesis.config import STYLE_METHOD, SynthesisConfig
+
+    config = SynthesisConfig()
+    if method != STYLE_METHOD and (min_tempo is not None or min_stride is not None):
+        raise InputError(f"--min-tempo and --min-stride apply to the style method, not {method}")
+    style = config.style
+    bounds = {}
+    for name, value, (low, high) in (("tempo", min_tempo, style.tempo_bounds),
+                                     ("stride", min_stride, style.stride_bounds)):
+        if value is None:
+            continue
+        if not low <= value <= 1.0:
+            raise InputError(f"--min-{name} must be in [{low:g}, 1], not {value:g}")
+        bounds[f"{name}_bounds"] = (float(value), high)
+    return replace(config, style=replace(style, **bounds)) if bounds else config

@@ -34,7 +34,7 @@ from eemc.synthesis.lma_target import (fit_pace_and_coefficients, generator_unit
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
                                          offsets_between, scale_offsets)
-from eemc.synthesis.rule_pose import RulePose, rule_pose
+from eemc.synthesis.rule_pose import RulePose, link_frames, rule_pose
 from eemc.synthesis.rules import RuleCoefficients
 from eemc.synthesis.style_edit import style_pace, style_pose
 
@@ -271,8 +271,7 @@ class FrameSynthesizer(SolverOwner):
         coefficients, calibration, intensity, _, layer = self.state(now)
         heading = self._smoothed_heading(pose, dt)
 
-        positions, orientations = pose.link_frames      # cached: the IK's foot placement reads it
-        orientations = rot.normalize(orientations)      # canonical, as rule_pose.forward_kinematics
+        positions, orientations = link_frames(pose)     # the pose's cached FK, which the IK reads too
         foot_positions = positions[:, feet_ik.ANKLE_LINKS]
         foot_orientations = orientations[:, feet_ik.ANKLE_LINKS]
         planted = (lowest_sole_heights(foot_positions, foot_orientations)
@@ -347,8 +346,8 @@ class FrameSynthesizer(SolverOwner):
 
     def _smoothed_heading(self, pose: Motion, dt: float) -> np.ndarray:
         """Exponentially smoothed heading angle (scalar array), time constant half the window."""
-        x, y, z, w = pose.root_rotations[0].tolist()     # rot.heading_angle, in floats
-        angle = math.atan2(-2.0 * (x * z - w * y), 1.0 - 2.0 * (y * y + z * z))
+        forward = rot.rotate_floats(pose.root_rotations[0].tolist(), (1.0, 0.0, 0.0))
+        angle = math.atan2(-forward[2], forward[0])         # rot.heading_angle, in floats
         direction = np.array([math.cos(angle), math.sin(angle)])
         tau = 0.5 * self.config.heading_window_seconds
         if self._heading is None or tau <= 0:

@@ -61,14 +61,11 @@ from_heading_frame = rot.from_heading_frame
 """The shared kernels of :mod:`eemc.rotations`, under the names this module's users import."""
 
 
-def forward_kinematics(root_positions: np.ndarray, root_rotations: np.ndarray,
-                       joint_quaternions: np.ndarray, hinge_angles: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`eemc.humanoid.forward_kinematics` with canonical orientations: link
-    positions (F, 15, 3) metres and orientations (F, 15, 4) with w >= 0 (a quaternion and
-    its negative are the same turn)."""
-    positions, orientations = hum.forward_kinematics(root_positions, root_rotations,
-                                                     joint_quaternions, hinge_angles)
+def link_frames(motion) -> tuple[np.ndarray, np.ndarray]:
+    """A motion's link frames (:attr:`eemc.motion.Motion.link_frames`, its cached FK) with
+    canonical orientations: link positions (F, 15, 3) metres and orientations (F, 15, 4) with
+    w >= 0 (a quaternion and its negative are the same turn)."""
+    positions, orientations = motion.link_frames
     return positions, rot.normalize(orientations)
 
 

@@ -537,8 +537,7 @@ def test_fast_geometry_helpers_match_the_reference_ones(walk):
     np.testing.assert_allclose(local, rot.to_heading_frame(points, origins, headings), atol=1e-12)
     np.testing.assert_allclose(rule_pose.from_heading_frame(local, origins, headings), points, atol=1e-12)
     np.testing.assert_allclose(rot.from_heading_frame(local, origins, headings), points, atol=1e-12)
-    positions, orientations = rule_pose.forward_kinematics(
-        walk.root_positions, walk.root_rotations, walk.joint_quaternions, walk.hinge_angles)
+    positions, orientations = rule_pose.link_frames(walk)
     np.testing.assert_allclose(positions, walk.link_positions, atol=1e-12)
     assert rot.angle_between(orientations, walk.link_frames[1]).max() < 1e-6
 
