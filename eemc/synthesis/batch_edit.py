@@ -91,8 +91,10 @@ def finish_edit(baseline: Baseline, posed: PoseArrays, coefficients: RuleCoeffic
                 pace: PaceFactors, intensity: float, config: SynthesisConfig,
                 lap: Callable[[str], None]) -> Motion:
     """A :func:`posture_edit` put on its footprints (g5 and the stride), with the pelvis's
-    bounce (c7), played at the tempo."""
+    bounce (c7) and the rules' other edits of every frame (the chest's twist, c8), played
+    at the tempo."""
     rules = config.rules.rule_set
+    posed = rules.every_frame(posed, coefficients, config.rules, intensity)
     edited = finish_feet(baseline, posed, foot_offsets(baseline, coefficients, config, intensity),
                          config, pace.stride,
                          rules.bounce_scale(coefficients, config.rules, intensity))
@@ -139,7 +141,7 @@ def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig)
 
 RESPONSE_CACHE_SIZE = 16
 """Responses remembered per process (the app reopening a clip, a report editing one baseline
-with several synthesizers): each costs 41 probe edits."""
+with several synthesizers): each costs 49 probe edits."""
 _RESPONSES: dict[tuple, Response] = {}
 _RESPONSES_LOCK = threading.Lock()
 

@@ -313,6 +313,7 @@ class FrameSynthesizer(SolverOwner):
                             hip_positions=positions[:, feet_ik.HIP_LINKS], stats=self.stats,
                             gait=None, sensitivities=None,
                             pelvis_rise=None if rise is None else np.array([rise]))
+        solved = self.rules.every_frame(solved, coefficients, config.rules, intensity)
         bounce = self.rules.bounce_scale(coefficients, config.rules, intensity)
         return finish_feet(baseline, solved, feet[None], config, bounce=bounce).to_motion(pose)
 

@@ -10,7 +10,7 @@ hits in ``docs/synthesis_results.md`` before this module).  So the default fit r
 the features of the *actually edited* motion, through a measured linearisation:
 
 1. **Response** (:func:`measure_response`, once per baseline): the rule parameters
-   theta = (log tempo, log stride, c1, ..., c6) are stepped one at a time one and two
+   theta = (log tempo, log stride, c1, ..., c8) are stepped one at a time one and two
    steps up and down from the identity theta0 = (0, 0, 1, ..., 1) and the baseline is
    edited with each (1 + 4P edits, P parameters); the mean feature sets of the probes
    give, per parameter and side, a parabola through the identity and its two probes.  A
@@ -31,7 +31,7 @@ the features of the *actually edited* motion, through a measured linearisation:
    identity (so parameters the features do not see stay put), started at the bounded
    least-squares answer of the averaged slopes.
 
-Conventions: ``theta`` (P,) is (log k, log s, c1, ..., c6) in :data:`PARAMETER_NAMES`
+Conventions: ``theta`` (P,) is (log k, log s, c1, ..., c8) in :data:`PARAMETER_NAMES`
 order for the shipped rules (the coefficients in their rule table's order); features
 (F,) are raw LMA features in the generator's units.
 """
@@ -67,9 +67,9 @@ class ResponseConfig:
     the pose; here the measured response does.  The pose stays feasible: the IK solver
     and the foot lock bound it."""
     probes_per_side: int = 2
-    """2: probes one and two steps out on each side and a parabola through them (41 probe
+    """2: probes one and two steps out on each side and a parabola through them (49 probe
     edits for the shipped rules), which follows the curvature of, e.g., a bowed head's
-    neck-chest distance; 1: one probe two steps out and a straight line to it (21, half
+    neck-chest distance; 1: one probe two steps out and a straight line to it (25, half
     the time, and edits that land further from their targets)."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
@@ -208,10 +208,9 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     training clips counts no more than at that limit, so one that no rule can bring there
     (a head lowered further than any actor's) does not outweigh the rest.
 
-    Bounded Powell (SciPy), started at the bounded linear least-squares answer of the
-    averaged up and down slopes.  A target equal to ``response.base`` gives the identity.
+    Bounded Powell (SciPy) from the start below (or that start, where Powell ends worse).  A target equal to ``response.base`` gives the identity.
     """
-    from scipy.optimize import lsq_linear, minimize
+    from scipy.optimize import minimize
 
     scale = np.maximum(np.asarray(scale, dtype=float), 1e-12)
     target = np.asarray(target, dtype=float)
@@ -248,11 +247,45 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
         penalty = ridge * delta
         return float(r @ r + penalty @ penalty)
 
+    # Powell searches one direction at a time, so it cannot cross a parameter's flat side:
+    # g2 straightening an already straight back changes nothing above the identity, and a
+    # fit started there stays there while slumping (below) is what the target asks (the
+    # neutral walk to Sad stopped at c2 = 1.6, far from its target).  So Powell starts from
+    # the averaged slopes' answer improved by a grid search of each parameter's whole range
+    # (_swept), and tightly converged: the answer is the same for the same motion turned
+    # another way (the features' rounding differs).
+    start = _swept(objective, _averaged_start(response, scale, wanted, ridge, lower, upper),
+                   lower, upper)
+    result = minimize(objective, x0=start, method="Powell", bounds=list(zip(lower, upper)),
+                      options={"xtol": 1e-5, "ftol": 1e-10})
+    best = np.clip(result.x, lower, upper)
+    return best if objective(best) <= objective(start) else start
+
+
+def _swept(objective: Callable[[np.ndarray], float], theta: np.ndarray, lower: np.ndarray,
+           upper: np.ndarray, points: int = 9, sweeps: int = 2) -> np.ndarray:
+    """``theta`` (P,) improved one parameter at a time over a grid of ``points`` values
+    from its lower to its upper bound, ``sweeps`` times: a coordinate search that, unlike a
+    line search, looks past a flat side to the other side of the identity."""
+    theta = np.array(theta, dtype=float)
+    for _ in range(sweeps):
+        for i in range(theta.shape[0]):
+            trial = theta.copy()
+            values = []
+            for value in np.linspace(lower[i], upper[i], points):
+                trial[i] = value
+                values.append((objective(trial), value))
+            theta[i] = min(values + [(objective(theta), theta[i])])[1]
+    return theta
+
+
+def _averaged_start(response: Response, scale: np.ndarray, wanted: np.ndarray,
+                    ridge: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(P,) the bounded linear least-squares answer of the averaged up and down slopes."""
+    from scipy.optimize import lsq_linear
+
+    identity = response.identity
     mean_slope = 0.5 * (response.up + response.down) / scale[:, None]
     system = np.vstack([mean_slope, np.diag(ridge)])
     rhs = np.concatenate([wanted + mean_slope @ identity, ridge * identity])
-    start = lsq_linear(system, rhs, bounds=(lower, upper)).x
-    result = minimize(objective, x0=np.clip(start, lower, upper), method="Powell",
-                      bounds=list(zip(lower, upper)), options={"xtol": 1e-3, "ftol": 1e-5})
-    best = np.clip(result.x, lower, upper)
-    return best if objective(best) <= objective(start) else start
+    return np.clip(lsq_linear(system, rhs, bounds=(lower, upper)).x, lower, upper)

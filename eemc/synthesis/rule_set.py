@@ -131,6 +131,11 @@ class Rule:
     rise and fall about its gait-cycle mean, applied to every frame by the foot lock
     (:func:`eemc.synthesis.baseline.finish_feet`): an oscillation at the step rate, which
     keyframes a few frames apart cannot carry."""
+    every_frame: Callable[[Any, Any, Any, float], Any] | None = None
+    """``every_frame(pose, coefficients, config, intensity)``: an edit of every frame of the
+    finished pose (a :class:`~eemc.synthesis.pose_offsets.PoseArrays`, after the keyframes'
+    offsets and before the foot lock), scaled by ``intensity`` (0..1) itself: what changes
+    within a gait cycle faster than keyframes a few frames apart follow."""
 
 
 class RuleTargets(NamedTuple):
@@ -346,6 +351,14 @@ class RuleSet:
             if rule.bounce is not None:
                 scale *= max(float(rule.bounce(coefficients, config)), 0.0)
         return 1.0 + (scale - 1.0) * float(intensity)
+
+    def every_frame(self, pose, coefficients, config, intensity: float = 1.0):
+        """``pose`` (a :class:`~eemc.synthesis.pose_offsets.PoseArrays` of every frame) with
+        the rules' :attr:`Rule.every_frame` edits at ``intensity`` (last row first)."""
+        for rule in reversed(self.rules):
+            if rule.every_frame is not None:
+                pose = rule.every_frame(pose, coefficients, config, float(intensity))
+        return pose
 
     def foot_offsets(self, coefficients, stats: BodyStats, config) -> np.ndarray:
         """(2, 3) heading-frame sideways offsets of the left and right foot, metres, that

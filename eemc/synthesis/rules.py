@@ -75,6 +75,16 @@ def g3_swing(swing: np.ndarray, swing_centres: np.ndarray, c3_1: float) -> np.nd
     return (swing - swing_centres) * (c3_1 - 1.0)
 
 
+ARM_CARRIAGE_GAIN = 0.5
+"""c3.3: radians both arms turn forward (about the sideways axis through the shoulder) per
+unit of (c3.3 - 1): the hands carried further in front of the body, or behind it."""
+
+
+def g3_carriage(c3_3: float) -> float:
+    """c3.3: the angle, radians, both arms' swing centre turns forward (< 0 back)."""
+    return (c3_3 - 1.0) * ARM_CARRIAGE_GAIN
+
+
 class ArmAngles(NamedTuple):
     """The arms' clip-wide edits of g4 and g3 (c3.2), radians (:func:`calibrate_arms`)."""
 
@@ -153,7 +163,7 @@ def calibrate_arms(pose: RulePose, coefficients: RuleCoefficients,
     abduction = _solve_on_grid(ABDUCTION_GRID, distances, c.c4 * base_elbow)
 
     elbows2, hands2, axes = _arms_after_turns(shoulders, elbows, hands, pose.elbow_axes, stats,
-                                              c.c3_1, abduction)
+                                              c.c3_1, abduction, g3_carriage(c.c3_3))
     base_hand = np.linalg.norm(hands - chest, axis=-1).mean()
     flexed = _flexed_hands(hands2[None], elbows2[None], axes, pose.elbow_angles, FLEXION_GRID)
     distances = np.linalg.norm(flexed - chest[None], axis=-1).mean(axis=(1, 2))
@@ -161,12 +171,14 @@ def calibrate_arms(pose: RulePose, coefficients: RuleCoefficients,
     return ArmAngles(abduction, flexion)
 
 
-def _arms_after_turns(shoulders, elbows, hands, axes, stats, c3_1, abduction):
-    """Elbows, hands and elbow axes (K, 2, 3) after g4's abduction and g3's swing."""
+def _arms_after_turns(shoulders, elbows, hands, axes, stats, c3_1, abduction, carriage=0.0):
+    """Elbows, hands and elbow axes (K, 2, 3) after g4's abduction and g3's swing about a
+    centre turned ``carriage`` radians forward (c3.3)."""
     # elbows and hands as one (K, 2, 2, 3) array (elbows, hands; left, right): one call a turn
     joints = _abducted(np.stack([elbows, hands], axis=-3), shoulders[..., None, :, :], abduction)
     axes = rot.rotate_about_axis(axes, 0, abduction * _OUTWARD)
     swing = g3_swing(swing_angles(joints[..., 1, :, :], shoulders), stats.swing_centres, c3_1)
+    swing = swing + carriage
     joints = turn_about_axis(joints, shoulders[..., None, :, :], 2, swing[..., None, :])
     return joints[..., 0, :, :], joints[..., 1, :, :], rot.rotate_about_axis(axes, 2, swing)
 
@@ -319,7 +331,8 @@ def _move_arms(step: RuleStep) -> dict[str, np.ndarray]:
     arms = step.calibration
     elbows, hands, axes = _arms_after_turns(step.pose.pair("shoulder"), step.targets["elbows"],
                                             step.targets["hands"], step.pose.elbow_axes,
-                                            step.stats, step.coefficients.c3_1, arms.abduction)
+                                            step.stats, step.coefficients.c3_1, arms.abduction,
+                                            g3_carriage(step.coefficients.c3_3))
     hands = _flexed_hands(hands, elbows, axes, step.pose.elbow_angles, arms.flexion)
     return {"elbows": elbows, "hands": hands}
 
@@ -345,6 +358,32 @@ def _bow_neck(pose: PoseArrays, headings: np.ndarray, coefficients: RuleCoeffici
 def _bounce(coefficients: RuleCoefficients, config: RuleConfig) -> float:
     """c7: the factor on the pelvis's rise and fall (:attr:`RuleSet.bounce_scale`)."""
     return max(1.0 + config.bounce_gain * (coefficients.c7 - 1.0), 0.0)
+
+
+def twist_chest(pose: PoseArrays, factor: float) -> PoseArrays:
+    """c8 on every frame: the chest's turn about its own long axis (the twist part, about the
+    local up axis, of the chest joint's rotation) multiplied by ``factor``
+    (>= 0; 1 leaves the pose as it is, 0 keeps the shoulders square with the hips).  The head
+    and the arms turn with the chest; the legs are not touched."""
+    if factor == 1.0:
+        return pose
+    index = hum.SPHERICAL_INDEX["chest"]
+    quats = np.array(pose.joint_quaternions)
+    chest = quats[:, index] * np.where(quats[:, index, 3:] < 0.0, -1.0, 1.0)   # w >= 0
+    angle = 2.0 * np.arctan2(chest[:, 1], chest[:, 3])                           # (-pi, pi]
+    twist = rot.from_axis_angle(rot.UP, angle)
+    # chest = swing * twist: the twist turns the chest about its own long axis before the
+    # swing leans it, so a slumped chest turns about its spine and the head stays over it.
+    swing = rot.multiply(chest, rot.conjugate(twist))
+    quats[:, index] = rot.normalize(rot.multiply(swing, rot.from_axis_angle(rot.UP, factor * angle)))
+    return pose._replace(joint_quaternions=quats)
+
+
+def _twist(pose: PoseArrays, coefficients: RuleCoefficients, config: RuleConfig,
+           intensity: float) -> PoseArrays:
+    """c8 on every frame (:func:`twist_chest`), its factor moved from 1 by ``intensity``."""
+    factor = max(1.0 + config.twist_gain * (coefficients.c8 - 1.0), 0.0)
+    return twist_chest(pose, 1.0 + (factor - 1.0) * intensity)
 
 
 # ----------------------------------------------------------------- the table
@@ -386,6 +425,11 @@ RULES = RuleSet((
                              "average_upper_body_volume", "triangle_area_between_hands_and_neck"),
                     "g3, hands' distance from the chest (below 1 raises them towards it; "
                     "f1, f5, f6, f11, f13, f14)."),
+        Coefficient("c3.3", ("max_hand_distance", "average_l_hand_hip_distance",
+                             "average_r_hand_hip_distance", "triangle_area_between_hands_and_neck"),
+                    "g3, where the arms swing: above 1 the hands carried further in front of "
+                    "the body, below 1 behind it (ours; f1, f2, f3, f14, the gait set's "
+                    "hands forward)."),
         Coefficient("c4", ("average_l_elbow_hip_distance", "average_r_elbow_hip_distance",
                            "average_total_body_volume", "average_upper_body_volume"),
                     "g4, elbows' distance from the pelvis (f7, f8, f11, f13).")),
@@ -422,6 +466,16 @@ RULES = RuleSet((
                      "1 + gain (c7 - 1); planted feet still reach the floor (the pelvis rises "
                      "no further than they allow)."),),
          bounce=_bounce),
+    Rule("twist", "(ours)", (
+        Coefficient("c8", ("max_hand_distance", "average_upper_body_volume"),
+                    "the chest's turn about its own long axis (the shoulders' "
+                    "counter-rotation against the hips over each stride): above 1 more, below 1 "
+                    "less, the shoulders squarer (not in the thesis; among the 25 the hands' "
+                    "spread and the upper body's box carry it, the gait set's shoulder width "
+                    "directly)."),),
+         gains=(Gain("twist_gain", 2.0, "the chest's turn about its own long axis is "
+                     "multiplied by 1 + gain (c8 - 1), at least 0, in every frame."),),
+         every_frame=_twist),
 ), shared_gains=(
     Gain("max_leg_extension", 0.995, "g1 and the foot lock: the pelvis rises only as far as "
          "every planted foot's hip stays within this fraction of the leg length from the foot "
@@ -432,7 +486,7 @@ above it: :mod:`eemc.synthesis.rule_set`).  Adding a rule is adding a row here."
 
 RuleCoefficients = RULES.Coefficients
 """One coefficient per rule (dimensionless; 1.0 = leave the joint as it is): c1, c2, c3_1,
-c3_2, c4, c5, c6, and c7 (the bounce, ours)."""
+c3_2, c3_3 (the arm carriage, ours), c4, c5, c6, c7 (the bounce, ours) and c8 (the chest's twist, ours)."""
 RuleConfig = RULES.Config
 """How far each rule moves its joint per unit of (c - 1), and the limits it respects."""
 COEFFICIENT_NAMES: tuple[str, ...] = RULES.coefficient_names

@@ -107,6 +107,23 @@ def test_the_fit_stays_within_the_probes():
     assert theta[0] == pytest.approx(1.6, abs=1e-3)
 
 
+def test_the_fit_finds_the_far_side_of_a_parameter_whose_near_side_misleads():
+    # One feature, one coefficient.  Below the identity the feature falls 10 per unit; above
+    # it first falls fast (slope -20) and then comes back (curvature +100/3), bottoming out
+    # at -3 (d = 0.3) and back to 0 at d = 0.6.  The averaged slope (-5) says "go up", to
+    # the bound, and a line search from there finds the near side's dip; the target (-6) is
+    # met only on the other side, at d = -0.6 (c = 0.4).
+    def edit(theta):
+        d = theta[0] - 1.0
+        return np.array([10.0 * min(d, 0.0) - 20.0 * max(d, 0.0)
+                         + 100.0 / 3.0 * max(d, 0.0) ** 2])
+
+    response = measure_response(edit, 1, with_pace=False)
+    theta = fit_response(np.array([-6.0]), response, np.ones(1), [0.4], [1.6],
+                         ResponseConfig(ridge=0.0))
+    assert theta[0] == pytest.approx(0.4, abs=1e-3)
+
+
 def test_the_target_is_the_generators_change_added_to_the_baseline():
     np.testing.assert_allclose(relative_target([1.0, 2.0], [3.0, 1.0], [2.0, 2.0]), [2.0, 1.0])
 

@@ -252,6 +252,15 @@ def test_each_rule_moves_its_joint_the_way_its_features_ask(walk):
                      c3_1=1.3)
     base_hands = pose.points[:, [p["left_hand"], p["right_hand"]]]
     assert np.ptp(swing.hands[:, 0, 0]) > 1.2 * np.ptp(base_hands[:, 0, 0])
+    # The arms carried forward (c3.3, arm angles held at 0): each arm turned 0.2 rad forward
+    # about the sideways axis through its shoulder in every frame, bones' lengths kept.
+    shoulders = pose.points[:, [p["left_shoulder"], p["right_shoulder"]]]
+    carried = _targets(pose, planted, stats, calibration={"arms": rules.ArmAngles(0.0, 0.0)},
+                       c3_3=1.4)
+    np.testing.assert_allclose(rule_pose.swing_angles(carried.hands, shoulders),
+                               rule_pose.swing_angles(base_hands, shoulders) + 0.4 * 0.5, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(carried.hands - shoulders, axis=-1),
+                               np.linalg.norm(base_hands - shoulders, axis=-1), atol=1e-12)
     # Hands raised towards the chest: closer to it in every frame.
     raised = targets(c3_2=0.7)
     chest = pose.points[:, None, p["chest"]]
