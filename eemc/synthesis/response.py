@@ -73,9 +73,12 @@ class ResponseConfig:
     the time, and edits that land further from their targets)."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
-    z_limit: float | None = None
+    z_limit: float | None = 4.0
     """Standard scores (of the generator's training clips) at which a feature's error
-    saturates (:func:`fit_response`); None (the default): plain squared errors."""
+    saturates (:func:`fit_response`): a feature the target takes further than any rule can
+    follow (a head lowered further than the rules can take it) counts no more than one four
+    deviations off, so it does not drag every other feature with it; None: plain squared
+    errors."""
     keyframe_step: int = 10
     """Frames between the keyframes the probe edits solve (the edit itself solves every
     ``SynthesisConfig.keyframe_step``-th): the rules' offsets change slowly over a gait

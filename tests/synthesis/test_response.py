@@ -180,13 +180,14 @@ def test_the_edit_lands_closer_to_its_target_than_the_open_loop_fit():
 def test_a_feature_far_beyond_the_training_range_stops_pulling_when_saturated():
     # Both features follow c1; feature 0 sits ten standard deviations from the training
     # mean (centre -10), where its saturated error is flat, and wants c1 = 0.4; feature 1
-    # wants c1 = 1.3.  Plain squared errors split the difference (0.85).
+    # wants c1 = 1.3.  Plain squared errors (z_limit None) split the difference (0.85).
     edit = lambda theta: np.array([theta[0], theta[0]])
     response = measure_response(edit, 1, with_pace=False)
     target, scale, centre = np.array([0.4, 1.3]), np.ones(2), np.array([-10.0, 0.0])
-    plain = fit_response(target, response, scale, [0.3], [2.0], ResponseConfig(ridge=0.0), centre)
-    saturated = fit_response(target, response, scale, [0.3], [2.0],
-                             ResponseConfig(ridge=0.0, z_limit=4.0), centre)
+    plain = fit_response(target, response, scale, [0.3], [2.0],
+                         ResponseConfig(ridge=0.0, z_limit=None), centre)
+    saturated = fit_response(target, response, scale, [0.3], [2.0], ResponseConfig(ridge=0.0),
+                             centre)                  # the default saturates at 4
     assert plain[0] == pytest.approx(0.85, abs=1e-3)
     assert saturated[0] > 1.25
 
