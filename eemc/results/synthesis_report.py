@@ -385,7 +385,8 @@ def _intro_lines(record: dict) -> list[str]:
              f"{_bounds(record, 'style', 'stride_bounds')}). The style method has "
              "no generated target, so no speed asked. *Route*: the largest lateral "
              "distance of the edited root from the baseline's root path; *contacts*: the feet "
-             "land in the same order; *limbs into the body*: the deepest that a limb goes into "
+             "land in the same order (a foot lands where it becomes planted: near the floor "
+             "and still); *limbs into the body*: the deepest that a limb goes into "
              "the body, or one leg into the other, beyond the baseline, from the character's "
              "collision shapes (`eemc/body_contact.py`), and the two links. Every edited frame "
              "is compared with the baseline at the same phase (`eemc/synthesis/evaluation.py`).",

@@ -23,7 +23,8 @@ the baseline sampled at the edited frame's time times the tempo
   the steps' sway taken out).  ``duration_error``: seconds between the edit's duration
   and the baseline's divided by the edit's tempo.
 - ``contact_order_kept``: the feet land in the same order, as many times
-  (:func:`landing_order`), in the edit as in the baseline.
+  (:func:`landing_order`, a foot down where it is planted, below), in the edit as in the
+  baseline.
 - ``tempo``: baseline duration / edited duration; ``stride``: the edited root's
   ground distance / the baseline's.
 - feet: ``min_sole_height`` (metres above y = 0 of the lowest foot-box corner,
@@ -80,15 +81,38 @@ def aligned_baseline(baseline: Motion, edited: Motion) -> Motion:
     return sampled.replace(frame_durations=edited.frame_durations)
 
 
-def landing_order(motion: Motion, contact_height: float = 0.02) -> list[int]:
+def landing_order(motion: Motion, contact_height: float = 0.02,
+                  planted_speed: float = STILL_SPEED) -> list[int]:
     """Which foot lands (0 left, 1 right) at each touchdown, in order; a foot landing again
-    before the other one lands counts once (the contact order of the steps)."""
+    before the other one lands counts once (the contact order of the steps).  A foot is down
+    where it is *planted* as the module docstring says: near the floor and still.  By height
+    alone a shuffling walk (the bundled Bandai sad walk's swing foot rises above 2 cm for only
+    a few frames a step) has both feet down nearly always, and a swing a few millimetres lower
+    made a step disappear.  A looping clip is read round its loop: the step from its last frame to its first counts,
+    and one foot landing at both ends counts once; :func:`same_landing_order` compares two
+    loops' orders as cycles (an edit whose foot lands a frame before the loop closes, where its
+    baseline's lands just after, keeps the order).
+    """
     positions, orientations = foot_frames(motion)
-    planted = lowest_sole_heights(positions, orientations) <= contact_height
-    events = [(frame + 1, foot) for foot in (0, 1)
-              for frame in np.flatnonzero(~planted[:-1, foot] & planted[1:, foot])]
+    planted = still_feet(positions, lowest_sole_heights(positions, orientations) <= contact_height,
+                         motion.frame_durations, planted_speed)
+    before = np.roll(planted, 1, axis=0) if motion.loop else np.concatenate([planted[:1], planted[:-1]])
+    events = [(frame, foot) for foot in (0, 1) for frame in np.flatnonzero(~before[:, foot] & planted[:, foot])]
     order = [foot for _, foot in sorted(events)]
-    return [foot for i, foot in enumerate(order) if i == 0 or foot != order[i - 1]]
+    order = [foot for i, foot in enumerate(order) if i == 0 or foot != order[i - 1]]
+    if motion.loop and len(order) > 1 and order[0] == order[-1]:
+        order = order[:-1]             # the loop's last landing and its first are one foot's
+    return order
+
+
+def same_landing_order(edited: list[int], baseline: list[int], loop: bool) -> bool:
+    """Whether two :func:`landing_order` results agree: equal, or for a looping clip the same
+    cycle of landings started at another step."""
+    if edited == baseline:
+        return True
+    if not loop or len(edited) != len(baseline):
+        return False
+    return any(edited[i:] + edited[:i] == baseline for i in range(1, len(edited)))
 
 
 def foot_report(baseline: Motion, edited: Motion, contact_height: float = 0.02,
@@ -228,7 +252,8 @@ def evaluate_edit(baseline: Motion, edited: Motion, target_pad, regressor: PadMo
         route_error=route_error(baseline, edited),
         duration_error=abs(edited.duration - baseline.duration / tempo),
         feet=foot_report(aligned, edited, contact_height, tempo=tempo),
-        contact_order_kept=landing_order(edited, contact_height) == landing_order(baseline,
-                                                                                contact_height),
+        contact_order_kept=same_landing_order(landing_order(edited, contact_height),
+                                              landing_order(baseline, contact_height),
+                                              baseline.loop and edited.loop),
         tempo=tempo, stride=ground_distance(edited) / distance if distance > 1e-9 else 1.0,
         body_penetration=body, body_penetration_pair=pair)

@@ -30,8 +30,8 @@ from eemc.synthesis.config import SynthesisConfig
 from eemc.synthesis.frame_synthesizer import FrameSynthesizer, crossfade
 from eemc.synthesis.lma_target import generator_lma_config
 from eemc.synthesis import synthesizer as synth
-from eemc.synthesis.evaluation import evaluate_edit, foot_report
-from eemc.synthesis.feet import foot_frames, lock_feet
+from eemc.synthesis.evaluation import evaluate_edit, foot_report, landing_order, same_landing_order
+from eemc.synthesis.feet import foot_frames, lock_feet, lowest_sole_heights
 from eemc.synthesis.ik import IKSolver
 from eemc.synthesis import pace
 from eemc.synthesis.pace import PaceConfig
@@ -739,3 +739,26 @@ def test_frame_synthesizer_tells_the_caller_its_playback_rate(walk, solver):
         assert slow < frames.playback_rate(0.2) < 1.0           # cross-faded, no jump
         frames.set_intensity(0.5, now=1.0)
         assert frames.playback_rate(1.4) == pytest.approx(frames.state(1.4).pace.tempo ** 0.5)
+
+
+def test_a_shuffling_walk_lands_its_steps_in_turn():
+    # The fixture's sad walk shuffles: both soles are within 2 cm of the floor in 96 % of its
+    # frames, so by height alone hardly a step would land.  A foot is down where it is
+    # planted (near the floor and still): the three landings of its 2.5 s alternate.
+    sad = load_motion(WALK.with_name("dataset-1_walk_sad_001.json"))
+    positions, orientations = foot_frames(sad)
+    assert (lowest_sole_heights(positions, orientations) <= 0.02).all(axis=1).mean() > 0.9
+    assert landing_order(sad) == [0, 1, 0]
+
+
+def test_loops_compare_their_landings_as_cycles():
+    assert same_landing_order([0, 1, 0], [0, 1, 0], loop=False)
+    assert not same_landing_order([1, 0, 1], [0, 1, 0], loop=False)     # the other foot first
+    assert same_landing_order([0, 1], [1, 0], loop=True)                # one cycle, another start
+    assert not same_landing_order([0, 1, 0, 1], [1, 0], loop=True)      # a step more per loop
+    walk = load_motion(WALK)                                            # 2.5 s, not a loop
+    order = landing_order(walk)
+    assert order == [0, 1, 0, 1]
+    # The same frames as a loop: the right foot is down in the last frame and in the first,
+    # so nothing lands across the wrap, and the order stays.
+    assert landing_order(walk.replace(loop=True)) == [0, 1, 0, 1]
