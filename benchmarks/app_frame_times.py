@@ -17,7 +17,9 @@ DIRECT client instead (no rendering: the engine's own cost).  Either way:
 - with windows, the control window's PAD view is on (``--no-pad-view``: off, to
   compare) and what its redraws cost is printed too (the first one draws it all);
 - printed: median, 99th-percentile and worst frame time (time between
-  consecutive display ticks; target 33 ms median, p99 <= 50 ms); start-up to the
+  consecutive display ticks; target 33 ms median, p99 <= 50 ms), and the 99th percentile
+  once :data:`SETTLED_SECONDS` have passed since the animation started (the models' warm-up,
+  the PAD view's first draw and the first classification are over by then); start-up to the
   first frame, to the character moving (target <= 3 s) and to the models being ready
   (the controls on); and per edit the
   time from Confirm to the synthesis being applied and to the edit being
@@ -132,7 +134,8 @@ def run_windows(source, config, seconds: float, clock: EditClock, factory,
         app.tick_times = collections.deque(maxlen=10 ** 6)
         summary = app.run()
     ticks = np.array([t for t in app.tick_times if t >= marks.get("animation_start", 0.0)])
-    return {"frames": np.diff(ticks), "marks": marks, "error": summary.error,
+    return {"frames": np.diff(ticks), "frame_ends": ticks[1:], "marks": marks,
+            "error": summary.error,
             "load_seconds": app.engine.load_seconds,
             "pad_view_redraws": np.array(app.window.pad_view.redraw_seconds)}
 
@@ -147,8 +150,9 @@ def run_headless(source, config, seconds: float, clock: EditClock, factory) -> d
     summary = run_session(source, config, seconds=seconds, on_tick=on_tick,
                           generator_factory=factory)
     marks["first_frame"] = marks["first_moving_frame"] = marks["animation_start"]
-    return {"frames": np.array(summary.frame_seconds), "marks": marks, "error": None,
-            "load_seconds": summary.load_seconds}
+    frames = np.array(summary.frame_seconds)
+    return {"frames": frames, "frame_ends": marks["animation_start"] + np.cumsum(frames),
+            "marks": marks, "error": None, "load_seconds": summary.load_seconds}
 
 
 def edit_seconds(clock: EditClock) -> tuple[list[float], list[float]]:
@@ -173,6 +177,7 @@ def collect_figures(args, outcome: dict, clock: EditClock, stub: bool) -> dict:
         "frame_p99_ms": float(np.percentile(frames_ms, 99)),
         "frame_max_ms": float(frames_ms.max()),
         "frames_over_50ms": int(np.sum(frames_ms > 50.0)),
+        "frame_p99_settled_ms": _settled_p99(frames_ms, outcome, marks),
         "startup_first_frame_s": marks["first_frame"] - PROCESS_START,
         "startup_moving_s": marks.get("first_moving_frame", marks["animation_start"]) - PROCESS_START,
         "startup_animation_s": marks["animation_start"] - PROCESS_START,
@@ -188,6 +193,18 @@ def collect_figures(args, outcome: dict, clock: EditClock, stub: bool) -> dict:
         "load_average": os.getloadavg(),
         "error": outcome["error"],
     }
+
+
+SETTLED_SECONDS = 3.0
+"""Seconds after the animation starts from which frames count as settled."""
+
+
+def _settled_p99(frames_ms: np.ndarray, outcome: dict, marks: dict) -> float | None:
+    """The 99th percentile, ms, of the frames ending :data:`SETTLED_SECONDS` or more after the
+    animation started; None when the run is too short to have any."""
+    settled = frames_ms[np.asarray(outcome["frame_ends"]) >= marks["animation_start"]
+                        + SETTLED_SECONDS]
+    return float(np.percentile(settled, 99)) if settled.size else None
 
 
 def pad_view_figures(args, outcome: dict) -> dict:
@@ -210,6 +227,9 @@ def print_figures(figures: dict, args, clock: EditClock) -> None:
     print(f"  frames: {figures['frames']}, median {figures['frame_median_ms']:.1f} ms, "
           f"p99 {figures['frame_p99_ms']:.1f} ms, max {figures['frame_max_ms']:.1f} ms, "
           f"{figures['frames_over_50ms']} over 50 ms   (target: 33 ms, p99 <= 50 ms)")
+    if figures["frame_p99_settled_ms"] is not None:
+        print(f"  frames from {SETTLED_SECONDS:g} s after the animation started: "
+              f"p99 {figures['frame_p99_settled_ms']:.1f} ms")
     print(f"  start-up: first frame {figures['startup_first_frame_s']:.2f} s, character "
           f"moving {figures['startup_moving_s']:.2f} s (target <= 3 s), models ready and "
           f"controls on {figures['startup_animation_s']:.2f} s (models {figures['model_load_s']:.2f} s)")

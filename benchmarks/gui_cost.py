@@ -8,9 +8,11 @@ use the current one.  Two humanoids and the ground, as the application shows the
 
 - **idle**: the window open, nothing sent, for ``--seconds``; the CPU (cores) of each thread
   PyBullet started, from ``/proc/self/task`` (Linux only), grouped by thread name;
-- **frames**: ``--frames`` display frames at 30 Hz, each the six commands the application's
-  frame sends, through the same code (per character a base pose and a joint pose,
-  ``eemc.sim.scene.set_pose``, then reading and setting the camera, ``gui.viewer.Viewer.follow``);
+- **frames**: ``--frames`` display frames at 30 Hz, each the commands the application's
+  frame sends, through the same code (per character one pose, ``eemc.sim.scene.set_pose`` on a
+  posable character, then reading and setting the camera, ``gui.viewer.Viewer.follow``: four;
+  ``--two-command-pose``: the characters as they were before 2026-12-18, a base pose and a joint
+  pose each, six);
   printed: median, 90th and 99th percentile and worst of a frame's commands, and of the first
   command of a frame.
 
@@ -69,7 +71,7 @@ def idle_cpu(seconds: float, ours: set[str]) -> dict[str, float]:
 
 
 def frame_commands(viewer, bodies: list[int], motion, frames: int) -> tuple[list, list]:
-    """(ms of each frame's six commands, ms of each frame's first command) at 30 Hz."""
+    """(ms of each frame's commands, ms of each frame's first command) at 30 Hz."""
     whole, first = [], []
     for number in range(frames):
         frame = number % motion.num_frames
@@ -103,6 +105,9 @@ def main(argv=None) -> int:
     parser.add_argument("--options", default="",
                         help="more PyBullet connect options for the window")
     parser.add_argument("--display", action="store_true", help="use $DISPLAY, no private Xvfb")
+    parser.add_argument("--two-command-pose", action="store_true",
+                        help="characters posed by a base pose and a joint pose (six commands a "
+                             "frame), as before posable characters")
     args = parser.parse_args(argv)
     if not Path("/proc/self/task").is_dir():
         print("error: this benchmark reads /proc/self/task (Linux only)", file=sys.stderr)
@@ -118,8 +123,9 @@ def main(argv=None) -> int:
         ours = set(thread_ticks())
         viewer = Viewer(options=args.options)
         scene.load_ground(viewer.client)
-        bodies = [scene.load_character(viewer.client),
-                  scene.load_character(viewer.client, color=scene.ORANGE)]
+        posable = not args.two_command_pose
+        bodies = [scene.load_character(viewer.client, posable=posable),
+                  scene.load_character(viewer.client, color=scene.ORANGE, posable=posable)]
         time.sleep(1.0)                                   # the window settles
         cores = idle_cpu(args.seconds, ours)
         whole, first = frame_commands(viewer, bodies, motion, args.frames)
@@ -134,7 +140,8 @@ def main(argv=None) -> int:
           f"{sum(cores.values()):.2f} ("
           + ", ".join(f"{name} {value:.2f}" for name, value in sorted(cores.items()) if value >= 0.01)
           + ")")
-    print(f"  {args.frames} frames at 30 Hz, six commands each: {percentiles(whole)}")
+    commands = 6 if args.two_command_pose else 4
+    print(f"  {args.frames} frames at 30 Hz, {commands} commands each: {percentiles(whole)}")
     print(f"  the first command of a frame: {percentiles(first)}")
     return 0
 

@@ -92,10 +92,9 @@ def switch_reference(shown: ReferenceCharacter | None, parked: ReferenceCharacte
     if visible and shown is None:
         return (parked if parked is not None else make()), None
     if not visible and shown is not None:
-        from eemc.sim.scene import import_pybullet
+        from eemc.sim.scene import move_root
 
-        import_pybullet().resetBasePositionAndOrientation(
-            shown.body, PARKED_AT, (0.0, 0.0, 0.0, 1.0), physicsClientId=shown.client)
+        move_root(shown.client, shown.body, PARKED_AT)
         return None, shown
     return shown, parked
 

@@ -111,15 +111,18 @@ class SynthesisWorker:
         except Exception as exc:  # noqa: BLE001 - reported in the window, not as a traceback
             self.inbox.put(LoadFailed(f"cannot load the models ({exc.__class__.__name__}: {exc})"))
             return
-        self.inbox.put(ModelsLoaded(models))
         with synthesizer:
             if loads and self.baseline is not None:
-                # Before any request, after the window is told the models are in: the rules'
-                # response (batch_edit.with_response) takes a second or two.
+                # Before the window is told the models are in, so the controls come on with
+                # everything warm: the baseline's analysis (and for the rules their response,
+                # batch_edit.with_response, a second or two) competes with the display for the
+                # two cores, and while the character plays during the load the window expects
+                # that; once the controls are on, frames keep their 30 Hz (docs/app.md).
                 try:
                     synthesizer.baseline(self.baseline, method)
                 except Exception:  # noqa: BLE001 -- the first request reports it
                     pass
+            self.inbox.put(ModelsLoaded(models))
             self.inbox.put(SynthesizerWarm())
             while (job := self._next_job()) is not None:
                 if isinstance(job, FrameSynthesisRequest):

@@ -118,7 +118,7 @@ class ReferenceCharacter:
                  spacing: float = REFERENCE_SPACING):
         self.client = client
         self.controller = KinematicController(motion)
-        self.body = scene.load_character(client, scene.ORANGE)
+        self.body = scene.load_character(client, scene.ORANGE, posable=True)
         start_shift = np.array(main_motion.root_positions[0] - motion.root_positions[0])
         start_shift[1] = 0.0
         self.offset = start_shift + left_of(main_motion, spacing)
@@ -144,7 +144,7 @@ class KinematicScene:
         self.client = client
         self.main = KinematicController(motion)
         scene.load_ground(client)
-        self.main_body = scene.load_character(client, scene.GREEN)
+        self.main_body = scene.load_character(client, scene.GREEN, posable=True)
         self.reference = None if reference is None else ReferenceCharacter(
             client, reference, motion, spacing)
 

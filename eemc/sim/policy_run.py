@@ -391,7 +391,7 @@ def _policy_scene(run: RunFile, gui: bool):
         try:
             ground = scene.load_ground(client)
             character = make_character(run, policy, reference, client, ground, show=gui)
-            yield character, scene.load_character(client, scene.ORANGE) if gui else None
+            yield character, scene.load_character(client, scene.ORANGE, posable=True) if gui else None
         finally:
             if character is not None:
                 character.close()

@@ -30,4 +30,4 @@ def test_it_runs_in_its_own_xvfb():
     lines = [line for line in done.stdout.splitlines() if line.startswith("  ")]
     assert len(lines) == 3
     assert lines[0].startswith("  idle 0.5 s, cores used by the threads PyBullet started: ")
-    assert lines[1].startswith("  5 frames at 30 Hz, six commands each: median ")
+    assert lines[1].startswith("  5 frames at 30 Hz, 4 commands each: median ")
