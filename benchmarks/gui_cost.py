@@ -140,7 +140,7 @@ def main(argv=None) -> int:
           f"{sum(cores.values()):.2f} ("
           + ", ".join(f"{name} {value:.2f}" for name, value in sorted(cores.items()) if value >= 0.01)
           + ")")
-    commands = 6 if args.two_command_pose else 4
+    commands = len(bodies) * (2 if args.two_command_pose else 1) + 2    # and the camera's two
     print(f"  {args.frames} frames at 30 Hz, {commands} commands each: {percentiles(whole)}")
     print(f"  the first command of a frame: {percentiles(first)}")
     return 0

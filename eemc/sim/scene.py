@@ -140,12 +140,11 @@ def load_character(client: int, color: tuple[float, float, float, float] = GREEN
         body = pb.loadURDF(posable_urdf_path() if posable else hum.urdf_path(),
                            [0, 0, 0] if posable else [0, 0.9, 0], globalScaling=hum.SCALE,
                            useFixedBase=fixed_base, flags=flags, physicsClientId=client)
-    shift = POSE_CHAIN if posable else 0
     if posable:
         _POSABLE.add((client, body))
     else:
         _POSABLE.discard((client, body))
-    for link in [-1] + [index + shift for index in range(hum.NUM_LINKS)]:
+    for link in [-1] + _links(client, body):
         pb.changeVisualShape(body, link, rgbaColor=color, physicsClientId=client)
         if not collisions:
             pb.setCollisionFilterGroupMask(body, link, collisionFilterGroup=0,
@@ -156,6 +155,12 @@ def load_character(client: int, color: tuple[float, float, float, float] = GREEN
 def is_posable(client: int, body: int) -> bool:
     """Whether ``body`` was loaded posable (:func:`load_character`)."""
     return (client, body) in _POSABLE
+
+
+def _links(client: int, body: int) -> list[int]:
+    """PyBullet link indices of the character's :data:`eemc.humanoid.LINK_NAMES`."""
+    shift = POSE_CHAIN if is_posable(client, body) else 0
+    return [index + shift for index in range(hum.NUM_LINKS)]
 
 
 MOVING_LINKS = [hum.LINK_INDEX[name] for name in hum.MOTION_JOINTS]
@@ -186,7 +191,7 @@ def set_pose(client: int, body: int, motion: Motion, frame: int,
     position = np.asarray(motion.root_positions[frame], dtype=float)
     if offset is not None:
         position = position + offset
-    if (client, body) in _POSABLE:
+    if is_posable(client, body):
         root = [[float(v)] for v in position] + [motion.root_rotations[frame].tolist()]
         pb.resetJointStatesMultiDof(body, _POSABLE_LINKS, root + pose_targets(motion, frame),
                                     physicsClientId=client)
@@ -203,7 +208,7 @@ def move_root(client: int, body: int, position) -> None:
     (e.g. a hidden reference parked under the ground)."""
     pb = import_pybullet()
     position = [float(v) for v in position]
-    if (client, body) in _POSABLE:
+    if is_posable(client, body):
         pb.resetJointStatesMultiDof(body, _POSABLE_LINKS[:POSE_CHAIN + 1],
                                     [[v] for v in position] + [[0.0, 0.0, 0.0, 1.0]],
                                     physicsClientId=client)
@@ -215,8 +220,6 @@ def move_root(client: int, body: int, position) -> None:
 def link_frame_positions(client: int, body: int) -> np.ndarray:
     """(15, 3) world positions, metres, of the character's link frames, as PyBullet sees them."""
     pb = import_pybullet()
-    shift = POSE_CHAIN if (client, body) in _POSABLE else 0
-    states = pb.getLinkStates(body, [index + shift for index in range(hum.NUM_LINKS)],
-                              computeForwardKinematics=True,
+    states = pb.getLinkStates(body, _links(client, body), computeForwardKinematics=True,
                               physicsClientId=client)
     return np.array([state[4] for state in states])

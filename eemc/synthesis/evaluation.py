@@ -88,16 +88,18 @@ def landing_order(motion: Motion, contact_height: float = 0.02,
     where it is *planted* as the module docstring says: near the floor and still.  By height
     alone a shuffling walk (the bundled Bandai sad walk's swing foot rises above 2 cm for only
     a few frames a step) has both feet down nearly always, and a swing a few millimetres lower
-    made a step disappear.  A looping clip is read round its loop: the step from its last frame to its first counts,
-    and one foot landing at both ends counts once; :func:`same_landing_order` compares two
-    loops' orders as cycles (an edit whose foot lands a frame before the loop closes, where its
-    baseline's lands just after, keeps the order).
+    made a step disappear.  A looping clip is read round its loop: the step from its last
+    frame to its first counts, and one foot landing at both ends counts once;
+    :func:`same_landing_order` compares two loops' orders as cycles (an edit whose foot lands a
+    frame before the loop closes, where its baseline's lands just after, keeps the order).
     """
     positions, orientations = foot_frames(motion)
     planted = still_feet(positions, lowest_sole_heights(positions, orientations) <= contact_height,
                          motion.frame_durations, planted_speed)
-    before = np.roll(planted, 1, axis=0) if motion.loop else np.concatenate([planted[:1], planted[:-1]])
-    events = [(frame, foot) for foot in (0, 1) for frame in np.flatnonzero(~before[:, foot] & planted[:, foot])]
+    before = (np.roll(planted, 1, axis=0) if motion.loop
+              else np.concatenate([planted[:1], planted[:-1]]))
+    landed = planted & ~before
+    events = [(frame, foot) for foot in (0, 1) for frame in np.flatnonzero(landed[:, foot])]
     order = [foot for _, foot in sorted(events)]
     order = [foot for i, foot in enumerate(order) if i == 0 or foot != order[i - 1]]
     if motion.loop and len(order) > 1 and order[0] == order[-1]:

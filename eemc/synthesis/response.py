@@ -29,7 +29,7 @@ the features of the *actually edited* motion, through a measured linearisation:
    between the modelled features and the target, each feature in the generator's
    standardised units (its scaler), plus a small ridge pulling every parameter to the
    identity (so parameters the features do not see stay put), started at the bounded
-   least-squares answer of the averaged slopes.
+   least-squares answer of the averaged slopes improved by a grid search of each parameter.
 
 Conventions: ``theta`` (P,) is (log k, log s, c1, ..., c8) in :data:`PARAMETER_NAMES`
 order for the shipped rules (the coefficients in their rule table's order); features
@@ -211,7 +211,8 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     training clips counts no more than at that limit, so one that no rule can bring there
     (a head lowered further than any actor's) does not outweigh the rest.
 
-    Bounded Powell (SciPy) from the start below (or that start, where Powell ends worse).  A target equal to ``response.base`` gives the identity.
+    Bounded Powell (SciPy) from the start below (or that start, where Powell ends worse).  A
+    target equal to ``response.base`` gives the identity.
     """
     from scipy.optimize import minimize
 
@@ -271,14 +272,15 @@ def _swept(objective: Callable[[np.ndarray], float], theta: np.ndarray, lower: n
     from its lower to its upper bound, ``sweeps`` times: a coordinate search that, unlike a
     line search, looks past a flat side to the other side of the identity."""
     theta = np.array(theta, dtype=float)
+    best = objective(theta)
     for _ in range(sweeps):
         for i in range(theta.shape[0]):
             trial = theta.copy()
-            values = []
             for value in np.linspace(lower[i], upper[i], points):
                 trial[i] = value
-                values.append((objective(trial), value))
-            theta[i] = min(values + [(objective(theta), theta[i])])[1]
+                score = objective(trial)
+                if score < best:
+                    best, theta[i] = score, value
     return theta
 
 

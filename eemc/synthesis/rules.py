@@ -371,11 +371,11 @@ def twist_chest(pose: PoseArrays, factor: float) -> PoseArrays:
     quats = np.array(pose.joint_quaternions)
     chest = quats[:, index] * np.where(quats[:, index, 3:] < 0.0, -1.0, 1.0)   # w >= 0
     angle = 2.0 * np.arctan2(chest[:, 1], chest[:, 3])                           # (-pi, pi]
-    twist = rot.from_axis_angle(rot.UP, angle)
-    # chest = swing * twist: the twist turns the chest about its own long axis before the
-    # swing leans it, so a slumped chest turns about its spine and the head stays over it.
-    swing = rot.multiply(chest, rot.conjugate(twist))
-    quats[:, index] = rot.normalize(rot.multiply(swing, rot.from_axis_angle(rot.UP, factor * angle)))
+    # chest = swing * twist(angle), the twist turning the chest about its own long axis before
+    # the swing leans it (so a slumped chest turns about its spine and the head stays over it);
+    # swing * twist(factor * angle) is the chest turned (factor - 1) * angle more about that axis.
+    quats[:, index] = rot.normalize(
+        rot.multiply(chest, rot.from_axis_angle(rot.UP, (factor - 1.0) * angle)))
     return pose._replace(joint_quaternions=quats)
 
 
@@ -486,7 +486,8 @@ above it: :mod:`eemc.synthesis.rule_set`).  Adding a rule is adding a row here."
 
 RuleCoefficients = RULES.Coefficients
 """One coefficient per rule (dimensionless; 1.0 = leave the joint as it is): c1, c2, c3_1,
-c3_2, c3_3 (the arm carriage, ours), c4, c5, c6, c7 (the bounce, ours) and c8 (the chest's twist, ours)."""
+c3_2, c3_3 (the arm carriage, ours), c4, c5, c6, c7 (the bounce, ours) and c8 (the chest's
+twist, ours)."""
 RuleConfig = RULES.Config
 """How far each rule moves its joint per unit of (c - 1), and the limits it respects."""
 COEFFICIENT_NAMES: tuple[str, ...] = RULES.coefficient_names
