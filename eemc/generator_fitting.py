@@ -84,6 +84,13 @@ class GeneratorTrainingConfig:
     ablation: bool = True
     """Also fit both methods with the other loss (default hyper-parameters) and report
     their held-out round trip."""
+    decoder_refit: bool = False
+    """AutoEncoder: after the latent regressors are fit, train a copy of the decoder on the
+    latent codes the regressors give for the PAD the classifier reads in each training row,
+    instead of the encoder's codes, so that it turns the regressors' answers into the features
+    of rows read as that PAD (:mod:`eemc.generator_training`, step 4).  Off by default: it
+    improves the round trip but not the edits (``docs/generators.md``); False keeps the
+    autoencoder's own decoder, as the thesis does."""
 
     def __post_init__(self) -> None:
         if not self.methods or any(method not in gen.METHODS for method in self.methods):
@@ -119,7 +126,8 @@ class GeneratorTrainingConfig:
 def run_seeds(seed: int) -> dict[str, int]:
     """The one place every seed comes from (STYLE.md §6)."""
     sequence = np.random.SeedSequence([seed, 5])
-    names = ("relabel_folds", "search_folds", "draws", "validation", "xgboost", "keras", "figures")
+    names = ("relabel_folds", "search_folds", "draws", "validation", "xgboost", "keras", "figures",
+             "refit")
     return {name: int(child.generate_state(1)[0] % (2**31 - 1))
             for name, child in zip(names, sequence.spawn(len(names)))}
 
@@ -320,6 +328,39 @@ def train_autoencoder(hidden: Sequence[int], fit: np.ndarray, validation: np.nda
             "val_loss": float(losses["val_loss"][best_epoch]), "val_mae": float(losses["val_mae"][best_epoch]),
             "val_mse": float(losses["val_mse"][best_epoch]), "train_loss": float(losses["loss"][best_epoch]),
             "curve": {"loss": [float(v) for v in losses["loss"]], "val_loss": [float(v) for v in losses["val_loss"]]},
+            "seconds": round(time.perf_counter() - start, 1)}
+
+
+def refit_decoder(decoder, latent: np.ndarray, standardised: np.ndarray, validation: np.ndarray,
+                  config: GeneratorTrainingConfig, seed: int) -> dict:
+    """A copy of ``decoder`` trained further to map ``latent`` (N, L), the codes the latent
+    regressors give, to ``standardised`` (N, F), the features of the same rows.
+
+    Starts from the autoencoder's weights; ``validation`` (N,) bool rows (whole clips) stop it
+    early (``config.patience``, best weights kept), with the autoencoder's loss, learning rate,
+    batch size and epoch limit.  The decoder itself is left as it is.  A refit that validates no
+    better than the decoder it started from is undone (the copy gets the decoder's weights back,
+    ``kept`` False).  Returns ``{"decoder", "epochs_run", "best_epoch", "val_loss_before",
+    "val_loss", "kept", "seconds"}``.
+    """
+    keras = _keras(config)
+    keras.utils.set_random_seed(seed)
+    refit = keras.models.clone_model(decoder)
+    refit.set_weights(decoder.get_weights())
+    refit.compile(optimizer=keras.optimizers.Adam(config.learning_rate), loss=config.ae_loss)
+    fit_x, fit_y = latent[~validation].astype(np.float32), standardised[~validation].astype(np.float32)
+    val_x, val_y = latent[validation].astype(np.float32), standardised[validation].astype(np.float32)
+    before = float(refit.evaluate(val_x, val_y, verbose=0, batch_size=config.batch_size))
+    start = time.perf_counter()
+    stop = keras.callbacks.EarlyStopping(monitor="val_loss", patience=config.patience, restore_best_weights=True)
+    history = refit.fit(fit_x, fit_y, epochs=config.max_epochs, batch_size=config.batch_size, shuffle=True,
+                        verbose=0, callbacks=[stop], validation_data=(val_x, val_y)).history
+    best_epoch = int(np.argmin(history["val_loss"]))
+    after = float(history["val_loss"][best_epoch])
+    kept = keras.models.clone_model(decoder)         # uncompiled: no optimizer state is saved
+    kept.set_weights(refit.get_weights() if after < before else decoder.get_weights())
+    return {"decoder": kept, "epochs_run": len(history["loss"]), "best_epoch": best_epoch + 1,
+            "val_loss_before": before, "val_loss": min(after, before), "kept": bool(after < before),
             "seconds": round(time.perf_counter() - start, 1)}
 
 

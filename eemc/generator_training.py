@@ -33,7 +33,28 @@ for each method :func:`search_method`, :func:`fit_method`, :func:`evaluate_metho
    mirror -> F for each candidate architecture, trained on the training clips minus a
    validation part (clip-grouped) with early stopping; the lowest validation
    reconstruction loss wins.  Then the same random search and fit for 5 regressors
-   relabelled PAD -> latent (the chosen encoder's codes of the training rows).
+   relabelled PAD -> latent (the chosen encoder's codes of the training rows).  Then, only
+   with ``decoder_refit`` (off by default), the **decoder refit** (ours, not the
+   thesis's): a copy of the decoder,
+   started from its weights, is trained further, with the same validation clips and early
+   stopping, to map the codes the latent regressors give for the PAD the shipped classifier
+   reads in each training row to that row's features.  The autoencoder's decoder inverts
+   the encoder, but the regressors do not return the encoder's codes: the codes are
+   heavy-tailed (the gait set's Sad rows spread over 15 units of a latent whose Neutral
+   rows spread over 2), the regressors' answer at a label PAD lies far from its rows'
+   codes, and the decoder's curvature turns that into another emotion (the gait set's
+   AutoEncoder generated Angry's PAD as features the classifier reads as Happy).  The
+   refit decoder turns the regressors' answer for a PAD into the features of rows the
+   classifier reads as that PAD, which is what a generator is asked for (the round trip).
+   Its inputs are the classifier's own readings, not the out-of-fold relabelling the
+   regressors were fit on: the readings of training rows lie near their labels, so the
+   refit learns the presets the synthesis asks for, while the out-of-fold PADs spread
+   them (a refit on the regressors' out-of-fold codes improved the held-out rows but not
+   the label PADs).  Nothing of a held-out clip is used.  The encoder, the latent
+   regressors and the thesis's structure PAD -> XGBoost -> 5 latent -> decoder stay as
+   they are.  It is off by default because the synthesis does not use a generator's
+   features as they are but their change from Neutral to the target, and that change
+   read no better after the refit (``docs/generators.md``).
 5. **Evaluation on the held-out clips**, as the thesis: per-feature MAE / MSE between
    the features generated from a row's relabelled PAD and the row's real features
    (standardised units, and raw units); the AutoEncoder's reconstruction MAE; and the
@@ -76,8 +97,8 @@ from eemc.classifier_fitting import (TABLE_5_3_DEFAULTS, ClassifierTrainingConfi
                                      pad_errors)
 from eemc.errors import InputError
 from eemc.generator_fitting import (OBJECTIVES, GeneratorTrainingConfig, TrainingData, baseline_metrics, encode,
-                                    evaluate_generator, fit_regressors, label_pads, run_seeds, search_regressors,
-                                    train_autoencoder, validation_split)
+                                    evaluate_generator, fit_regressors, label_pads, refit_decoder, run_seeds,
+                                    search_regressors, train_autoencoder, validation_split)
 from eemc.lma import LMAConfig
 from eemc.lma_dataset import clip_folds, fold_rows, load_lma_dataset
 
@@ -232,6 +253,10 @@ class FittedMethod:
     seconds: float
     decoder_difference: float | None = None
     """AutoEncoder: max |numpy decoder - Keras decoder| on 64 training codes."""
+    decoder: object = None
+    """AutoEncoder: the Keras decoder the generator uses (the refit copy, or the autoencoder's own)."""
+    decoder_refit: Mapping | None = None
+    """AutoEncoder with ``decoder_refit``: :func:`eemc.generator_fitting.refit_decoder`'s epochs and losses."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -314,18 +339,25 @@ def search_method(plan: GeneratorPlan, method: str, config: GeneratorTrainingCon
                         architecture=architecture, timings=timings)
 
 
+def validation_rows(plan: GeneratorPlan, config: GeneratorTrainingConfig) -> np.ndarray:
+    """(N_train,) bool: the training rows of the validation clips (``config.validation_fraction``
+    of each stratum's clips) that stop the autoencoders and the decoder's refit early."""
+    dataset, train = plan.data.dataset, plan.train
+    train_clip_ids = dataset.clip_ids[train]
+    clips, first = np.unique(train_clip_ids, return_index=True)
+    validation_clips = validation_split(clips, dataset.strata[train][first], config.validation_fraction,
+                                        plan.seeds["validation"])
+    return np.isin(train_clip_ids, validation_clips)
+
+
 def choose_architecture(plan: GeneratorPlan, config: GeneratorTrainingConfig,
                         log: Callable[[str], None] = print) -> ArchitectureChoice:
     """Train every candidate autoencoder on the training clips minus validation clips
     (clip-grouped); keep the lowest validation loss."""
-    dataset, train = plan.data.dataset, plan.train
-    train_targets, train_clip_ids = plan.data.standardised[train], dataset.clip_ids[train]
-    fit_clips_mask = np.ones(train.sum(), dtype=bool)
-    clips, first = np.unique(train_clip_ids, return_index=True)
-    validation_clips = validation_split(clips, dataset.strata[train][first], config.validation_fraction,
-                                        plan.seeds["validation"])
-    validation_mask = np.isin(train_clip_ids, validation_clips)
-    fit_clips_mask &= ~validation_mask
+    train_targets = plan.data.standardised[plan.train]
+    validation_mask = validation_rows(plan, config)
+    fit_clips_mask = ~validation_mask
+    validation_clips = np.unique(plan.data.dataset.clip_ids[plan.train][validation_mask])
     log(f"AutoEncoder: {len(config.architectures)} architectures, {int(fit_clips_mask.sum())} fit rows, "
         f"{int(validation_mask.sum())} validation rows ({validation_clips.size} clips)")
     candidates = []
@@ -340,8 +372,10 @@ def choose_architecture(plan: GeneratorPlan, config: GeneratorTrainingConfig,
     return ArchitectureChoice(candidates=tuple(candidates), chosen=chosen)
 
 
-def fit_method(plan: GeneratorPlan, searched: MethodSearch, config: GeneratorTrainingConfig) -> FittedMethod:
-    """Fit the method's regressors on every training row with the search's draws (stage 3)."""
+def fit_method(plan: GeneratorPlan, searched: MethodSearch, config: GeneratorTrainingConfig,
+               log: Callable[[str], None] = print) -> FittedMethod:
+    """Fit the method's regressors on every training row with the search's draws, and for the
+    AutoEncoder refit its decoder on what they give (``config.decoder_refit``) (stage 3)."""
     start = time.perf_counter()
     hyperparameters = tuple(searched.search["best"][name]["hyperparameters"] for name in searched.target_names)
     boosters = tuple(fit_regressors(plan.train_pad, searched.targets[plan.train], hyperparameters, config))
@@ -350,7 +384,18 @@ def fit_method(plan: GeneratorPlan, searched: MethodSearch, config: GeneratorTra
         generator = gen.Generator("direct", plan.feature_names, plan.data.scaler, boosters)
         return FittedMethod(generator=generator, boosters=boosters, hyperparameters=hyperparameters,
                             seconds=seconds)
-    decoder = searched.architecture.chosen["decoder"]
+    decoder, refit = searched.architecture.chosen["decoder"], None
+    if config.decoder_refit:
+        train = plan.train
+        read = np.clip(plan.classifier.predict(plan.data.dataset.features[train]), -1.0, 1.0)
+        latent = gen.Generator("ae", plan.feature_names, plan.data.scaler, boosters,
+                               gen.DenseStack.from_keras(decoder)).predict_boosters(read)
+        refit = refit_decoder(decoder, latent, plan.data.standardised[train], validation_rows(plan, config),
+                              config, plan.seeds["refit"])
+        decoder = refit.pop("decoder")
+        log(f"  decoder refit on the latent regressors' codes of the classifier's readings: validation {config.ae_loss} "
+            f"{refit['val_loss_before']:.4f} -> {refit['val_loss']:.4f} at epoch {refit['best_epoch']}/"
+            f"{refit['epochs_run']}, {refit['seconds']:.0f} s")
     generator = gen.Generator("ae", plan.feature_names, plan.data.scaler, boosters,
                               gen.DenseStack.from_keras(decoder))
     latent = searched.targets[:64]
@@ -358,7 +403,7 @@ def fit_method(plan: GeneratorPlan, searched: MethodSearch, config: GeneratorTra
     if difference > 1e-4:
         raise RuntimeError(f"the numpy decoder differs from Keras by {difference}")
     return FittedMethod(generator=generator, boosters=boosters, hyperparameters=hyperparameters,
-                        seconds=seconds, decoder_difference=difference)
+                        seconds=seconds, decoder_difference=difference, decoder=decoder, decoder_refit=refit)
 
 
 def evaluate_method(plan: GeneratorPlan, searched: MethodSearch, fitted: FittedMethod,
@@ -376,6 +421,8 @@ def evaluate_method(plan: GeneratorPlan, searched: MethodSearch, fitted: FittedM
     metrics["search_cv_mae_mean"] = float(np.mean([b["cv_mae"] for b in searched.search["best"].values()]))
     if fitted.decoder_difference is not None:
         metrics["numpy_vs_keras_decoder_max_difference"] = fitted.decoder_difference
+    if fitted.decoder_refit is not None:
+        metrics["decoder_refit"] = dict(fitted.decoder_refit)
     if config.ablation:
         metrics["ablation"] = loss_ablation(plan, searched, fitted, config)
     return MethodEvaluation(metrics=metrics, recovered=recovered)
@@ -433,7 +480,7 @@ def save_method(plan: GeneratorPlan, searched: MethodSearch, fitted: FittedMetho
 
         chosen = searched.architecture.chosen
         manifest = gen.save_autoencoder_generator(
-            folder, latent_boosters=fitted.boosters, encoder=chosen["encoder"], decoder=chosen["decoder"],
+            folder, latent_boosters=fitted.boosters, encoder=chosen["encoder"], decoder=fitted.decoder,
             config={"training": config.to_json(), "architecture": chosen["name"],
                     "hyperparameters": hyperparameters},
             extra={**extra, "keras_version": keras.__version__}, **common)
@@ -499,7 +546,7 @@ def train_generators(classifier_dir: str | os.PathLike, model_dir: str | os.Path
         if method not in config.methods:
             continue
         searched = search_method(plan, method, config, log=log)
-        fitted = fit_method(plan, searched, config)
+        fitted = fit_method(plan, searched, config, log=log)
         evaluation = evaluate_method(plan, searched, fitted, config)
         saved = save_method(plan, searched, fitted, evaluation, model_dir, config, log=log, command=command)
         timings.update(searched.timings)

@@ -119,7 +119,7 @@ def write_synthetic_dataset(path: Path, **kwargs) -> Path:
 
 TINY_CONFIG = gf.GeneratorTrainingConfig(num_draws=2, num_folds=2, relabel_folds=2, num_boost_rounds=30,
                                          architectures=((12,), (8,)), max_epochs=40, patience=10,
-                                         batch_size=64, learning_rate=3e-3)
+                                         batch_size=64, learning_rate=3e-3, decoder_refit=True)
 
 
 @pytest.fixture(scope="module")
@@ -182,6 +182,60 @@ def test_generators_learned_something(trained):
         for name in clf.PAD_NAMES:
             assert round_trip[f"mae_{name}"] < 0.5 * baseline[f"mae_{name}"], (method, name)
     assert report["methods"]["ae"]["metrics"]["reconstruction"]["mae"] < 0.5
+
+
+def test_with_decoder_refit_the_saved_decoder_is_the_refit_one(trained):
+    """With ``decoder_refit`` the decoder saved (and generating) is the refit copy, not the
+    autoencoder's own, and its refit validated better than where it started."""
+    folder, result = trained
+    refit = result.report["methods"]["ae"]["metrics"]["decoder_refit"]
+    assert refit["kept"] and refit["val_loss"] < refit["val_loss_before"]
+    assert 1 <= refit["best_epoch"] <= refit["epochs_run"] <= TINY_CONFIG.max_epochs
+    keras = pytest.importorskip("keras")
+    saved = keras.saving.load_model(folder / "generators" / "ae" / gen.DECODER_KERAS_FILE, safe_mode=True)
+    encoder = keras.saving.load_model(folder / "generators" / "ae" / gen.ENCODER_KERAS_FILE, safe_mode=True)
+    generator = gen.load_generator("ae", folder / "generators")
+    latent = generator.predict_boosters(np.array([emotions.EMOTIONS["Sad"]]))
+    np.testing.assert_allclose(generator.decoder(latent), np.asarray(saved(latent)), atol=1e-5)
+    assert encoder.output_shape == (None, 5)
+
+
+def _linear_decoder(keras, size: int):
+    """A one-layer linear decoder that starts as the identity."""
+    inputs = keras.Input(shape=(size,))
+    layer = keras.layers.Dense(size, kernel_initializer="identity", bias_initializer="zeros")
+    return keras.Model(inputs, layer(inputs))
+
+
+def test_refit_decoder_learns_to_undo_a_known_offset_of_the_codes():
+    """Codes that come back from the regressors one unit too high: a linear decoder that starts
+    as the identity learns a bias of -1 and keeps its kernel; the decoder given is unchanged."""
+    keras = pytest.importorskip("keras")
+    config = gf.GeneratorTrainingConfig(max_epochs=400, patience=20, batch_size=32, learning_rate=1e-2,
+                                        ae_loss="mse")
+    rng = np.random.default_rng(0)
+    features = rng.normal(size=(400, 3)).astype(np.float32)
+    decoder = _linear_decoder(keras, 3)
+    validation = np.arange(400) % 5 == 0
+    result = gf.refit_decoder(decoder, features + 1.0, features, validation, config, seed=0)
+    kernel, bias = result["decoder"].get_weights()
+    np.testing.assert_allclose(bias, -1.0, atol=0.05)
+    np.testing.assert_allclose(kernel, np.eye(3), atol=0.05)
+    assert result["kept"] and result["val_loss_before"] == pytest.approx(1.0, abs=0.05)
+    assert result["val_loss"] < 0.01
+    np.testing.assert_array_equal(decoder.get_weights()[1], np.zeros(3))
+
+
+def test_refit_decoder_that_validates_no_better_is_undone():
+    """Codes equal to the features the identity decoder already returns: nothing to learn, so
+    the copy keeps the decoder's weights."""
+    keras = pytest.importorskip("keras")
+    config = gf.GeneratorTrainingConfig(max_epochs=5, patience=2, batch_size=32, learning_rate=1e-2)
+    features = np.random.default_rng(1).normal(size=(100, 2)).astype(np.float32)
+    result = gf.refit_decoder(_linear_decoder(keras, 2), features, features, np.arange(100) % 4 == 0,
+                              config, seed=0)
+    assert not result["kept"] and result["val_loss"] == result["val_loss_before"] == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_array_equal(result["decoder"].get_weights()[0], np.eye(2))
 
 
 def test_generate_interface_for_both_methods(trained):
@@ -452,7 +506,7 @@ def test_gait_generators_load_generate_49_features_and_leave_the_extras_unclippe
         assert one.shape == (49,) and np.all(np.isfinite(one))
         many = generator.generate(np.array([sad, angry, (0.0, 0.0, 0.0)]))
         assert many.shape == (3, 49)
-        np.testing.assert_allclose(many[0], one, rtol=1e-6)
+        np.testing.assert_allclose(many[0], one, rtol=1e-6, atol=1e-6)   # float32, batched or not
         assert np.all(many[:, :NUM_FEATURES] >= 0)
         # trunk_lean is about 0.5 * arousal - 0.1: leaning back for Sad, forward for Angry.
         assert many[0, TRUNK_LEAN] < 0 < many[1, TRUNK_LEAN], (method, many[:, TRUNK_LEAN])

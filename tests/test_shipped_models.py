@@ -87,6 +87,22 @@ def test_the_gait_classifier_and_generators_load():
         assert classifier.predict(features[None, :]).shape == (1, 3)
 
 
+def test_the_gait_autoencoder_has_its_refit_decoder_and_round_trips_the_user_test_emotions():
+    """The shipped gait AutoEncoder was trained with --decoder-refit (kept: it validated better),
+    and its features for each user-test emotion read back as that emotion (docs/generators.md)."""
+    from eemc import emotions
+    from eemc.classifier import load_pad_regressor
+    from eemc.generators import load_generator
+
+    generator = load_generator("ae", MODELS / "generators_gait")
+    assert generator.manifest["config"]["training"]["decoder_refit"]
+    assert generator.manifest["metrics"]["decoder_refit"]["kept"]
+    classifier = load_pad_regressor(MODELS / "classifier_gait")
+    pads = np.array([emotions.PRESETS[name] for name in emotions.USER_TEST_EMOTIONS])
+    readings = classifier.predict(generator.generate(pads))
+    assert [emotions.closest_emotion(pad).name for pad in readings] == list(emotions.USER_TEST_EMOTIONS)
+
+
 def test_the_style_model_loads():
     from eemc.synthesis.style import load_style_model
 
@@ -114,6 +130,21 @@ def test_the_ppo_checkpoints_load_for_acting(name):
     spaces = snapshot.manifest["spaces"]
     actions = snapshot.act(np.zeros((2, spaces["obs_dim"])))
     assert actions.shape == (2, spaces["act_dim"]) and np.all(np.isfinite(actions))
+
+
+@pytest.mark.parametrize("name", _played_checkpoints())
+def test_the_ppo_checkpoints_name_their_data_files_inside_the_repository(name):
+    """The bounds and reference a checkpoint's environment reads are repository files, named
+    relative to it (a run trained from a copy elsewhere must not ship that copy's paths)."""
+    from spacetime import checkpoints
+    from spacetime.env import resolve_data_path
+
+    folder = Path(__file__).resolve().parents[1] / name
+    env_args = checkpoints.load_policy(folder).manifest["metadata"]["env_args"]
+    for key in ("bound", "motion", "motion_file"):
+        if env_args.get(key):
+            assert not Path(env_args[key]).is_absolute(), (key, env_args[key])
+            assert resolve_data_path(env_args[key]).is_file(), (key, env_args[key])
 
 
 def test_a_shipped_run_folder_resolves_to_its_best_checkpoint():

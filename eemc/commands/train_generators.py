@@ -56,12 +56,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--architectures", type=_architectures, default=defaults.architectures,
                         help="encoder hidden sizes to compare, e.g. 20-15-10,32-16 (default "
                              + ",".join("-".join(map(str, a)) for a in defaults.architectures) + ")")
+    parser.add_argument("--latent-dim", type=int, default=defaults.latent_dim,
+                        help=f"autoencoder latent features (default {defaults.latent_dim}, the thesis's)")
     parser.add_argument("--epochs", type=int, default=defaults.max_epochs,
                         help=f"autoencoder epoch limit (default {defaults.max_epochs}; early stopping)")
     parser.add_argument("--patience", type=int, default=defaults.patience)
     parser.add_argument("--nthread", type=int, default=defaults.nthread, help="XGBoost threads per fit")
     parser.add_argument("--tf-threads", type=int, default=defaults.tf_threads, help="TensorFlow threads")
     parser.add_argument("--no-ablation", action="store_true", help="skip the other-loss comparison")
+    parser.add_argument("--decoder-refit", action="store_true",
+                        help="refit a copy of the autoencoder's decoder on the latent regressors' codes "
+                             "(off: the autoencoder's own decoder, as the thesis)")
     parser.add_argument("--seed", type=int, default=defaults.seed)
     parser.add_argument("--quick", action="store_true",
                         help="a quick run: 3 draws, 3 folds, 3 relabelling folds, one small autoencoder, "
@@ -74,8 +79,9 @@ def config_from_args(args: argparse.Namespace):
     values = dict(seed=args.seed, methods=("ae", "direct") if args.method == "both" else (args.method,),
                   relabel_folds=args.relabel_folds, num_folds=args.folds, num_draws=args.draws,
                   search=args.search, num_boost_rounds=args.rounds, nthread=args.nthread,
-                  architectures=args.architectures, max_epochs=args.epochs, patience=args.patience,
-                  tf_threads=args.tf_threads, ablation=not args.no_ablation)
+                  architectures=args.architectures, latent_dim=args.latent_dim, max_epochs=args.epochs, patience=args.patience,
+                  tf_threads=args.tf_threads, ablation=not args.no_ablation,
+                  decoder_refit=args.decoder_refit)
     if args.quick:
         values.update(num_draws=3, num_folds=3, relabel_folds=3, architectures=((32, 16),), max_epochs=60,
                       patience=10)
