@@ -393,9 +393,9 @@ def fit_method(plan: GeneratorPlan, searched: MethodSearch, config: GeneratorTra
         refit = refit_decoder(decoder, latent, plan.data.standardised[train], validation_rows(plan, config),
                               config, plan.seeds["refit"])
         decoder = refit.pop("decoder")
-        log(f"  decoder refit on the latent regressors' codes of the classifier's readings: validation {config.ae_loss} "
-            f"{refit['val_loss_before']:.4f} -> {refit['val_loss']:.4f} at epoch {refit['best_epoch']}/"
-            f"{refit['epochs_run']}, {refit['seconds']:.0f} s")
+        log(f"  decoder refit on the latent regressors' codes of the classifier's readings: "
+            f"validation {config.ae_loss} {refit['val_loss_before']:.4f} -> {refit['val_loss']:.4f} "
+            f"at epoch {refit['best_epoch']}/{refit['epochs_run']}, {refit['seconds']:.0f} s")
     generator = gen.Generator("ae", plan.feature_names, plan.data.scaler, boosters,
                               gen.DenseStack.from_keras(decoder))
     latent = searched.targets[:64]
