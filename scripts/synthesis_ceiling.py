@@ -2,7 +2,7 @@
 the rules can reach of it, and the actors' own clips.
 
     python scripts/synthesis_ceiling.py [--method ae direct] [--generators DIR]
-                                        [--classifier DIR]
+                                        [--classifier DIR] [--groups] [--over-edits N]
 
 An analysis, not part of the synthesizer.  Pace, cadence and stride are free (the
 synthesis round two), so every feature may move.  For the neutral walk and run, each
@@ -14,7 +14,11 @@ baseline are shifted and read (Algorithm 4.2 over the sets) in three ways:
   (``eemc/synthesis/response.py``), met exactly;
 - **the rules' reach**: the features moved as far as the rules can take them, by the
   response model at the fitted tempo, stride and coefficients (the fit's own prediction);
-- **the edit**: the synthesized motion itself, read as the synthesis report reads it.
+- **the edit**: the synthesized motion itself, read as the synthesis report reads it;
+- **the fit over the edits** (with ``--over-edits N``, slow): the fit's own objective
+  (:func:`eemc.synthesis.response.measured_objective`) minimised by bounded Powell over
+  real edits of the baseline, at most N edits each, started at the fit's answer -- what a
+  fit that saw the edit itself, instead of the linearised response, would land on.
 
 The gap between the first two is what the six rules and the pace cannot do; between the
 last two, what the linearised response gets wrong.  With ``--groups``, that first gap is
@@ -52,6 +56,7 @@ from eemc.synthesis.lma_target import (ModelGenerator, fit_pace_and_coefficients
 from eemc.synthesis.synthesizer import Synthesizer  # noqa: E402
 
 CASES = ("perfect edit", "the rules' reach", "the edit")
+OVER_EDITS = "the fit over the edits"
 
 FEATURE_GROUPS: dict[str, tuple[str, ...]] = {
     "pelvis bounce": ("bounce",),
@@ -88,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", choices=("ae", "direct"), nargs="+", default=["ae", "direct"])
     parser.add_argument("--generators", type=Path, default=Path(GENERATORS_DIR))
     parser.add_argument("--classifier", type=Path, default=Path(DEFAULT_MODEL_DIR))
+    parser.add_argument("--over-edits", type=int, default=0, metavar="N",
+                        help="also the fit's objective minimised over real edits, at most N each (slow)")
     parser.add_argument("--groups", action="store_true",
                         help="also the rules' reach with each group of features met (FEATURE_GROUPS)")
     args = parser.parse_args(argv)
@@ -112,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
                 motion = load_motion(path)
                 sets = extract_lma_features(motion, lma_config_of(regressor))
                 baseline = synthesizer.baseline(motion, method)
-                readings: dict[str, dict[str, np.ndarray]] = {case: {} for case in CASES}
+                cases = CASES + ((OVER_EDITS,) if args.over_edits > 0 else ())
+                readings: dict[str, dict[str, np.ndarray]] = {case: {} for case in cases}
                 for emotion in emotions.USER_TEST_EMOTIONS:
                     pad = emotions.PRESETS[emotion]
                     wanted, reference = target_features(generator, pad, method, None, len(spoken))
@@ -134,7 +142,12 @@ def main(argv: list[str] | None = None) -> int:
                     edited = synthesizer.synthesize(motion, pad, method).motion
                     readings["the edit"][emotion] = np.asarray(
                         classify_motion(regressor, edited).final.pad, dtype=float)
-                for case in CASES:
+                    if args.over_edits > 0:
+                        best = fit_over_edits(synthesizer, baseline, wanted - reference, theta, units,
+                                              args.over_edits)
+                        readings[OVER_EDITS][emotion] = np.asarray(
+                            classify_motion(regressor, best).final.pad, dtype=float)
+                for case in cases:
                     print(_line(f"{clip:4s} {method:6s} {case}", readings[case]))
             for label, rows in grouped.items():
                 hits = sum(closest_emotion(pad).name == emotion for emotion, pad in rows)
@@ -143,6 +156,47 @@ def main(argv: list[str] | None = None) -> int:
                       f"error {error:.2f}")
     actors_own_clips(regressor)
     return 0
+
+
+def fit_over_edits(synthesizer, baseline, change: np.ndarray, theta: np.ndarray,
+                   units: tuple[np.ndarray, np.ndarray], evaluations: int):
+    """The baseline edited with the parameters (P,; pace first) that minimise the fit's
+    objective measured on real edits (bounded Powell, at most ``evaluations`` edits, from
+    ``theta``); ``change`` (F,) is the generator's G(target) - G(reference)."""
+    from scipy.optimize import minimize
+
+    from eemc.synthesis.batch_edit import edit_baseline, keyframe_indices, mean_features
+    from eemc.synthesis.pace import PaceFactors
+    from eemc.synthesis.response import measured_objective
+
+    config, response = synthesizer.config, baseline.response
+    rules = config.rules.rule_set
+    keys = keyframe_indices(baseline.motion.num_frames, config.keyframe_step)
+    target = response.base + change
+    centre, scale = units
+    pace_count = 2 if response.with_pace else 0
+    low, high = config.response.coefficient_bounds
+    lower, upper = [low] * (theta.shape[0] - pace_count), [high] * (theta.shape[0] - pace_count)
+    if response.with_pace:
+        (k_low, k_high), (s_low, s_high) = config.pace.tempo_bounds, config.pace.stride_bounds
+        lower, upper = [np.log(k_low), np.log(s_low)] + lower, [np.log(k_high), np.log(s_high)] + upper
+    reach = 2.0 * config.response.steps(theta.shape[0] - pace_count, response.with_pace)  # as the fit
+    bounds = list(zip(np.maximum(lower, response.identity - reach), np.minimum(upper, response.identity + reach)))
+
+    def edit(parameters: np.ndarray):
+        pace = PaceFactors(*np.exp(parameters[:2])) if response.with_pace else PaceFactors()
+        coefficients = rules.Coefficients.from_array(parameters[pace_count:])
+        return edit_baseline(baseline, coefficients, pace, keys, 1.0, synthesizer.solver, config)
+
+    def objective(parameters: np.ndarray) -> float:
+        features = mean_features(edit(parameters), baseline.lma_config)
+        return measured_objective(features, parameters, target, scale, response.with_pace,
+                                  config.response, centre)
+
+    start = objective(theta)
+    result = minimize(objective, x0=theta, method="Powell", bounds=bounds,
+                      options={"maxfev": evaluations, "xtol": 1e-3, "ftol": 1e-4})
+    return edit(result.x if result.fun < start else theta)
 
 
 def actors_own_clips(regressor) -> None:

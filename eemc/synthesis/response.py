@@ -266,6 +266,29 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     return best if objective(best) <= objective(start) else start
 
 
+def measured_objective(features: np.ndarray, theta: np.ndarray, target: np.ndarray,
+                       scale: np.ndarray, with_pace: bool, config: ResponseConfig = ResponseConfig(),
+                       centre: np.ndarray | None = None) -> float:
+    """:func:`fit_response`'s objective for features (F,) *measured* on an edit with the
+    parameters ``theta`` (P,; pace first when ``with_pace``), instead of modelled by the
+    response: the squared feature errors against ``target`` (F,) in units of ``scale`` (F,)
+    (saturated at ``config.z_limit`` standard scores about ``centre``, as the fit), plus its
+    ridge on ``theta`` - identity in probe steps.  ``scripts/synthesis_ceiling.py`` minimises
+    it over real edits to show what a fit that sees the edit itself would reach."""
+    scale = np.maximum(np.asarray(scale, dtype=float), 1e-12)
+    features, target = np.asarray(features, dtype=float), np.asarray(target, dtype=float)
+    if centre is None or config.z_limit is None:
+        error = (features - target) / scale
+    else:
+        limit, centre = config.z_limit, np.asarray(centre, dtype=float)
+        error = limit * (np.tanh((features - centre) / scale / limit)
+                         - np.tanh((target - centre) / scale / limit))
+    theta = np.asarray(theta, dtype=float)
+    count = theta.shape[0] - (len(PACE_PARAMETERS) if with_pace else 0)
+    penalty = math.sqrt(config.ridge) / config.steps(count, with_pace) * (theta - identity_theta(count, with_pace))
+    return float(error @ error + penalty @ penalty)
+
+
 def _swept(objective: Callable[[np.ndarray], float], theta: np.ndarray, lower: np.ndarray,
            upper: np.ndarray, points: int = 9, sweeps: int = 2) -> np.ndarray:
     """``theta`` (P,) improved one parameter at a time over a grid of ``points`` values

@@ -18,7 +18,7 @@ from eemc.synthesis.batch_edit import mean_features
 from eemc.synthesis.config import SynthesisConfig
 from eemc.synthesis.ik import IKSolver
 from eemc.synthesis.response import (ResponseConfig, fit_response, identity_theta,
-                                     measure_response, relative_target)
+                                     measure_response, measured_objective, relative_target)
 from eemc.synthesis.synthesizer import Synthesizer
 
 WALK = (Path(__file__).resolve().parents[1] / "fixtures" / "bandai" / "converted"
@@ -190,6 +190,38 @@ def test_a_feature_far_beyond_the_training_range_stops_pulling_when_saturated():
                              centre)                  # the default saturates at 4
     assert plain[0] == pytest.approx(0.85, abs=1e-3)
     assert saturated[0] > 1.25
+
+
+def test_the_measured_objective_by_hand():
+    """Plain errors: feature 1 two scale units off, one step of ridge on c1: 1 + 0.05.
+    Saturated at 4 standard scores: a feature 100 deviations out counts as 4."""
+    config = ResponseConfig(coefficient_step=0.3, ridge=0.05, z_limit=None)
+    value = measured_objective(np.array([1.0]), np.array([1.3]), np.array([3.0]), np.array([2.0]),
+                               False, config)
+    assert value == pytest.approx(1.0 + 0.05)
+    saturated = measured_objective(np.array([100.0]), np.array([1.0]), np.array([0.0]), np.ones(1),
+                                   False, ResponseConfig(ridge=0.0), centre=np.zeros(1))
+    assert saturated == pytest.approx(16.0)
+    paced = measured_objective(np.zeros(1), np.array([np.log(1.25), 0.0, 1.0]), np.zeros(1), np.ones(1),
+                               True, ResponseConfig(ridge=0.05))
+    assert paced == pytest.approx(0.05)              # one pace step up, nothing else
+
+
+def test_the_fit_minimises_the_measured_objective_of_its_own_model():
+    """On features the response models exactly, the fit's answer is a minimum of the measured
+    objective: no coordinate step inside the bounds does better."""
+    response = measure_response(kinked_edit, 3, with_pace=False)
+    scale, centre = np.array([1.0, 2.0, 0.5, 1.0]), np.array([9.0, 4.0, 2.5, 0.0])
+    target = np.array([11.0, 1.0, 2.2, 1.5])
+    config = ResponseConfig()
+    theta = fit_response(target, response, scale, [0.4] * 3, [1.6] * 3, config, centre)
+    best = measured_objective(kinked_edit(theta), theta, target, scale, False, config, centre)
+    for i in range(3):
+        for step in (-0.01, 0.01):
+            moved = theta.copy()
+            moved[i] = np.clip(moved[i] + step, 0.4, 1.6)
+            assert best <= measured_objective(kinked_edit(moved), moved, target, scale, False, config,
+                                              centre) + 1e-9
 
 
 def test_a_response_is_measured_once_per_motion_and_settings(monkeypatch):
