@@ -88,9 +88,9 @@ class GeneratorTrainingConfig:
     """AutoEncoder: after the latent regressors are fit, train a copy of the decoder on the
     latent codes the regressors give for the PAD the classifier reads in each training row,
     instead of the encoder's codes, so that it turns the regressors' answers into the features
-    of rows read as that PAD (:mod:`eemc.generator_training`, step 4).  Off by default: it
-    improves the round trip but not the edits (``docs/generators.md``); False keeps the
-    autoencoder's own decoder, as the thesis does."""
+    of rows read as that PAD (:mod:`eemc.generator_training`, step 4).  Off by default (False
+    keeps the autoencoder's own decoder, as the thesis does); the shipped gait-set
+    AutoEncoder was trained with it (``docs/generators.md``)."""
 
     def __post_init__(self) -> None:
         if not self.methods or any(method not in gen.METHODS for method in self.methods):

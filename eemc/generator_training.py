@@ -35,13 +35,11 @@ for each method :func:`search_method`, :func:`fit_method`, :func:`evaluate_metho
    reconstruction loss wins.  Then the same random search and fit for 5 regressors
    relabelled PAD -> latent (the chosen encoder's codes of the training rows).  Then, only
    with ``decoder_refit`` (off by default), the **decoder refit** (ours, not the
-   thesis's): a copy of the decoder,
-   started from its weights, is trained further, with the same validation clips and early
-   stopping, to map the codes the latent regressors give for the PAD the shipped classifier
+   thesis's): a copy of the decoder, started from its weights, is trained further, with
+   the same validation clips and early stopping, to map the codes the latent regressors give for the PAD the shipped classifier
    reads in each training row to that row's features.  The autoencoder's decoder inverts
    the encoder, but the regressors do not return the encoder's codes: the codes are
-   heavy-tailed (the gait set's Sad rows spread over 15 units of a latent whose Neutral
-   rows spread over 2), the regressors' answer at a label PAD lies far from its rows'
+   heavy-tailed, the regressors' answer at a label PAD lies far from its rows'
    codes, and the decoder's curvature turns that into another emotion (the gait set's
    AutoEncoder generated Angry's PAD as features the classifier reads as Happy).  The
    refit decoder turns the regressors' answer for a PAD into the features of rows the
@@ -52,9 +50,8 @@ for each method :func:`search_method`, :func:`fit_method`, :func:`evaluate_metho
    them (a refit on the regressors' out-of-fold codes improved the held-out rows but not
    the label PADs).  Nothing of a held-out clip is used.  The encoder, the latent
    regressors and the thesis's structure PAD -> XGBoost -> 5 latent -> decoder stay as
-   they are.  It is off by default because the synthesis does not use a generator's
-   features as they are but their change from Neutral to the target, and that change
-   read no better after the refit (``docs/generators.md``).
+   they are.  It is off by default, as the thesis; the shipped gait-set AutoEncoder was
+   trained with it (its effect on the round trip and the edits: ``docs/generators.md``).
 5. **Evaluation on the held-out clips**, as the thesis: per-feature MAE / MSE between
    the features generated from a row's relabelled PAD and the row's real features
    (standardised units, and raw units); the AutoEncoder's reconstruction MAE; and the
