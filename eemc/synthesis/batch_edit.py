@@ -91,7 +91,7 @@ def finish_edit(baseline: Baseline, posed: PoseArrays, coefficients: RuleCoeffic
                 pace: PaceFactors, intensity: float, config: SynthesisConfig,
                 lap: Callable[[str], None]) -> Motion:
     """A :func:`posture_edit` put on its footprints (g5 and the stride), with the pelvis's
-    bounce (c7) and the rules' other edits of every frame (the chest's twist, c8), played
+    bounce (c7) and the rules' other edits of every frame (the chest's twist c8 and sway c9), played
     at the tempo."""
     rules = config.rules.rule_set
     posed = rules.every_frame(posed, coefficients, config.rules, intensity)

@@ -10,7 +10,7 @@ hits in ``docs/synthesis_results.md`` before this module).  So the default fit r
 the features of the *actually edited* motion, through a measured linearisation:
 
 1. **Response** (:func:`measure_response`, once per baseline): the rule parameters
-   theta = (log tempo, log stride, c1, ..., c8) are stepped one at a time one and two
+   theta = (log tempo, log stride, c1, ..., c9) are stepped one at a time one and two
    steps up and down from the identity theta0 = (0, 0, 1, ..., 1) and the baseline is
    edited with each (1 + 4P edits, P parameters); the mean feature sets of the probes
    give, per parameter and side, a parabola through the identity and its two probes.  A
@@ -31,7 +31,7 @@ the features of the *actually edited* motion, through a measured linearisation:
    identity (so parameters the features do not see stay put), started at the bounded
    least-squares answer of the averaged slopes improved by a grid search of each parameter.
 
-Conventions: ``theta`` (P,) is (log k, log s, c1, ..., c8) in :data:`PARAMETER_NAMES`
+Conventions: ``theta`` (P,) is (log k, log s, c1, ..., c9) in :data:`PARAMETER_NAMES`
 order for the shipped rules (the coefficients in their rule table's order); features
 (F,) are raw LMA features in the generator's units.
 """

@@ -386,6 +386,34 @@ def _twist(pose: PoseArrays, coefficients: RuleCoefficients, config: RuleConfig,
     return twist_chest(pose, 1.0 + (factor - 1.0) * intensity)
 
 
+def sway_chest(pose: PoseArrays, factor: float) -> PoseArrays:
+    """c9 on every frame: the chest's sideways bend (the roll, about its own forward axis, of
+    the chest joint's rotation once its twist about the long axis is taken off) multiplied by
+    ``factor`` (>= 0; 1 leaves the pose as it is, 0 holds the chest upright over the pelvis
+    sideways).  Its forward lean and its twist are kept; the head and arms go with it."""
+    if factor == 1.0:
+        return pose
+    index = hum.SPHERICAL_INDEX["chest"]
+    quats = np.array(pose.joint_quaternions)
+    chest = rot.normalize(quats[:, index])
+    # chest = swing * twist: the twist about the local up axis, the swing about an axis
+    # across it (its exponential map has no up part); the swing's forward part is the roll.
+    twist = chest * np.array([0.0, 1.0, 0.0, 1.0])
+    twist = rot.normalize(twist + np.where(np.linalg.norm(twist, axis=-1, keepdims=True) < 1e-12,
+                                           rot.IDENTITY_Q, 0.0))
+    swing = rot.to_exp_map(rot.multiply(chest, rot.conjugate(twist)))
+    swing[:, 0] *= factor
+    quats[:, index] = rot.normalize(rot.multiply(rot.from_exp_map(swing), twist))
+    return pose._replace(joint_quaternions=quats)
+
+
+def _sway(pose: PoseArrays, coefficients: RuleCoefficients, config: RuleConfig,
+          intensity: float) -> PoseArrays:
+    """c9 on every frame (:func:`sway_chest`), its factor moved from 1 by ``intensity``."""
+    factor = max(1.0 + config.sway_gain * (coefficients.c9 - 1.0), 0.0)
+    return sway_chest(pose, 1.0 + (factor - 1.0) * intensity)
+
+
 # ----------------------------------------------------------------- the table
 # Feature subsets: Table 5.4's, whose f-numbers follow Table 4.1 (Table 4.2 of the thesis
 # numbers the same features from 0, one lower), plus the hand speeds and accelerations
@@ -476,6 +504,15 @@ RULES = RuleSet((
          gains=(Gain("twist_gain", 2.0, "the chest's turn about its own long axis is "
                      "multiplied by 1 + gain (c8 - 1), at least 0, in every frame."),),
          every_frame=_twist),
+    Rule("sway", "(ours)", (
+        Coefficient("c9", ("neck_speed", "neck_acceleration_magnitude"),
+                    "the chest's sideways bend over the pelvis (the trunk's sway from side to "
+                    "side over each stride): above 1 more, below 1 less (not in the thesis; "
+                    "among the 25 the neck's speed and acceleration carry it, the gait set's "
+                    "trunk sway directly)."),),
+         gains=(Gain("sway_gain", 1.0, "the chest's sideways bend is multiplied by "
+                     "1 + gain (c9 - 1), at least 0, in every frame."),),
+         every_frame=_sway),
 ), shared_gains=(
     Gain("max_leg_extension", 0.995, "g1 and the foot lock: the pelvis rises only as far as "
          "every planted foot's hip stays within this fraction of the leg length from the foot "
@@ -486,8 +523,8 @@ above it: :mod:`eemc.synthesis.rule_set`).  Adding a rule is adding a row here."
 
 RuleCoefficients = RULES.Coefficients
 """One coefficient per rule (dimensionless; 1.0 = leave the joint as it is): c1, c2, c3_1,
-c3_2, c3_3 (the arm carriage, ours), c4, c5, c6, c7 (the bounce, ours) and c8 (the chest's
-twist, ours)."""
+c3_2, c3_3 (the arm carriage, ours), c4, c5, c6, c7 (the bounce, ours), c8 (the chest's
+twist, ours) and c9 (the chest's sway, ours)."""
 RuleConfig = RULES.Config
 """How far each rule moves its joint per unit of (c - 1), and the limits it respects."""
 COEFFICIENT_NAMES: tuple[str, ...] = RULES.coefficient_names

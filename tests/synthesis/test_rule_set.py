@@ -33,13 +33,13 @@ HAND_SPEEDS = ("l_hand_speed", "r_hand_speed")
 
 # ------------------------------------------------------------ a rule of the test's own
 def _reach(step: RuleStep) -> dict[str, np.ndarray]:
-    """The dummy rule: both wrists (c9 - 1) * gain metres further forward (heading +x)."""
-    forward = (step.coefficients.c9 - 1.0) * step.config.reach_gain
+    """The dummy rule: both wrists (c10 - 1) * gain metres further forward (heading +x)."""
+    forward = (step.coefficients.c10 - 1.0) * step.config.reach_gain
     return {"hands": step.targets["hands"] + np.array([forward, 0.0, 0.0])}
 
 
-REACH = Rule("reach", "test", (Coefficient("c9", HAND_SPEEDS, "wrists forward"),),
-             gains=(Gain("reach_gain", 0.1, "metres per unit of (c9 - 1)"),), move=_reach)
+REACH = Rule("reach", "test", (Coefficient("c10", HAND_SPEEDS, "wrists forward"),),
+             gains=(Gain("reach_gain", 0.1, "metres per unit of (c10 - 1)"),), move=_reach)
 WITH_REACH = RuleSet(RULES.rules + (REACH,), RULES.shared_gains, module=__name__)
 """The shipped table with the dummy rule as its last row (applied first: the arms, the
 chest and the pelvis carry what it did to the hands)."""
@@ -59,13 +59,13 @@ def keyframes(walk):
 
 def test_the_shipped_table_derives_what_the_rules_were():
     assert RULES.coefficient_names == ("c1", "c2", "c3.1", "c3.2", "c3.3", "c4", "c5", "c6", "c7",
-                                     "c8")
+                                     "c8", "c9")
     assert [f.name for f in dataclasses.fields(RuleCoefficients)] == [
-        "c1", "c2", "c3_1", "c3_2", "c3_3", "c4", "c5", "c6", "c7", "c8"]
+        "c1", "c2", "c3_1", "c3_2", "c3_3", "c4", "c5", "c6", "c7", "c8", "c9"]
     assert [f.name for f in dataclasses.fields(RuleConfig)] == [
         "hip_height_gain", "chest_straighten_gain", "chest_slump_gain", "feet_gain",
         "min_foot_separation", "neck_tilt_gain", "neck_straighten_gain", "bounce_gain",
-        "twist_gain", "max_leg_extension"]
+        "twist_gain", "sway_gain", "max_leg_extension"]
     names = [name for group in RULES.target_groups.values() for name in group]
     assert names == ["pelvis", "chest", "left_elbow", "right_elbow", "left_hand", "right_hand",
                      "left_foot", "right_foot"]
@@ -74,12 +74,12 @@ def test_the_shipped_table_derives_what_the_rules_were():
 
 
 def test_a_new_row_gives_its_coefficient_feature_subset_and_gain():
-    assert WITH_REACH.coefficient_names == RULES.coefficient_names + ("c9",)
-    assert WITH_REACH.features["c9"] == HAND_SPEEDS
-    coefficients = WITH_REACH.Coefficients(c9=1.2)
-    assert coefficients.to_dict()["c9"] == 1.2 and coefficients.c1 == 1.0
+    assert WITH_REACH.coefficient_names == RULES.coefficient_names + ("c10",)
+    assert WITH_REACH.features["c10"] == HAND_SPEEDS
+    coefficients = WITH_REACH.Coefficients(c10=1.2)
+    assert coefficients.to_dict()["c10"] == 1.2 and coefficients.c1 == 1.0
     assert WITH_REACH.Coefficients.from_dict(coefficients.to_dict()) == coefficients
-    assert coefficients.lerp(WITH_REACH.Coefficients(), 0.5).c9 == pytest.approx(1.1)
+    assert coefficients.lerp(WITH_REACH.Coefficients(), 0.5).c10 == pytest.approx(1.1)
     config = WITH_REACH.Config()
     assert config.reach_gain == 0.1 and config.rule_set is WITH_REACH
     assert dataclasses.asdict(config)["reach_gain"] == 0.1
@@ -99,7 +99,7 @@ def test_the_fit_finds_the_new_coefficient_and_leaves_the_others():
         generated[FEATURE_INDEX[name]] *= 1.3
     fitted = coef.fit_coefficients(generated, baseline, rules=WITH_REACH)
     assert type(fitted) is WITH_REACH.Coefficients
-    assert fitted.c9 == pytest.approx(1.3, abs=1e-5)     # its features alone, all 1.3 times
+    assert fitted.c10 == pytest.approx(1.3, abs=1e-5)     # its features alone, all 1.3 times
     closed = coef.closed_form_coefficients(generated, baseline, rules=WITH_REACH)
     np.testing.assert_allclose(fitted.as_array(), closed.as_array(), atol=1e-5)
     shipped = coef.fit_coefficients(generated, baseline)
@@ -110,14 +110,14 @@ def test_the_new_rule_moves_the_wrists_and_the_others_carry_it(keyframes):
     pose, planted, stats = keyframes
     neutral = WITH_REACH.apply(pose, WITH_REACH.Coefficients(), planted, stats)
     shipped = RULES.apply(pose, RuleCoefficients(), planted, stats)
-    for group, values in shipped.groups.items():       # c9 = 1 changes nothing
+    for group, values in shipped.groups.items():       # c10 = 1 changes nothing
         np.testing.assert_array_equal(neutral.groups[group], values)
-    reach = WITH_REACH.apply(pose, WITH_REACH.Coefficients(c9=1.5), planted, stats)
+    reach = WITH_REACH.apply(pose, WITH_REACH.Coefficients(c10=1.5), planted, stats)
     moved = reach.groups["hands"] - neutral.groups["hands"]
     np.testing.assert_allclose(moved, np.broadcast_to([0.05, 0.0, 0.0], moved.shape), atol=1e-6)
     np.testing.assert_array_equal(reach.groups["elbows"], neutral.groups["elbows"])
     # The pelvis raise (g1) carries the moved wrists up with the rest of the upper body.
-    lifted = WITH_REACH.apply(pose, WITH_REACH.Coefficients(c1=1.2, c9=1.5), planted, stats)
+    lifted = WITH_REACH.apply(pose, WITH_REACH.Coefficients(c1=1.2, c10=1.5), planted, stats)
     rise = lifted.point("pelvis")[:, 1] - reach.point("pelvis")[:, 1]
     np.testing.assert_allclose(lifted.groups["hands"][..., 1] - reach.groups["hands"][..., 1],
                                np.repeat(rise[:, None], 2, axis=1), atol=1e-12)
@@ -149,9 +149,9 @@ def test_the_synthesizer_runs_a_table_it_is_given(walk):
                    .synthesize(walk, (0.0, 0.5, 0.0))
                    for config in (posture, dataclasses.replace(posture, rules=WITH_REACH.Config()))]
     shipped, reach = results
-    assert reach.coefficients.c9 == pytest.approx(1.3, abs=1e-5)
+    assert reach.coefficients.c10 == pytest.approx(1.3, abs=1e-5)
     record = reach.to_json()
-    assert record["coefficients"]["c9"] == pytest.approx(1.3, abs=1e-5)
+    assert record["coefficients"]["c10"] == pytest.approx(1.3, abs=1e-5)
     assert record["config"]["rules"]["reach_gain"] == 0.1
     np.testing.assert_allclose(reach.coefficients.as_array()[:-1],
                                shipped.coefficients.as_array(), atol=1e-6)
