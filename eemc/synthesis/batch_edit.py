@@ -30,7 +30,7 @@ from eemc.synthesis.ik import IKSolver
 from eemc.synthesis.pace import PaceFactors
 from eemc.synthesis.pose_offsets import (PoseArrays, apply_offsets, hold_planted,
                                          interpolate_offsets, offsets_between, scale_offsets)
-from eemc.synthesis.response import Response, measure_response
+from eemc.synthesis.response import PACE_PARAMETERS, Response, measure_response
 from eemc.synthesis.rule_pose import RulePose, rotate
 from eemc.synthesis.rules import RuleCoefficients
 
@@ -141,7 +141,7 @@ def with_response(baseline: Baseline, solver: IKSolver, config: SynthesisConfig)
 
 RESPONSE_CACHE_SIZE = 16
 """Responses remembered per process (the app reopening a clip, a report editing one baseline
-with several synthesizers): each costs 49 probe edits."""
+with several synthesizers): each costs 93 probe edits (53 single, 40 for the arm rules' pairs)."""
 _RESPONSES: dict[tuple, Response] = {}
 _RESPONSES_LOCK = threading.Lock()
 
@@ -199,4 +199,17 @@ def _measure(baseline: Baseline, solver: IKSolver, config: SynthesisConfig) -> R
         edited = finish_edit(probe, posed, coefficients, pace, 1.0, config, unposed)
         return mean_features(edited, probe.lma_config)
 
-    return measure_response(edit_features, num_coefficients, with_pace, settings)
+    return measure_response(edit_features, num_coefficients, with_pace, settings,
+                            interacting_indices(settings, rules.coefficient_names, with_pace))
+
+
+def interacting_indices(settings, coefficient_names: tuple[str, ...], with_pace: bool) -> list[int]:
+    """Indices into theta of ``settings.interacting`` (a :class:`ResponseConfig`): the pace
+    parameters first when ``with_pace`` (a pace name without pace is left out)."""
+    names = (list(PACE_PARAMETERS) if with_pace else []) + list(coefficient_names)
+    known = set(PACE_PARAMETERS) | set(coefficient_names)
+    unknown = [name for name in settings.interacting if name not in known]
+    if unknown:
+        raise ValueError(f"ResponseConfig.interacting: no parameter {unknown[0]!r} "
+                         f"(the rules' are {', '.join(coefficient_names)})")
+    return [names.index(name) for name in settings.interacting if name in names]

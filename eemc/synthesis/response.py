@@ -67,10 +67,11 @@ class ResponseConfig:
     the pose; here the measured response does.  The pose stays feasible: the IK solver
     and the foot lock bound it."""
     probes_per_side: int = 2
-    """2: probes one and two steps out on each side and a parabola through them (49 probe
-    edits for the shipped rules), which follows the curvature of, e.g., a bowed head's
-    neck-chest distance; 1: one probe two steps out and a straight line to it (25, half
-    the time, and edits that land further from their targets)."""
+    """2: probes one and two steps out on each side and a parabola through them (53 probe
+    edits for the shipped rules, before the :attr:`interacting` pairs'), which follows the
+    curvature of, e.g., a bowed head's neck-chest distance; 1: one probe two steps out and a
+    straight line to it (27, half the time, and edits that land further from their
+    targets)."""
     ridge: float = 0.05
     """Weight of sum((theta - theta0) / step)^2 beside the standardised squared error."""
     z_limit: float | None = 4.0
@@ -79,6 +80,15 @@ class ResponseConfig:
     follow (a head lowered further than the rules can take it) counts no more than one four
     deviations off, so it does not drag every other feature with it; None: plain squared
     errors."""
+    interacting: tuple[str, ...] = ("c3.1", "c3.2", "c3.3", "c4", "c8")
+    """Parameters (``"tempo"``, ``"stride"`` or a rule coefficient's name, as ``"c3.1"``)
+    whose pairwise interactions are probed too: for each pair, one step
+    each way of both at once, four probes, give a cross term per side (4 x 10 = 40 more probe
+    edits for these five).  The arm rules are solved together (``rules.calibrate_arms``
+    sizes the elbows' bend after the abduction and the swing), so one arm rule's effect
+    depends on the others': alone, the elbows' bend c3.2 brings the neutral walk's left hand
+    no nearer the body, with c4 and c8 it takes back the hand's inward move they give.
+    Empty: each parameter's own change only."""
     keyframe_step: int = 10
     """Frames between the keyframes the probe edits solve (the edit itself solves every
     ``SynthesisConfig.keyframe_step``-th): the rules' offsets change slowly over a gait
@@ -105,6 +115,9 @@ class ResponseConfig:
             raise ValueError("ResponseConfig.z_limit must be > 0 or None")
         if self.probes_per_side not in (1, 2):
             raise ValueError("ResponseConfig.probes_per_side must be 1 or 2")
+        object.__setattr__(self, "interacting", tuple(str(name) for name in self.interacting))
+        if len(set(self.interacting)) != len(self.interacting):
+            raise ValueError("ResponseConfig.interacting names a parameter twice")
         if int(self.keyframe_step) != self.keyframe_step or self.keyframe_step < 1:
             raise ValueError("ResponseConfig.keyframe_step must be a whole number >= 1")
         if not (math.isfinite(self.seconds) and self.seconds > 0.0):
@@ -144,18 +157,37 @@ class Response(NamedTuple):
     """(P,) the identity parameters theta0."""
     with_pace: bool
     """Whether theta starts with (log tempo, log stride)."""
+    pairs: np.ndarray = np.zeros((0, 2), dtype=int)
+    """(Q, 2) indices into theta of the parameter pairs whose interaction is modelled."""
+    cross: np.ndarray | None = None
+    """(F, 4Q) cross terms: for each pair (i, j), the change per unit of d_i d_j with both
+    above, i above and j below, i below and j above, both below the identity (the
+    interaction's part of a probe that steps both: f(i, j) - f(i) - f(j) + f(0))."""
 
     def predict(self, theta: np.ndarray) -> np.ndarray:
         """(F,) the modelled mean features after an edit with ``theta`` (P,): the sum of
-        each parameter's own change (interactions between rules are not modelled)."""
+        each parameter's own change and of the modelled pairs' interactions."""
         delta = np.asarray(theta, dtype=float) - self.identity
         above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
-        return (self.base + self.up @ above + self.up_curvature @ (above * above)
-                + self.down @ below + self.down_curvature @ (below * below))
+        features = (self.base + self.up @ above + self.up_curvature @ (above * above)
+                    + self.down @ below + self.down_curvature @ (below * below))
+        if self.cross is not None and len(self.pairs):
+            features = features + self.cross @ pair_products(above, below, self.pairs)
+        return features
+
+
+def pair_products(above: np.ndarray, below: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(4Q,) for each pair (i, j) of ``pairs`` (Q, 2): above_i above_j, above_i below_j,
+    below_i above_j, below_i below_j (``above`` = max(d, 0), ``below`` = min(d, 0), (P,)):
+    each nonzero only in its own quadrant of (d_i, d_j), where it is d_i d_j."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    return np.stack([above[i] * above[j], above[i] * below[j], below[i] * above[j],
+                     below[i] * below[j]], axis=1).reshape(-1)
 
 
 def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coefficients: int,
-                     with_pace: bool, config: ResponseConfig = ResponseConfig()) -> Response:
+                     with_pace: bool, config: ResponseConfig = ResponseConfig(),
+                     interacting: Sequence[int] = ()) -> Response:
     """The response of ``edit_features(theta) -> (F,)`` (the mean features of the baseline
     edited with ``theta``) from probe edits, each parameter stepped up and down alone.
 
@@ -163,7 +195,9 @@ def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coef
     :meth:`ResponseConfig.steps` out on each side, and a straight line to it (no curvature).
     2 (1 + 4P edits): probes one and two steps out, which fix that side's parabola
     f(d) = a d + b d^2: b = (f(2s) - 2 f(s)) / (2 s^2), a = (4 f(s) - f(2s)) / (2 s) (f
-    relative to the identity's features)."""
+    relative to the identity's features).  Then, for each pair of the ``interacting``
+    indices into theta, four probes stepping both at once, one near step each way (4 edits
+    a pair): the cross term of each quadrant, (f(i, j) - f(i) - f(j) + f(0)) / (d_i d_j)."""
     identity = identity_theta(num_coefficients, with_pace)
     steps = config.steps(num_coefficients, with_pace)
     base = np.asarray(edit_features(identity), dtype=float)
@@ -171,6 +205,7 @@ def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coef
     slopes = {1.0: np.zeros(shape), -1.0: np.zeros(shape)}
     curvatures = {1.0: np.zeros(shape), -1.0: np.zeros(shape)}
     multiples = (2.0,) if config.probes_per_side == 1 else (1.0, 2.0)
+    near_changes: dict[tuple[int, float], np.ndarray] = {}
     for i, step in enumerate(steps):
         for sign in (1.0, -1.0):
             changes = []
@@ -178,6 +213,7 @@ def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coef
                 theta = identity.copy()
                 theta[i] += sign * multiple * step
                 changes.append(np.asarray(edit_features(theta), dtype=float) - base)
+            near_changes[(i, sign)] = changes[0]
             signed = sign * step
             if len(changes) == 1:          # a straight line to the probe two steps out
                 slopes[sign][:, i] = changes[0] / (2.0 * signed)
@@ -185,8 +221,21 @@ def measure_response(edit_features: Callable[[np.ndarray], np.ndarray], num_coef
             near, far = changes
             curvatures[sign][:, i] = (far - 2.0 * near) / (2.0 * signed * signed)
             slopes[sign][:, i] = (4.0 * near - far) / (2.0 * signed)
+    pairs = np.array([(i, j) for n, i in enumerate(interacting) for j in interacting[n + 1:]],
+                     dtype=int).reshape(-1, 2)
+    cross = np.zeros((base.shape[0], 4 * len(pairs)))
+    near = multiples[0]
+    for q, (i, j) in enumerate(pairs):
+        for k, (sign_i, sign_j) in enumerate(((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))):
+            theta = identity.copy()
+            theta[i] += sign_i * near * steps[i]
+            theta[j] += sign_j * near * steps[j]
+            both = np.asarray(edit_features(theta), dtype=float) - base
+            cross[:, 4 * q + k] = ((both - near_changes[(i, sign_i)] - near_changes[(j, sign_j)])
+                                   / (sign_i * near * steps[i] * sign_j * near * steps[j]))
     return Response(base=base, up=slopes[1.0], down=slopes[-1.0], up_curvature=curvatures[1.0],
-                    down_curvature=curvatures[-1.0], identity=identity, with_pace=with_pace)
+                    down_curvature=curvatures[-1.0], identity=identity, with_pace=with_pace,
+                    pairs=pairs, cross=cross if len(pairs) else None)
 
 
 def relative_target(baseline_mean: np.ndarray, generated: np.ndarray,
@@ -229,8 +278,9 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
         return identity.copy()
     ridge = math.sqrt(config.ridge) / steps
     # The model in standard scores, one matrix: z(theta) = z0 + M [above, above^2, below, below^2].
-    model = np.hstack([response.up, response.up_curvature, response.down,
-                       response.down_curvature]) / scale[:, None]
+    crossed = response.cross is not None and len(response.pairs) > 0
+    blocks = [response.up, response.up_curvature, response.down, response.down_curvature]
+    model = np.hstack(blocks + ([response.cross] if crossed else [])) / scale[:, None]
     limit = config.z_limit
     if centre is None or limit is None:
         offset = (response.base - target) / scale
@@ -247,7 +297,10 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     def objective(theta: np.ndarray) -> float:
         delta = theta - identity
         above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
-        r = error(model @ np.concatenate([above, above * above, below, below * below]))
+        terms = [above, above * above, below, below * below]
+        if crossed:
+            terms.append(pair_products(above, below, response.pairs))
+        r = error(model @ np.concatenate(terms))
         penalty = ridge * delta
         return float(r @ r + penalty @ penalty)
 

@@ -55,6 +55,58 @@ def test_the_response_of_a_known_edit_is_measured_exactly():
                                    atol=1e-9)
 
 
+CROSS = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [3.0, -1.0, 0.5, 2.0], [0.0, 0.0, 0.0, 0.0]])
+"""(F=4, 4) the interaction of parameters 0 and 1 on feature 2, per quadrant of (d0, d1):
+both up, 0 up and 1 down, 0 down and 1 up, both down (as the arm rules, solved together)."""
+
+
+def interacting_edit(theta: np.ndarray) -> np.ndarray:
+    delta = theta - 1.0
+    quadrant = 2 * int(delta[0] < 0.0) + int(delta[1] < 0.0)
+    return kinked_edit(theta) + CROSS[:, quadrant] * delta[0] * delta[1]
+
+
+def test_an_interaction_of_two_parameters_is_measured_exactly_in_each_quadrant():
+    response = measure_response(interacting_edit, 3, with_pace=False, interacting=(0, 1))
+    np.testing.assert_array_equal(response.pairs, [[0, 1]])
+    np.testing.assert_allclose(response.cross, CROSS, atol=1e-9)
+    np.testing.assert_allclose(response.up, UP, atol=1e-9)         # the single probes as before
+    for theta in ([1.3, 1.2, 0.9], [1.3, 0.7, 1.1], [0.6, 1.4, 1.0], [0.5, 0.8, 1.5]):
+        np.testing.assert_allclose(response.predict(np.array(theta)), interacting_edit(np.array(theta)),
+                                   atol=1e-9)
+    alone = measure_response(interacting_edit, 3, with_pace=False)
+    assert alone.cross is None
+    assert abs(alone.predict(np.array([1.3, 1.2, 1.0]))[2] - interacting_edit(np.array([1.3, 1.2, 1.0]))[2]) > 0.1
+    # 1 + 4P single probes, then 4 per pair
+    calls = []
+    measure_response(lambda theta: calls.append(1) or interacting_edit(theta), 3, False, interacting=(0, 1, 2))
+    assert len(calls) == 1 + 4 * 3 + 4 * 3
+
+
+def test_the_fit_uses_the_interaction():
+    """A target only the interaction explains: feature 2 up by 3 d0 d1 with both up."""
+    response = measure_response(interacting_edit, 3, with_pace=False, interacting=(0, 1))
+    wanted = np.array([1.2, 1.3, 1.0])
+    theta = fit_response(interacting_edit(wanted), response, np.ones(4), [0.4] * 3, [1.8] * 3,
+                         ResponseConfig(ridge=0.0))
+    np.testing.assert_allclose(response.predict(theta), interacting_edit(wanted), atol=1e-4)
+
+
+def test_interacting_parameters_are_named_and_indexed_after_the_pace():
+    from eemc.synthesis.batch_edit import interacting_indices
+    from eemc.synthesis.rules import COEFFICIENT_NAMES
+
+    settings = ResponseConfig(interacting=("c3.2", "tempo", "c8"))
+    assert interacting_indices(settings, COEFFICIENT_NAMES, True) == [
+        2 + COEFFICIENT_NAMES.index("c3.2"), 0, 2 + COEFFICIENT_NAMES.index("c8")]
+    assert interacting_indices(settings, COEFFICIENT_NAMES, False) == [
+        COEFFICIENT_NAMES.index("c3.2"), COEFFICIENT_NAMES.index("c8")]
+    with pytest.raises(ValueError, match="c42"):
+        interacting_indices(ResponseConfig(interacting=("c42",)), COEFFICIENT_NAMES, True)
+    with pytest.raises(ValueError, match="twice"):
+        ResponseConfig(interacting=("c4", "c4"))
+
+
 def test_the_probes_step_each_parameter_one_and_two_steps_up_and_down():
     calls = []
     config = ResponseConfig(coefficient_step=0.2, pace_step=1.5)
