@@ -166,26 +166,20 @@ def fit_over_edits(synthesizer, baseline, change: np.ndarray, theta: np.ndarray,
     from scipy.optimize import minimize
 
     from eemc.synthesis.batch_edit import edit_baseline, keyframe_indices, mean_features
-    from eemc.synthesis.pace import PaceFactors
-    from eemc.synthesis.response import measured_objective
+    from eemc.synthesis.lma_target import parameter_bounds
+    from eemc.synthesis.pace import split_parameters
+    from eemc.synthesis.response import measured_objective, reachable_bounds
 
     config, response = synthesizer.config, baseline.response
-    rules = config.rules.rule_set
     keys = keyframe_indices(baseline.motion.num_frames, config.keyframe_step)
     target = response.base + change
     centre, scale = units
-    pace_count = 2 if response.with_pace else 0
-    low, high = config.response.coefficient_bounds
-    lower, upper = [low] * (theta.shape[0] - pace_count), [high] * (theta.shape[0] - pace_count)
-    if response.with_pace:
-        (k_low, k_high), (s_low, s_high) = config.pace.tempo_bounds, config.pace.stride_bounds
-        lower, upper = [np.log(k_low), np.log(s_low)] + lower, [np.log(k_high), np.log(s_high)] + upper
-    reach = 2.0 * config.response.steps(theta.shape[0] - pace_count, response.with_pace)  # as the fit
-    bounds = list(zip(np.maximum(lower, response.identity - reach), np.minimum(upper, response.identity + reach)))
+    bounds = list(zip(*reachable_bounds(*parameter_bounds(config, response.with_pace), response,
+                                        config.response)))       # as the fit's
 
     def edit(parameters: np.ndarray):
-        pace = PaceFactors(*np.exp(parameters[:2])) if response.with_pace else PaceFactors()
-        coefficients = rules.Coefficients.from_array(parameters[pace_count:])
+        pace, coefficients = split_parameters(parameters, config.rules.rule_set.Coefficients,
+                                              response.with_pace)
         return edit_baseline(baseline, coefficients, pace, keys, 1.0, synthesizer.solver, config)
 
     def objective(parameters: np.ndarray) -> float:

@@ -79,8 +79,8 @@ def config_from_args(args: argparse.Namespace):
     values = dict(seed=args.seed, methods=("ae", "direct") if args.method == "both" else (args.method,),
                   relabel_folds=args.relabel_folds, num_folds=args.folds, num_draws=args.draws,
                   search=args.search, num_boost_rounds=args.rounds, nthread=args.nthread,
-                  architectures=args.architectures, latent_dim=args.latent_dim, max_epochs=args.epochs, patience=args.patience,
-                  tf_threads=args.tf_threads, ablation=not args.no_ablation,
+                  architectures=args.architectures, latent_dim=args.latent_dim, max_epochs=args.epochs,
+                  patience=args.patience, tf_threads=args.tf_threads, ablation=not args.no_ablation,
                   decoder_refit=args.decoder_refit)
     if args.quick:
         values.update(num_draws=3, num_folds=3, relabel_folds=3, architectures=((32, 16),), max_epochs=60,

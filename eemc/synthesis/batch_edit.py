@@ -190,9 +190,7 @@ def _measure(baseline: Baseline, solver: IKSolver, config: SynthesisConfig) -> R
     identity_pose = posture_edit(probe, identity, keys, 1.0, solver, config, unposed)
 
     def edit_features(theta: np.ndarray) -> np.ndarray:
-        pace = PaceFactors(float(np.exp(theta[0])), float(np.exp(theta[1]))) if with_pace \
-            else PaceFactors()
-        coefficients = rules.Coefficients.from_array(theta[2:] if with_pace else theta)
+        pace, coefficients = pace_rules.split_parameters(theta, rules.Coefficients, with_pace)
         # The tempo and stride probes keep the identity's posture: its IK is solved once.
         posed = identity_pose if coefficients == identity else posture_edit(
             probe, coefficients, keys, 1.0, solver, config, unposed)

@@ -182,19 +182,23 @@ def fit_by_response(generated: np.ndarray, baseline: Baseline, config: Synthesis
     target = generated if reference is None else relative_target(response.base, generated,
                                                                  reference)
     centre, scale = (None, np.maximum(np.abs(response.base), 1e-6)) if units is None else units
-    rules = config.rules.rule_set
-    count = len(rules.Coefficients().as_array())
+    lower, upper = parameter_bounds(config, response.with_pace)
+    theta = fit_response(target, response, scale, lower, upper, config.response, centre)
+    return pace_rules.split_parameters(theta, config.rules.rule_set.Coefficients, response.with_pace)
+
+
+def parameter_bounds(config: SynthesisConfig, with_pace: bool) -> tuple[list[float], list[float]]:
+    """(P,), (P,) the bounds of the response fit's parameters: log tempo and log stride
+    (``config.pace``) when ``with_pace``, then every rule coefficient
+    (``config.response.coefficient_bounds``)."""
+    count = len(config.rules.rule_set.coefficient_names)
     low, high = config.response.coefficient_bounds
     lower, upper = [low] * count, [high] * count
-    if response.with_pace:
+    if with_pace:
         (k_low, k_high), (s_low, s_high) = config.pace.tempo_bounds, config.pace.stride_bounds
         lower = [math.log(k_low), math.log(s_low)] + lower
         upper = [math.log(k_high), math.log(s_high)] + upper
-    theta = fit_response(target, response, scale, lower, upper, config.response, centre)
-    if not response.with_pace:
-        return PaceFactors(), rules.Coefficients.from_array(theta)
-    pace = PaceFactors(float(math.exp(theta[0])), float(math.exp(theta[1])))
-    return pace, rules.Coefficients.from_array(theta[2:])
+    return lower, upper
 
 
 def fit_open_loop(generated: np.ndarray, baseline: Baseline,

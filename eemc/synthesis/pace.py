@@ -344,6 +344,16 @@ def fit_pace(generated: np.ndarray, baseline_features: np.ndarray, sensitivities
     return PaceFactors(float(math.exp(x[0])), float(math.exp(x[1])))
 
 
+def split_parameters(theta: np.ndarray, coefficients_type, with_pace: bool):
+    """The response fit's parameters ``theta`` (P,: log tempo, log stride when
+    ``with_pace``, then the rule coefficients) as (:class:`PaceFactors`, an instance of
+    ``coefficients_type``, the rule set's coefficient dataclass)."""
+    if not with_pace:
+        return PaceFactors(), coefficients_type.from_array(theta)
+    return (PaceFactors(float(math.exp(theta[0])), float(math.exp(theta[1]))),
+            coefficients_type.from_array(theta[2:]))
+
+
 def check_gait_length(motion: Motion, planted: np.ndarray, path=None) -> None:
     """Raise InputError for a clip whose feet change contact but that holds no full step."""
     changes = np.any(np.diff(np.asarray(planted, dtype=int), axis=0) != 0)

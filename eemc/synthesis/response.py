@@ -160,20 +160,31 @@ class Response(NamedTuple):
     pairs: np.ndarray = np.zeros((0, 2), dtype=int)
     """(Q, 2) indices into theta of the parameter pairs whose interaction is modelled."""
     cross: np.ndarray | None = None
-    """(F, 4Q) cross terms: for each pair (i, j), the change per unit of d_i d_j with both
-    above, i above and j below, i below and j above, both below the identity (the
-    interaction's part of a probe that steps both: f(i, j) - f(i) - f(j) + f(0))."""
+    """(F, 4Q) cross terms, None when no pair is modelled: for each pair (i, j), the change
+    per unit of d_i d_j with both above, i above and j below, i below and j above, both below
+    the identity (the interaction's part of a probe that steps both: f(i, j) - f(i) - f(j)
+    + f(0))."""
+
+    def matrix(self) -> np.ndarray:
+        """(F, 4P + 4Q) the model as one matrix: change = matrix @ :meth:`terms`."""
+        blocks = [self.up, self.up_curvature, self.down, self.down_curvature]
+        return np.hstack(blocks if self.cross is None else blocks + [self.cross])
+
+    def terms(self, theta: np.ndarray) -> np.ndarray:
+        """(4P + 4Q,) what :meth:`matrix` multiplies for ``theta`` (P,): above, above^2,
+        below, below^2 (above = max(d, 0), below = min(d, 0), d = theta - identity), then
+        the modelled pairs' :func:`pair_products`."""
+        delta = np.asarray(theta, dtype=float) - self.identity
+        above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
+        terms = [above, above * above, below, below * below]
+        if self.cross is not None:
+            terms.append(pair_products(above, below, self.pairs))
+        return np.concatenate(terms)
 
     def predict(self, theta: np.ndarray) -> np.ndarray:
         """(F,) the modelled mean features after an edit with ``theta`` (P,): the sum of
         each parameter's own change and of the modelled pairs' interactions."""
-        delta = np.asarray(theta, dtype=float) - self.identity
-        above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
-        features = (self.base + self.up @ above + self.up_curvature @ (above * above)
-                    + self.down @ below + self.down_curvature @ (below * below))
-        if self.cross is not None and len(self.pairs):
-            features = features + self.cross @ pair_products(above, below, self.pairs)
-        return features
+        return self.base + self.matrix() @ self.terms(theta)
 
 
 def pair_products(above: np.ndarray, below: np.ndarray, pairs: np.ndarray) -> np.ndarray:
@@ -270,38 +281,17 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     wanted = (target - response.base) / scale
     identity = response.identity
     steps = config.steps(identity.shape[0] - (2 if response.with_pace else 0), response.with_pace)
-    # The model is never extrapolated: the fit stays within the farthest probes (a rule
-    # that saturates, as g2's straightening does at c2 = 1.5, would be read as going on).
-    lower = np.maximum(np.asarray(lower, dtype=float), identity - 2.0 * steps)
-    upper = np.minimum(np.asarray(upper, dtype=float), identity + 2.0 * steps)
+    lower, upper = reachable_bounds(lower, upper, response, config)
     if np.allclose(wanted, 0.0):
         return identity.copy()
     ridge = math.sqrt(config.ridge) / steps
-    # The model in standard scores, one matrix: z(theta) = z0 + M [above, above^2, below, below^2].
-    crossed = response.cross is not None and len(response.pairs) > 0
-    blocks = [response.up, response.up_curvature, response.down, response.down_curvature]
-    model = np.hstack(blocks + ([response.cross] if crossed else [])) / scale[:, None]
-    limit = config.z_limit
-    if centre is None or limit is None:
-        offset = (response.base - target) / scale
-
-        def error(change: np.ndarray) -> np.ndarray:
-            return change + offset
-    else:
-        z0 = (response.base - np.asarray(centre, dtype=float)) / scale
-        goal = limit * np.tanh((z0 + wanted) / limit)
-
-        def error(change: np.ndarray) -> np.ndarray:
-            return limit * np.tanh((z0 + change) / limit) - goal
+    # The model in standard scores, one matrix: z(theta) = z0 + M response.terms(theta).
+    model = response.matrix() / scale[:, None]
+    error = _feature_error(response.base, target, scale, centre, config.z_limit)
 
     def objective(theta: np.ndarray) -> float:
-        delta = theta - identity
-        above, below = np.maximum(delta, 0.0), np.minimum(delta, 0.0)
-        terms = [above, above * above, below, below * below]
-        if crossed:
-            terms.append(pair_products(above, below, response.pairs))
-        r = error(model @ np.concatenate(terms))
-        penalty = ridge * delta
+        r = error(model @ response.terms(theta))
+        penalty = ridge * (theta - identity)
         return float(r @ r + penalty @ penalty)
 
     # Powell searches one direction at a time, so it cannot cross a parameter's flat side:
@@ -319,6 +309,30 @@ def fit_response(target: np.ndarray, response: Response, scale: np.ndarray,
     return best if objective(best) <= objective(start) else start
 
 
+def reachable_bounds(lower, upper, response: Response,
+                     config: ResponseConfig = ResponseConfig()) -> tuple[np.ndarray, np.ndarray]:
+    """(P,), (P,) ``lower`` and ``upper`` narrowed to the farthest probes, two steps either
+    side of the identity: the model is never extrapolated (a rule that saturates, as g2's
+    straightening does at c2 = 1.5, would be read as going on)."""
+    identity = response.identity
+    reach = 2.0 * config.steps(identity.shape[0] - (2 if response.with_pace else 0), response.with_pace)
+    return (np.maximum(np.asarray(lower, dtype=float), identity - reach),
+            np.minimum(np.asarray(upper, dtype=float), identity + reach))
+
+
+def _feature_error(reference: np.ndarray, target: np.ndarray, scale: np.ndarray,
+                   centre: np.ndarray | None, limit: float | None) -> Callable[[np.ndarray], np.ndarray]:
+    """``error(change)`` (F,): the error against ``target`` (F,) of the features
+    ``reference`` + ``change`` * ``scale`` (``change`` in units of ``scale``), saturated at
+    ``limit`` standard scores about ``centre`` (plain where either is None)."""
+    wanted = (target - reference) / scale
+    if centre is None or limit is None:
+        return lambda change: change - wanted
+    z0 = (reference - np.asarray(centre, dtype=float)) / scale
+    goal = limit * np.tanh((z0 + wanted) / limit)
+    return lambda change: limit * np.tanh((z0 + change) / limit) - goal
+
+
 def measured_objective(features: np.ndarray, theta: np.ndarray, target: np.ndarray,
                        scale: np.ndarray, with_pace: bool, config: ResponseConfig = ResponseConfig(),
                        centre: np.ndarray | None = None) -> float:
@@ -330,12 +344,7 @@ def measured_objective(features: np.ndarray, theta: np.ndarray, target: np.ndarr
     it over real edits to show what a fit that sees the edit itself would reach."""
     scale = np.maximum(np.asarray(scale, dtype=float), 1e-12)
     features, target = np.asarray(features, dtype=float), np.asarray(target, dtype=float)
-    if centre is None or config.z_limit is None:
-        error = (features - target) / scale
-    else:
-        limit, centre = config.z_limit, np.asarray(centre, dtype=float)
-        error = limit * (np.tanh((features - centre) / scale / limit)
-                         - np.tanh((target - centre) / scale / limit))
+    error = _feature_error(features, target, scale, centre, config.z_limit)(np.zeros_like(features))
     theta = np.asarray(theta, dtype=float)
     count = theta.shape[0] - (len(PACE_PARAMETERS) if with_pace else 0)
     penalty = math.sqrt(config.ridge) / config.steps(count, with_pace) * (theta - identity_theta(count, with_pace))

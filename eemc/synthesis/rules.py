@@ -360,6 +360,16 @@ def _bounce(coefficients: RuleCoefficients, config: RuleConfig) -> float:
     return max(1.0 + config.bounce_gain * (coefficients.c7 - 1.0), 0.0)
 
 
+def _chest_twist(pose: PoseArrays) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """A copy of the pose's joint quaternions (K, J, 4), the chest's index, its rotation
+    (K, 4; w >= 0) and the angle (K,) of its twist about its own long axis (the local up
+    axis; radians in (-pi, pi]): chest = swing * twist(angle)."""
+    index = hum.SPHERICAL_INDEX["chest"]
+    quats = np.array(pose.joint_quaternions)
+    chest = quats[:, index] * np.where(quats[:, index, 3:] < 0.0, -1.0, 1.0)
+    return quats, index, chest, 2.0 * np.arctan2(chest[:, 1], chest[:, 3])
+
+
 def twist_chest(pose: PoseArrays, factor: float) -> PoseArrays:
     """c8 on every frame: the chest's turn about its own long axis (the twist part, about the
     local up axis, of the chest joint's rotation) multiplied by ``factor``
@@ -367,10 +377,7 @@ def twist_chest(pose: PoseArrays, factor: float) -> PoseArrays:
     and the arms turn with the chest; the legs are not touched."""
     if factor == 1.0:
         return pose
-    index = hum.SPHERICAL_INDEX["chest"]
-    quats = np.array(pose.joint_quaternions)
-    chest = quats[:, index] * np.where(quats[:, index, 3:] < 0.0, -1.0, 1.0)   # w >= 0
-    angle = 2.0 * np.arctan2(chest[:, 1], chest[:, 3])                           # (-pi, pi]
+    quats, index, chest, angle = _chest_twist(pose)
     # chest = swing * twist(angle), the twist turning the chest about its own long axis before
     # the swing leans it (so a slumped chest turns about its spine and the head stays over it);
     # swing * twist(factor * angle) is the chest turned (factor - 1) * angle more about that axis.
@@ -393,14 +400,10 @@ def sway_chest(pose: PoseArrays, factor: float) -> PoseArrays:
     sideways).  Its forward lean and its twist are kept; the head and arms go with it."""
     if factor == 1.0:
         return pose
-    index = hum.SPHERICAL_INDEX["chest"]
-    quats = np.array(pose.joint_quaternions)
-    chest = rot.normalize(quats[:, index])
+    quats, index, chest, angle = _chest_twist(pose)
     # chest = swing * twist: the twist about the local up axis, the swing about an axis
     # across it (its exponential map has no up part); the swing's forward part is the roll.
-    twist = chest * np.array([0.0, 1.0, 0.0, 1.0])
-    twist = rot.normalize(twist + np.where(np.linalg.norm(twist, axis=-1, keepdims=True) < 1e-12,
-                                           rot.IDENTITY_Q, 0.0))
+    twist = rot.from_axis_angle(rot.UP, angle)
     swing = rot.to_exp_map(rot.multiply(chest, rot.conjugate(twist)))
     swing[:, 0] *= factor
     quats[:, index] = rot.normalize(rot.multiply(rot.from_exp_map(swing), twist))
