@@ -7,7 +7,8 @@
 For each seed the run's own policy walks from the seed's start for 1.5 s, then until its
 reference reaches ``--phase``; the character switches to the emotion policy listed in the
 run file's ``emotion_policies`` (carrying its simulated state over,
-:meth:`spacetime.character.SpacetimeCharacter.switch_policy`, or where that run file says
+:meth:`spacetime.character.SpacetimeCharacter.switch_policy` or, for a DeepMimic run file,
+:meth:`eemc.sim.policy_character.PolicyCharacter.switch_policy`; or where that run file says
 ``"takes_over_state": false``, starting from its reference state there) and walks ``--seconds``; then,
 at the same phase, back to the run's own policy, which starts from its reference state moved
 to where the character stands (or, with ``--back-carries-state``, takes over the simulated
@@ -28,8 +29,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from eemc.emotions import preset_emotion  # noqa: E402
-from eemc.sim import policy_run  # noqa: E402
-from spacetime.env import CONTROL_HZ  # noqa: E402
+from eemc.sim import policy_run, scene  # noqa: E402
+from eemc.sim.physics_character import CONTROL_TIME_STEP  # noqa: E402
 
 DEFAULT_RUN = ROOT / "data" / "policies" / "walk.json"
 
@@ -37,10 +38,9 @@ DEFAULT_RUN = ROOT / "data" / "policies" / "walk.json"
 def walk_to_phase(character, phase: float, limit_steps: int = 150) -> bool:
     """Step until the reference's phase is within half a control step of ``phase``; False on
     a fall."""
-    tolerance = 0.5 / (CONTROL_HZ * character.env.clip.duration)
+    tolerance = 0.5 * CONTROL_TIME_STEP / character.reference.duration
     for _ in range(limit_steps):
-        now = character.env.clip.phase(character.env.time)
-        if abs((now - phase + 0.5) % 1.0 - 0.5) <= tolerance:
+        if abs((character.phase - phase + 0.5) % 1.0 - 0.5) <= tolerance:
             return True
         if not character.control_step():
             return False
@@ -49,10 +49,10 @@ def walk_to_phase(character, phase: float, limit_steps: int = 150) -> bool:
 
 def survive(character, seconds: float) -> float:
     """Seconds walked, up to ``seconds``, before a fall."""
-    steps = int(round(seconds * CONTROL_HZ))
+    steps = int(round(seconds / CONTROL_TIME_STEP))
     for step in range(steps):
         if not character.control_step():
-            return step / CONTROL_HZ
+            return step * CONTROL_TIME_STEP
     return seconds
 
 
@@ -74,7 +74,7 @@ def main() -> int:
     if path is None:
         print(f"{args.run}: lists no emotion policy for {emotion}", file=sys.stderr)
         return 2
-    own, _ = policy_run.load_policy(run)
+    own, reference = policy_run.load_policy(run)
     other_run = policy_run.load_run_file(path)
     other, _ = policy_run.load_policy(other_run)
     carry = other_run.takes_over_state      # as the application switches
@@ -83,9 +83,11 @@ def main() -> int:
           f"{args.phase}, fade {args.fade} s, {args.seconds} s after each switch")
     to, back, jumps = [], [], []
     for seed in range(args.seeds):
-        character = own.character()
+        client = scene.connect()
+        character = policy_run.make_character(run, own, reference, client, scene.load_ground(client),
+                                              show=False)
         try:
-            character.reset(np.random.default_rng(seed).uniform(0.0, character.env.clip.duration))
+            character.reset(np.random.default_rng(seed).uniform(0.0, reference.duration))
             if not (survive(character, 1.5) == 1.5 and walk_to_phase(character, args.phase)):
                 print(f"seed {seed}: the run's own policy fell before the switch")
                 continue
@@ -93,17 +95,17 @@ def main() -> int:
             to.append(survive(character, args.seconds))
             line = f"seed {seed}: {emotion} policy {to[-1]:.2f} s"
             if to[-1] == args.seconds and walk_to_phase(character, args.phase):
-                before = character.env.simulated_pose().root_position
+                before = character.pose_state().root_position
                 # a start from the reference state has nothing to fade from
                 character.switch_policy(own, args.fade if args.back_carries_state else 0.0,
                                         carry_state=args.back_carries_state)
-                jumps.append(float(np.linalg.norm(character.env.simulated_pose().root_position
-                                                  - before)))
+                jumps.append(float(np.linalg.norm(character.pose_state().root_position - before)))
                 back.append(survive(character, args.seconds))
                 line += f", back {back[-1]:.2f} s (root moved {100 * jumps[-1]:.1f} cm)"
             print(line)
         finally:
             character.close()
+            scene.import_pybullet().disconnect(client)
     full = lambda values: sum(v == args.seconds for v in values)
     print(f"to {emotion}: {full(to)} of {len(to)} walked {args.seconds} s; back: {full(back)} of "
           f"{len(back)}" + (f", root moved at most {100 * max(jumps):.1f} cm" if jumps else ""))

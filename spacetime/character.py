@@ -34,7 +34,7 @@ from eemc.sim import physics_character as pc
 from eemc.sim import scene
 from spacetime.checkpoints import PolicySnapshot
 from spacetime.env import (ACTION_LIMIT, CONTROL_HZ, ReferenceClip, SpacetimeEnv,
-                           action_to_targets, build_observation, reference_motion_path)
+                           io_observation, io_targets, reference_motion_path)
 from spacetime.runner import run_environment
 
 
@@ -113,6 +113,11 @@ class SpacetimeCharacter:
         self._fade = None
         self._show()
 
+    @property
+    def phase(self) -> float:
+        """Where in its reference's cycle the character is, [0, 1)."""
+        return float(self.env.clip.phase(self.env.time))
+
     def switch_policy(self, policy: SpacetimePolicy, fade_seconds: float = 0.5,
                       carry_state: bool = True) -> None:
         """Drive the character with ``policy`` from now on, without stopping it: the
@@ -133,13 +138,13 @@ class SpacetimeCharacter:
         try:
             env.reset(options={"phase": phase, "mode": "test"})
             observation = env.place(state if carry_state else
-                                    _moved_to(env.simulated_pose(), state))
+                                    pc.moved_to(env.simulated_pose(), state))
         except BaseException:
             env.close()
             raise
         old = _PolicyFade(self.policy, self.env.clip, self.env.time, self.elapsed,
                           max(float(fade_seconds), 0.0), self.env.use_global_root_ori,
-                          self.env.condition)
+                          self.env.condition, self.env.io, self.env.offset)
         self.env.close()
         self.env, self.policy, self.reference = env, policy, env.clip.motion
         self._observation = observation
@@ -186,21 +191,6 @@ class SpacetimeCharacter:
                            self.env.simulated_pose().to_motion(), 0)
 
 
-def _moved_to(state: pc.PoseState, where: pc.PoseState) -> pc.PoseState:
-    """``state`` turned about the vertical and moved on the ground so that its root stands
-    where ``where``'s does, heading the same way (its height and joints kept; the root's
-    velocities turned with it)."""
-    turn = rot.from_axis_angle(rot.UP, rot.heading_angle(where.root_rotation)
-                               - rot.heading_angle(state.root_rotation))
-    position = np.array(state.root_position, dtype=float)
-    position[[0, 2]] = np.asarray(where.root_position)[[0, 2]]
-    return pc.PoseState(position, rot.normalize(rot.multiply(turn, state.root_rotation)),
-                        state.joint_quaternions, state.hinge_angles,
-                        rot.rotate(turn, state.root_linear_velocity),
-                        rot.rotate(turn, state.root_angular_velocity),
-                        state.joint_angular_velocities, state.hinge_velocities)
-
-
 def _test_env(policy: SpacetimePolicy) -> SpacetimeEnv:
     """The policy's environment in test mode, on its reference, with no time limit."""
     env_args = dict(policy.env_args)
@@ -226,17 +216,22 @@ class _PolicyFade:
     global_root: bool
     condition: np.ndarray | None = None
     """Its PAD, for a conditioned policy (appended to its observation)."""
+    io: str = "spacetime"
+    """Its environment's state and action layout (:data:`spacetime.env.IO_LAYOUTS`)."""
+    offset: object = None
+    """Its environment's DeepMimic target offset (``SpacetimeEnv.offset``), or None."""
 
     def blend(self, links, weight: float, edit_targets=None):
         """An ``edit_targets`` for :meth:`SpacetimeEnv.step`: the old policy's PD targets for
         the character's ``links`` now, slerped towards the new policy's by ``weight``, then
         ``edit_targets`` (the caller's own edit) if given."""
-        observation = build_observation(self.clip.phase(self.time), links, self.global_root,
-                                        self.condition)
+        observation = io_observation(self.io, self.clip.phase(self.time), links, self.global_root,
+                                     self.condition)
         action = np.clip(self.policy.snapshot.act(observation)[0].astype(np.float64),
                          -ACTION_LIMIT, ACTION_LIMIT)
-        old_quaternions, old_hinges = action_to_targets(
-            action, self.clip.feed_forward(self.time) if self.policy.with_ffc else None)
+        old_quaternions, old_hinges = io_targets(
+            self.io, action, self.clip.feed_forward(self.time) if self.policy.with_ffc else None,
+            self.offset, self.clip.phase(self.time))
         self.time += 1.0 / CONTROL_HZ
 
         def blended(quaternions, hinges):

@@ -33,6 +33,18 @@ reference's joint angles (exponential maps) at its key frames, interpolated
 linearly by phase.  The policy is the feedback controller (FBC).
 ``with_ffc=False`` removes the reference term (the action is the whole target).
 Actions are clipped to [-pi, pi].
+
+``io="deepmimic"`` gives the environment a DeepMimic policy's state and action instead
+(:mod:`eemc.sim.deepmimic_policy`: 197 numbers with the link rotations as w, x, y, z and
+the root in the heading frame; 36 numbers, an angle and an axis per spherical joint, the
+whole PD target with no FFC), so a DeepMimic policy trained by others can be trained on
+further here (a warm start, :mod:`spacetime.deepmimic_warm_start`) and played again as a
+DeepMimic policy.  It needs ``with_ffc=False`` and the default ``use_global_root_ori``
+has no effect on it.  ``offset_from`` (a task, e.g. "walk": the reference the DeepMimic
+policy was trained on) is its feed-forward term: every target is moved by how this
+environment's reference differs from that one at the same phase
+(:class:`eemc.sim.deepmimic_policy.TargetOffset`), so the policy starts out walking this
+reference's poses and learns the feedback that keeps them upright.
 ``step(action, edit_targets=f)`` passes those targets (joint quaternions
 (8, 4), hinge angles (4,) radians) through ``f`` before the character gets
 them: per-frame emotion synthesis edits the simulated character's PD targets
@@ -72,6 +84,7 @@ from eemc import humanoid as hum
 from eemc import rotations as rot
 from eemc.errors import InputError
 from eemc.motion import Motion, load_motion
+from eemc.sim import deepmimic_policy as dmp
 from eemc.sim import physics_character as pc
 from eemc.sim import scene
 from spacetime import bounds as stb
@@ -86,6 +99,8 @@ ACTION_SIZE = 3 * hum.NUM_SPHERICAL + hum.NUM_HINGE
 ACTION_LIMIT = math.pi
 """Actions are clipped to ±this, radians."""
 MODES = ("train", "test")
+IO_LAYOUTS = ("spacetime", "deepmimic")
+"""``io``: whose state and action the environment speaks (module docstring)."""
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
@@ -185,6 +200,28 @@ def build_observation(phase: float, links: pc.LinkStates, global_root: bool,
         np.concatenate([linear, angular], axis=1).ravel(),
         () if condition is None else condition,
     ]).astype(np.float32)
+
+
+def io_observation(io: str, phase: float, links: pc.LinkStates, global_root: bool,
+                   condition: np.ndarray | None = None) -> np.ndarray:
+    """The observation (float32) an environment with ``io`` (:data:`IO_LAYOUTS`) gives:
+    :func:`build_observation`, or a DeepMimic policy's state followed by ``condition``."""
+    if io == "deepmimic":
+        state = dmp.build_state(phase, links)
+        return np.concatenate([state, () if condition is None else condition]).astype(np.float32)
+    return build_observation(phase, links, global_root, condition)
+
+
+def io_targets(io: str, action: np.ndarray, feed_forward: np.ndarray | None,
+               offset: "dmp.TargetOffset | None" = None, phase: float = 0.0
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """PD targets (joint quaternions (8, 4), hinge angles (4,) radians) of an action of an
+    environment with ``io``: :func:`action_to_targets`, or a DeepMimic action decoded and
+    moved by ``offset`` at ``phase`` where given."""
+    if io == "deepmimic":
+        targets = dmp.decode_action(action)
+        return targets if offset is None else offset.apply(phase, *targets)
+    return action_to_targets(action, feed_forward)
 
 
 REFERENCE_TABLE_HZ = 600
@@ -334,7 +371,9 @@ class SpacetimeEnv(gymnasium.Env):
     ``tracking`` (:mod:`spacetime.tracking`; None: survival reward alone), ``pad`` (a PAD
     appended to the observation: a conditioned policy played on one reference) and
     ``references`` (a list of {"motion", "pad"}: conditioned training, one drawn per
-    episode; :mod:`spacetime.conditioning`).
+    episode; :mod:`spacetime.conditioning`), ``io`` (:data:`IO_LAYOUTS`: "deepmimic"
+    for a DeepMimic policy's state and action) and ``offset_from`` (with it: the task whose
+    reference a DeepMimic policy's targets are moved from, module docstring).
     """
 
     metadata = {"render_modes": [], "render_fps": CONTROL_HZ}
@@ -349,8 +388,15 @@ class SpacetimeEnv(gymnasium.Env):
                  motion: str | os.PathLike | Motion | None = None,
                  sim_hz: int = DEFAULT_SIM_HZ, max_episode_seconds: float = MAX_EPISODE_SECONDS,
                  mode: str = "train", record_contacts: bool | None = None,
-                 tracking: dict | None = None, pad=None, references=None):
+                 tracking: dict | None = None, pad=None, references=None, io: str = "spacetime",
+                 offset_from: str | None = None):
         super().__init__()
+        if io not in IO_LAYOUTS:
+            raise InputError(f"io must be one of {IO_LAYOUTS}, got {io!r}")
+        if io == "deepmimic" and with_ffc:
+            raise InputError('io "deepmimic" acts with whole PD targets: give with_ffc false')
+        if offset_from is not None and io != "deepmimic":
+            raise InputError('offset_from moves a DeepMimic policy\'s targets: it needs io "deepmimic"')
         if model != "humanoid3d":
             raise InputError(f"model {model!r} is not supported; only humanoid3d is")
         if engine != "pybullet":
@@ -378,10 +424,15 @@ class SpacetimeEnv(gymnasium.Env):
             self.clips.append(ReferenceClip(reference))
         self.conditions = [None if entry_pad is None else stc.checked_pad(entry_pad)
                            for _, entry_pad in entries]
+        base = None if offset_from is None else load_motion(motion_file_for(offset_from, model))
+        self.offsets = [None if base is None else dmp.TargetOffset.between(base, clip.motion)
+                        for clip in self.clips]
         self.clip = self.clips[0]
         self.motion_source = self.motion_sources[0]
         self.condition = self.conditions[0]
         """The PAD (3,) appended to every observation (a conditioned policy's), or None."""
+        self.offset = self.offsets[0]
+        """The feed-forward offset of a DeepMimic policy's targets (``offset_from``), or None."""
         self.reference_index = 0
         self.tracking = stt.TrackingConfig.from_arguments(tracking)
         self.bounds = stb.load_bounds(resolve_data_path(bound))
@@ -391,6 +442,7 @@ class SpacetimeEnv(gymnasium.Env):
         self.rel_endeffector = bool(rel_endeffector)
         self.use_global_root_ori = bool(use_global_root_ori)
         self.with_ffc = bool(with_ffc)
+        self.io = io
         self.record_contact = bool(record_contact if record_contacts is None else record_contacts)
         self.record_torques = bool(record_torques)
         self.enable_draw = bool(enable_draw)
@@ -401,8 +453,9 @@ class SpacetimeEnv(gymnasium.Env):
         self.max_episode_seconds = float(max_episode_seconds)
 
         obs_size = OBS_SIZE + (0 if self.condition is None else stc.CONDITION_SIZE)
+        self.action_size = dmp.ACTION_SIZE if io == "deepmimic" else ACTION_SIZE
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (obs_size,), np.float32)
-        self.action_space = gymnasium.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, (ACTION_SIZE,),
+        self.action_space = gymnasium.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, (self.action_size,),
                                                  np.float32)
 
         self._pb = scene.import_pybullet()
@@ -460,6 +513,7 @@ class SpacetimeEnv(gymnasium.Env):
                 raise ValueError(f"reference {index} is not one of the {len(self.clips)}")
             self.reference_index = index
             self.clip, self.condition = self.clips[index], self.conditions[index]
+            self.offset = self.offsets[index]
             self.motion_source = self.motion_sources[index]
         phase = options.get("phase")
         phase = self._sample_start_phase() if phase is None else float(phase) % 1.0
@@ -482,16 +536,18 @@ class SpacetimeEnv(gymnasium.Env):
             "start_phase": phase, "mode": self.mode, "reference": self.reference_index}
 
     def step(self, action, edit_targets=None):
-        """One control step with ``action`` (28,); the gymnasium 5-tuple.
+        """One control step with ``action`` (28,; 36, with ``io="deepmimic"``); the gymnasium 5-tuple.
 
         ``edit_targets``, if given, maps the PD targets (FFC + action: joint
         quaternions (8, 4), hinge angles (4,) radians) to the targets the
         character actually gets (module docstring).
         """
         action = np.clip(np.asarray(action, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
-        if action.shape != (ACTION_SIZE,):
-            raise ValueError(f"action has shape {action.shape}, expected ({ACTION_SIZE},)")
-        quaternions, hinges = action_to_targets(action, self._feed_forward if self.with_ffc else None)
+        if action.shape != (self.action_size,):
+            raise ValueError(f"action has shape {action.shape}, expected ({self.action_size},)")
+        quaternions, hinges = io_targets(self.io, action,
+                                         self._feed_forward if self.with_ffc else None,
+                                         self.offset, self.clip.phase(self.time))
         if edit_targets is not None:
             quaternions, hinges = edit_targets(quaternions, hinges)
         self.character.set_pd_targets(quaternions, hinges)
@@ -554,8 +610,8 @@ class SpacetimeEnv(gymnasium.Env):
         return self._observe(self.time, self.character.link_states())
 
     def _observe(self, time: float, links: pc.LinkStates) -> np.ndarray:
-        return build_observation(self.clip.phase(time), links, self.use_global_root_ori,
-                                 self.condition)
+        return io_observation(self.io, self.clip.phase(time), links, self.use_global_root_ori,
+                              self.condition)
 
     # ------------------------------------------------------------ queries
     def simulated_pose(self) -> pc.PoseState:

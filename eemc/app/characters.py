@@ -362,7 +362,7 @@ class PolicyCharacter:
             return None
         if emotion not in self._emotion_policies:
             run = policy_run.load_run_file(path)
-            if run.policy_format != self._run.policy_format:
+            if not policy_run.same_character(run, self._run):
                 return None
             self._emotion_policies[emotion] = policy_run.load_policy(run)[0]
             if not run.takes_over_state:
@@ -379,7 +379,7 @@ class PolicyCharacter:
     def _switch_at_phase(self) -> None:
         if self._pending is None:
             return
-        phase = float(self.character.env.clip.phase(self.character.time))
+        phase = self.character.phase
         last, self._last_phase = self._last_phase, phase
         if last is None or not (last < SWITCH_PHASE <= phase
                                 or (phase < last and (SWITCH_PHASE <= phase or last < SWITCH_PHASE))):

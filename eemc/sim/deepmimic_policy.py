@@ -227,6 +227,64 @@ def decode_action(action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rot.normalize(quats), hinges
 
 
+OFFSET_SAMPLES = 240
+"""Phases per cycle at which a :class:`TargetOffset` is tabulated."""
+
+
+@dataclass(frozen=True, eq=False)
+class TargetOffset:
+    """How another reference differs from a policy's own, joint by joint, over the gait cycle.
+
+    A DeepMimic policy's PD targets stay near its own reference's pose.  To walk another
+    reference of the same gait (an emotion's edit of its walk, the same cycle retimed),
+    each target is moved by the other reference's difference from the policy's own at the
+    same phase: ``target ⊗ base⁻¹ ⊗ other`` for a spherical joint (local rotations,
+    quaternions x, y, z, w), ``target + (other - base)`` radians for a hinge.  The targets
+    of a policy that output its own reference's pose exactly become the other reference's
+    pose: the feed-forward term of a policy trained further on that reference
+    (``env_args.offset_from``, :mod:`spacetime.env`).
+
+    Attributes:
+        joint_offsets: (N, 8, 4) ``base⁻¹ ⊗ other`` at phases k / N, SPHERICAL_JOINTS order,
+            sign-continuous over k.
+        hinge_offsets: (N, 4) radians, HINGE_JOINTS order.
+    """
+
+    joint_offsets: np.ndarray
+    hinge_offsets: np.ndarray
+
+    @classmethod
+    def between(cls, base, other, samples: int = OFFSET_SAMPLES) -> "TargetOffset":
+        """The offset taking ``base``'s poses (a :class:`~eemc.motion.Motion` cycle) to
+        ``other``'s at the same phase (each motion's time = phase x its duration)."""
+        phases = np.arange(samples) / samples
+        a = base.replace(loop=False).sample(phases * base.duration)
+        b = other.replace(loop=False).sample(phases * other.duration)
+        joints = rot.normalize(rot.multiply(rot.conjugate(a.joint_quaternions), b.joint_quaternions))
+        for k in range(1, samples):
+            flip = np.sum(joints[k] * joints[k - 1], axis=-1) < 0
+            joints[k][flip] *= -1.0
+        return cls(joints, b.hinge_angles - a.hinge_angles)
+
+    def at(self, phase_value: float) -> tuple[np.ndarray, np.ndarray]:
+        """(joint offsets (8, 4), hinge offsets (4,)) at a phase in [0, 1), interpolated."""
+        count = self.joint_offsets.shape[0]
+        position = (float(phase_value) % 1.0) * count
+        index = int(position) % count
+        after, frac = (index + 1) % count, position - int(position)
+        first, second = self.joint_offsets[index], self.joint_offsets[after]
+        second = np.where((np.sum(first * second, axis=-1) < 0)[:, None], -second, second)
+        joints = rot.normalize((1.0 - frac) * first + frac * second)
+        hinges = (1.0 - frac) * self.hinge_offsets[index] + frac * self.hinge_offsets[after]
+        return joints, hinges
+
+    def apply(self, phase_value: float, joint_quaternions: np.ndarray,
+              hinge_angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """PD targets (8, 4), (4,) moved by the offset at ``phase_value``."""
+        joints, hinges = self.at(phase_value)
+        return rot.normalize(rot.multiply(joint_quaternions, joints)), hinge_angles + hinges
+
+
 @dataclass(frozen=True, eq=False)
 class DeepMimicPolicy:
     """An actor with the reference cycle it was trained on: state in, PD targets out."""
@@ -234,11 +292,18 @@ class DeepMimicPolicy:
     actor: DeepMimicActor
     cycle_duration: float
     """Seconds per cycle of the reference motion (DeepMimic's phase period)."""
+    reference: object = None
+    """The reference :class:`~eemc.motion.Motion` itself where known (a run file's policy):
+    what a character switching to this policy follows (``PolicyCharacter.switch_policy``)."""
+    offset: TargetOffset | None = None
+    """Moves the actor's targets to ``reference`` from the reference it started from (a
+    policy trained further on another reference, :class:`TargetOffset`); None: none."""
 
     def act(self, time: float, links: LinkStates) -> tuple[np.ndarray, np.ndarray]:
         """PD targets (joint_quaternions (8, 4), hinge_angles (4,)) at ``time`` seconds."""
-        state = build_state(phase(time, self.cycle_duration), links)
-        return decode_action(self.actor.act(state))
+        phase_value = phase(time, self.cycle_duration)
+        targets = decode_action(self.actor.act(build_state(phase_value, links)))
+        return targets if self.offset is None else self.offset.apply(phase_value, *targets)
 
 
 # --------------------------------------------------------------- checkpoints

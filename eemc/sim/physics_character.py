@@ -392,3 +392,18 @@ class PhysicsCharacter:
             if self._targets is not None:
                 self._apply_pd()
             pb.stepSimulation(physicsClientId=self.client)
+
+
+def moved_to(state: "PoseState", where: "PoseState") -> "PoseState":
+    """``state`` turned about the vertical and moved on the ground so that its root stands
+    where ``where``'s does, heading the same way (its height and joints kept; the root's
+    velocities turned with it)."""
+    turn = rot.from_axis_angle(rot.UP, rot.heading_angle(where.root_rotation)
+                               - rot.heading_angle(state.root_rotation))
+    position = np.array(state.root_position, dtype=float)
+    position[[0, 2]] = np.asarray(where.root_position)[[0, 2]]
+    return PoseState(position, rot.normalize(rot.multiply(turn, state.root_rotation)),
+                     state.joint_quaternions, state.hinge_angles,
+                     rot.rotate(turn, state.root_linear_velocity),
+                     rot.rotate(turn, state.root_angular_velocity),
+                     state.joint_angular_velocities, state.hinge_velocities)

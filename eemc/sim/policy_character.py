@@ -69,6 +69,7 @@ class PolicyCharacter:
         """How fast the reference clock (the policy's phase) runs against simulated time:
         an edit's tempo (:class:`eemc.sim.policy_emotion.FrameEditor` sets it)."""
         self._reference_elapsed = 0.0
+        self._fade: _PolicyFade | None = None
 
     @property
     def elapsed(self) -> float:
@@ -81,6 +82,12 @@ class PolicyCharacter:
         :meth:`reset` (:attr:`elapsed` times :attr:`clock_rate`, integrated)."""
         return self.start_time + self._reference_elapsed
 
+    @property
+    def phase(self) -> float:
+        """Where in its reference's cycle the character is, [0, 1)."""
+        value = float(np.fmod(self.time / self.policy.cycle_duration, 1.0))
+        return value + 1.0 if value < 0 else value
+
     def reset(self, start_time: float) -> None:
         """Start an episode in the reference's pose and velocities at ``start_time`` seconds."""
         self.character.reset(pc.reference_state(self.reference, start_time))
@@ -89,6 +96,31 @@ class PolicyCharacter:
         self.fell = False
         self.clock_rate = 1.0
         self._reference_elapsed = 0.0
+        self._fade = None
+
+    def switch_policy(self, policy: DeepMimicPolicy, fade_seconds: float = 0.5,
+                      carry_state: bool = True) -> None:
+        """Drive the character with ``policy`` (one with its ``reference``) from now on,
+        without stopping it: the reference clock jumps to the same phase of the new
+        reference (the same point of the step), and over ``fade_seconds`` the PD targets
+        cross-fade from the old policy's (on its own clock) to the new one's (smoothstep).
+        ``carry_state`` False: the character is put in the new reference's pose and
+        velocities at that phase, moved and turned to where it stands, with no fade (as
+        :meth:`spacetime.character.SpacetimeCharacter.switch_policy`).
+
+        Raises:
+            ValueError: ``policy`` has no reference motion.
+        """
+        if policy.reference is None:
+            raise ValueError("a policy to switch to needs its reference motion")
+        start = self.phase * policy.reference.duration
+        fade = _PolicyFade(self.policy, self.time, self.elapsed, max(float(fade_seconds), 0.0))
+        if not carry_state:
+            state = pc.reference_state(policy.reference, start)
+            self.character.reset(pc.moved_to(state, self.character.pose_state()))
+        self.policy, self.reference = policy, policy.reference
+        self.start_time, self._reference_elapsed = start, 0.0
+        self._fade = fade if carry_state and fade.seconds > 0.0 and not self.fell else None
 
     def control_step(self, edit_targets=None) -> bool:
         """One policy decision and up to 8 simulation steps; False once the character has fallen.
@@ -100,7 +132,14 @@ class PolicyCharacter:
         if self.fell:
             return False
         # The state is read at the time the step starts, as in pybullet's port.
-        targets = self.policy.act(self.time, self.character.link_states())
+        links = self.character.link_states()
+        targets = self.policy.act(self.time, links)
+        if self._fade is not None:
+            weight = float(rot.smoothstep((self.elapsed - self._fade.start) / self._fade.seconds))
+            if weight >= 1.0:
+                self._fade = None
+            else:
+                targets = self._fade.blend(links, targets, weight, self.clock_rate)
         if edit_targets is not None:
             targets = edit_targets(*targets)
         self.character.set_pd_targets(*targets)
@@ -119,6 +158,29 @@ class PolicyCharacter:
 
     def close(self) -> None:
         """Nothing to release: the scene (client) belongs to the caller."""
+
+
+@dataclass(eq=False)
+class _PolicyFade:
+    """The policy a switch fades from (:meth:`PolicyCharacter.switch_policy`): it goes on
+    reading the character on its own reference clock, its targets blended into the new
+    policy's."""
+
+    policy: DeepMimicPolicy
+    time: float
+    """Its reference clock, seconds (one control step further after every :meth:`blend`)."""
+    start: float
+    """The character's elapsed seconds at the switch."""
+    seconds: float
+
+    def blend(self, links, targets, weight: float, clock_rate: float):
+        """The new policy's ``targets`` (joint quaternions (8, 4), hinge angles (4,)) with
+        the old policy's for ``links`` slerped in by ``1 - weight``."""
+        old_quaternions, old_hinges = self.policy.act(self.time, links)
+        self.time += pc.SUBSTEPS_PER_CONTROL * pc.SIM_TIME_STEP * clock_rate
+        quaternions, hinges = targets
+        quaternions = rot.slerp(old_quaternions, quaternions, np.full(quaternions.shape[:-1], weight))
+        return quaternions, old_hinges + (np.asarray(hinges) - old_hinges) * weight
 
 
 # ------------------------------------------------------------------ episodes

@@ -95,6 +95,10 @@ class RunFile:
     fall_contact_links: frozenset[int]
     emotion_policies: tuple[tuple[str, Path], ...] = ()
     """(preset emotion name, run file) of the policies trained on that emotion's walk."""
+    offset_motion_path: Path | None = None
+    """``env_args.offset_from``'s reference (``<model>_<task>.txt``): a DeepMimic policy
+    trained further on ``motion_path`` from this one moves its targets by how the two
+    differ (:class:`eemc.sim.deepmimic_policy.TargetOffset`); None: no offset."""
     takes_over_state: bool = True
     """Whether this policy, switched to mid-walk, can take over the character's simulated
     state (``"takes_over_state"``; false for one trained on another gait than the walk it
@@ -274,13 +278,23 @@ def load_run_file(path: str | os.PathLike) -> RunFile:
     if motion_path is None:
         raise InputError(f"reference motion {motion_name!r} not found beside the run file, in the "
                          "repository, data/motions or pybullet_data", path)
+    offset_path = None
+    offset_from = env_args.get("offset_from")
+    if offset_from is not None:
+        if not isinstance(offset_from, str) or not offset_from:
+            raise InputError('"env_args.offset_from" must name a task (e.g. "walk")', path)
+        offset_path = next((p for p in _candidates(run_dir, f"{model}_{offset_from}.txt", motion_dirs)
+                            if p.is_file()), None)
+        if offset_path is None:
+            raise InputError(f'the reference of "offset_from": {offset_from!r} was not found', path)
+        offset_path = offset_path.resolve()
     return RunFile(path=path, env_name=env_name, task=task, model=model,
                    policy_format=policy_format, policy_path=policy_path.resolve(),
                    motion_path=motion_path.resolve(), self_collision=self_collision,
                    fall_contact_links=fall_contact_links,
                    emotion_policies=_emotion_policies(data.get("emotion_policies", {}), run_dir,
                                                       path),
-                   takes_over_state=takes_over_state)
+                   offset_motion_path=offset_path, takes_over_state=takes_over_state)
 
 
 def _emotion_policies(entries, run_dir: Path, path: Path) -> tuple[tuple[str, Path], ...]:
@@ -334,6 +348,14 @@ def make_character(run: RunFile, policy, reference, client: int, ground: int, *,
     """
     return find_policy_format(run.policy_format, run.path).make_character(
         run, policy, reference, client, ground, show=show)
+
+
+def same_character(run: RunFile, other: RunFile) -> bool:
+    """Whether the two run files' policies step the same kind of character (their formats
+    make it alike: DeepMimic's two formats one, ``spacetime_ppo`` another), so that one
+    can take over from the other (``emotion_policies`` in the application)."""
+    return (find_policy_format(run.policy_format, run.path).make_character
+            is find_policy_format(other.policy_format, other.path).make_character)
 
 
 def play_policy(run_file: str | os.PathLike, *, gui: bool, seconds: float | None = None,
@@ -444,7 +466,11 @@ def _deepmimic_format(name: str, what: str, exists: Callable[[Path], bool],
 
         reference = load_motion(run.motion_path)
         check_reference_loops(reference, run.motion_path)
-        return dmp.DeepMimicPolicy(read_actor(run.policy_path), reference.duration), reference
+        offset = None
+        if run.offset_motion_path is not None:
+            offset = dmp.TargetOffset.between(load_motion(run.offset_motion_path), reference)
+        policy = dmp.DeepMimicPolicy(read_actor(run.policy_path), reference.duration, reference, offset)
+        return policy, reference
 
     return PolicyFormat(name, what, exists, load, _deepmimic_character)
 

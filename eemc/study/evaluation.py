@@ -256,8 +256,8 @@ def policy_section(fig_dir: Path, seconds: float = 10.0, seeds=(0, 1, 2)) -> Sec
                       "(`eemc.sim.policy_run.play_policy`, as `python -m eemc play RUN --headless`).", "",
                       "| run file | survived (s) | fell | mean joint error (rad) | speed (m/s) vs reference |",
                       "|---|---|---|---|---|"]
-    for run_file in ("data/policies/deepmimic_walk.json", "data/policies/walk.json",
-                     *_emotion_run_files("data/policies/walk.json")):
+    walks = ("data/policies/deepmimic_walk.json", "data/policies/walk.json")
+    for run_file in (*walks, *(emotion for walk in walks for emotion in _emotion_run_files(walk))):
         try:
             summaries = [play_policy(REPOSITORY / run_file, gui=False, seconds=seconds, seed=s).summary
                          for s in seeds]

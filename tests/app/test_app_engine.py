@@ -199,13 +199,15 @@ def test_spacetime_policy_plays_classifies_and_takes_an_edit():
     assert seen["reference"] is not None        # and the orange reference beside it
 
 
-def test_a_preset_with_an_emotion_policy_switches_the_physics_character_to_it():
-    """walk.json lists a Tired policy: confirming Tired at full intensity hands the character
-    to it at the next switch phase (no fall, the PD edit faded out, the reference follows),
-    and "Reset to baseline" hands it back to the run's own policy."""
+@pytest.mark.parametrize("run_file", ["walk.json", "deepmimic_walk.json"])
+def test_a_preset_with_an_emotion_policy_switches_the_physics_character_to_it(run_file):
+    """walk.json (our Spacetime policy) and deepmimic_walk.json (DeepMimic's) list a Tired
+    policy: confirming Tired at full intensity hands the character to it at the next switch
+    phase (no fall, the PD edit faded out, the reference follows), and "Reset to baseline"
+    hands it back to the run's own policy."""
     from eemc.app.characters import SWITCH_PHASE
 
-    source = load_source(REPO / "data" / "policies" / "walk.json")
+    source = load_source(REPO / "data" / "policies" / run_file)
     assert source.run.emotion_policy("Tired") is not None
     stub = StubGenerator(source.reference)
     seen = {"drivers": []}
@@ -218,7 +220,7 @@ def test_a_preset_with_an_emotion_policy_switches_the_physics_character_to_it():
             seen["edit_time"] = character.elapsed
         elif "edit" in seen and character.emotion_policy == "Tired" and "switched" not in seen:
             seen["switched"] = character.elapsed
-            seen["phase"] = character.character.env.clip.phase(character.character.time)
+            seen["phase"] = character.character.phase
             seen["reference"] = character.reference.controller.motion is character.character.reference
         elif "switched" in seen and character.elapsed > seen["switched"] + 2.0 and "back" not in seen:
             engine.reset_to_baseline()

@@ -234,6 +234,60 @@ def test_walks_twenty_seconds_without_falling(world, walk_policy, deepmimic_walk
     assert result.motion.fps == pytest.approx(30.0)
 
 
+def test_switch_policy_keeps_the_phase_and_the_state_and_walks_on(world, walk_actor, deepmimic_walk):
+    """A switch to another policy (here the same actor on its reference slowed by a quarter) carries
+    the character over at the same phase; with carry_state False it takes the new
+    reference's pose where it stands."""
+    client, ground = world
+    slow = deepmimic_walk.replace(frame_durations=deepmimic_walk.frame_durations * 1.25)
+    character = pchar.PolicyCharacter(client, ground, dmp.DeepMimicPolicy(
+        walk_actor, deepmimic_walk.duration, deepmimic_walk), deepmimic_walk, self_collision=False)
+    character.reset(0.3)
+    for _ in range(20):
+        assert character.control_step()
+    phase, before = character.phase, character.pose_state()
+    with pytest.raises(ValueError, match="reference"):
+        character.switch_policy(dmp.DeepMimicPolicy(walk_actor, slow.duration))
+    character.switch_policy(dmp.DeepMimicPolicy(walk_actor, slow.duration, slow))
+    assert character.reference is slow
+    assert character.phase == pytest.approx(phase, abs=1e-9)
+    assert character.time == pytest.approx(phase * slow.duration)
+    np.testing.assert_allclose(character.pose_state().root_position, before.root_position)
+    for _ in range(45):      # the 0.5 s fade and a second beyond it
+        assert character.control_step()
+    assert character._fade is None
+    assert character.phase == pytest.approx((phase + 45 / 30 / slow.duration) % 1.0, abs=1e-6)
+
+    where = character.pose_state()
+    character.switch_policy(dmp.DeepMimicPolicy(walk_actor, deepmimic_walk.duration, deepmimic_walk),
+                            carry_state=False)
+    expected = pc.reference_state(deepmimic_walk, character.time)
+    now = character.pose_state()
+    np.testing.assert_allclose(now.root_position[[0, 2]], where.root_position[[0, 2]], atol=1e-6)
+    assert rot.angle_between(now.joint_quaternions, expected.joint_quaternions).max() < 1e-3
+    assert character._fade is None
+
+
+def test_target_offset_takes_one_references_poses_to_the_others(deepmimic_walk):
+    """Known by construction: the base reference's pose at a phase, moved by the offset,
+    is the other reference's pose at that phase; a reference's offset from itself is none."""
+    other = deepmimic_walk.replace(
+        frame_durations=deepmimic_walk.frame_durations * 1.25,
+        joint_quaternions=rot.normalize(rot.multiply(
+            deepmimic_walk.joint_quaternions, rot.from_axis_angle(rot.FORWARD, 0.3))),
+        hinge_angles=deepmimic_walk.hinge_angles + 0.2)
+    offset = dmp.TargetOffset.between(deepmimic_walk, other)
+    for phase_value in (0.0, 0.37, 0.9999):
+        base = deepmimic_walk.sample(np.array([phase_value * deepmimic_walk.duration]))
+        moved = offset.apply(phase_value, base.joint_quaternions[0], base.hinge_angles[0])
+        wanted = other.sample(np.array([phase_value * other.duration]))
+        assert rot.angle_between(moved[0], wanted.joint_quaternions[0]).max() < 0.02
+        np.testing.assert_allclose(moved[1], wanted.hinge_angles[0], atol=1e-9)
+    joints, hinges = dmp.TargetOffset.between(deepmimic_walk, deepmimic_walk).at(0.42)
+    assert rot.angle_between(joints, np.tile([0.0, 0.0, 0.0, 1.0], (hum.NUM_SPHERICAL, 1))).max() < 1e-6
+    np.testing.assert_allclose(hinges, 0.0, atol=1e-12)
+
+
 # ------------------------------------------------------------------ run files
 def test_shipped_run_file_resolves_to_pybullet_data():
     run = policy_run.load_run_file(WALK_RUN_FILE)
@@ -260,12 +314,38 @@ def _write(path: Path, text: str) -> Path:
     ('{"env_name": "deepmimic", "env_args": {"task": "moonwalk"}, '
      '"policy_format": "deepmimic_tf_checkpoint", '
      '"ckpt": "data/policies/humanoid3d/humanoid3d_walk.ckpt"}', "humanoid3d_moonwalk.txt"),
+    ('{"env_name": "deepmimic", "env_args": {"task": "walk", "offset_from": "moonwalk"}, '
+     '"policy_format": "deepmimic_tf_checkpoint", '
+     '"ckpt": "data/policies/humanoid3d/humanoid3d_walk.ckpt"}', "offset_from"),
+    ('{"env_name": "deepmimic", "env_args": {"task": "walk", "offset_from": 3}, '
+     '"policy_format": "deepmimic_tf_checkpoint", '
+     '"ckpt": "data/policies/humanoid3d/humanoid3d_walk.ckpt"}', "offset_from"),
 ])
 def test_bad_run_files_give_one_clear_error(tmp_path, content, message):
     path = _write(tmp_path / "run.json", content)
     with pytest.raises(InputError, match=message) as error:
         policy_run.load_run_file(path)
     assert str(path) in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_run_file_with_offset_from_moves_the_policys_targets(tmp_path, walk_actor_dir):
+    """offset_from names the reference the policy started from: its targets are moved by how
+    the run's reference differs from it (here a reference twice as slow: no joint moves)."""
+    reference = load_motion(policy_run.pybullet_data_path() / "data" / "motions" / "humanoid3d_walk.txt")
+    from eemc.motion import save_motion
+
+    save_motion(reference.replace(frame_durations=reference.frame_durations * 2.0), tmp_path / "slow.txt")
+    path = _write(tmp_path / "run.json", json.dumps({
+        "env_name": "deepmimic", "env_args": {"task": "walk", "offset_from": "walk",
+                                              "motion_file": "slow.txt"},
+        "policy_format": "deepmimic_npz", "ckpt": str(walk_actor_dir)}))
+    run = policy_run.load_run_file(path)
+    assert run.offset_motion_path.name == "humanoid3d_walk.txt"
+    policy, loaded = policy_run.load_policy(run)
+    assert policy.reference is loaded and policy.offset is not None
+    joints, hinges = policy.offset.at(0.3)
+    assert rot.angle_between(joints, np.tile([0.0, 0.0, 0.0, 1.0], (hum.NUM_SPHERICAL, 1))).max() < 0.02
+    np.testing.assert_allclose(hinges, 0.0, atol=0.02)
 
 
 def test_cli_exits_2_with_one_line_for_a_missing_checkpoint(tmp_path, capsys):

@@ -70,8 +70,8 @@ def test_the_policy_section_covers_the_shipped_emotion_policies():
 
     from eemc.study import evaluation
 
-    listed = json.loads((evaluation.REPOSITORY / "data" / "policies" / "walk.json").read_text())
-    expected = sorted(f"data/policies/{name}" for name in listed["emotion_policies"].values())
-    assert sorted(evaluation._emotion_run_files("data/policies/walk.json")) == expected
-    assert evaluation._emotion_run_files("data/policies/deepmimic_walk.json") == []
+    for walk in ("walk.json", "deepmimic_walk.json"):
+        listed = json.loads((evaluation.REPOSITORY / "data" / "policies" / walk).read_text())
+        expected = sorted(f"data/policies/{name}" for name in listed["emotion_policies"].values())
+        assert expected and sorted(evaluation._emotion_run_files(f"data/policies/{walk}")) == expected
     assert evaluation.SYNTHESIS_METHODS[0] == "style"
