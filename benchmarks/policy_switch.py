@@ -10,10 +10,11 @@ run file's ``emotion_policies`` (carrying its simulated state over,
 :meth:`spacetime.character.SpacetimeCharacter.switch_policy` or, for a DeepMimic run file,
 :meth:`eemc.sim.policy_character.PolicyCharacter.switch_policy`; or where that run file says
 ``"takes_over_state": false``, starting from its reference state there) and walks ``--seconds``; then,
-at the same phase, back to the run's own policy, which starts from its reference state moved
-to where the character stands (or, with ``--back-carries-state``, takes over the simulated
-state too, fading as the first switch) and walks ``--seconds`` more.  Printed: the seconds survived after each switch
-(``--seconds`` = no fall) and how far the root jumped going back.  This is what the
+at the same phase, back to the run's own policy, which takes over the simulated state
+(fading as the first switch) where the run file allows it (``takes_over_state``, default
+true; false for ``walk.json``) or ``--back-carries-state`` asks, and otherwise starts from
+its reference state moved to where the character stands, and walks ``--seconds`` more.
+Printed: the seconds survived after each switch (``--seconds`` = no fall) and how far the root jumped going back.  This is what the
 application does when a preset with an emotion policy is confirmed in physics mode and then
 left (``docs/app.md``).  A report, not a test.
 """
@@ -78,6 +79,7 @@ def main() -> int:
     other_run = policy_run.load_run_file(path)
     other, _ = policy_run.load_policy(other_run)
     carry = other_run.takes_over_state      # as the application switches
+    back_carries = args.back_carries_state or run.takes_over_state
     print(f"{args.run.name} -> {emotion} ({path.name}, "
           f"{'carrying the state' if carry else 'from its reference state'}) and back at phase "
           f"{args.phase}, fade {args.fade} s, {args.seconds} s after each switch")
@@ -97,8 +99,8 @@ def main() -> int:
             if to[-1] == args.seconds and walk_to_phase(character, args.phase):
                 before = character.pose_state().root_position
                 # a start from the reference state has nothing to fade from
-                character.switch_policy(own, args.fade if args.back_carries_state else 0.0,
-                                        carry_state=args.back_carries_state)
+                character.switch_policy(own, args.fade if back_carries else 0.0,
+                                        carry_state=back_carries)
                 jumps.append(float(np.linalg.norm(character.pose_state().root_position - before)))
                 back.append(survive(character, args.seconds))
                 line += f", back {back[-1]:.2f} s (root moved {100 * jumps[-1]:.1f} cm)"

@@ -386,11 +386,12 @@ class PolicyCharacter:
             return
         emotion, policy = self._pending
         self._pending = None
-        # To an emotion policy the character carries its state over, unless its run file says
-        # it cannot (trained on another gait: "takes_over_state": false); back to the run's
-        # own it starts from that policy's reference state (docs/app.md: the walk policy falls
-        # when it takes over the tired walk's state, and not from its own).
-        carry = emotion is not None and emotion not in self._start_fresh
+        # The character carries its state over to a policy whose run file does not say it
+        # cannot ("takes_over_state": false: an emotion policy trained on another gait, or
+        # our walk, which falls when it takes over the tired walk's state, docs/app.md);
+        # otherwise that policy starts from its reference state where the character is.
+        carry = (emotion not in self._start_fresh if emotion is not None
+                 else self._run.takes_over_state)
         self.character.switch_policy(policy, SWITCH_FADE_SECONDS if carry else 0.0,
                                      carry_state=carry)
         self.emotion_policy = emotion
