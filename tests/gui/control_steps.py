@@ -243,7 +243,9 @@ class ControlSteps:
                              "models_reused": engine.models is self.engine_before.models,
                              "source": str(engine.source.path), "state_line": self.state_line(),
                              "message": self.app.window.message_label.cget("text"),
-                             "old_closed": self.engine_before.closed})
+                             "old_closed": self.engine_before.closed,
+                             "played": engine.playback_seconds,
+                             "duration": engine.character.duration})
         path = self.result_path.parent / "screenshot_action.png"
         self.app.save_screenshot(path)
         self.note(screenshot_action={"exists": path.is_file(),

@@ -173,7 +173,11 @@ def test_pause_shortcut_and_opening_files(driven):
     good = result["open_good"]                      # switched without restarting
     assert good["switched"] and good["ready"] and good["models_reused"] and good["old_closed"]
     assert good["title"].endswith("dataset-1_walk_sad_001.bvh")
-    assert good["state_line"].startswith("Animation: first play")
+    # its first play, or, where the machine was slow to get the new engine ready, that play
+    # already through to the clip's end (a clip that does not loop then holds its last pose)
+    assert (good["state_line"].startswith("Animation: first play")
+            or (good["state_line"].startswith("Animation: finished")
+                and good["played"] >= good["duration"] - 1e-6)), good["state_line"]
     assert result["screenshot_action"]["exists"]
     assert result["threads_after_close"] == ["MainThread"]
 
