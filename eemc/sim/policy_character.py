@@ -29,7 +29,7 @@ from eemc.motion import Motion
 from eemc.sim import physics_character as pc
 from eemc.sim import scene
 from eemc.blas import single_threaded_blas
-from eemc.sim.deepmimic_policy import DeepMimicPolicy
+from eemc.sim.deepmimic_policy import DeepMimicPolicy, phase
 
 REFERENCE_SPACING = 1.0
 """Metres between the policy character and the kinematic reference in the window."""
@@ -85,8 +85,7 @@ class PolicyCharacter:
     @property
     def phase(self) -> float:
         """Where in its reference's cycle the character is, [0, 1)."""
-        value = float(np.fmod(self.time / self.policy.cycle_duration, 1.0))
-        return value + 1.0 if value < 0 else value
+        return phase(self.time, self.policy.cycle_duration)
 
     def reset(self, start_time: float) -> None:
         """Start an episode in the reference's pose and velocities at ``start_time`` seconds."""
